@@ -1,0 +1,11 @@
+//! dthsim: axial vibration of a down-the-hole hammer (DTH) drill string.
+//!
+//! The physics is that of Bu, Li, Sun and Xia, *Arithmetic solution for the axial vibration of
+//! drill string coupling with a down-the-hole hammer in rock drilling*, J. Vibration and Control
+//! 22(13), 2016: a free-free elastic rod (Eq. 1) struck at its bottom by a periodic impulse
+//! (Eq. 22). The crate keeps model, excitation, method, driver and output apart.
+
+pub mod analytic;
+pub mod excitation;
+pub mod model;
+pub mod output;

@@ -1,0 +1,1 @@
+//! Output observers: MCAP streaming for Foxglove.
