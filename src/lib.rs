@@ -6,6 +6,10 @@
 //! (Eq. 22). The crate keeps model, excitation, method, driver and output apart.
 
 pub mod analytic;
+pub mod commands;
+pub mod discretisation;
 pub mod excitation;
+pub mod modal;
 pub mod model;
 pub mod output;
+pub mod scenario;

@@ -1,0 +1,235 @@
+//! `dthsim modes` and `dthsim check`: the derived model and its natural frequencies.
+
+use std::fmt::Write;
+
+use crate::discretisation::{mesh_plan, min_wave_speed};
+use crate::modal::{elastic_frequencies_hz, exact_frequencies_hz};
+use crate::model::{FeModel, Mesh, TopBoundary};
+use crate::scenario::{Damping, MethodChoice, Scenario};
+
+use super::CommandError;
+
+/// Builds the FE model a scenario describes (mesh plan applied).
+pub fn build_model(s: &Scenario) -> FeModel {
+    let plan = mesh_plan(s);
+    FeModel::new(Mesh::build(&s.string, plan.resolution), plan.mass, s.top)
+}
+
+/// One row of the modal table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeRow {
+    /// Elastic mode number (1 = fundamental).
+    pub mode: usize,
+    /// FE frequency, Hz.
+    pub fe_hz: f64,
+    /// Exact frequency of the continuous rod, Hz (uniform strings only).
+    pub exact_hz: Option<f64>,
+}
+
+impl ModeRow {
+    /// Relative error of the FE frequency.
+    pub fn relative_error(&self) -> Option<f64> {
+        self.exact_hz.map(|e| (self.fe_hz - e) / e)
+    }
+}
+
+/// The first `count` elastic modes of the scenario's FE model, with the exact frequencies where
+/// the string is uniform.
+pub fn mode_table(s: &Scenario, count: usize) -> Result<(FeModel, Vec<ModeRow>), CommandError> {
+    let model = build_model(s);
+    let fe = elastic_frequencies_hz(&model, count);
+    let exact = s
+        .string
+        .as_uniform()
+        .map(|rod| exact_frequencies_hz(&rod, s.top, count));
+    let rows = fe
+        .iter()
+        .take(count)
+        .enumerate()
+        .map(|(i, &f)| ModeRow {
+            mode: i + 1,
+            fe_hz: f,
+            exact_hz: exact.as_ref().map(|e| e[i]),
+        })
+        .collect();
+    Ok((model, rows))
+}
+
+/// The text of `dthsim modes`.
+pub fn modes_report(s: &Scenario, count: usize) -> Result<String, CommandError> {
+    if count == 0 || count > 100_000 {
+        return Err(CommandError::Usage {
+            flag: "--count".into(),
+            value: count.to_string(),
+            allowed: "must be an integer in 1..=100000".into(),
+        });
+    }
+    let (model, rows) = mode_table(s, count)?;
+    let mut out = String::new();
+    let mesh = model.mesh();
+    let _ = writeln!(
+        out,
+        "{}: {} elements, h = {:.4} m, {} mass, top {}; rigid-body mode: {}",
+        s.name,
+        mesh.element_count(),
+        mesh.max_element_length_m(),
+        model.mass_kind().name(),
+        top_name(s.top),
+        if model.has_rigid_body_mode() {
+            "yes (f0 = 0, left out below)"
+        } else {
+            "none"
+        }
+    );
+    let _ = writeln!(
+        out,
+        "{:>5}  {:>14}  {:>14}  {:>12}",
+        "mode", "FE [Hz]", "exact [Hz]", "rel. error"
+    );
+    for r in &rows {
+        match (r.exact_hz, r.relative_error()) {
+            (Some(e), Some(err)) => {
+                let _ = writeln!(
+                    out,
+                    "{:>5}  {:>14.6}  {:>14.6}  {:>+12.3e}",
+                    r.mode, r.fe_hz, e, err
+                );
+            }
+            _ => {
+                let _ = writeln!(
+                    out,
+                    "{:>5}  {:>14.6}  {:>14}  {:>12}",
+                    r.mode, r.fe_hz, "n/a", "n/a"
+                );
+            }
+        }
+    }
+    if rows.len() < count {
+        let _ = writeln!(out, "(the mesh has only {} elastic modes)", rows.len());
+    }
+    Ok(out)
+}
+
+fn top_name(t: TopBoundary) -> String {
+    match t {
+        TopBoundary::Free => "free (sliding)".into(),
+        TopBoundary::Fixed => "fixed".into(),
+        TopBoundary::Spring {
+            stiffness_n_m,
+            damping_n_s_m,
+        } => format!("spring k = {stiffness_n_m:e} N/m, c = {damping_n_s_m:e} N s/m"),
+    }
+}
+
+/// The text of `dthsim check`.
+pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
+    let plan = mesh_plan(s);
+    let model = build_model(s);
+    let mesh = model.mesh();
+    let mut out = String::new();
+    let w = &mut out;
+    let _ = writeln!(w, "scenario {} ({}): valid", s.name, s.file.display());
+    let _ = writeln!(
+        w,
+        "string: {} section(s), length {:.4} m, mass {:.2} kg",
+        s.string.sections().len(),
+        s.string.length_m(),
+        s.string.mass_kg()
+    );
+    for (i, sec) in s.string.sections().iter().enumerate() {
+        let _ = writeln!(
+            w,
+            "  section {i}: L = {} m, S = {:.6e} m², rho = {} kg/m³, E = {:e} Pa, a = {:.2} m/s, Z = {:.1} N s/m",
+            sec.length_m, sec.area_m2, sec.density_kg_m3, sec.youngs_modulus_pa, sec.wave_speed_m_s(), sec.impedance_n_s_m()
+        );
+    }
+    let _ = writeln!(
+        w,
+        "mesh: {} elements ({}), h = {:.4} .. {:.4} m, {} mass; FE total mass {:.2} kg",
+        mesh.element_count(),
+        if plan.automatic {
+            format!(
+                "automatic: mixed-mass dispersion error <= {:.1e} up to {:.0} Hz",
+                plan.target, plan.max_frequency_hz
+            )
+        } else {
+            "from the scenario".to_string()
+        },
+        mesh.min_element_length_m(),
+        mesh.max_element_length_m(),
+        model.mass_kind().name(),
+        model.total_mass_kg()
+    );
+    let a_min = min_wave_speed(&s.string);
+    let theta =
+        2.0 * std::f64::consts::PI * plan.max_frequency_hz * mesh.max_element_length_m() / a_min;
+    let _ = writeln!(
+        w,
+        "  estimated relative frequency error at {:.0} Hz: {:+.2e}",
+        plan.max_frequency_hz,
+        model.mass_kind().dispersion_error(theta)
+    );
+    let _ = writeln!(
+        w,
+        "top: {}; feed force {} N; bottom: free, loaded by the excitation",
+        top_name(s.top),
+        s.feed_force_n
+    );
+    let _ = writeln!(
+        w,
+        "damping: {}",
+        match s.damping {
+            Damping::None => "none".to_string(),
+            Damping::Modal { ratio } =>
+                format!("constant modal ratio zeta = {ratio} for every elastic mode"),
+            Damping::Rayleigh {
+                alpha_per_s,
+                beta_s,
+            } => format!("Rayleigh alpha = {alpha_per_s} 1/s, beta = {beta_s} s"),
+            Damping::Viscous { c_n_s_m2 } => format!("viscous c = {c_n_s_m2} N s/m² (Eq. 1)"),
+        }
+    );
+    let _ = writeln!(
+        w,
+        "integration: {}; dt {}; duration {}",
+        match s.integration.method {
+            MethodChoice::Newmark { beta, gamma } =>
+                format!("Newmark beta = {beta:.6}, gamma = {gamma}"),
+            MethodChoice::GeneralizedAlpha { rho_infinity } =>
+                format!("generalised-alpha rho_inf = {rho_infinity}"),
+            MethodChoice::CentralDifference => "central difference".to_string(),
+        },
+        s.integration
+            .dt_s
+            .map(|d| format!("{d:e} s"))
+            .unwrap_or_else(|| "automatic".into()),
+        s.integration
+            .duration_s
+            .map(|d| format!("{d} s"))
+            .unwrap_or_else(|| "command default".into()),
+    );
+    for p in &s.output.probes {
+        let _ = writeln!(w, "probe {}: x = {:.4} m", p.name, p.depth_m);
+    }
+    if let Some(rod) = s.string.as_uniform() {
+        let _ = writeln!(
+            w,
+            "uniform string: wave speed a = {:.2} m/s, a/2 = {:.2} m/s",
+            rod.wave_speed_m_s(),
+            rod.wave_speed_m_s() / 2.0
+        );
+    }
+    let n_show = 5usize.min(mesh.element_count());
+    {
+        let (_, rows) = mode_table(s, n_show)?;
+        let list: Vec<String> = rows
+            .iter()
+            .map(|r| match r.exact_hz {
+                Some(e) => format!("{:.4} ({:.4})", r.fe_hz, e),
+                None => format!("{:.4}", r.fe_hz),
+            })
+            .collect();
+        let _ = writeln!(w, "first frequencies, FE (exact) [Hz]: {}", list.join(", "));
+    }
+    Ok(out)
+}

@@ -1,0 +1,139 @@
+//! FE modal analysis: `K phi = omega² M phi` with `M = L L^T` (Cholesky), reduced to the
+//! standard symmetric problem `(L^-1 K L^-T) y = omega² y`, `phi = L^-T y`, so that the modes
+//! come out mass-normalised (`phi_i^T M phi_j = delta_ij`).
+//!
+//! Dense `O(n³)`: meant for meshes of up to a few thousand elements (modal tables, checks, the
+//! modal damping of the time-domain solver). The rigid-body mode of a free string (`omega = 0`,
+//! `phi = 1 / sqrt(m_total)`) is identified by `omega_i² < 1e-9 omega_max²`-style tolerance (the
+//! eigenvalue of a singular `K` is zero up to rounding `~ eps * omega_max²`).
+
+use faer::{Mat, Side};
+use thiserror::Error;
+
+use crate::model::FeModel;
+
+/// Errors of the modal layer.
+#[derive(Debug, Error)]
+pub enum ModalError {
+    /// The mass matrix is not positive definite.
+    #[error(
+        "the mass matrix is not positive definite (Cholesky failed); check densities and areas"
+    )]
+    MassNotPositiveDefinite,
+    /// The eigen solver did not converge.
+    #[error("the symmetric eigen solver did not converge for {dofs} equations")]
+    NoConvergence {
+        /// Number of equations.
+        dofs: usize,
+    },
+}
+
+/// Natural modes of the FE system, in increasing frequency.
+#[derive(Debug, Clone)]
+pub struct FeModes {
+    omega_rad_s: Vec<f64>,
+    /// Column `j` is mode `j`, `dofs x count`, mass-normalised.
+    shapes: Mat<f64>,
+    rigid_body: Option<usize>,
+}
+
+impl FeModes {
+    /// Computes all modes of `model` and keeps the lowest `count` (all if `count` exceeds the
+    /// number of equations).
+    pub fn compute(model: &FeModel, count: usize) -> Result<Self, ModalError> {
+        let n = model.dof_count();
+        let (kd, md) = model.dense_matrices();
+        let k = Mat::from_fn(n, n, |i, j| kd[i * n + j]);
+        let m = Mat::from_fn(n, n, |i, j| md[i * n + j]);
+        let llt = m
+            .llt(Side::Lower)
+            .map_err(|_| ModalError::MassNotPositiveDefinite)?;
+        let l = llt.L();
+        // X = L^-1 K ; A = L^-1 X^T = L^-1 K L^-T (K symmetric).
+        let mut x = k.clone();
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            l,
+            x.as_mut(),
+            faer::Par::Seq,
+        );
+        let mut a = x.transpose().to_owned();
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            l,
+            a.as_mut(),
+            faer::Par::Seq,
+        );
+        // Symmetrise against rounding.
+        let a = Mat::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
+        let evd = a
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(|_| ModalError::NoConvergence { dofs: n })?;
+        let keep = count.min(n);
+        let s = evd.S().column_vector();
+        let mut y = evd.U().subcols(0, keep).to_owned();
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+            l.transpose(),
+            y.as_mut(),
+            faer::Par::Seq,
+        );
+        let lambda_max = s[n - 1].abs().max(f64::MIN_POSITIVE);
+        let mut omega = Vec::with_capacity(keep);
+        let mut rigid_body = None;
+        for i in 0..keep {
+            let lam = s[i];
+            if model.has_rigid_body_mode() && rigid_body.is_none() && lam.abs() < 1e-9 * lambda_max
+            {
+                rigid_body = Some(i);
+                omega.push(0.0);
+            } else {
+                omega.push(lam.max(0.0).sqrt());
+            }
+        }
+        // Fix the sign of each mode: positive at the bottom node (deterministic output).
+        let bottom = model.bottom_dof();
+        for j in 0..keep {
+            if y[(bottom, j)] < 0.0 {
+                for i in 0..n {
+                    y[(i, j)] = -y[(i, j)];
+                }
+            }
+        }
+        Ok(Self {
+            omega_rad_s: omega,
+            shapes: y,
+            rigid_body,
+        })
+    }
+
+    /// Circular frequencies in rad/s, ascending (the rigid-body mode, if any, is exactly 0).
+    pub fn omega_rad_s(&self) -> &[f64] {
+        &self.omega_rad_s
+    }
+    /// Frequencies in Hz.
+    pub fn frequencies_hz(&self) -> Vec<f64> {
+        self.omega_rad_s
+            .iter()
+            .map(|w| w / (2.0 * std::f64::consts::PI))
+            .collect()
+    }
+    /// Index of the rigid-body mode, if the string has one.
+    pub fn rigid_body(&self) -> Option<usize> {
+        self.rigid_body
+    }
+    /// Frequencies of the elastic modes only (rigid-body mode left out), Hz.
+    pub fn elastic_frequencies_hz(&self) -> Vec<f64> {
+        self.frequencies_hz()
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| Some(*i) != self.rigid_body)
+            .map(|(_, f)| f)
+            .collect()
+    }
+    /// Mode shapes, one mass-normalised column per mode (`dofs x count`).
+    pub fn shapes(&self) -> faer::MatRef<'_, f64> {
+        self.shapes.as_ref()
+    }
+    /// Number of modes kept.
+    pub fn count(&self) -> usize {
+        self.omega_rad_s.len()
+    }
+}

@@ -1,0 +1,191 @@
+//! Mesh of linear two-node bar elements along the string.
+//!
+//! Nodes are numbered from the top (node 0 at `x = 0`) to the bottom (node `n` at `x = l`).
+//! Element `e` joins nodes `e` and `e + 1`. Section boundaries always fall on nodes, so every
+//! element lies in exactly one section and carries that section's `E S` and `rho S`.
+
+use super::section::DrillString;
+
+/// How many elements to put along the string.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MeshResolution {
+    /// A total element count, shared among the sections in proportion to their lengths
+    /// (largest-remainder rounding, at least one element per section).
+    Elements(usize),
+    /// A target element size in metres: each section gets `ceil(L_s / h)` equal elements.
+    ElementSize(f64),
+}
+
+/// One linear bar element.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Element {
+    /// Length `h` in metres.
+    pub length_m: f64,
+    /// Axial stiffness `E S` in newtons.
+    pub axial_stiffness_n: f64,
+    /// Mass per unit length `rho S` in kg/m.
+    pub mass_per_length_kg_m: f64,
+    /// Index of the section the element belongs to.
+    pub section: usize,
+}
+
+/// The mesh: node positions and elements.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mesh {
+    nodes_m: Vec<f64>,
+    elements: Vec<Element>,
+}
+
+impl Mesh {
+    /// Builds the mesh. `resolution` must be valid (count >= number of sections, size > 0);
+    /// the scenario layer checks this and reports user errors.
+    pub fn build(string: &DrillString, resolution: MeshResolution) -> Self {
+        let sections = string.sections();
+        let counts: Vec<usize> = match resolution {
+            MeshResolution::Elements(total) => split_count(
+                total.max(sections.len()),
+                &sections.iter().map(|s| s.length_m).collect::<Vec<_>>(),
+            ),
+            MeshResolution::ElementSize(h) => sections
+                .iter()
+                .map(|s| ((s.length_m / h).ceil() as usize).max(1))
+                .collect(),
+        };
+        let total: usize = counts.iter().sum();
+        let mut nodes_m = Vec::with_capacity(total + 1);
+        let mut elements = Vec::with_capacity(total);
+        let mut x0 = 0.0;
+        nodes_m.push(0.0);
+        for (si, (s, &n)) in sections.iter().zip(&counts).enumerate() {
+            let h = s.length_m / n as f64;
+            for k in 1..=n {
+                // Node positions from the section origin, so the section end is exact.
+                let x = if k == n {
+                    x0 + s.length_m
+                } else {
+                    x0 + h * k as f64
+                };
+                nodes_m.push(x);
+                elements.push(Element {
+                    length_m: h,
+                    axial_stiffness_n: s.axial_stiffness_n(),
+                    mass_per_length_kg_m: s.mass_per_length_kg_m(),
+                    section: si,
+                });
+            }
+            x0 += s.length_m;
+        }
+        Self { nodes_m, elements }
+    }
+
+    /// Node depths `x` in metres, top to bottom.
+    pub fn nodes_m(&self) -> &[f64] {
+        &self.nodes_m
+    }
+    /// Elements, top to bottom.
+    pub fn elements(&self) -> &[Element] {
+        &self.elements
+    }
+    /// Number of nodes.
+    pub fn node_count(&self) -> usize {
+        self.nodes_m.len()
+    }
+    /// Number of elements.
+    pub fn element_count(&self) -> usize {
+        self.elements.len()
+    }
+    /// Total length in metres.
+    pub fn length_m(&self) -> f64 {
+        self.nodes_m[self.nodes_m.len() - 1]
+    }
+    /// Largest element length in metres.
+    pub fn max_element_length_m(&self) -> f64 {
+        self.elements.iter().map(|e| e.length_m).fold(0.0, f64::max)
+    }
+    /// Smallest element length in metres.
+    pub fn min_element_length_m(&self) -> f64 {
+        self.elements
+            .iter()
+            .map(|e| e.length_m)
+            .fold(f64::INFINITY, f64::min)
+    }
+    /// The element containing depth `x` (the lower one at a node) and the local coordinate
+    /// `xi` in `[0, 1]` within it; `None` outside `[0, l]`.
+    pub fn locate(&self, x_m: f64) -> Option<(usize, f64)> {
+        let l = self.length_m();
+        if !(0.0..=l).contains(&x_m) {
+            return None;
+        }
+        let e = match self.nodes_m.partition_point(|&xn| xn <= x_m) {
+            0 => 0,
+            k => (k - 1).min(self.elements.len() - 1),
+        };
+        let xi = (x_m - self.nodes_m[e]) / self.elements[e].length_m;
+        Some((e, xi.clamp(0.0, 1.0)))
+    }
+}
+
+/// Splits `total` elements among segments proportionally to `lengths` (largest remainder),
+/// each getting at least one.
+fn split_count(total: usize, lengths: &[f64]) -> Vec<usize> {
+    let sum: f64 = lengths.iter().sum();
+    let spare = total - lengths.len();
+    let ideal: Vec<f64> = lengths.iter().map(|l| spare as f64 * l / sum).collect();
+    let mut counts: Vec<usize> = ideal.iter().map(|v| v.floor() as usize + 1).collect();
+    let mut left = total - counts.iter().sum::<usize>();
+    let mut order: Vec<usize> = (0..lengths.len()).collect();
+    order.sort_by(|&a, &b| {
+        let ra = ideal[a] - ideal[a].floor();
+        let rb = ideal[b] - ideal[b].floor();
+        rb.total_cmp(&ra).then(a.cmp(&b))
+    });
+    for &i in order.iter().cycle() {
+        if left == 0 {
+            break;
+        }
+        counts[i] += 1;
+        left -= 1;
+    }
+    counts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Section;
+
+    fn sec(l: f64) -> Section {
+        Section {
+            length_m: l,
+            area_m2: 0.0057,
+            density_kg_m3: 7850.0,
+            youngs_modulus_pa: 2.06e11,
+        }
+    }
+
+    #[test]
+    fn counts_follow_lengths_and_sum_up() {
+        let s = DrillString::new(vec![sec(100.0), sec(20.0), sec(0.5)]).unwrap();
+        let m = Mesh::build(&s, MeshResolution::Elements(100));
+        assert_eq!(m.element_count(), 100);
+        assert_eq!(m.node_count(), 101);
+        assert!((m.length_m() - 120.5).abs() < 1e-12);
+        // every section boundary is a node
+        for b in s.section_boundaries_m() {
+            assert!(m.nodes_m().iter().any(|&x| (x - b).abs() < 1e-9), "{b}");
+        }
+    }
+
+    #[test]
+    fn locate_finds_element_and_local_coordinate() {
+        let s = DrillString::uniform(sec(10.0));
+        let m = Mesh::build(&s, MeshResolution::Elements(10));
+        assert_eq!(m.locate(0.0), Some((0, 0.0)));
+        assert_eq!(m.locate(10.0), Some((9, 1.0)));
+        let (e, xi) = m.locate(3.25).unwrap();
+        assert_eq!(e, 3);
+        assert!((xi - 0.25).abs() < 1e-12);
+        assert_eq!(m.locate(-0.1), None);
+        assert_eq!(m.locate(10.1), None);
+    }
+}

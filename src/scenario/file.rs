@@ -1,0 +1,193 @@
+//! The scenario file format (TOML), as serde types. Every table rejects unknown keys; units
+//! are SI and written into the key names. Validation into domain types is in `super`.
+
+use serde::Deserialize;
+
+/// The whole scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Short name of the scenario (default: the file stem).
+    pub name: Option<String>,
+    /// Free text.
+    pub description: Option<String>,
+    /// The drill string.
+    pub string: StringFile,
+    /// The mesh.
+    #[serde(default)]
+    pub mesh: MeshFile,
+    /// Top boundary.
+    #[serde(default)]
+    pub top: TopFile,
+    /// Bottom boundary.
+    #[serde(default)]
+    pub bottom: BottomFile,
+    /// Damping model.
+    pub damping: DampingFile,
+    /// Excitation: the `[excitation]` table, validated by `crate::excitation`.
+    #[serde(default)]
+    pub excitation: Option<toml::Table>,
+    /// Time integration.
+    #[serde(default)]
+    pub integration: IntegrationFile,
+    /// Output.
+    #[serde(default)]
+    pub output: OutputFile,
+}
+
+/// `[string]`: the sections from top to bottom, `[[string.sections]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StringFile {
+    /// Sections, top first.
+    pub sections: Vec<SectionFile>,
+}
+
+/// `[[string.sections]]`: give either `area_m2` or `outer_diameter_m` (with optional
+/// `inner_diameter_m`, default 0 = solid bar).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SectionFile {
+    /// Optional label.
+    pub name: Option<String>,
+    /// Length in metres (> 0).
+    pub length_m: f64,
+    /// Cross-sectional area in m² (> 0).
+    pub area_m2: Option<f64>,
+    /// Outer diameter in metres (> 0).
+    pub outer_diameter_m: Option<f64>,
+    /// Inner diameter in metres (>= 0, < outer).
+    pub inner_diameter_m: Option<f64>,
+    /// Density in kg/m³ (> 0).
+    pub density_kg_m3: f64,
+    /// Young's modulus in Pa (> 0).
+    pub youngs_modulus_pa: f64,
+}
+
+/// `[mesh]`: `elements` or `element_size_m` (not both); both absent = automatic choice.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshFile {
+    /// Total number of elements (>= number of sections).
+    pub elements: Option<i64>,
+    /// Target element size in metres (> 0).
+    pub element_size_m: Option<f64>,
+    /// `"consistent"`, `"lumped"` or `"mixed"`; absent = automatic choice.
+    pub mass: Option<String>,
+}
+
+/// `[top]`: `kind = "free"` (default, the paper's sliding top), `"fixed"` or `"spring"`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TopFile {
+    /// Boundary kind.
+    #[serde(default = "default_free")]
+    pub kind: String,
+    /// Spring stiffness to the rig in N/m (`kind = "spring"`, > 0).
+    pub stiffness_n_m: Option<f64>,
+    /// Dashpot to the rig in N s/m (`kind = "spring"`, >= 0, default 0).
+    pub damping_n_s_m: Option<f64>,
+    /// Constant feed force on the top node along +x (downwards) in N (free or spring top).
+    pub feed_force_n: Option<f64>,
+}
+
+impl Default for TopFile {
+    fn default() -> Self {
+        Self {
+            kind: default_free(),
+            stiffness_n_m: None,
+            damping_n_s_m: None,
+            feed_force_n: None,
+        }
+    }
+}
+
+/// `[bottom]`: the bottom end is free and loaded by the excitation (`kind = "free"`), or
+/// coupled to the piston-bit-rock model (`kind = "contact"`, a later version).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BottomFile {
+    /// Boundary kind.
+    #[serde(default = "default_free")]
+    pub kind: String,
+}
+
+impl Default for BottomFile {
+    fn default() -> Self {
+        Self {
+            kind: default_free(),
+        }
+    }
+}
+
+fn default_free() -> String {
+    "free".to_string()
+}
+
+/// `[damping]`: `kind = "modal"` (the paper's constant ratio for every mode, `ratio`),
+/// `"rayleigh"` (`alpha_per_s`, `beta_s`), `"viscous"` (Eq. 1's `c`, `c_n_s_m2`) or `"none"`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DampingFile {
+    /// Damping kind.
+    pub kind: String,
+    /// Modal damping ratio (dimensionless, 0 <= ratio < 1).
+    pub ratio: Option<f64>,
+    /// Rayleigh mass-proportional coefficient in 1/s (>= 0).
+    pub alpha_per_s: Option<f64>,
+    /// Rayleigh stiffness-proportional coefficient in s (>= 0).
+    pub beta_s: Option<f64>,
+    /// Viscous damping per unit length in N s/m² (>= 0).
+    pub c_n_s_m2: Option<f64>,
+}
+
+/// `[integration]`: time integration (used by `dthsim run`).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegrationFile {
+    /// `"average_acceleration"` (default), `"linear_acceleration"`, `"fox_goodwin"`,
+    /// `"newmark"` (with `beta`, `gamma`), `"generalized_alpha"` (with `rho_infinity`) or
+    /// `"central_difference"`.
+    pub method: Option<String>,
+    /// Newmark beta (`method = "newmark"`).
+    pub beta: Option<f64>,
+    /// Newmark gamma (`method = "newmark"`).
+    pub gamma: Option<f64>,
+    /// Spectral radius at infinite frequency, 0..=1 (`method = "generalized_alpha"`).
+    pub rho_infinity: Option<f64>,
+    /// Time step in seconds (absent = automatic choice).
+    pub dt_s: Option<f64>,
+    /// Simulated duration in seconds.
+    pub duration_s: Option<f64>,
+    /// Highest frequency of interest in Hz for the automatic discretisation.
+    pub max_frequency_hz: Option<f64>,
+    /// Target relative frequency error for the automatic discretisation (dimensionless).
+    pub frequency_error_target: Option<f64>,
+}
+
+/// `[output]`: what a run writes.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputFile {
+    /// MCAP file path (relative to the working directory); the CLI `-o` overrides it.
+    pub path: Option<String>,
+    /// Rate of probe, force and energy samples in Hz.
+    pub sample_rate_hz: Option<f64>,
+    /// Rate of full-field snapshots in Hz.
+    pub field_rate_hz: Option<f64>,
+    /// Probes at depths along the string.
+    #[serde(default)]
+    pub probes: Vec<ProbeFile>,
+}
+
+/// `[[output.probes]]`: give `depth_m` or `depth_fraction` (of the string length).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeFile {
+    /// Label (default: from the depth).
+    pub name: Option<String>,
+    /// Depth from the top in metres.
+    pub depth_m: Option<f64>,
+    /// Depth as a fraction of the string length (0..=1).
+    pub depth_fraction: Option<f64>,
+}

@@ -1,0 +1,658 @@
+//! Scenario files: the serde boundary. A TOML file is parsed once ([`file`]) and validated
+//! into the domain types below; nothing downstream re-checks them.
+//!
+//! Every user error is a one-line [`ScenarioError`] naming the file, the key path, the value
+//! and what is allowed. Settings that a later version implements are parsed, and selecting them
+//! fails with a "not implemented yet" error instead of being ignored.
+
+mod error;
+pub mod file;
+
+use std::path::{Path, PathBuf};
+
+pub use error::ScenarioError;
+use file::{ScenarioFile, SectionFile};
+
+use crate::model::{DrillString, MassMatrix, MeshResolution, Section, TopBoundary};
+
+/// Damping model of the string (the `c` of Eq. 1 and its generalisations).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Damping {
+    /// Undamped.
+    None,
+    /// The paper's constant modal damping ratio `zeta` for every elastic mode.
+    Modal {
+        /// Ratio `zeta` (dimensionless).
+        ratio: f64,
+    },
+    /// Rayleigh damping `C = alpha M + beta K`, `zeta(omega) = alpha/(2 omega) + beta omega/2`.
+    Rayleigh {
+        /// Mass-proportional coefficient in 1/s.
+        alpha_per_s: f64,
+        /// Stiffness-proportional coefficient in s.
+        beta_s: f64,
+    },
+    /// Viscous damping `c` per unit length of Eq. 1 in N s/m², `C = (c / (rho S)) M_consistent`.
+    Viscous {
+        /// `c` in N s/m².
+        c_n_s_m2: f64,
+    },
+}
+
+/// Time-integration method named in the scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MethodChoice {
+    /// Newmark-beta with the given parameters (presets: average acceleration 1/4, 1/2;
+    /// linear acceleration 1/6, 1/2; Fox-Goodwin 1/12, 1/2).
+    Newmark {
+        /// beta.
+        beta: f64,
+        /// gamma.
+        gamma: f64,
+    },
+    /// Generalised-alpha (Chung-Hulbert) with spectral radius at infinity `rho_infinity`.
+    GeneralizedAlpha {
+        /// rho_infinity in [0, 1].
+        rho_infinity: f64,
+    },
+    /// Explicit central difference (lumped mass).
+    CentralDifference,
+}
+
+/// `[integration]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntegrationSettings {
+    /// Method.
+    pub method: MethodChoice,
+    /// Time step in seconds; `None` = automatic.
+    pub dt_s: Option<f64>,
+    /// Duration in seconds; `None` = the command's default.
+    pub duration_s: Option<f64>,
+    /// Highest frequency of interest in Hz; `None` = from the excitation spectrum.
+    pub max_frequency_hz: Option<f64>,
+    /// Target relative frequency error; `None` = a tenth of the damping ratio.
+    pub frequency_error_target: Option<f64>,
+}
+
+/// A probe along the string.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Probe {
+    /// Label.
+    pub name: String,
+    /// Depth from the top in metres, within `[0, l]`.
+    pub depth_m: f64,
+}
+
+/// `[output]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputSettings {
+    /// MCAP path, if given in the file.
+    pub path: Option<PathBuf>,
+    /// Sample rate of probes, force and energy in Hz; `None` = default.
+    pub sample_rate_hz: Option<f64>,
+    /// Full-field snapshot rate in Hz; `None` = default.
+    pub field_rate_hz: Option<f64>,
+    /// Probes.
+    pub probes: Vec<Probe>,
+}
+
+/// `[mesh]`, validated: `None` fields are chosen automatically by the solver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshChoice {
+    /// Element count or size.
+    pub resolution: Option<MeshResolution>,
+    /// Mass matrix.
+    pub mass: Option<MassMatrix>,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// The file it came from.
+    pub file: PathBuf,
+    /// The file's text (stored in outputs).
+    pub text: String,
+    /// The string.
+    pub string: DrillString,
+    /// Mesh choice.
+    pub mesh: MeshChoice,
+    /// Top boundary.
+    pub top: TopBoundary,
+    /// Constant feed force on the top node along +x, N.
+    pub feed_force_n: f64,
+    /// Damping.
+    pub damping: Damping,
+    /// The raw `[excitation]` table (validated by `crate::excitation`).
+    pub excitation: Option<toml::Table>,
+    /// Time integration.
+    pub integration: IntegrationSettings,
+    /// Output.
+    pub output: OutputSettings,
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parses and validates scenario text; `file` is used in messages and for relative paths.
+    pub fn from_toml(text: &str, file: &Path) -> Result<Self, ScenarioError> {
+        let raw = parse(text, file)?;
+        validate(raw, text, file)
+    }
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+fn parse(text: &str, file: &Path) -> Result<ScenarioFile, ScenarioError> {
+    let de = toml::Deserializer::parse(text).map_err(|e| ScenarioError::Syntax {
+        file: file.to_path_buf(),
+        line: e.span().map(|s| line_of(text, s.start)).unwrap_or(0),
+        message: e.message().trim().replace('\n', " "),
+    })?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let key = e.path().to_string();
+        let inner = e.into_inner();
+        ScenarioError::Schema {
+            file: file.to_path_buf(),
+            line: inner.span().map(|s| line_of(text, s.start)).unwrap_or(0),
+            key: if key == "." {
+                "(top level)".into()
+            } else {
+                key
+            },
+            message: inner.message().trim().replace('\n', " "),
+        }
+    })
+}
+
+/// Range checks with messages that name the key, the value and what is allowed.
+struct Check<'a> {
+    file: &'a Path,
+}
+
+impl Check<'_> {
+    fn err(&self, key: &str, value: impl std::fmt::Display, allowed: &str) -> ScenarioError {
+        ScenarioError::invalid(self.file, key, value, allowed)
+    }
+    fn positive(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, v, &format!("must be a finite number > 0 ({unit})")))
+        }
+    }
+    fn non_negative(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, v, &format!("must be a finite number >= 0 ({unit})")))
+        }
+    }
+    fn finite(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(key, v, &format!("must be a finite number ({unit})")))
+        }
+    }
+    fn unused(&self, key: &str, v: Option<f64>, why: &str) -> Result<(), ScenarioError> {
+        match v {
+            Some(v) => Err(self.err(key, v, why)),
+            None => Ok(()),
+        }
+    }
+}
+
+fn section(c: &Check, i: usize, s: &SectionFile) -> Result<Section, ScenarioError> {
+    let k = |name: &str| format!("string.sections[{i}].{name}");
+    let length_m = c.positive(&k("length_m"), s.length_m, "m")?;
+    let area_m2 = match (s.area_m2, s.outer_diameter_m, s.inner_diameter_m) {
+        (Some(a), None, None) => c.positive(&k("area_m2"), a, "m²")?,
+        (Some(a), Some(_), _) | (Some(a), None, Some(_)) => {
+            return Err(c.err(
+                &k("area_m2"),
+                a,
+                "give either area_m2 or outer_diameter_m (with inner_diameter_m), not both",
+            ))
+        }
+        (None, Some(d_o), d_i) => {
+            let d_o = c.positive(&k("outer_diameter_m"), d_o, "m")?;
+            let d_i = c.non_negative(&k("inner_diameter_m"), d_i.unwrap_or(0.0), "m")?;
+            if d_i >= d_o {
+                return Err(c.err(
+                    &k("inner_diameter_m"),
+                    d_i,
+                    &format!("must be smaller than outer_diameter_m = {d_o}"),
+                ));
+            }
+            std::f64::consts::PI / 4.0 * (d_o * d_o - d_i * d_i)
+        }
+        (None, None, Some(d_i)) => {
+            return Err(c.err(
+                &k("inner_diameter_m"),
+                d_i,
+                "needs outer_diameter_m as well (or give area_m2 instead)",
+            ))
+        }
+        (None, None, None) => {
+            return Err(c.err(
+                &k("area_m2"),
+                "(missing)",
+                "give area_m2 or outer_diameter_m (and optionally inner_diameter_m)",
+            ))
+        }
+    };
+    Ok(Section {
+        length_m,
+        area_m2,
+        density_kg_m3: c.positive(&k("density_kg_m3"), s.density_kg_m3, "kg/m³")?,
+        youngs_modulus_pa: c.positive(&k("youngs_modulus_pa"), s.youngs_modulus_pa, "Pa")?,
+    })
+}
+
+fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
+    let c = Check { file };
+    if raw.string.sections.is_empty() {
+        return Err(c.err(
+            "string.sections",
+            "[]",
+            "at least one [[string.sections]] table is required",
+        ));
+    }
+    let sections = raw
+        .string
+        .sections
+        .iter()
+        .enumerate()
+        .map(|(i, s)| section(&c, i, s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let n_sections = sections.len();
+    let string = DrillString::new(sections)
+        .ok_or_else(|| c.err("string.sections", "[]", "at least one section is required"))?;
+    let length = string.length_m();
+
+    // [mesh]
+    let resolution = match (raw.mesh.elements, raw.mesh.element_size_m) {
+        (Some(_), Some(h)) => {
+            return Err(c.err(
+                "mesh.element_size_m",
+                h,
+                "give either mesh.elements or mesh.element_size_m, not both",
+            ))
+        }
+        (Some(n), None) => {
+            if n < n_sections as i64 || n < 1 {
+                return Err(c.err(
+                    "mesh.elements",
+                    n,
+                    &format!(
+                        "must be an integer >= 1 and >= the number of sections ({n_sections})"
+                    ),
+                ));
+            }
+            if n > 10_000_000 {
+                return Err(c.err("mesh.elements", n, "must be <= 10000000"));
+            }
+            Some(MeshResolution::Elements(n as usize))
+        }
+        (None, Some(h)) => {
+            let h = c.positive("mesh.element_size_m", h, "m")?;
+            if length / h > 1e7 {
+                return Err(c.err(
+                    "mesh.element_size_m",
+                    h,
+                    &format!("gives more than 1e7 elements on {length} m; use a larger size"),
+                ));
+            }
+            Some(MeshResolution::ElementSize(h))
+        }
+        (None, None) => None,
+    };
+    let mass = match raw.mesh.mass.as_deref() {
+        None => None,
+        Some("consistent") => Some(MassMatrix::Consistent),
+        Some("lumped") => Some(MassMatrix::Lumped),
+        Some("mixed") => Some(MassMatrix::Mixed),
+        Some(other) => {
+            return Err(c.err(
+                "mesh.mass",
+                format!("\"{other}\""),
+                "must be \"consistent\", \"lumped\" or \"mixed\"",
+            ))
+        }
+    };
+
+    // [top]
+    let t = &raw.top;
+    let top = match t.kind.as_str() {
+        "free" => {
+            c.unused(
+                "top.stiffness_n_m",
+                t.stiffness_n_m,
+                "only allowed with top.kind = \"spring\"",
+            )?;
+            c.unused(
+                "top.damping_n_s_m",
+                t.damping_n_s_m,
+                "only allowed with top.kind = \"spring\"",
+            )?;
+            TopBoundary::Free
+        }
+        "fixed" => {
+            c.unused(
+                "top.stiffness_n_m",
+                t.stiffness_n_m,
+                "only allowed with top.kind = \"spring\"",
+            )?;
+            c.unused(
+                "top.damping_n_s_m",
+                t.damping_n_s_m,
+                "only allowed with top.kind = \"spring\"",
+            )?;
+            c.unused(
+                "top.feed_force_n",
+                t.feed_force_n,
+                "a fixed top takes no feed force; use kind = \"free\" or \"spring\"",
+            )?;
+            TopBoundary::Fixed
+        }
+        "spring" => TopBoundary::Spring {
+            stiffness_n_m: c.positive(
+                "top.stiffness_n_m",
+                t.stiffness_n_m.ok_or_else(|| {
+                    c.err(
+                        "top.stiffness_n_m",
+                        "(missing)",
+                        "required with top.kind = \"spring\" (N/m, > 0)",
+                    )
+                })?,
+                "N/m",
+            )?,
+            damping_n_s_m: c.non_negative(
+                "top.damping_n_s_m",
+                t.damping_n_s_m.unwrap_or(0.0),
+                "N s/m",
+            )?,
+        },
+        other => {
+            return Err(c.err(
+                "top.kind",
+                format!("\"{other}\""),
+                "must be \"free\", \"fixed\" or \"spring\"",
+            ))
+        }
+    };
+    let feed_force_n = c.finite("top.feed_force_n", t.feed_force_n.unwrap_or(0.0), "N")?;
+
+    // [bottom]
+    match raw.bottom.kind.as_str() {
+        "free" => {}
+        "contact" => return Err(ScenarioError::NotImplemented {
+            file: file.to_path_buf(),
+            key: "bottom.kind".into(),
+            value: "\"contact\"".into(),
+            what:
+                "the piston-bit-rock contact model; use bottom.kind = \"free\" with an [excitation]"
+                    .into(),
+        }),
+        other => {
+            return Err(c.err(
+                "bottom.kind",
+                format!("\"{other}\""),
+                "must be \"free\" (loaded by the excitation) or \"contact\"",
+            ))
+        }
+    }
+
+    // [damping]
+    let d = &raw.damping;
+    let only = |keys: &[(&str, Option<f64>)], kind: &str| -> Result<(), ScenarioError> {
+        for (k, v) in keys {
+            c.unused(
+                &format!("damping.{k}"),
+                *v,
+                &format!("not used with damping.kind = \"{kind}\""),
+            )?;
+        }
+        Ok(())
+    };
+    let required = |key: &str, v: Option<f64>, kind: &str| -> Result<f64, ScenarioError> {
+        v.ok_or_else(|| {
+            c.err(
+                &format!("damping.{key}"),
+                "(missing)",
+                &format!("required with damping.kind = \"{kind}\""),
+            )
+        })
+    };
+    let damping = match d.kind.as_str() {
+        "none" => {
+            only(
+                &[
+                    ("ratio", d.ratio),
+                    ("alpha_per_s", d.alpha_per_s),
+                    ("beta_s", d.beta_s),
+                    ("c_n_s_m2", d.c_n_s_m2),
+                ],
+                "none",
+            )?;
+            Damping::None
+        }
+        "modal" => {
+            only(
+                &[
+                    ("alpha_per_s", d.alpha_per_s),
+                    ("beta_s", d.beta_s),
+                    ("c_n_s_m2", d.c_n_s_m2),
+                ],
+                "modal",
+            )?;
+            let r = required("ratio", d.ratio, "modal")?;
+            if !(r.is_finite() && (0.0..1.0).contains(&r)) {
+                return Err(c.err(
+                    "damping.ratio",
+                    r,
+                    "must be a finite number in [0, 1) (fraction of critical)",
+                ));
+            }
+            Damping::Modal { ratio: r }
+        }
+        "rayleigh" => {
+            only(&[("ratio", d.ratio), ("c_n_s_m2", d.c_n_s_m2)], "rayleigh")?;
+            Damping::Rayleigh {
+                alpha_per_s: c.non_negative(
+                    "damping.alpha_per_s",
+                    d.alpha_per_s.unwrap_or(0.0),
+                    "1/s",
+                )?,
+                beta_s: c.non_negative("damping.beta_s", d.beta_s.unwrap_or(0.0), "s")?,
+            }
+        }
+        "viscous" => {
+            only(
+                &[
+                    ("ratio", d.ratio),
+                    ("alpha_per_s", d.alpha_per_s),
+                    ("beta_s", d.beta_s),
+                ],
+                "viscous",
+            )?;
+            Damping::Viscous {
+                c_n_s_m2: c.non_negative(
+                    "damping.c_n_s_m2",
+                    required("c_n_s_m2", d.c_n_s_m2, "viscous")?,
+                    "N s/m²",
+                )?,
+            }
+        }
+        other => {
+            return Err(c.err(
+                "damping.kind",
+                format!("\"{other}\""),
+                "must be \"modal\", \"rayleigh\", \"viscous\" or \"none\"",
+            ))
+        }
+    };
+
+    // [integration]
+    let ig = &raw.integration;
+    let method_name = ig.method.as_deref().unwrap_or("average_acceleration");
+    let newmark_only = |key: &str, v: Option<f64>| {
+        c.unused(
+            &format!("integration.{key}"),
+            v,
+            "only allowed with integration.method = \"newmark\"",
+        )
+    };
+    let method = match method_name {
+        "average_acceleration" | "linear_acceleration" | "fox_goodwin" | "central_difference"
+        | "generalized_alpha" => {
+            newmark_only("beta", ig.beta)?;
+            newmark_only("gamma", ig.gamma)?;
+            if method_name != "generalized_alpha" {
+                c.unused("integration.rho_infinity", ig.rho_infinity, "only allowed with integration.method = \"generalized_alpha\"")?;
+            }
+            match method_name {
+                "average_acceleration" => MethodChoice::Newmark { beta: 0.25, gamma: 0.5 },
+                "linear_acceleration" => MethodChoice::Newmark { beta: 1.0 / 6.0, gamma: 0.5 },
+                "fox_goodwin" => MethodChoice::Newmark { beta: 1.0 / 12.0, gamma: 0.5 },
+                "central_difference" => MethodChoice::CentralDifference,
+                _ => {
+                    let r = ig.rho_infinity.unwrap_or(0.9);
+                    if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
+                        return Err(c.err("integration.rho_infinity", r, "must be in [0, 1]"));
+                    }
+                    MethodChoice::GeneralizedAlpha { rho_infinity: r }
+                }
+            }
+        }
+        "newmark" => {
+            c.unused("integration.rho_infinity", ig.rho_infinity, "only allowed with integration.method = \"generalized_alpha\"")?;
+            let beta = ig.beta.ok_or_else(|| c.err("integration.beta", "(missing)", "required with integration.method = \"newmark\""))?;
+            let gamma = ig.gamma.unwrap_or(0.5);
+            if !(gamma.is_finite() && gamma >= 0.5) {
+                return Err(c.err("integration.gamma", gamma, "must be >= 0.5 (gamma < 1/2 amplifies every mode)"));
+            }
+            if !(beta.is_finite() && beta > 0.0 && beta <= 1.0) {
+                return Err(c.err("integration.beta", beta, "must be in (0, 1] (beta = 0 is method = \"central_difference\")"));
+            }
+            MethodChoice::Newmark { beta, gamma }
+        }
+        other => {
+            return Err(c.err(
+                "integration.method",
+                format!("\"{other}\""),
+                "must be \"average_acceleration\", \"linear_acceleration\", \"fox_goodwin\", \"newmark\", \"generalized_alpha\" or \"central_difference\"",
+            ))
+        }
+    };
+    let opt_pos =
+        |key: &str, v: Option<f64>, unit: &str| v.map(|v| c.positive(key, v, unit)).transpose();
+    let integration = IntegrationSettings {
+        method,
+        dt_s: opt_pos("integration.dt_s", ig.dt_s, "s")?,
+        duration_s: opt_pos("integration.duration_s", ig.duration_s, "s")?,
+        max_frequency_hz: opt_pos("integration.max_frequency_hz", ig.max_frequency_hz, "Hz")?,
+        frequency_error_target: opt_pos(
+            "integration.frequency_error_target",
+            ig.frequency_error_target,
+            "dimensionless",
+        )?,
+    };
+    if let (Some(dt), Some(d)) = (integration.dt_s, integration.duration_s) {
+        if d < dt {
+            return Err(c.err(
+                "integration.duration_s",
+                d,
+                &format!("must be >= integration.dt_s = {dt}"),
+            ));
+        }
+    }
+
+    // [output]
+    let o = &raw.output;
+    let mut probes = Vec::with_capacity(o.probes.len());
+    for (i, p) in o.probes.iter().enumerate() {
+        let key = |k: &str| format!("output.probes[{i}].{k}");
+        let depth_m = match (p.depth_m, p.depth_fraction) {
+            (Some(d), None) => {
+                if !(d.is_finite() && (0.0..=length).contains(&d)) {
+                    return Err(c.err(
+                        &key("depth_m"),
+                        d,
+                        &format!("must lie on the string, 0 <= depth_m <= {length} m"),
+                    ));
+                }
+                d
+            }
+            (None, Some(f)) => {
+                if !(f.is_finite() && (0.0..=1.0).contains(&f)) {
+                    return Err(c.err(
+                        &key("depth_fraction"),
+                        f,
+                        "must be in [0, 1] (fraction of the string length)",
+                    ));
+                }
+                f * length
+            }
+            (Some(d), Some(_)) => {
+                return Err(c.err(
+                    &key("depth_m"),
+                    d,
+                    "give depth_m or depth_fraction, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(c.err(
+                    &key("depth_m"),
+                    "(missing)",
+                    "give depth_m or depth_fraction",
+                ))
+            }
+        };
+        let name = p.name.clone().unwrap_or_else(|| format!("x{depth_m:.2}m"));
+        if probes.iter().any(|q: &Probe| q.name == name) {
+            return Err(c.err(
+                &key("name"),
+                format!("\"{name}\""),
+                "probe names must be unique",
+            ));
+        }
+        probes.push(Probe { name, depth_m });
+    }
+    let output = OutputSettings {
+        path: o.path.as_ref().map(PathBuf::from),
+        sample_rate_hz: opt_pos("output.sample_rate_hz", o.sample_rate_hz, "Hz")?,
+        field_rate_hz: opt_pos("output.field_rate_hz", o.field_rate_hz, "Hz")?,
+        probes,
+    };
+
+    let name = raw.name.clone().unwrap_or_else(|| {
+        file.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "scenario".into())
+    });
+    Ok(Scenario {
+        name,
+        file: file.to_path_buf(),
+        text: text.to_string(),
+        string,
+        mesh: MeshChoice { resolution, mass },
+        top,
+        feed_force_n,
+        damping,
+        excitation: raw.excitation,
+        integration,
+        output,
+    })
+}
