@@ -13,3 +13,4 @@ pub mod modal;
 pub mod model;
 pub mod output;
 pub mod scenario;
+pub mod solver;

@@ -91,3 +91,28 @@ pub fn lowest_eigenvalues(model: &FeModel, count: usize) -> Vec<f64> {
         })
         .collect()
 }
+
+/// The highest eigenvalue `omega_max²` of the model's pencil (rad²/s²), by bisection.
+pub fn highest_eigenvalue(model: &FeModel) -> f64 {
+    let k = Tridiagonal::from_csr(model.stiffness());
+    let m = Tridiagonal::from_csr(model.mass());
+    let n = k.diag.len();
+    let scale: f64 = (0..n).map(|i| k.diag[i] / m.diag[i]).fold(0.0, f64::max);
+    let mut hi = 4.0 * scale.max(1.0);
+    while count_below(&k, &m, hi) < n {
+        hi *= 2.0;
+    }
+    let mut lo = 0.0;
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if count_below(&k, &m, mid) >= n {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}

@@ -72,6 +72,7 @@ mod tests {
             length_m: 2.0,
             axial_stiffness_n: 10.0,
             mass_per_length_kg_m: 3.0,
+            youngs_modulus_pa: 1.0,
             section: 0,
         };
         for kind in [

@@ -25,6 +25,8 @@ pub struct Element {
     pub axial_stiffness_n: f64,
     /// Mass per unit length `rho S` in kg/m.
     pub mass_per_length_kg_m: f64,
+    /// Young's modulus `E` in Pa (stress = `E du/dx`).
+    pub youngs_modulus_pa: f64,
     /// Index of the section the element belongs to.
     pub section: usize,
 }
@@ -70,6 +72,7 @@ impl Mesh {
                     length_m: h,
                     axial_stiffness_n: s.axial_stiffness_n(),
                     mass_per_length_kg_m: s.mass_per_length_kg_m(),
+                    youngs_modulus_pa: s.youngs_modulus_pa,
                     section: si,
                 });
             }

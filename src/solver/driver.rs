@@ -1,0 +1,580 @@
+//! The time loop: builds the system, owns the state, calls the observer at its cadence.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use thiserror::Error;
+
+use super::stepper::{AlphaParams, LinearSystem, State, Stepper};
+use super::tridiag::Tri;
+use crate::modal::{FeModes, ModalError};
+use crate::model::{FeModel, TopBoundary};
+use crate::scenario::Damping;
+
+/// Errors of the solver layer.
+#[derive(Debug, Error)]
+pub enum SolverError {
+    /// Time step not positive and finite.
+    #[error("time step dt = {dt_s} s: must be a finite number > 0")]
+    BadTimeStep {
+        /// The step.
+        dt_s: f64,
+    },
+    /// Duration shorter than one step.
+    #[error("duration = {duration_s} s: must be >= the time step dt = {dt_s} s")]
+    BadDuration {
+        /// Duration.
+        duration_s: f64,
+        /// Step.
+        dt_s: f64,
+    },
+    /// Conditionally stable method above its critical step.
+    #[error("time step dt = {dt_s:e} s is above the critical step {critical_s:e} s of {method} for this mesh (highest mode {f_max_hz:.1} Hz); use dt <= {critical_s:e} s or an unconditionally stable method")]
+    AboveCritical {
+        /// Requested step.
+        dt_s: f64,
+        /// Critical step.
+        critical_s: f64,
+        /// Method name.
+        method: String,
+        /// Highest natural frequency, Hz.
+        f_max_hz: f64,
+    },
+    /// The explicit method needs a lumped mass.
+    #[error("central difference needs mesh.mass = \"lumped\" (got \"{mass}\"): a consistent or mixed mass makes it implicit")]
+    ExplicitNeedsLumped {
+        /// The mass kind found.
+        mass: String,
+    },
+    /// Probe outside the string.
+    #[error("probe {name} at depth {depth_m} m lies outside the string (0 ..= {length_m} m)")]
+    ProbeOutside {
+        /// Probe name.
+        name: String,
+        /// Depth.
+        depth_m: f64,
+        /// String length.
+        length_m: f64,
+    },
+    /// The effective matrix is singular.
+    #[error("the effective system matrix is not positive definite (check the mass, damping and time step)")]
+    Singular,
+    /// Modal analysis failed.
+    #[error(transparent)]
+    Modal(#[from] ModalError),
+    /// The state became non-finite.
+    #[error("the solution became non-finite at t = {time_s} s (step {step}); likely cause: a time step above the stability limit")]
+    NonFinite {
+        /// Time.
+        time_s: f64,
+        /// Step.
+        step: u64,
+    },
+    /// The observer failed (for example, the output file could not be written).
+    #[error("output: {0}")]
+    Observer(String),
+}
+
+/// A probe to sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProbeSpec {
+    /// Label.
+    pub name: String,
+    /// Depth in metres.
+    pub depth_m: f64,
+}
+
+/// What to integrate and how.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Integrator parameters.
+    pub method: AlphaParams,
+    /// Human-readable method name.
+    pub method_name: String,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Samples (probes, force, energy) every this many steps (>= 1).
+    pub sample_every: u64,
+    /// Field snapshots every this many steps (0 = none).
+    pub field_every: u64,
+    /// Probes.
+    pub probes: Vec<ProbeSpec>,
+    /// Damping.
+    pub damping: Damping,
+    /// Constant feed force on the top node along +x, N.
+    pub feed_force_n: f64,
+}
+
+/// One output sample.
+#[derive(Debug, Clone, Default)]
+pub struct Sample {
+    /// Time, s.
+    pub t_s: f64,
+    /// Bottom force `F(t)`, N.
+    pub force_n: f64,
+    /// Relative displacement at each probe, m.
+    pub probe_u_m: Vec<f64>,
+    /// Relative velocity at each probe, m/s.
+    pub probe_v_m_s: Vec<f64>,
+    /// Stress at each probe, Pa (positive in tension).
+    pub probe_stress_pa: Vec<f64>,
+    /// Relative displacement of the bottom end, m.
+    pub bottom_u_rel_m: f64,
+    /// Rigid-body displacement, velocity, acceleration.
+    pub rigid: [f64; 3],
+    /// Kinetic energy of the relative motion, J.
+    pub kinetic_relative_j: f64,
+    /// Kinetic energy of the rigid-body motion, J.
+    pub kinetic_rigid_j: f64,
+    /// Strain energy, J.
+    pub strain_j: f64,
+    /// Dissipated energy, J.
+    pub dissipated_j: f64,
+    /// External work, J.
+    pub work_j: f64,
+    /// Balance residual `kinetic + strain + dissipated - work`, J.
+    pub residual_j: f64,
+    /// Total momentum `1^T M v`, N s.
+    pub momentum_n_s: f64,
+}
+
+/// A full-field snapshot (nodal values; stress averaged from the adjacent elements).
+#[derive(Debug, Clone, Default)]
+pub struct FieldFrame {
+    /// Time, s.
+    pub t_s: f64,
+    /// Relative displacement per node, m.
+    pub u_rel_m: Vec<f64>,
+    /// Relative velocity per node, m/s.
+    pub v_rel_m_s: Vec<f64>,
+    /// Stress per node, Pa.
+    pub stress_pa: Vec<f64>,
+    /// Stress per element, Pa.
+    pub element_stress_pa: Vec<f64>,
+}
+
+/// Receives the run's output. Physics code never writes files; observers do.
+pub trait Observer {
+    /// A sample at the sample cadence.
+    fn sample(&mut self, s: &Sample) -> Result<(), String>;
+    /// A field snapshot at the field cadence.
+    fn field(&mut self, f: &FieldFrame) -> Result<(), String>;
+    /// Progress notification (simulated time), at most every sample.
+    fn progress(&mut self, _t_s: f64) {}
+}
+
+/// Cooperative stop request (set from a signal handler).
+pub type StopFlag = Arc<AtomicBool>;
+
+/// Counters and timings of a run.
+#[derive(Debug, Clone, Default)]
+pub struct RunStats {
+    /// Steps taken.
+    pub steps: u64,
+    /// Equations.
+    pub dofs: usize,
+    /// Formulation: "physical" or "modal".
+    pub formulation: String,
+    /// Wall time of the setup (assembly, modes, factorisation), s.
+    pub setup_s: f64,
+    /// Wall time of the time loop, s.
+    pub loop_s: f64,
+    /// Loop time per DOF-step, ns.
+    pub ns_per_dof_step: f64,
+    /// Largest |stress| seen at any probe, Pa.
+    pub peak_probe_stress_pa: f64,
+    /// Largest |stress| seen in any element at the field snapshots, Pa.
+    pub peak_field_stress_pa: f64,
+    /// Largest |energy residual| relative to the largest energy scale seen.
+    pub max_relative_residual: f64,
+    /// Samples written.
+    pub samples: u64,
+    /// Field snapshots written.
+    pub fields: u64,
+    /// Whether the run was stopped early.
+    pub interrupted: bool,
+    /// Simulated time reached, s.
+    pub t_end_s: f64,
+}
+
+/// How to turn the state into physical output.
+enum Reconstruct {
+    Physical,
+    Modal {
+        /// `dofs x n_modes`, row-major by DOF.
+        phi: Vec<f64>,
+        n_modes: usize,
+    },
+}
+
+/// Probe interpolation: element and local coordinate.
+struct ProbeAt {
+    n0: usize,
+    xi: f64,
+    e: usize,
+}
+
+/// Integrates `model` from rest for `spec`. `force(t)` is the bottom force. Returns the stats;
+/// a stop request ends the loop early with `interrupted = true`.
+pub fn simulate(
+    model: &FeModel,
+    spec: &RunSpec,
+    force: &(dyn Fn(f64) -> f64 + Sync),
+    observer: &mut dyn Observer,
+    stop: Option<&StopFlag>,
+) -> Result<RunStats, SolverError> {
+    let t_setup = Instant::now();
+    let dt = spec.dt_s;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(SolverError::BadTimeStep { dt_s: dt });
+    }
+    if !(spec.duration_s.is_finite() && spec.duration_s >= dt) {
+        return Err(SolverError::BadDuration {
+            duration_s: spec.duration_s,
+            dt_s: dt,
+        });
+    }
+    let mesh = model.mesh();
+    let length = mesh.length_m();
+    let mut probes = Vec::with_capacity(spec.probes.len());
+    for p in &spec.probes {
+        let (e, xi) = mesh
+            .locate(p.depth_m)
+            .ok_or_else(|| SolverError::ProbeOutside {
+                name: p.name.clone(),
+                depth_m: p.depth_m,
+                length_m: length,
+            })?;
+        probes.push(ProbeAt { n0: e, xi, e });
+    }
+    let explicit = spec.method.beta == 0.0;
+    if explicit && model.mass_kind() != crate::model::MassMatrix::Lumped {
+        return Err(SolverError::ExplicitNeedsLumped {
+            mass: model.mass_kind().name().into(),
+        });
+    }
+    // Stability of conditionally stable members: omega_max dt <= critical.
+    let crit = if explicit {
+        2.0
+    } else {
+        spec.method.critical_omega_dt()
+    };
+    if crit.is_finite() {
+        let lam_max = crate::modal::sturm::highest_eigenvalue(model);
+        let w_max = lam_max.sqrt();
+        if w_max * dt > crit * (1.0 + 1e-12) {
+            return Err(SolverError::AboveCritical {
+                dt_s: dt,
+                critical_s: crit / w_max,
+                method: spec.method_name.clone(),
+                f_max_hz: w_max / (2.0 * std::f64::consts::PI),
+            });
+        }
+    }
+
+    let n = model.dof_count();
+    let m_phys = Tri::from_csr(model.mass());
+    let k_phys = Tri::from_csr(model.stiffness());
+    let mut c_phys = match spec.damping {
+        Damping::None | Damping::Modal { .. } => Tri::zeros(n),
+        Damping::Rayleigh {
+            alpha_per_s,
+            beta_s,
+        } => Tri::combine(alpha_per_s, &m_phys, beta_s, &k_phys),
+        Damping::Viscous { c_n_s_m2 } => {
+            // C = (c / (rho S)) M_consistent, element by element (rho S may vary).
+            let mut c = Tri::zeros(n);
+            for (e, el) in mesh.elements().iter().enumerate() {
+                let s = c_n_s_m2 * el.length_m / 6.0;
+                let (a, b) = (
+                    model.pattern().dof_of_node(e),
+                    model.pattern().dof_of_node(e + 1),
+                );
+                if let Some(a) = a {
+                    c.diag[a] += 2.0 * s;
+                }
+                if let Some(b) = b {
+                    c.diag[b] += 2.0 * s;
+                }
+                if let (Some(a), Some(_)) = (a, b) {
+                    c.off[a] += s;
+                }
+            }
+            c
+        }
+    };
+    if let TopBoundary::Spring { damping_n_s_m, .. } = model.top() {
+        if let Some(d) = model.pattern().dof_of_node(0) {
+            c_phys.diag[d] += damping_n_s_m;
+        }
+    }
+    let mut b_phys = vec![0.0; n];
+    b_phys[model.bottom_dof()] = 1.0;
+    let mut f_phys = vec![0.0; n];
+    if let Some(d) = model.pattern().dof_of_node(0) {
+        f_phys[d] += spec.feed_force_n;
+    }
+    // Rigid-body weights w = M 1 (for U = w.u / m), free top only.
+    let total_mass = model.total_mass_kg();
+    let rigid_w: Option<Vec<f64>> = model.has_rigid_body_mode().then(|| {
+        let ones = vec![1.0; n];
+        let mut w = vec![0.0; n];
+        m_phys.mul_into(&ones, &mut w);
+        w
+    });
+
+    let (sys, recon, formulation) = match spec.damping {
+        Damping::Modal { ratio } => {
+            let modes = FeModes::compute(model, n)?;
+            let nm = modes.count();
+            let phi_m = modes.shapes();
+            let mut phi = vec![0.0; n * nm];
+            for i in 0..n {
+                for j in 0..nm {
+                    phi[i * nm + j] = phi_m[(i, j)];
+                }
+            }
+            let w = modes.omega_rad_s();
+            let mut c = Tri::zeros(nm);
+            let mut k = Tri::zeros(nm);
+            for (j, &wj) in w.iter().enumerate() {
+                k.diag[j] = wj * wj;
+                c.diag[j] = if Some(j) == modes.rigid_body() {
+                    0.0
+                } else {
+                    2.0 * ratio * wj
+                };
+            }
+            // Top dashpot is not diagonal in modal coordinates: not supported with modal damping.
+            let m = Tri {
+                diag: vec![1.0; nm],
+                off: vec![0.0; nm.saturating_sub(1)],
+            };
+            let proj = |v: &[f64]| -> Vec<f64> {
+                (0..nm)
+                    .map(|j| (0..n).map(|i| phi[i * nm + j] * v[i]).sum())
+                    .collect()
+            };
+            let sys = LinearSystem {
+                b: proj(&b_phys),
+                f_const: proj(&f_phys),
+                m,
+                c,
+                k,
+            };
+            (sys, Reconstruct::Modal { phi, n_modes: nm }, "modal")
+        }
+        _ => (
+            LinearSystem {
+                m: m_phys.clone(),
+                c: c_phys,
+                k: k_phys.clone(),
+                b: b_phys,
+                f_const: f_phys,
+            },
+            Reconstruct::Physical,
+            "physical",
+        ),
+    };
+    let mut stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
+    let mut st: State = stepper
+        .rest(force(0.0))
+        .map_err(|_| SolverError::Singular)?;
+    let setup_s = t_setup.elapsed().as_secs_f64();
+
+    // Output buffers (allocated once).
+    let nn = mesh.node_count();
+    let ne = mesh.element_count();
+    let mut u_full = vec![0.0; n];
+    let mut v_full = vec![0.0; n];
+    let mut sample = Sample {
+        probe_u_m: vec![0.0; probes.len()],
+        probe_v_m_s: vec![0.0; probes.len()],
+        probe_stress_pa: vec![0.0; probes.len()],
+        ..Default::default()
+    };
+    let mut frame = FieldFrame {
+        u_rel_m: vec![0.0; nn],
+        v_rel_m_s: vec![0.0; nn],
+        stress_pa: vec![0.0; nn],
+        element_stress_pa: vec![0.0; ne],
+        ..Default::default()
+    };
+    let node_dof: Vec<Option<usize>> = (0..nn).map(|i| model.pattern().dof_of_node(i)).collect();
+    let elements = mesh.elements();
+    let mut stats = RunStats {
+        dofs: n,
+        formulation: formulation.into(),
+        setup_s,
+        ..Default::default()
+    };
+    let mut energy_scale: f64 = 0.0;
+
+    // Value of a physical vector at node `i` (0 at a constrained node).
+    let nodal = |i: usize, x: &[f64]| -> f64 { node_dof[i].map_or(0.0, |d| x[d]) };
+
+    let steps_total = (spec.duration_s / dt).round() as u64;
+    let t_loop = Instant::now();
+    let mut emit = |st: &State,
+                    stepper: &Stepper,
+                    observer: &mut dyn Observer,
+                    stats: &mut RunStats,
+                    field: bool|
+     -> Result<(), SolverError> {
+        // Physical displacement/velocity where needed.
+        let need_full = field || matches!(recon, Reconstruct::Physical);
+        let sys = stepper.system();
+        // Rigid-body motion and energies.
+        let (kin_total, strain) = (
+            0.5 * sys.m.bilinear(&st.v, &st.v),
+            0.5 * sys.k.bilinear(&st.u, &st.u),
+        );
+        let (ur, vr, ar, p_mom) = match (&recon, &rigid_w) {
+            (Reconstruct::Physical, Some(w)) => {
+                let dot = |x: &[f64]| w.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+                let p = dot(&st.v);
+                (
+                    dot(&st.u) / total_mass,
+                    p / total_mass,
+                    dot(&st.a) / total_mass,
+                    p,
+                )
+            }
+            (Reconstruct::Modal { .. }, Some(_)) => {
+                // Rigid mode 0: phi_0 = 1/sqrt(m) at every DOF, so U = q_0 / sqrt(m) and the
+                // momentum is sqrt(m) q_0'.
+                let s = 1.0 / total_mass.sqrt();
+                (
+                    st.u[0] * s,
+                    st.v[0] * s,
+                    st.a[0] * s,
+                    st.v[0] * s * total_mass,
+                )
+            }
+            _ => (0.0, 0.0, 0.0, 0.0),
+        };
+        if need_full {
+            match &recon {
+                Reconstruct::Physical => {
+                    u_full.copy_from_slice(&st.u);
+                    v_full.copy_from_slice(&st.v);
+                }
+                Reconstruct::Modal { phi, n_modes } => {
+                    for i in 0..n {
+                        let row = &phi[i * n_modes..(i + 1) * n_modes];
+                        u_full[i] = row.iter().zip(&st.u).map(|(a, b)| a * b).sum();
+                        v_full[i] = row.iter().zip(&st.v).map(|(a, b)| a * b).sum();
+                    }
+                }
+            }
+        }
+        // Probes.
+        let value_at = |node: usize, x: &[f64]| -> f64 {
+            match (&recon, node_dof[node]) {
+                (_, None) => 0.0,
+                (Reconstruct::Physical, Some(d)) => x[d],
+                (Reconstruct::Modal { phi, n_modes }, Some(d)) => phi
+                    [d * n_modes..(d + 1) * n_modes]
+                    .iter()
+                    .zip(x)
+                    .map(|(a, b)| a * b)
+                    .sum(),
+            }
+        };
+        for (k, p) in probes.iter().enumerate() {
+            let (u0, u1) = (value_at(p.n0, &st.u), value_at(p.n0 + 1, &st.u));
+            let (v0, v1) = (value_at(p.n0, &st.v), value_at(p.n0 + 1, &st.v));
+            let el = &elements[p.e];
+            sample.probe_u_m[k] = (1.0 - p.xi) * u0 + p.xi * u1 - ur;
+            sample.probe_v_m_s[k] = (1.0 - p.xi) * v0 + p.xi * v1 - vr;
+            sample.probe_stress_pa[k] = el.youngs_modulus_pa * (u1 - u0) / el.length_m;
+            stats.peak_probe_stress_pa = stats
+                .peak_probe_stress_pa
+                .max(sample.probe_stress_pa[k].abs());
+        }
+        let ub = value_at(nn - 1, &st.u);
+        let kin_rigid = 0.5 * total_mass * vr * vr;
+        sample.t_s = st.t;
+        sample.force_n = st.force;
+        sample.bottom_u_rel_m = ub - ur;
+        sample.rigid = [ur, vr, ar];
+        sample.kinetic_rigid_j = if rigid_w.is_some() { kin_rigid } else { 0.0 };
+        sample.kinetic_relative_j = kin_total - sample.kinetic_rigid_j;
+        sample.strain_j = strain;
+        sample.dissipated_j = st.dissipated;
+        sample.work_j = st.work;
+        sample.residual_j = kin_total + strain + st.dissipated - st.work;
+        sample.momentum_n_s = p_mom;
+        energy_scale = energy_scale.max(kin_total + strain).max(st.work.abs());
+        if energy_scale > 0.0 {
+            stats.max_relative_residual = stats
+                .max_relative_residual
+                .max(sample.residual_j.abs() / energy_scale);
+        }
+        observer.sample(&sample).map_err(SolverError::Observer)?;
+        observer.progress(st.t);
+        stats.samples += 1;
+        if field {
+            frame.t_s = st.t;
+            for i in 0..nn {
+                frame.u_rel_m[i] = nodal(i, &u_full) - ur;
+                frame.v_rel_m_s[i] = nodal(i, &v_full) - vr;
+            }
+            for (e, el) in elements.iter().enumerate() {
+                let du = nodal(e + 1, &u_full) - nodal(e, &u_full);
+                frame.element_stress_pa[e] = el.youngs_modulus_pa * du / el.length_m;
+                stats.peak_field_stress_pa = stats
+                    .peak_field_stress_pa
+                    .max(frame.element_stress_pa[e].abs());
+            }
+            for i in 0..nn {
+                frame.stress_pa[i] = match (i, ne) {
+                    (0, _) => frame.element_stress_pa[0],
+                    (i, ne) if i == ne => frame.element_stress_pa[ne - 1],
+                    (i, _) => 0.5 * (frame.element_stress_pa[i - 1] + frame.element_stress_pa[i]),
+                };
+            }
+            observer.field(&frame).map_err(SolverError::Observer)?;
+            stats.fields += 1;
+        }
+        Ok(())
+    };
+
+    emit(&st, &stepper, observer, &mut stats, spec.field_every > 0)?;
+    while st.step < steps_total {
+        if let Some(flag) = stop {
+            if flag.load(Ordering::Relaxed) {
+                stats.interrupted = true;
+                break;
+            }
+        }
+        let t_next = (st.step + 1) as f64 * dt;
+        stepper.step(&mut st, force(t_next));
+        let s_due = st.step.is_multiple_of(spec.sample_every);
+        let f_due = spec.field_every > 0 && st.step.is_multiple_of(spec.field_every);
+        if s_due || f_due || st.step == steps_total {
+            // Guard: a non-finite state stops the run with a clear message.
+            let probe = st.u[st.u.len() - 1] + st.v[st.v.len() - 1];
+            if !probe.is_finite() || !st.work.is_finite() {
+                stats.steps = st.step;
+                return Err(SolverError::NonFinite {
+                    time_s: st.t,
+                    step: st.step,
+                });
+            }
+            emit(&st, &stepper, observer, &mut stats, f_due)?;
+        }
+    }
+    stats.steps = st.step;
+    stats.t_end_s = st.t;
+    stats.loop_s = t_loop.elapsed().as_secs_f64();
+    stats.ns_per_dof_step = if stats.steps > 0 {
+        stats.loop_s * 1e9 / (stats.steps as f64 * n as f64)
+    } else {
+        0.0
+    };
+    Ok(stats)
+}

@@ -1,0 +1,33 @@
+//! Time-domain solver: integrates the FE model of Eq. (1) from rest under the bottom force
+//! `F(t)` with the generalised-alpha family (Newmark, average acceleration by default; central
+//! difference), and reports the motion relative to the rigid-body motion, stresses, probes and
+//! the energy ledger to an [`Observer`].
+//!
+//! # Two formulations
+//!
+//! * **Physical coordinates** for no damping, Rayleigh damping `C = alpha M + beta K`, viscous
+//!   damping (Eq. 1's `c`: `C = (c / (rho S)) M_consistent`) and a top dashpot: every matrix is
+//!   tridiagonal, `S` is factorised once (`L D L^T`) and a step costs `O(n)`.
+//! * **Modal coordinates** for the paper's constant modal damping ratio. `C = M Phi diag(2 zeta
+//!   omega_j) Phi^T M` is dense, so the system is transformed with the *complete* set of FE modes
+//!   (`u = Phi q`, `Phi^T M Phi = I`): `q'' + diag(2 zeta omega) q' + diag(omega²) q = Phi^T b F`.
+//!   The same integrator then runs on a diagonal system, exactly equivalent to integrating the
+//!   full physical system with that dense `C`. Every FE mode gets the ratio `zeta` (no
+//!   truncation, so there are no modes "above" it); the rigid-body mode gets none. A step costs
+//!   `O(n)`; output samples cost `O(n)` per probe (rows of `Phi`) and `O(n²)` per field snapshot.
+//!
+//! # Relative motion
+//!
+//! With a free top the string moves as a whole under the mean force. The rigid-body
+//! displacement is the mass-weighted mean `U = 1^T M u / m`; the relative motion is `u - U` and
+//! the kinetic energy splits exactly into `m V² / 2` and the relative part.
+
+mod driver;
+pub mod stepper;
+pub mod tridiag;
+
+pub use driver::{
+    simulate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample, SolverError, StopFlag,
+};
+pub use stepper::{AlphaParams, LinearSystem, State, Stepper};
+pub use tridiag::{Tri, TriLdl};

@@ -1,0 +1,261 @@
+//! The generalised-alpha family of one-step integrators (Chung and Hulbert 1993), which
+//! contains Newmark-beta (`alpha_m = alpha_f = 0`) and, with `beta = 0`, the explicit central
+//! difference method:
+//!
+//! ```text
+//! M a_{n+1-am} + C v_{n+1-af} + K u_{n+1-af} = f_{n+1-af}
+//! u_{n+1} = u_n + dt v_n + dt² ((1/2 - beta) a_n + beta a_{n+1})
+//! v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1})
+//! ```
+//!
+//! written in acceleration form with the effective matrix
+//! `S = (1 - am) M + (1 - af) gamma dt C + (1 - af) beta dt² K`, factorised once. All matrices are
+//! symmetric tridiagonal ([`Tri`]): the FE chain in physical coordinates, or diagonal in modal
+//! coordinates. The load is `f(t) = b F(t) + f_const`. Each step is `O(n)` and allocates nothing.
+//!
+//! The stepper also accumulates the energy ledger with the midpoint rule that makes the average
+//! acceleration method's discrete balance exact: work `+= du . (b (F_n + F_{n+1})/2 + f_const)`,
+//! dissipation `+= du . C (v_n + v_{n+1})/2`, `du = u_{n+1} - u_n`.
+
+use super::tridiag::{Tri, TriLdl};
+
+/// Parameters of one member of the family.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlphaParams {
+    /// Newmark beta.
+    pub beta: f64,
+    /// Newmark gamma.
+    pub gamma: f64,
+    /// alpha_m (0 for Newmark).
+    pub alpha_m: f64,
+    /// alpha_f (0 for Newmark).
+    pub alpha_f: f64,
+}
+
+impl AlphaParams {
+    /// Newmark-beta.
+    pub fn newmark(beta: f64, gamma: f64) -> Self {
+        Self {
+            beta,
+            gamma,
+            alpha_m: 0.0,
+            alpha_f: 0.0,
+        }
+    }
+    /// Average acceleration (trapezoidal rule): beta = 1/4, gamma = 1/2.
+    pub fn average_acceleration() -> Self {
+        Self::newmark(0.25, 0.5)
+    }
+    /// Explicit central difference: beta = 0, gamma = 1/2.
+    pub fn central_difference() -> Self {
+        Self::newmark(0.0, 0.5)
+    }
+    /// Generalised-alpha with spectral radius `rho_inf` at infinite frequency (second order,
+    /// unconditionally stable, optimal high-frequency dissipation).
+    pub fn generalized_alpha(rho_inf: f64) -> Self {
+        let am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
+        let af = rho_inf / (rho_inf + 1.0);
+        let gamma = 0.5 - am + af;
+        Self {
+            beta: 0.25 * (1.0 - am + af).powi(2),
+            gamma,
+            alpha_m: am,
+            alpha_f: af,
+        }
+    }
+    /// Critical `omega dt` of an undamped mode (`f64::INFINITY` if unconditionally stable):
+    /// `1 / sqrt(gamma/2 - beta)` for Newmark with `2 beta < gamma`.
+    pub fn critical_omega_dt(&self) -> f64 {
+        if self.alpha_m == 0.0 && self.alpha_f == 0.0 && 2.0 * self.beta < self.gamma {
+            1.0 / (0.5 * self.gamma - self.beta).sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// The linear system being integrated.
+#[derive(Debug, Clone)]
+pub struct LinearSystem {
+    /// Mass matrix.
+    pub m: Tri,
+    /// Damping matrix.
+    pub c: Tri,
+    /// Stiffness matrix.
+    pub k: Tri,
+    /// Load shape of the excitation `F(t)`.
+    pub b: Vec<f64>,
+    /// Constant load.
+    pub f_const: Vec<f64>,
+}
+
+/// State `(t, u, v, a)` plus the energy accumulators.
+#[derive(Debug, Clone)]
+pub struct State {
+    /// Time in seconds.
+    pub t: f64,
+    /// Step count.
+    pub step: u64,
+    /// Displacements.
+    pub u: Vec<f64>,
+    /// Velocities.
+    pub v: Vec<f64>,
+    /// Accelerations.
+    pub a: Vec<f64>,
+    /// Excitation value `F(t)` at the current time.
+    pub force: f64,
+    /// Work of the external loads since the start, J.
+    pub work: f64,
+    /// Energy dissipated by `C` since the start, J.
+    pub dissipated: f64,
+}
+
+/// A factorised integrator for one system and time step.
+#[derive(Debug, Clone)]
+pub struct Stepper {
+    p: AlphaParams,
+    dt: f64,
+    sys: LinearSystem,
+    s: TriLdl,
+    damped: bool,
+    // scratch
+    us: Vec<f64>,
+    vs: Vec<f64>,
+    tmp: Vec<f64>,
+    rhs: Vec<f64>,
+    cw: Vec<f64>,
+    u_old: Vec<f64>,
+    v_old: Vec<f64>,
+}
+
+/// The effective matrix is not positive definite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NotPositiveDefinite;
+
+impl Stepper {
+    /// Factorises the effective matrix.
+    pub fn new(sys: LinearSystem, p: AlphaParams, dt: f64) -> Result<Self, NotPositiveDefinite> {
+        let a_m = 1.0 - p.alpha_m;
+        let a_c = (1.0 - p.alpha_f) * p.gamma * dt;
+        let a_k = (1.0 - p.alpha_f) * p.beta * dt * dt;
+        let mc = Tri::combine(a_m, &sys.m, a_c, &sys.c);
+        let s = Tri::combine(1.0, &mc, a_k, &sys.k);
+        let s = TriLdl::new(&s).ok_or(NotPositiveDefinite)?;
+        let n = sys.m.n();
+        let damped = sys.c.diag.iter().chain(&sys.c.off).any(|&v| v != 0.0);
+        Ok(Self {
+            p,
+            dt,
+            sys,
+            s,
+            damped,
+            us: vec![0.0; n],
+            vs: vec![0.0; n],
+            tmp: vec![0.0; n],
+            rhs: vec![0.0; n],
+            cw: vec![0.0; n],
+            u_old: vec![0.0; n],
+            v_old: vec![0.0; n],
+        })
+    }
+
+    /// The system.
+    pub fn system(&self) -> &LinearSystem {
+        &self.sys
+    }
+    /// Time step in seconds.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// State at rest at `t = 0` with the consistent initial acceleration
+    /// `M a_0 = b F(0) + f_const`.
+    pub fn rest(&self, force0: f64) -> Result<State, NotPositiveDefinite> {
+        let n = self.sys.m.n();
+        let mut a: Vec<f64> = (0..n)
+            .map(|i| self.sys.b[i] * force0 + self.sys.f_const[i])
+            .collect();
+        TriLdl::new(&self.sys.m)
+            .ok_or(NotPositiveDefinite)?
+            .solve_in_place(&mut a);
+        Ok(State {
+            t: 0.0,
+            step: 0,
+            u: vec![0.0; n],
+            v: vec![0.0; n],
+            a,
+            force: force0,
+            work: 0.0,
+            dissipated: 0.0,
+        })
+    }
+
+    /// Advances `st` by one step; `force_next` is `F(t + dt)`.
+    #[inline]
+    pub fn step(&mut self, st: &mut State, force_next: f64) {
+        let AlphaParams {
+            beta,
+            gamma,
+            alpha_m: am,
+            alpha_f: af,
+        } = self.p;
+        let dt = self.dt;
+        let n = st.u.len();
+        let c_u = dt * dt * (0.5 - beta);
+        let c_v = dt * (1.0 - gamma);
+        self.u_old.copy_from_slice(&st.u);
+        self.v_old.copy_from_slice(&st.v);
+        for i in 0..n {
+            self.us[i] = st.u[i] + dt * st.v[i] + c_u * st.a[i];
+            self.vs[i] = st.v[i] + c_v * st.a[i];
+        }
+        let f_alpha = (1.0 - af) * force_next + af * st.force;
+        // rhs = f - K[(1-af) u* + af u] - C[(1-af) v* + af v] - am M a
+        for i in 0..n {
+            self.tmp[i] = (1.0 - af) * self.us[i] + af * st.u[i];
+        }
+        self.sys.k.mul_into(&self.tmp, &mut self.rhs);
+        for i in 0..n {
+            self.rhs[i] = self.sys.b[i] * f_alpha + self.sys.f_const[i] - self.rhs[i];
+        }
+        if self.damped {
+            for i in 0..n {
+                self.tmp[i] = (1.0 - af) * self.vs[i] + af * st.v[i];
+            }
+            self.sys.c.mul_into(&self.tmp, &mut self.cw);
+            for i in 0..n {
+                self.rhs[i] -= self.cw[i];
+            }
+        }
+        if am != 0.0 {
+            self.sys.m.mul_into(&st.a, &mut self.tmp);
+            for i in 0..n {
+                self.rhs[i] -= am * self.tmp[i];
+            }
+        }
+        self.s.solve_in_place(&mut self.rhs);
+        let (bd, gd) = (beta * dt * dt, gamma * dt);
+        let f_mid = 0.5 * (st.force + force_next);
+        let mut work = 0.0;
+        for i in 0..n {
+            let a_new = self.rhs[i];
+            let u_new = self.us[i] + bd * a_new;
+            work += (u_new - self.u_old[i]) * (self.sys.b[i] * f_mid + self.sys.f_const[i]);
+            st.a[i] = a_new;
+            st.u[i] = u_new;
+            st.v[i] = self.vs[i] + gd * a_new;
+        }
+        st.work += work;
+        if self.damped {
+            // dissipated += du . C (v_old + v_new)/2
+            for i in 0..n {
+                self.tmp[i] = 0.5 * (self.v_old[i] + st.v[i]);
+                self.vs[i] = st.u[i] - self.u_old[i];
+            }
+            st.dissipated += self.sys.c.bilinear(&self.vs, &self.tmp);
+        }
+        st.force = force_next;
+        st.step += 1;
+        st.t = st.step as f64 * dt;
+    }
+}
