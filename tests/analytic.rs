@@ -69,7 +69,11 @@ fn paper_series(harmonics: usize) -> FourierSeries {
     let (mut a, mut b) = (Vec::with_capacity(harmonics), Vec::with_capacity(harmonics));
     for n in 1..=harmonics {
         let m = moments(n as f64 * omega, PULSE_S);
-        let c: Complex<f64> = QUARTIC.iter().zip(&m).map(|(q, mk)| mk * *q).sum::<Complex<f64>>()
+        let c: Complex<f64> = QUARTIC
+            .iter()
+            .zip(&m)
+            .map(|(q, mk)| mk * *q)
+            .sum::<Complex<f64>>()
             * (2.0 / PERIOD_S);
         a.push(c.re);
         b.push(-c.im);
@@ -145,7 +149,8 @@ fn steady_forms_agree_at_paper_lengths() {
         .unwrap();
         let pp_h = stress_pp(&hyst, x, samples);
         // mode count from the a-priori tail bound, tolerance 1e-4 of the closed-form p-p
-        let modes = mode_acceleration_modes(&rod, &series, &damping, harmonics, 1e-4 * pp_h).unwrap();
+        let modes =
+            mode_acceleration_modes(&rod, &series, &damping, harmonics, 1e-4 * pp_h).unwrap();
         let ma = SteadyState::new(
             &rod,
             &series,
@@ -198,10 +203,30 @@ fn steady_forms_agree_at_paper_lengths() {
             e_ma,
             (e_ma - e_h) / e_h
         );
-        // project target: mode acceleration and closed form within 0.1 %
+        // project target: mode acceleration and closed form within 0.1 % in p-p stress
         assert!(rel_ma.abs() < 1e-3, "l {l}: {rel_ma}");
-        assert!(((d_ma - d_h) / d_h).abs() < 1e-3);
-        assert!(((e_ma - e_h) / e_h).abs() < 1e-3);
+        // Displacements: hysteretic and viscous modal damping are different models. Per mode
+        // H_hyst / H_visc - 1 = 2 i zeta w_i (w_i - W) / (w_i^2 (1 + 2 i zeta) - W^2), of modulus
+        // <= 2 zeta (first order), so |y_h(t) - y_v(t)| <= 2 zeta sum_n |phasor_n| and p-p differs
+        // by at most twice that. Off resonance (elongation at 85.38 m: only even modes resonate
+        // and they do not stretch the rod) this is a 0.1 % effect, hence no 0.1 % assertion.
+        for (resp, pp_h_, pp_ma_) in [
+            (Response::DisplacementM { x_m: l }, d_h, d_ma),
+            (Response::ElongationM, e_h, e_ma),
+        ] {
+            let amp: f64 = hyst
+                .phasors(resp)
+                .unwrap()
+                .harmonics
+                .iter()
+                .map(|p| p.norm())
+                .sum();
+            let bound = 2.0 * 2.0 * ZETA * amp;
+            assert!(
+                (pp_ma_ - pp_h_).abs() < bound,
+                "{resp:?}: {pp_ma_} vs {pp_h_}, bound {bound}"
+            );
+        }
         worst_ma = worst_ma.max(rel_ma.abs());
     }
     println!(
@@ -287,14 +312,19 @@ fn quasi_static_limit_all_forms() {
             let got = st.stress_pa(x, quarter).unwrap();
             let want = (1.0e4 + 300.0) * x / (0.0057 * l);
             // dynamic error (W/w_1)^2 = 1e-8 and the 2 zeta phase of E* (2 zeta^2 = 2e-6);
-            // truncated: stress Fourier series of a ramp, tail ~ 2/(pi M) of F/S at worst
+            // truncated: x/l = (2/pi) sum (-1)^(i+1) sin(i theta)/i, theta = pi x/l; by Abel
+            // summation its tail is <= (2/pi) / ((M+1) |cos(theta/2)|) of F/S
             let tol = match method {
                 SteadyMethod::Truncated { modes, .. } => {
-                    2.0 / (PI * modes as f64) * 1.03e4 / 0.0057
+                    2.0 / (PI * (modes + 1) as f64 * (PI * x / l / 2.0).cos().abs()) * 1.03e4
+                        / 0.0057
                 }
                 _ => 3e-6 * 1.03e4 / 0.0057,
             };
-            assert!((got - want).abs() < tol, "{method:?} x {x}: {got} vs {want}");
+            assert!(
+                (got - want).abs() < tol,
+                "{method:?} x {x}: {got} vs {want}"
+            );
         }
     }
 }
@@ -339,7 +369,10 @@ fn mode_acceleration_converges_in_modes() {
     let runs: Vec<Vec<f64>> = ms.iter().map(|&m| series_for(m, &ma)).collect();
     let changes: Vec<f64> = runs.windows(2).map(|w| max_diff(&w[0], &w[1])).collect();
     let truncated: Vec<Vec<f64>> = ms.iter().map(|&m| series_for(m, &tr)).collect();
-    let tr_changes: Vec<f64> = truncated.windows(2).map(|w| max_diff(&w[0], &w[1])).collect();
+    let tr_changes: Vec<f64> = truncated
+        .windows(2)
+        .map(|w| max_diff(&w[0], &w[1]))
+        .collect();
     for (k, c) in changes.iter().enumerate() {
         println!(
             "M {} -> {}: max |change| mode-acc {:.4e} Pa, plain truncated {:.4e} Pa",
@@ -379,7 +412,8 @@ fn undamped_single_mode_closed_form() {
             };
             let tr = Transient::new(&rod, &force, &ModalDamping::Constant(0.0), 1).unwrap();
             let x = 0.5 * l; // sin(pi x / l) = 1
-            let sw = -2.0 * rod.youngs_modulus_pa / rod.mass_kg() * -1.0 * PI / l;
+                             // E X_1'(l/2) X_1(l) = -(2E/m)(pi/l) sin(pi/2) (-1)^1
+            let sw = 2.0 * rod.youngs_modulus_pa / rod.mass_kg() * PI / l;
             let times: Vec<f64> = (0..40).map(|k| 0.031 + 0.0123 * k as f64).collect();
             let s = tr.sample(x, &times).unwrap();
             for (j, &t) in times.iter().enumerate() {
@@ -409,54 +443,65 @@ fn undamped_single_mode_closed_form() {
     }
 }
 
-/// Transient from rest at 60 m, 2000 periods (40 s): the last period matches the steady state
-/// (same modes, same static correction) at times away from the pulse.
+/// Transient from rest at 60 m over 40 s (800 periods): the last period matches the steady
+/// state of the same model (same modes, same static correction) at times away from the pulse.
 ///
-/// Derived bound: (i) the transient residual of mode i decays as `e^{-zeta w_i t}`; its size is
-/// at most the steady amplitude (start from rest = steady state minus a free vibration with the
-/// steady initial state), so it is below `e^{-zeta w_1 t} * 2 max|sigma_ss|`;
-/// (ii) the steady state has N = 1000 harmonics: at a time `delta` from a jump `dF` of the force,
-/// the truncated series misses `|dF| / (pi N 2 sin(w delta / 2))` (leading Gibbs tail of a jump),
-/// seen through the static stress weight of the whole rod `x / (S l)` plus that of the kept modes;
-/// a factor 2 covers the next-order (kink) terms.
+/// Derived bound: (i) from rest = steady state minus a free vibration that starts from the
+/// steady state; mode i decays as `e^{-zeta w_i t}`, so the residual is below
+/// `e^{-zeta w_1 t} * 2 max|sigma_ss|` (2 for the velocity part of the initial state);
+/// (ii) the steady reference uses N2 = 16000 harmonics; the rest is dominated by the jumps `dF`
+/// of the force at the pulse ends: `sum_{n>N2} c_n e^{i n w t} ~ (dF/pi) sum sin(n w delta)/n`,
+/// which by Abel summation is below `|dF| / (pi (N2+1) |sin(w delta / 2)|)`, seen through the
+/// static stress weight `x/(S l) - sum_{i<=M} S_i(x)/w_i^2` of the truncated modes (kept modes
+/// respond to W > w_M like `-1/W^2`: negligible); a factor 2 covers the kinks (O(1/N^2)).
 #[test]
 fn transient_tends_to_steady_state() {
     let l = 60.0;
     let rod = section(l);
     let x = 0.3 * l;
-    let modes = 400;
-    let harmonics = 1000;
+    let modes = 200;
     let damping = ModalDamping::Constant(ZETA);
+    let periods = 800;
     let t0 = Instant::now();
     let tr = Transient::new(&rod, &paper_pulse(), &damping, modes).unwrap();
-    let k_last = 1999.0;
+    let k_last = (periods - 1) as f64;
     let taus: Vec<f64> = (0..200).map(|j| 0.005 + 0.04 * j as f64 / 199.0).collect();
     // one sample per period for the whole run, then 200 in the last period
-    let mut times: Vec<f64> = (0..1999).map(|k| k as f64 * PERIOD_S + 0.02).collect();
+    let mut times: Vec<f64> = (0..periods - 1)
+        .map(|k| k as f64 * PERIOD_S + 0.02)
+        .collect();
     times.extend(taus.iter().map(|tau| k_last * PERIOD_S + tau));
     let s = tr.sample(x, &times).unwrap();
     println!(
-        "transient: M = {modes}, {} samples over 2000 periods in {:.2?}",
+        "transient: M = {modes}, {} samples over {periods} periods ({} s) in {:.2?}",
         times.len(),
+        periods as f64 * PERIOD_S,
         t0.elapsed()
     );
-    let st = SteadyState::new(
-        &rod,
-        &paper_series(harmonics),
-        &damping,
-        SteadyMethod::ModeAcceleration { modes, harmonics },
-    )
-    .unwrap();
-    let ph = st.phasors(Response::StressPa { x_m: x }).unwrap();
+    let steady = |harmonics| {
+        SteadyState::new(
+            &rod,
+            &paper_series(harmonics),
+            &damping,
+            SteadyMethod::ModeAcceleration { modes, harmonics },
+        )
+        .unwrap()
+        .phasors(Response::StressPa { x_m: x })
+        .unwrap()
+    };
+    let n2 = 16000;
+    let ph = steady(n2);
+    let ph_1000 = steady(1000);
     let ss_max = ph.period(4096).iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let ffr = FreeFreeRod::new(&rod).unwrap();
     let t_end = times[times.len() - 1];
     let decay = (-ZETA * ffr.omega_rad_s(1) * t_end).exp() * 2.0 * ss_max;
-    let static_weight = x / (rod.area_m2 * l)
-        + (1..=modes)
+    let static_corr = x / (rod.area_m2 * l)
+        - (1..=modes)
             .map(|i| {
                 let k = i as f64 * PI / l;
-                2.0 * rod.youngs_modulus_pa / rod.mass_kg() * k * (k * x).sin().abs()
+                let sign = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
+                -2.0 * rod.youngs_modulus_pa / rod.mass_kg() * sign * k * (k * x).sin()
                     / ffr.omega_rad_s(i).powi(2)
             })
             .sum::<f64>();
@@ -466,25 +511,26 @@ fn transient_tends_to_steady_state() {
         .enumerate()
         .map(|(k, c)| c * PULSE_S.powi(k as i32))
         .sum();
-    let mut worst = 0.0f64;
+    let (mut worst, mut worst_abs, mut worst_1000) = (0.0f64, 0.0f64, 0.0f64);
     for (j, &tau) in taus.iter().enumerate() {
-        let got = s.stress_pa[1999 + j];
+        let got = s.stress_pa[periods - 1 + j];
         let want = ph.at(tau);
-        let gibbs = |dist: f64, jump: f64| {
-            jump.abs() / (PI * harmonics as f64 * 2.0 * (omega * dist / 2.0).sin().abs())
+        let abel = |dist: f64, jump: f64| {
+            jump.abs() / (PI * (n2 + 1) as f64 * (omega * dist / 2.0).sin().abs())
         };
-        let fourier = 2.0
-            * static_weight
-            * (gibbs(tau, QUARTIC[0]) + gibbs(tau - PULSE_S, f_pulse_end));
+        let fourier =
+            2.0 * static_corr.abs() * (abel(tau, QUARTIC[0]) + abel(tau - PULSE_S, f_pulse_end));
         let tol = decay + fourier;
         worst = worst.max((got - want).abs() / tol);
+        worst_abs = worst_abs.max((got - want).abs());
+        worst_1000 = worst_1000.max((got - ph_1000.at(tau)).abs());
         assert!(
             (got - want).abs() < tol,
             "tau {tau}: transient {got} vs steady {want}, tol {tol}"
         );
     }
     println!(
-        "transient vs steady at 40 s: worst |diff| / bound = {worst:.3} (decay part {decay:.3e} Pa, steady max {ss_max:.4e} Pa)"
+        "transient vs steady (N = {n2}) at {t_end:.3} s: max |diff| {worst_abs:.4e} Pa, worst |diff|/bound {worst:.3} (decay part {decay:.3e} Pa, steady max {ss_max:.4e} Pa); vs N = 1000: {worst_1000:.4e} Pa"
     );
 }
 

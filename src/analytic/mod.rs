@@ -234,7 +234,7 @@ impl FreeFreeRod {
 
     /// `X_i(x) X_i(l)` for `i >= 1`, in 1/kg: the modal displacement weight of an end force.
     pub(crate) fn displacement_weight(&self, mode: usize, x_m: f64) -> f64 {
-        let sign = if mode % 2 == 0 { 1.0 } else { -1.0 };
+        let sign = if mode.is_multiple_of(2) { 1.0 } else { -1.0 };
         2.0 / self.section.mass_kg()
             * sign
             * (mode as f64 * std::f64::consts::PI * x_m / self.length_m()).cos()
@@ -244,7 +244,7 @@ impl FreeFreeRod {
     /// `sigma(x) = sum_i stress_weight_i(x) eta_i` with `eta_i'' + ... + w_i^2 eta_i = F`.
     pub(crate) fn stress_weight(&self, mode: usize, x_m: f64) -> f64 {
         let l = self.length_m();
-        let sign = if mode % 2 == 0 { 1.0 } else { -1.0 };
+        let sign = if mode.is_multiple_of(2) { 1.0 } else { -1.0 };
         let k = mode as f64 * std::f64::consts::PI / l;
         -2.0 * self.section.youngs_modulus_pa / self.section.mass_kg() * sign * k * (k * x_m).sin()
     }
@@ -412,7 +412,10 @@ mod tests {
         s.area_m2 = -1.0;
         assert!(matches!(
             FreeFreeRod::new(&s),
-            Err(AnalyticError::InvalidRod { field: "area_m2", .. })
+            Err(AnalyticError::InvalidRod {
+                field: "area_m2",
+                ..
+            })
         ));
         assert!(rod(5.0).check_depth(5.1).is_err());
         assert!(ModalDamping::PerMode(vec![0.01]).zeta(2, 1.0).is_err());

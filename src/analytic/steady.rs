@@ -379,9 +379,11 @@ impl SteadyState {
                 let big_w = (n + 1) as f64 * self.omega_rad_s;
                 let denom = one - (-2.0 * i1 * k * l).exp();
                 // sin(kx)/sin(kl) and cos(kx)/sin(kl) in overflow-free form
-                let sin_ratio = |x: f64| (i1 * k * (x - l)).exp() * (one - (-2.0 * i1 * k * x).exp()) / denom;
-                let cos_ratio =
-                    |x: f64| i1 * (i1 * k * (x - l)).exp() * (one + (-2.0 * i1 * k * x).exp()) / denom;
+                let sin_ratio =
+                    |x: f64| (i1 * k * (x - l)).exp() * (one - (-2.0 * i1 * k * x).exp()) / denom;
+                let cos_ratio = |x: f64| {
+                    i1 * (i1 * k * (x - l)).exp() * (one + (-2.0 * i1 * k * x).exp()) / denom
+                };
                 let disp_scale = -cn / (self.e_star * area * k);
                 match response {
                     Response::StressPa { x_m } => cn * sin_ratio(x_m) / area,
@@ -411,7 +413,9 @@ impl SteadyState {
 
     /// Relative displacement in metres at depth `x_m` over one period (`samples` times).
     pub fn displacement_period(&self, x_m: f64, samples: usize) -> Result<Vec<f64>, AnalyticError> {
-        Ok(self.phasors(Response::DisplacementM { x_m })?.period(samples))
+        Ok(self
+            .phasors(Response::DisplacementM { x_m })?
+            .period(samples))
     }
 }
 
@@ -555,7 +559,9 @@ mod tests {
         let p = Phasors {
             omega_rad_s: 2.0,
             mean: 0.5,
-            harmonics: (0..200).map(|n| C64::new(1.0 / (n + 1) as f64, 0.3)).collect(),
+            harmonics: (0..200)
+                .map(|n| C64::new(1.0 / (n + 1) as f64, 0.3))
+                .collect(),
         };
         let s = 37;
         let v = p.period(s);

@@ -97,7 +97,10 @@ impl Oscillator {
         let sd = sn / self.omega_d;
         Mat2([
             [e * (cs + self.sigma * sd), e * sd],
-            [-e * self.omega * self.omega * sd, e * (cs - self.sigma * sd)],
+            [
+                -e * self.omega * self.omega * sd,
+                e * (cs - self.sigma * sd),
+            ],
         ])
     }
 }
@@ -124,8 +127,8 @@ impl PieceResponse {
             for m in 0..n - 2 {
                 let pm = poly.get(m).map_or(0.0, |p| p * len_s.powi(m as i32 + 2));
                 let mf = m as f64;
-                c[m + 2] =
-                    (pm - 2.0 * zeta * wl * (mf + 1.0) * c[m + 1] - wl * wl * c[m]) / ((mf + 2.0) * (mf + 1.0));
+                c[m + 2] = (pm - 2.0 * zeta * wl * (mf + 1.0) * c[m + 1] - wl * wl * c[m])
+                    / ((mf + 2.0) * (mf + 1.0));
             }
             Self::Taylor { len_s, c }
         } else {
@@ -354,7 +357,7 @@ impl Transient {
                     ];
                     let local = tau - self.boundaries[bi];
                     let mut e = md.osc.propagate(local, start)[0];
-                    if bi % 2 == 0 {
+                    if bi.is_multiple_of(2) {
                         e += md.pieces[bi / 2].eval(&md.osc, local)[0];
                     }
                     e
@@ -385,7 +388,7 @@ impl Transient {
 
     /// `F` at period time `tau`, with `b` = number of boundaries `<= tau`.
     fn force_in_period(&self, tau: f64, b: usize) -> f64 {
-        if b % 2 == 1 {
+        if !b.is_multiple_of(2) {
             let p = &self.force.pieces[b / 2];
             let s = tau - p.t_start_s;
             p.coeffs.iter().rev().fold(0.0, |acc, c| acc * s + c)
@@ -399,7 +402,7 @@ impl Transient {
         let full = b / 2;
         let mut j: f64 = self.piece_impulse[..full].iter().sum();
         let mut m: f64 = self.piece_moment[..full].iter().sum();
-        if b % 2 == 1 {
+        if !b.is_multiple_of(2) {
             let p = &self.force.pieces[full];
             let (pj, pm) = poly_integrals(&p.coeffs, tau - p.t_start_s, p.t_start_s);
             j += pj;
@@ -422,7 +425,13 @@ fn poly_integrals(coeffs: &[f64], len: f64, t0: f64) -> (f64, f64) {
 }
 
 fn validate_force(force: &PiecewisePolynomial) -> Result<(), AnalyticError> {
-    let bad = |what, value, allowed| Err(AnalyticError::InvalidExcitation { what, value, allowed });
+    let bad = |what, value, allowed| {
+        Err(AnalyticError::InvalidExcitation {
+            what,
+            value,
+            allowed,
+        })
+    };
     if let Some(t) = force.period_s {
         if !(t.is_finite() && t > 0.0) {
             return bad("period_s", t, "finite and > 0");
