@@ -1,32 +1,62 @@
-//! Choice of mesh and mass matrix (and, for the time-domain solver, the time step).
+//! Choice of mesh, mass matrix and time step ("right by default"), and the estimate of the
+//! frequency error they leave.
 //!
-//! Frequency errors of linear bar elements for a wave `theta = k h` (physics.md §6):
-//! consistent mass `+theta²/24`, lumped `-theta²/24`, mixed `-theta⁴/480`. At a resonant length
-//! with damping ratio `zeta` a frequency error above `~zeta` detunes the resonance, so the
-//! automatic choice keeps the error of the highest frequency of interest below a target
-//! (default `zeta / 10`, or `1e-4` without damping). The mixed mass matrix is fourth order, so
-//! it needs the fewest elements: `h = theta_max / k_max` with `theta_max = (480 target)^(1/4)`
-//! and `k_max = 2 pi f_max / a_min`.
+//! At a resonant length with damping ratio `zeta` every significant harmonic sits on a mode,
+//! and a frequency error above `~zeta` detunes it (physics.md §6). The numerical frequency of
+//! a wave of wavenumber `k` on elements of size `h` (`theta = k h`), integrated with step `dt`
+//! (Courant number `nu = a dt / h`), is computed exactly, not by its leading term:
+//!
+//! * space: `omega_h h / a = sqrt(6 (1 - cos theta) / (2 + cos theta))` (consistent mass),
+//!   `sqrt(2 (1 - cos theta))` (lumped), `sqrt(12 (1 - cos theta) / (5 + cos theta))` (mixed);
+//! * time, Newmark with `gamma = 1/2`: a mode `omega_h` resonates with the drive `Omega` where
+//!   `cos(Omega dt) = 1 - (omega_h dt)² / (2 (1 + beta (omega_h dt)²))` (average acceleration:
+//!   `Omega dt = 2 atan(omega_h dt / 2)`; central difference: `2 asin(omega_h dt / 2)`).
+//!
+//! The relative error `e = Omega / (k a) - 1` must stay below a target (default `zeta / 10`) up to
+//! the highest frequency of interest `f_max`. Defaults: consistent mass with average
+//! acceleration at `nu = 1/sqrt(2)`, where the second-order errors of the two cancel
+//! (`e ≈ -0.0016 theta⁴`); central difference with lumped mass at `nu = 1`, which is exact.
+//! `f_max` defaults to the frequency above which the excitation's harmonics carry at most
+//! 0.25 % of `sum |c_n| / n`, the sum that bounds a resonant stress response (stress terms of
+//! resonant harmonic `n` scale as `|c_n| / n`).
 
+use crate::excitation::FourierSeries;
 use crate::model::{DrillString, MassMatrix, MeshResolution};
-use crate::scenario::{Damping, Scenario};
+use crate::scenario::{Damping, MethodChoice, Scenario};
+use crate::solver::AlphaParams;
 
-/// Highest frequency of interest when neither the scenario nor the excitation gives one, Hz.
+/// Highest frequency of interest when neither the scenario nor a periodic excitation gives
+/// one, Hz.
 pub const DEFAULT_MAX_FREQUENCY_HZ: f64 = 10_000.0;
 
-/// Mesh and mass matrix actually used, with where they came from.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MeshPlan {
+/// Fraction of `sum |c_n| / n` that the harmonics above the automatic `f_max` may carry.
+pub const SPECTRUM_TAIL_FRACTION: f64 = 0.0025;
+
+/// The discretisation of a run: mesh, mass, method, step, and where they came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
     /// Element count or size.
     pub resolution: MeshResolution,
     /// Mass matrix.
     pub mass: MassMatrix,
+    /// Integrator.
+    pub method: AlphaParams,
+    /// Method name for messages.
+    pub method_name: String,
+    /// Time step in seconds.
+    pub dt_s: f64,
     /// Highest frequency of interest, Hz.
     pub max_frequency_hz: f64,
     /// Target relative frequency error.
     pub target: f64,
-    /// Whether the resolution was chosen automatically.
-    pub automatic: bool,
+    /// Estimated worst relative frequency error up to `max_frequency_hz` (signed).
+    pub estimated_error: f64,
+    /// Whether the mesh was chosen automatically.
+    pub automatic_mesh: bool,
+    /// Whether the step was chosen automatically.
+    pub automatic_dt: bool,
+    /// Warnings (explicit settings too coarse for the target).
+    pub warnings: Vec<String>,
 }
 
 /// Default relative frequency error target for a damping model.
@@ -46,46 +76,193 @@ pub fn min_wave_speed(string: &DrillString) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Largest element size in metres that keeps the leading dispersion error of `mass` at
-/// `f_max_hz` below `target`.
-pub fn element_size_for(mass: MassMatrix, f_max_hz: f64, a_min: f64, target: f64) -> f64 {
-    let theta = match mass {
-        MassMatrix::Mixed => (480.0 * target).powf(0.25),
-        MassMatrix::Consistent | MassMatrix::Lumped => (24.0 * target).sqrt(),
-    };
-    theta * a_min / (2.0 * std::f64::consts::PI * f_max_hz)
+/// Largest bar wave speed over the sections, m/s.
+pub fn max_wave_speed(string: &DrillString) -> f64 {
+    string
+        .sections()
+        .iter()
+        .map(|s| s.wave_speed_m_s())
+        .fold(0.0, f64::max)
 }
 
-/// The mesh plan of a scenario: explicit settings win, missing ones are chosen.
-pub fn mesh_plan(s: &Scenario) -> MeshPlan {
+/// `omega_h h / a` of the FE chain for `theta = k h`.
+pub fn space_frequency(mass: MassMatrix, theta: f64) -> f64 {
+    let c = theta.cos();
+    match mass {
+        MassMatrix::Consistent => (6.0 * (1.0 - c) / (2.0 + c)).sqrt(),
+        MassMatrix::Lumped => (2.0 * (1.0 - c)).sqrt(),
+        MassMatrix::Mixed => (12.0 * (1.0 - c) / (5.0 + c)).sqrt(),
+    }
+}
+
+/// Relative error `Omega / (k a) - 1` of the drive frequency that resonates with the wave
+/// `theta = k h` at Courant number `nu` (`nu = 0`: space error only). `None` if the step is
+/// unstable for this wave.
+pub fn frequency_error(mass: MassMatrix, method: &AlphaParams, theta: f64, nu: f64) -> Option<f64> {
+    let wh = space_frequency(mass, theta); // omega_h h / a
+    if nu == 0.0 {
+        return Some(wh / theta - 1.0);
+    }
+    let wdt = wh * nu; // omega_h dt
+    let beta = method.beta;
+    let c = 1.0 - wdt * wdt / (2.0 * (1.0 + beta * wdt * wdt));
+    if !(-1.0..=1.0).contains(&c) {
+        return None;
+    }
+    Some(c.acos() / (nu * theta) - 1.0)
+}
+
+/// Largest `theta` in `(0, pi]` such that `|frequency_error| <= target` on all of `(0, theta]`.
+pub fn theta_for(mass: MassMatrix, method: &AlphaParams, nu: f64, target: f64) -> f64 {
+    let steps = 2000;
+    let mut last_ok = 0.0;
+    for i in 1..=steps {
+        let th = std::f64::consts::PI * i as f64 / steps as f64;
+        match frequency_error(mass, method, th, nu) {
+            Some(e) if e.abs() <= target => last_ok = th,
+            _ => break,
+        }
+    }
+    last_ok
+}
+
+/// Worst signed error on `(0, theta_max]`.
+pub fn worst_error(mass: MassMatrix, method: &AlphaParams, nu: f64, theta_max: f64) -> f64 {
+    let mut worst: f64 = 0.0;
+    for i in 1..=400 {
+        let th = theta_max * i as f64 / 400.0;
+        let e = frequency_error(mass, method, th, nu).unwrap_or(f64::INFINITY);
+        if e.abs() > worst.abs() {
+            worst = e;
+        }
+    }
+    worst
+}
+
+/// The automatic `f_max` of a periodic excitation from its Fourier series (see module doc).
+pub fn max_frequency_from_series(series: &FourierSeries) -> f64 {
+    let amp: Vec<f64> = series
+        .a
+        .iter()
+        .zip(&series.b)
+        .enumerate()
+        .map(|(i, (a, b))| a.hypot(*b) / (i + 1) as f64)
+        .collect();
+    let total: f64 = amp.iter().sum();
+    let mut tail = total;
+    let f0 = series.omega_rad_s / (2.0 * std::f64::consts::PI);
+    for (i, v) in amp.iter().enumerate() {
+        tail -= v;
+        if tail <= SPECTRUM_TAIL_FRACTION * total {
+            return (i + 1) as f64 * f0;
+        }
+    }
+    amp.len() as f64 * f0
+}
+
+fn method_of(choice: MethodChoice) -> (AlphaParams, String) {
+    match choice {
+        MethodChoice::Newmark { beta, gamma } => {
+            let name = if beta == 0.25 && gamma == 0.5 {
+                "Newmark average acceleration".to_string()
+            } else if (beta - 1.0 / 6.0).abs() < 1e-15 && gamma == 0.5 {
+                "Newmark linear acceleration".to_string()
+            } else if (beta - 1.0 / 12.0).abs() < 1e-15 && gamma == 0.5 {
+                "Newmark Fox-Goodwin".to_string()
+            } else {
+                format!("Newmark beta = {beta}, gamma = {gamma}")
+            };
+            (AlphaParams::newmark(beta, gamma), name)
+        }
+        MethodChoice::GeneralizedAlpha { rho_infinity } => (
+            AlphaParams::generalized_alpha(rho_infinity),
+            format!("generalised-alpha rho_inf = {rho_infinity}"),
+        ),
+        MethodChoice::CentralDifference => (
+            AlphaParams::central_difference(),
+            "central difference".to_string(),
+        ),
+    }
+}
+
+/// The discretisation of a scenario. `f_max_hz`: the highest frequency of interest when the
+/// scenario does not set one (from the excitation spectrum, or [`DEFAULT_MAX_FREQUENCY_HZ`]).
+pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
     let target = s
         .integration
         .frequency_error_target
         .unwrap_or_else(|| default_target(&s.damping));
-    let max_frequency_hz = s
-        .integration
-        .max_frequency_hz
-        .unwrap_or(DEFAULT_MAX_FREQUENCY_HZ);
-    let mass = s.mesh.mass.unwrap_or(MassMatrix::Mixed);
-    match s.mesh.resolution {
-        Some(resolution) => MeshPlan {
-            resolution,
-            mass,
-            max_frequency_hz,
-            target,
-            automatic: false,
-        },
-        None => MeshPlan {
-            resolution: MeshResolution::ElementSize(element_size_for(
-                mass,
-                max_frequency_hz,
-                min_wave_speed(&s.string),
-                target,
-            )),
-            mass,
-            max_frequency_hz,
-            target,
-            automatic: true,
-        },
+    let max_frequency_hz = s.integration.max_frequency_hz.unwrap_or(f_max_hz);
+    let (method, method_name) = method_of(s.integration.method);
+    let explicit = method.beta == 0.0;
+    let mass = s.mesh.mass.unwrap_or(if explicit {
+        MassMatrix::Lumped
+    } else if method.beta == 0.25 && method.gamma == 0.5 {
+        MassMatrix::Consistent
+    } else {
+        MassMatrix::Mixed
+    });
+    // Default Courant number: the cancelling or exact pairs, else split the budget.
+    let nu_default = match (explicit, mass) {
+        (true, MassMatrix::Lumped) => 1.0,
+        (false, MassMatrix::Consistent) if method.beta == 0.25 => std::f64::consts::FRAC_1_SQRT_2,
+        _ => {
+            // Time error ~ (1/12 - beta) (omega dt)² ... keep it below target / 2 at theta_max.
+            let th = theta_for(mass, &method, 0.0, target / 2.0);
+            let c = (method.beta - 1.0 / 12.0).abs().max(1e-3);
+            ((target / 2.0) / c).sqrt() / th.max(1e-6)
+        }
+    };
+    let a_min = min_wave_speed(&s.string);
+    let a_max = max_wave_speed(&s.string);
+    let omega_max = 2.0 * std::f64::consts::PI * max_frequency_hz;
+    let mut theta = theta_for(mass, &method, nu_default, target);
+    if explicit && mass == MassMatrix::Lumped && nu_default == 1.0 {
+        // Exact scheme: resolve f_max with the same element density as the implicit default.
+        theta = theta.min(0.5);
+    }
+    let (resolution, automatic_mesh) = match s.mesh.resolution {
+        Some(r) => (r, false),
+        None => (
+            MeshResolution::ElementSize(theta.max(1e-3) * a_min / omega_max),
+            true,
+        ),
+    };
+    let mesh = crate::model::Mesh::build(&s.string, resolution);
+    let h_min = mesh.min_element_length_m();
+    let h_max = mesh.max_element_length_m();
+    let (dt_s, automatic_dt) = match s.integration.dt_s {
+        Some(dt) => (dt, false),
+        None => (nu_default * h_min / a_max, true),
+    };
+    // Estimate: the coarsest element at the slowest wave speed sets theta_max; the Courant
+    // number is evaluated there.
+    let theta_max = omega_max * h_max / a_min;
+    let nu = a_min * dt_s / h_max;
+    let estimated_error = if theta_max <= std::f64::consts::PI {
+        worst_error(mass, &method, nu, theta_max)
+    } else {
+        f64::INFINITY
+    };
+    let mut warnings = Vec::new();
+    if !(estimated_error.abs() <= target) {
+        warnings.push(format!(
+            "the discretisation ({}, {} mass, dt = {dt_s:.3e} s, h = {h_max:.4} m) has an estimated frequency error of {estimated_error:+.2e} at {max_frequency_hz:.0} Hz, above the target {target:.1e}; resonant amplitudes may be detuned",
+            method_name,
+            mass.name()
+        ));
+    }
+    Plan {
+        resolution,
+        mass,
+        method,
+        method_name,
+        dt_s,
+        max_frequency_hz,
+        target,
+        estimated_error,
+        automatic_mesh,
+        automatic_dt,
+        warnings,
     }
 }
