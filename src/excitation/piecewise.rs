@@ -435,6 +435,39 @@ mod tests {
     }
 
     #[test]
+    fn high_degree_moments_match_quadrature_in_all_regimes() {
+        // Degree 10 on a 1 ms piece starting at 2 ms, T = 50 ms: theta = n w L runs from
+        // 0.126 (Gauss branch, theta < 10) through the forward-recurrence branch (n >= 80).
+        // Coefficients chosen so every monomial contributes ~1 N on the piece.
+        let l: f64 = 1e-3;
+        let coeffs: Vec<f64> = (0..=10)
+            .map(|k| (if k % 2 == 0 { 1.0 } else { -1.5 }) / l.powi(k))
+            .collect();
+        let p = PiecewisePolynomial {
+            period_s: Some(0.05),
+            pieces: vec![PolyPiece {
+                t_start_s: 2e-3,
+                t_end_s: 3e-3,
+                coeffs: coeffs.clone(),
+            }],
+        };
+        let rule = super::super::quadrature::GaussLegendre::new(24);
+        let f = |t: f64| p.eval(t);
+        let quad =
+            super::super::quadrature::fourier_by_quadrature(f, 0.05, &[(2e-3, 3e-3)], 400, &rule);
+        let exact = p.fourier_series(400).unwrap_or_else(|| panic!("periodic"));
+        // Scale: (2/T) int |F| <= (2/T) L sum|c_k| L^k = 0.04 * 13.5 N; both methods round
+        // at ~1e-15 of that, so 1e-12 of the scale is a safe, still strict, bound.
+        let scale = 2.0 / 0.05 * l * 13.5;
+        for n in 1..=400 {
+            let (ae, be) = exact.coefficient(n).unwrap_or_default();
+            let (aq, bq) = quad.coefficient(n).unwrap_or_default();
+            assert!((ae - aq).abs() < 1e-12 * scale, "n={n}: a {ae} vs {aq}");
+            assert!((be - bq).abs() < 1e-12 * scale, "n={n}: b {be} vs {bq}");
+        }
+    }
+
+    #[test]
     fn positive_part_clips_between_roots() {
         // F = t - 0.5 on [0, 1): positive part is t - 0.5 on [0.5, 1), integral 1/8.
         let p = PiecewisePolynomial {

@@ -379,7 +379,7 @@ fn draw_pulse_plot(
     panels.push((lower, "one pulse".to_string(), -0.15 * d, 1.15 * d));
 
     for (area, caption, t0, t1) in panels {
-        let pulse = sample_curve(|t| exc.force(t.max(0.0)), t0, t1, PLOT_POINTS);
+        let pulse = sample_curve(|t| exc.force(t), t0, t1, PLOT_POINTS);
         let synth = series.map(|s| sample_curve(|t| s.eval(t), t0, t1, PLOT_POINTS));
         let (mut lo, mut hi) = (0.0f64, 0.0f64);
         for &(_, v) in pulse.iter().chain(synth.iter().flatten()) {
@@ -390,6 +390,7 @@ fn draw_pulse_plot(
         let mut chart = ChartBuilder::on(&area)
             .caption(caption, ("sans-serif", 18))
             .margin(12)
+            .margin_right(30)
             .x_label_area_size(45)
             .y_label_area_size(70)
             .build_cartesian_2d(t0 * 1e3..t1 * 1e3, (lo - pad)..(hi + pad))?;
