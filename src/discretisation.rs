@@ -266,3 +266,23 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
         warnings,
     }
 }
+
+/// Harmonics used to find the automatic `f_max` of a periodic excitation.
+pub const SPECTRUM_HARMONICS: usize = 20_000;
+
+/// The highest frequency of interest a scenario implies: `integration.max_frequency_hz`, else
+/// from the spectrum of a periodic excitation, else [`DEFAULT_MAX_FREQUENCY_HZ`].
+pub fn scenario_max_frequency_hz(s: &Scenario) -> f64 {
+    if let Some(f) = s.integration.max_frequency_hz {
+        return f;
+    }
+    match s.excitation.fourier(SPECTRUM_HARMONICS) {
+        Ok(series) if s.excitation.period_s().is_some() => max_frequency_from_series(&series),
+        _ => DEFAULT_MAX_FREQUENCY_HZ,
+    }
+}
+
+/// The discretisation of a scenario with its implied `f_max`.
+pub fn scenario_plan(s: &Scenario) -> Plan {
+    plan(s, scenario_max_frequency_hz(s))
+}

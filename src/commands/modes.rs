@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use crate::discretisation::{mesh_plan, min_wave_speed};
+use crate::discretisation::{scenario_plan, Plan};
 use crate::modal::{elastic_frequencies_hz, exact_frequencies_hz};
 use crate::model::{FeModel, Mesh, TopBoundary};
 use crate::scenario::{Damping, MethodChoice, Scenario};
@@ -11,7 +11,11 @@ use super::CommandError;
 
 /// Builds the FE model a scenario describes (mesh plan applied).
 pub fn build_model(s: &Scenario) -> FeModel {
-    let plan = mesh_plan(s);
+    model_for(s, &scenario_plan(s))
+}
+
+/// Builds the FE model of a scenario for a given plan.
+pub fn model_for(s: &Scenario, plan: &Plan) -> FeModel {
     FeModel::new(Mesh::build(&s.string, plan.resolution), plan.mass, s.top)
 }
 
@@ -123,8 +127,8 @@ fn top_name(t: TopBoundary) -> String {
 
 /// The text of `dthsim check`.
 pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
-    let plan = mesh_plan(s);
-    let model = build_model(s);
+    let plan = scenario_plan(s);
+    let model = model_for(s, &plan);
     let mesh = model.mesh();
     let mut out = String::new();
     let w = &mut out;
@@ -140,41 +144,50 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
         let _ = writeln!(
             w,
             "  section {i}: L = {} m, S = {:.6e} m², rho = {} kg/m³, E = {:e} Pa, a = {:.2} m/s, Z = {:.1} N s/m",
-            sec.length_m, sec.area_m2, sec.density_kg_m3, sec.youngs_modulus_pa, sec.wave_speed_m_s(), sec.impedance_n_s_m()
+            sec.length_m,
+            sec.area_m2,
+            sec.density_kg_m3,
+            sec.youngs_modulus_pa,
+            sec.wave_speed_m_s(),
+            sec.impedance_n_s_m()
         );
     }
     let _ = writeln!(
         w,
         "mesh: {} elements ({}), h = {:.4} .. {:.4} m, {} mass; FE total mass {:.2} kg",
         mesh.element_count(),
-        if plan.automatic {
-            format!(
-                "automatic: mixed-mass dispersion error <= {:.1e} up to {:.0} Hz",
-                plan.target, plan.max_frequency_hz
-            )
-        } else {
-            "from the scenario".to_string()
-        },
+        if plan.automatic_mesh { "automatic" } else { "from the scenario" },
         mesh.min_element_length_m(),
         mesh.max_element_length_m(),
         model.mass_kind().name(),
         model.total_mass_kg()
     );
-    let a_min = min_wave_speed(&s.string);
-    let theta =
-        2.0 * std::f64::consts::PI * plan.max_frequency_hz * mesh.max_element_length_m() / a_min;
     let _ = writeln!(
         w,
-        "  estimated relative frequency error at {:.0} Hz: {:+.2e}",
-        plan.max_frequency_hz,
-        model.mass_kind().dispersion_error(theta)
+        "time step: {:.4e} s ({}), {}; Courant number a dt / h = {:.4}",
+        plan.dt_s,
+        if plan.automatic_dt { "automatic" } else { "from the scenario" },
+        plan.method_name,
+        s.string.sections()[0].wave_speed_m_s() * plan.dt_s / mesh.max_element_length_m()
     );
+    let _ = writeln!(
+        w,
+        "discretisation: highest frequency of interest {:.0} Hz; estimated relative frequency error {:+.2e} (target {:.1e}: {})",
+        plan.max_frequency_hz,
+        plan.estimated_error,
+        plan.target,
+        if plan.estimated_error.abs() <= plan.target { "met" } else { "NOT met" }
+    );
+    for warning in &plan.warnings {
+        let _ = writeln!(w, "warning: {warning}");
+    }
     let _ = writeln!(
         w,
         "top: {}; feed force {} N; bottom: free, loaded by the excitation",
         top_name(s.top),
         s.feed_force_n
     );
+    let _ = writeln!(w, "excitation: {}", s.excitation.describe());
     let _ = writeln!(
         w,
         "damping: {}",
@@ -182,16 +195,14 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             Damping::None => "none".to_string(),
             Damping::Modal { ratio } =>
                 format!("constant modal ratio zeta = {ratio} for every elastic mode"),
-            Damping::Rayleigh {
-                alpha_per_s,
-                beta_s,
-            } => format!("Rayleigh alpha = {alpha_per_s} 1/s, beta = {beta_s} s"),
+            Damping::Rayleigh { alpha_per_s, beta_s } =>
+                format!("Rayleigh alpha = {alpha_per_s} 1/s, beta = {beta_s} s"),
             Damping::Viscous { c_n_s_m2 } => format!("viscous c = {c_n_s_m2} N s/m² (Eq. 1)"),
         }
     );
     let _ = writeln!(
         w,
-        "integration: {}; dt {}; duration {}",
+        "integration: {}; duration {}",
         match s.integration.method {
             MethodChoice::Newmark { beta, gamma } =>
                 format!("Newmark beta = {beta:.6}, gamma = {gamma}"),
@@ -199,10 +210,6 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
                 format!("generalised-alpha rho_inf = {rho_infinity}"),
             MethodChoice::CentralDifference => "central difference".to_string(),
         },
-        s.integration
-            .dt_s
-            .map(|d| format!("{d:e} s"))
-            .unwrap_or_else(|| "automatic".into()),
         s.integration
             .duration_s
             .map(|d| format!("{d} s"))
@@ -220,16 +227,19 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
         );
     }
     let n_show = 5usize.min(mesh.element_count());
-    {
-        let (_, rows) = mode_table(s, n_show)?;
-        let list: Vec<String> = rows
-            .iter()
-            .map(|r| match r.exact_hz {
-                Some(e) => format!("{:.4} ({:.4})", r.fe_hz, e),
-                None => format!("{:.4}", r.fe_hz),
-            })
-            .collect();
-        let _ = writeln!(w, "first frequencies, FE (exact) [Hz]: {}", list.join(", "));
-    }
+    let fe = elastic_frequencies_hz(&model, n_show);
+    let exact = s
+        .string
+        .as_uniform()
+        .map(|rod| exact_frequencies_hz(&rod, s.top, n_show));
+    let list: Vec<String> = fe
+        .iter()
+        .enumerate()
+        .map(|(i, f)| match &exact {
+            Some(e) => format!("{f:.4} ({:.4})", e[i]),
+            None => format!("{f:.4}"),
+        })
+        .collect();
+    let _ = writeln!(w, "first frequencies, FE (exact) [Hz]: {}", list.join(", "));
     Ok(out)
 }

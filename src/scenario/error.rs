@@ -62,9 +62,9 @@ pub enum ScenarioError {
         /// What is missing.
         what: String,
     },
-    /// The excitation table is invalid.
-    #[error("{0}")]
-    Excitation(String),
+    /// The excitation table (or its CSV file) is invalid.
+    #[error(transparent)]
+    Excitation(#[from] crate::excitation::ExcitationError),
 }
 
 impl ScenarioError {

@@ -24,9 +24,9 @@ pub struct ScenarioFile {
     pub bottom: BottomFile,
     /// Damping model.
     pub damping: DampingFile,
-    /// Excitation: the `[excitation]` table, validated by `crate::excitation`.
+    /// Excitation: the `[excitation]` table (default: the paper's pulse, T = 0.05 s).
     #[serde(default)]
-    pub excitation: Option<toml::Table>,
+    pub excitation: crate::excitation::ExcitationSpec,
     /// Time integration.
     #[serde(default)]
     pub integration: IntegrationFile,

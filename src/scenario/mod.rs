@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 pub use error::ScenarioError;
 use file::{ScenarioFile, SectionFile};
 
+use crate::excitation::{Excitation, SpecContext};
 use crate::model::{DrillString, MassMatrix, MeshResolution, Section, TopBoundary};
 
 /// Damping model of the string (the `c` of Eq. 1 and its generalisations).
@@ -124,8 +125,8 @@ pub struct Scenario {
     pub feed_force_n: f64,
     /// Damping.
     pub damping: Damping,
-    /// The raw `[excitation]` table (validated by `crate::excitation`).
-    pub excitation: Option<toml::Table>,
+    /// The excitation `F(t)` on the bottom node.
+    pub excitation: Excitation,
     /// Time integration.
     pub integration: IntegrationSettings,
     /// Output.
@@ -637,6 +638,10 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         probes,
     };
 
+    let excitation = raw.excitation.build(&SpecContext {
+        file,
+        key_prefix: "excitation",
+    })?;
     let name = raw.name.clone().unwrap_or_else(|| {
         file.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -651,7 +656,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         top,
         feed_force_n,
         damping,
-        excitation: raw.excitation,
+        excitation,
         integration,
         output,
     })

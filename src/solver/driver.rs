@@ -217,16 +217,10 @@ struct ProbeAt {
     e: usize,
 }
 
-/// Integrates `model` from rest for `spec`. `force(t)` is the bottom force. Returns the stats;
-/// a stop request ends the loop early with `interrupted = true`.
-pub fn simulate(
-    model: &FeModel,
-    spec: &RunSpec,
-    force: &(dyn Fn(f64) -> f64 + Sync),
-    observer: &mut dyn Observer,
-    stop: Option<&StopFlag>,
-) -> Result<RunStats, SolverError> {
-    let t_setup = Instant::now();
+/// Checks a run specification against a model before anything is written: time step,
+/// duration, probes on the string, explicit method with lumped mass, and the critical step of
+/// conditionally stable methods. Returns the probe locations.
+fn check_spec(model: &FeModel, spec: &RunSpec) -> Result<Vec<ProbeAt>, SolverError> {
     let dt = spec.dt_s;
     if !(dt.is_finite() && dt > 0.0) {
         return Err(SolverError::BadTimeStep { dt_s: dt });
@@ -275,6 +269,28 @@ pub fn simulate(
         }
     }
 
+    Ok(probes)
+}
+
+/// Validates `spec` for `model` without running (see [`simulate`]); the CLI calls it before it
+/// creates the output file.
+pub fn validate(model: &FeModel, spec: &RunSpec) -> Result<(), SolverError> {
+    check_spec(model, spec).map(|_| ())
+}
+
+/// Integrates `model` from rest for `spec`. `force(t)` is the bottom force. Returns the stats;
+/// a stop request ends the loop early with `interrupted = true`.
+pub fn simulate(
+    model: &FeModel,
+    spec: &RunSpec,
+    force: &(dyn Fn(f64) -> f64 + Sync),
+    observer: &mut dyn Observer,
+    stop: Option<&StopFlag>,
+) -> Result<RunStats, SolverError> {
+    let t_setup = Instant::now();
+    let probes = check_spec(model, spec)?;
+    let dt = spec.dt_s;
+    let mesh = model.mesh();
     let n = model.dof_count();
     let m_phys = Tri::from_csr(model.mass());
     let k_phys = Tri::from_csr(model.stiffness());
