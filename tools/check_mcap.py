@@ -232,8 +232,19 @@ def check_file(path, problems, quiet):
         try:
             for rec in reader.records:
                 if isinstance(rec, Schema):
+                    if rec.id in schemas:
+                        # Repeated in the summary section: must be identical.
+                        old = schemas[rec.id]
+                        if (old.name, old.encoding, bytes(old.data)) != (rec.name, rec.encoding, bytes(rec.data)):
+                            problems.add(f"schema {rec.id} redefined differently")
+                        continue
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
+                    if rec.id in channels:
+                        old = channels[rec.id]
+                        if (old.topic, old.schema_id, old.message_encoding) != (rec.topic, rec.schema_id, rec.message_encoding):
+                            problems.add(f"channel {rec.id} redefined differently")
+                        continue
                     channels[rec.id] = rec
                     counts.setdefault(rec.id, 0)
                     schema = schemas.get(rec.schema_id)
@@ -273,10 +284,10 @@ def check_file(path, problems, quiet):
                     counts[rec.channel_id] += 1
                     if last_log_time is not None and rec.log_time < last_log_time:
                         problems.add(
-                            f"{ch.topic}: log time {rec.log_time} ns after {last_log_time} ns (decreasing)"
+                            f"{ch.topic}: log time {rec.log_time} ns is before the previous {last_log_time} ns (decreasing)"
                         )
                     last_log_time = rec.log_time if last_log_time is None else max(last_log_time, rec.log_time)
-                    if first_log_time is None:
+                    if first_log_time is None or rec.log_time < first_log_time:
                         first_log_time = rec.log_time
                     err = decode_message(rec, ch, json_schemas, proto_decoders)
                     if err:

@@ -386,7 +386,6 @@ impl McapSink {
     pub fn create(path: &Path, info: &RunInfo, layout: &Layout) -> Result<Self, OutputError> {
         let path_str = path.display().to_string();
         validate_layout(&path_str, layout)?;
-        let existed = path.symlink_metadata().is_ok();
         let file = File::create(path).map_err(|source| OutputError::Create {
             path: path_str.clone(),
             source,
@@ -414,7 +413,7 @@ impl McapSink {
                     .symlink_metadata()
                     .map(|m| m.is_file())
                     .unwrap_or(false);
-                if is_file && !existed {
+                if is_file {
                     let _ = std::fs::remove_file(path);
                 }
                 return Err(err);

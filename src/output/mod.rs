@@ -42,6 +42,19 @@ use std::collections::BTreeMap;
 
 pub use mcap_sink::{McapSink, CHUNK_SIZE_BYTES};
 
+/// `error: cause: cause ...` on one line (the mcap crate's I/O errors hide the OS reason in
+/// their source).
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut next = e.source();
+    while let Some(cause) = next {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        next = cause.source();
+    }
+    text
+}
+
 /// Errors of the output layer. Every message is one line and names the output file.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
@@ -53,7 +66,7 @@ pub enum OutputError {
         source: std::io::Error,
     },
     /// Writing an MCAP record failed (disk full, I/O error, ...).
-    #[error("writing MCAP output file {path} failed while {during}: {source}")]
+    #[error("writing MCAP output file {path} failed while {during}: {}", error_chain(.source))]
     Write {
         path: String,
         during: &'static str,
