@@ -25,10 +25,38 @@ enum Command {
         #[arg(long, short = 'k', default_value_t = 10)]
         count: usize,
     },
-    /// Validate a scenario and print the derived model.
+    /// Validate a scenario and print the derived model and discretisation.
     Check {
         /// Scenario file (TOML).
         scenario: PathBuf,
+    },
+    /// The excitation: mean force, harmonics, peak, impulse per blow; spectrum CSV and plot.
+    Impulse {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Number of harmonics of the Fourier series (listed: the first 10).
+        #[arg(long, short = 'n', default_value_t = dthsim::excitation::DEFAULT_HARMONICS)]
+        harmonics: usize,
+        /// Write the spectrum (n, frequency, a_n, b_n, amplitude, phase) as CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Write an SVG plot of the pulse and its Fourier synthesis.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+    /// Integrate in time from rest and stream the result to an MCAP file (Foxglove).
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output MCAP file (default: output.path of the scenario, else out/<name>.mcap).
+        #[arg(long, short = 'o')]
+        output: Option<PathBuf>,
+        /// Simulated duration in seconds (default: integration.duration_s, else 10 s).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Time step in seconds (default: integration.dt_s, else automatic).
+        #[arg(long)]
+        dt: Option<f64>,
     },
 }
 
@@ -41,6 +69,56 @@ fn run(cli: Cli) -> Result<(), CommandError> {
         Command::Check { scenario } => {
             let s = Scenario::load(&scenario)?;
             print!("{}", commands::modes::check_report(&s)?);
+        }
+        Command::Impulse {
+            scenario,
+            harmonics,
+            csv,
+            plot,
+        } => {
+            if harmonics == 0 || harmonics > 1_000_000 {
+                return Err(CommandError::Usage {
+                    flag: "--harmonics".into(),
+                    value: harmonics.to_string(),
+                    allowed: "must be an integer in 1..=1000000".into(),
+                });
+            }
+            let s = Scenario::load(&scenario)?;
+            let report = dthsim::excitation::impulse_report(&s.excitation, harmonics)?;
+            print!("{report}");
+            if let Some(p) = csv {
+                dthsim::excitation::write_spectrum_csv(&report.series, &p)?;
+                println!("spectrum written to {}", p.display());
+            }
+            if let Some(p) = plot {
+                dthsim::excitation::write_pulse_plot(&s.excitation, harmonics, &p)?;
+                println!("plot written to {}", p.display());
+            }
+        }
+        Command::Run {
+            scenario,
+            output,
+            duration,
+            dt,
+        } => {
+            let s = Scenario::load(&scenario)?;
+            let stop: dthsim::solver::StopFlag = Default::default();
+            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+                // Registration only fails for forbidden signals; these two are allowed.
+                let _ = signal_hook::flag::register(sig, stop.clone());
+            }
+            let opts = commands::run::RunOptions {
+                output,
+                duration_s: duration,
+                dt_s: dt,
+                progress: true,
+            };
+            let report = commands::run::run(&s, &opts, Some(&stop))?;
+            print!("{}", commands::run::summary(&report));
+            if report.stats.interrupted {
+                eprintln!("interrupted by a signal: the file is finished and marked incomplete");
+                return Err(CommandError::Interrupted);
+            }
         }
     }
     Ok(())

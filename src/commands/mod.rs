@@ -1,6 +1,7 @@
 //! The text the CLI commands print, as library functions (so tests can call them).
 
 pub mod modes;
+pub mod run;
 
 use thiserror::Error;
 
@@ -24,6 +25,18 @@ pub enum CommandError {
     /// Modal analysis failed.
     #[error(transparent)]
     Modal(#[from] crate::modal::ModalError),
+    /// The excitation could not be analysed or written.
+    #[error(transparent)]
+    Excitation(#[from] crate::excitation::ExcitationError),
+    /// The solver refused the settings or failed.
+    #[error(transparent)]
+    Solver(crate::solver::SolverError),
+    /// The output file could not be written.
+    #[error(transparent)]
+    Output(crate::output::OutputError),
+    /// The run was stopped by a signal (the output file is finished and marked incomplete).
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl CommandError {
@@ -31,6 +44,15 @@ impl CommandError {
     pub fn exit_code(&self) -> i32 {
         match self {
             CommandError::Scenario(_) | CommandError::Usage { .. } => 2,
+            CommandError::Excitation(_) => 2,
+            CommandError::Solver(e) => match e {
+                crate::solver::SolverError::NonFinite { .. }
+                | crate::solver::SolverError::Modal(_)
+                | crate::solver::SolverError::Singular
+                | crate::solver::SolverError::Observer(_) => 1,
+                _ => 2,
+            },
+            CommandError::Output(_) | CommandError::Interrupted => 1,
             CommandError::Modal(_) => 1,
         }
     }

@@ -1,0 +1,422 @@
+//! `dthsim run`: integrate a scenario in time and stream the result to an MCAP file.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::discretisation::{scenario_plan, Plan};
+use crate::output::{
+    EnergySample, FieldSample, Layout, LogLevel, McapSink, ProbeSample, RigidSample, RunInfo,
+    RunStatus,
+};
+use crate::scenario::{Probe, Scenario};
+use crate::solver::{
+    simulate, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample, SolverError,
+    StopFlag,
+};
+
+use super::modes::model_for;
+use super::CommandError;
+
+/// Default simulated duration of `dthsim run`, s: 200 impacts at 20 Hz, enough to show the
+/// build-up of resonance at 128 m (time constant 1/(zeta omega_1) = 8 s) within a minute here.
+pub const DEFAULT_DURATION_S: f64 = 10.0;
+/// Default probe, force and energy sample rate, Hz.
+pub const DEFAULT_SAMPLE_RATE_HZ: f64 = 10_000.0;
+/// Default full-field snapshot rate, Hz (not a multiple of 20 Hz, so successive snapshots see
+/// different phases of the impact cycle).
+pub const DEFAULT_FIELD_RATE_HZ: f64 = 50.0;
+/// Field snapshots carry at most this many points along the string (evenly strided nodes).
+pub const MAX_FIELD_POINTS: usize = 501;
+
+/// Options of `dthsim run` from the command line.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Output path (`-o`).
+    pub output: Option<PathBuf>,
+    /// Duration override, s.
+    pub duration_s: Option<f64>,
+    /// Time step override, s.
+    pub dt_s: Option<f64>,
+    /// Show a progress bar (when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// What a finished (or interrupted) run reports.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// Output file.
+    pub path: PathBuf,
+    /// Solver statistics.
+    pub stats: RunStats,
+    /// Messages per channel.
+    pub counts: crate::output::ChannelCounts,
+    /// Wall time in seconds, total.
+    pub wall_s: f64,
+    /// Plan used.
+    pub plan: Plan,
+    /// Peak resident memory (VmHWM) in KiB, if known.
+    pub peak_rss_kib: Option<u64>,
+}
+
+fn usage(flag: &str, value: impl std::fmt::Display, allowed: &str) -> CommandError {
+    CommandError::Usage {
+        flag: flag.into(),
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}
+
+/// Peak resident set size of this process in KiB (Linux `/proc/self/status`, `VmHWM`).
+pub fn peak_rss_kib() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+/// The node stride of field snapshots.
+fn field_stride(nodes: usize) -> usize {
+    nodes.div_ceil(MAX_FIELD_POINTS - 1).max(1)
+}
+
+struct McapObserver<'a> {
+    sink: &'a mut McapSink,
+    stride: usize,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    s: Vec<f64>,
+    progress: Option<&'a indicatif::ProgressBar>,
+    error: Option<crate::output::OutputError>,
+}
+
+impl McapObserver<'_> {
+    fn keep<T>(&mut self, r: Result<T, crate::output::OutputError>) -> Result<(), String> {
+        r.map(|_| ()).map_err(|e| {
+            let msg = e.to_string();
+            self.error = Some(e);
+            msg
+        })
+    }
+}
+
+impl Observer for McapObserver<'_> {
+    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        let sink = &mut *self.sink;
+        let r = sink
+            .write_probes(
+                s.t_s,
+                &ProbeSample {
+                    u_rel_m: &s.probe_u_m,
+                    v_rel_m_s: &s.probe_v_m_s,
+                    stress_pa: &s.probe_stress_pa,
+                },
+            )
+            .and_then(|_| sink.write_force(s.t_s, s.force_n))
+            .and_then(|_| {
+                sink.write_energy(
+                    s.t_s,
+                    &EnergySample {
+                        kinetic_relative_j: s.kinetic_relative_j,
+                        kinetic_rigid_j: s.kinetic_rigid_j,
+                        strain_j: s.strain_j,
+                        dissipated_j: s.dissipated_j,
+                        external_work_j: s.work_j,
+                        residual_j: s.residual_j,
+                    },
+                )
+            })
+            .and_then(|_| {
+                sink.write_rigid(
+                    s.t_s,
+                    &RigidSample {
+                        displacement_m: s.rigid[0],
+                        velocity_m_s: s.rigid[1],
+                        acceleration_m_s2: s.rigid[2],
+                    },
+                )
+            });
+        self.keep(r)
+    }
+
+    fn field(&mut self, f: &FieldFrame) -> Result<(), String> {
+        let k = self.stride;
+        for (j, i) in (0..f.u_rel_m.len()).step_by(k).enumerate() {
+            self.u[j] = f.u_rel_m[i];
+            self.v[j] = f.v_rel_m_s[i];
+            self.s[j] = f.stress_pa[i];
+        }
+        let r = self.sink.write_field(
+            f.t_s,
+            &FieldSample {
+                u_rel_m: &self.u,
+                v_rel_m_s: &self.v,
+                stress_pa: &self.s,
+            },
+        );
+        self.keep(r)
+    }
+
+    fn progress(&mut self, t_s: f64) {
+        if let Some(p) = self.progress {
+            p.set_position((t_s * 1000.0) as u64);
+        }
+    }
+}
+
+/// Runs a scenario: validates everything, creates the MCAP file, integrates, finishes the file
+/// (also when interrupted or failed) and returns the report.
+pub fn run(
+    s: &Scenario,
+    opts: &RunOptions,
+    stop: Option<&StopFlag>,
+) -> Result<RunReport, CommandError> {
+    let t0 = Instant::now();
+    // --- validate every input before any file is created ---
+    if let Some(dt) = opts.dt_s {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(usage("--dt", dt, "must be a finite time step > 0 in seconds"));
+        }
+    }
+    let mut s = s.clone();
+    if let Some(dt) = opts.dt_s {
+        s.integration.dt_s = Some(dt);
+    }
+    let duration = opts
+        .duration_s
+        .or(s.integration.duration_s)
+        .unwrap_or(DEFAULT_DURATION_S);
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(usage("--duration", duration, "must be a finite duration > 0 in seconds"));
+    }
+    let plan = scenario_plan(&s);
+    if duration < plan.dt_s {
+        return Err(usage(
+            "--duration",
+            duration,
+            &format!("must be >= the time step dt = {:e} s", plan.dt_s),
+        ));
+    }
+    let model = model_for(&s, &plan);
+    let sample_rate = s.output.sample_rate_hz.unwrap_or(DEFAULT_SAMPLE_RATE_HZ);
+    let field_rate = s.output.field_rate_hz.unwrap_or(DEFAULT_FIELD_RATE_HZ);
+    let sample_every = ((1.0 / (sample_rate * plan.dt_s)).round() as u64).max(1);
+    let field_every = ((1.0 / (field_rate * plan.dt_s)).round() as u64).max(1);
+    let probes: Vec<Probe> = if s.output.probes.is_empty() {
+        default_probes(s.string.length_m())
+    } else {
+        s.output.probes.clone()
+    };
+    let spec = RunSpec {
+        method: plan.method,
+        method_name: plan.method_name.clone(),
+        dt_s: plan.dt_s,
+        duration_s: duration,
+        sample_every,
+        field_every,
+        probes: probes
+            .iter()
+            .map(|p| ProbeSpec {
+                name: p.name.clone(),
+                depth_m: p.depth_m,
+            })
+            .collect(),
+        damping: s.damping,
+        feed_force_n: s.feed_force_n,
+    };
+    validate(&model, &spec).map_err(CommandError::Solver)?;
+    let path = opts
+        .output
+        .clone()
+        .or_else(|| s.output.path.clone())
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}.mcap", s.name)));
+    prepare_output_dir(&path, opts.output.is_none() && s.output.path.is_none())?;
+
+    // --- the output file ---
+    let nodes = model.mesh().nodes_m();
+    let stride = field_stride(nodes.len());
+    let field_depths: Vec<f64> = nodes.iter().copied().step_by(stride).collect();
+    let info = RunInfo {
+        scenario_name: s.name.clone(),
+        scenario_path: s.file.display().to_string(),
+        scenario_toml: s.text.clone(),
+        dthsim_version: env!("CARGO_PKG_VERSION").to_string(),
+        discretisation: vec![
+            ("elements".into(), model.mesh().element_count().to_string()),
+            ("element_size_m".into(), format!("{:e}", model.mesh().max_element_length_m())),
+            ("mass_matrix".into(), plan.mass.name().into()),
+            ("method".into(), plan.method_name.clone()),
+            ("dt_s".into(), format!("{:e}", plan.dt_s)),
+            ("duration_s".into(), format!("{duration}")),
+            ("max_frequency_hz".into(), format!("{}", plan.max_frequency_hz)),
+            ("estimated_frequency_error".into(), format!("{:e}", plan.estimated_error)),
+            ("frequency_error_target".into(), format!("{:e}", plan.target)),
+            ("sample_every_steps".into(), sample_every.to_string()),
+            ("field_every_steps".into(), field_every.to_string()),
+            ("field_node_stride".into(), stride.to_string()),
+        ],
+    };
+    let layout = Layout {
+        string_length_m: s.string.length_m(),
+        node_depth_m: field_depths.clone(),
+        probe_depth_m: probes.iter().map(|p| p.depth_m).collect(),
+        probe_names: probes.iter().map(|p| p.name.clone()).collect(),
+    };
+    let mut sink = McapSink::create(&path, &info, &layout).map_err(CommandError::Output)?;
+    for w in &plan.warnings {
+        sink.log(0.0, LogLevel::Warning, w).map_err(CommandError::Output)?;
+    }
+    let bar = (opts.progress && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new((duration * 1000.0) as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} simulated {pos} / {len} ms [{bar:40}] {per_sec} sim-ms/s, ETA {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        b
+    });
+    let nf = field_depths.len();
+    let mut obs = McapObserver {
+        sink: &mut sink,
+        stride,
+        u: vec![0.0; nf],
+        v: vec![0.0; nf],
+        s: vec![0.0; nf],
+        progress: bar.as_ref(),
+        error: None,
+    };
+    let excitation = &s.excitation;
+    let force = |t: f64| excitation.force(t);
+    let result = simulate(&model, &spec, &force, &mut obs, stop);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let write_error = obs.error.take();
+    drop(obs);
+    let wall_s = t0.elapsed().as_secs_f64();
+    let (status, stats, failure) = match result {
+        Ok(stats) if stats.interrupted => (
+            RunStatus::Interrupted {
+                at_time_s: stats.t_end_s,
+            },
+            stats,
+            None,
+        ),
+        Ok(stats) => (RunStatus::Complete, stats, None),
+        Err(e) => {
+            let at = match &e {
+                SolverError::NonFinite { time_s, .. } => *time_s,
+                _ => 0.0,
+            };
+            let _ = sink.log(at, LogLevel::Error, &e.to_string());
+            (
+                RunStatus::Failed {
+                    at_time_s: at,
+                    reason: e.to_string(),
+                },
+                RunStats::default(),
+                Some(e),
+            )
+        }
+    };
+    if let Some(e) = write_error {
+        // The sink failed while writing (disk full, ...): report that error.
+        return Err(CommandError::Output(e));
+    }
+    let peak = peak_rss_kib();
+    let stat_pairs = vec![
+        ("steps".to_string(), stats.steps.to_string()),
+        ("dofs".to_string(), stats.dofs.to_string()),
+        ("formulation".to_string(), stats.formulation.clone()),
+        ("setup_wall_s".to_string(), format!("{:.3}", stats.setup_s)),
+        ("loop_wall_s".to_string(), format!("{:.3}", stats.loop_s)),
+        ("ns_per_dof_step".to_string(), format!("{:.3}", stats.ns_per_dof_step)),
+        ("total_wall_s".to_string(), format!("{wall_s:.3}")),
+        ("peak_probe_stress_pa".to_string(), format!("{:e}", stats.peak_probe_stress_pa)),
+        ("peak_field_stress_pa".to_string(), format!("{:e}", stats.peak_field_stress_pa)),
+        ("max_relative_energy_residual".to_string(), format!("{:e}", stats.max_relative_residual)),
+        ("peak_rss_kib".to_string(), peak.map(|p| p.to_string()).unwrap_or_default()),
+    ];
+    let counts = sink.finish(&status, &stat_pairs).map_err(CommandError::Output)?;
+    if let Some(e) = failure {
+        return Err(CommandError::Solver(e));
+    }
+    Ok(RunReport {
+        path,
+        stats,
+        counts,
+        wall_s,
+        plan,
+        peak_rss_kib: peak,
+    })
+}
+
+/// Probes when the scenario names none: top, 0.3 l (off the even modes' stress node at l/2),
+/// mid-string and bottom.
+fn default_probes(l: f64) -> Vec<Probe> {
+    [("top", 0.0), ("x0.3l", 0.3), ("mid", 0.5), ("bottom", 1.0)]
+        .iter()
+        .map(|(n, f)| Probe {
+            name: (*n).into(),
+            depth_m: f * l,
+        })
+        .collect()
+}
+
+/// The default `out/` folder is created; a folder the user names must exist.
+fn prepare_output_dir(path: &Path, default_dir: bool) -> Result<(), CommandError> {
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = parent {
+        if default_dir {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                usage("-o", path.display(), &format!("cannot create folder {}: {e}", dir.display()))
+            })?;
+        } else if !dir.is_dir() {
+            return Err(usage(
+                "-o",
+                path.display(),
+                &format!("the folder {} does not exist", dir.display()),
+            ));
+        }
+    }
+    if path.is_dir() {
+        return Err(usage("-o", path.display(), "is a folder; give a file name such as run.mcap"));
+    }
+    Ok(())
+}
+
+/// The summary printed at the end of a run.
+pub fn summary(r: &RunReport) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let st = &r.stats;
+    let _ = writeln!(o, "wrote {} ({})", r.path.display(), if st.interrupted { "INTERRUPTED: holds the run up to the stop" } else { "complete" });
+    let _ = writeln!(
+        o,
+        "steps {} x {} DOF ({} formulation), dt = {:.4e} s, simulated {:.4} s",
+        st.steps, st.dofs, st.formulation, r.plan.dt_s, st.t_end_s
+    );
+    let _ = writeln!(
+        o,
+        "wall time {:.2} s (setup {:.2} s, loop {:.2} s), {:.2} ns per DOF-step",
+        r.wall_s, st.setup_s, st.loop_s, st.ns_per_dof_step
+    );
+    let _ = writeln!(
+        o,
+        "peak |stress|: probes {:.3} MPa, field snapshots {:.3} MPa",
+        st.peak_probe_stress_pa / 1e6,
+        st.peak_field_stress_pa / 1e6
+    );
+    let _ = writeln!(o, "energy balance: max |residual| / energy = {:.2e}", st.max_relative_residual);
+    let counts: Vec<String> = r.counts.0.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    let _ = writeln!(o, "messages: {}", counts.join(", "));
+    if let Some(p) = r.peak_rss_kib {
+        let _ = writeln!(o, "peak memory (VmHWM): {} KiB", p);
+    }
+    o
+}
