@@ -245,7 +245,7 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
         f64::INFINITY
     };
     let mut warnings = Vec::new();
-    if !(estimated_error.abs() <= target) {
+    if estimated_error.is_nan() || estimated_error.abs() > target {
         warnings.push(format!(
             "the discretisation ({}, {} mass, dt = {dt_s:.3e} s, h = {h_max:.4} m) has an estimated frequency error of {estimated_error:+.2e} at {max_frequency_hz:.0} Hz, above the target {target:.1e}; resonant amplitudes may be detuned",
             method_name,

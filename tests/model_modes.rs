@@ -53,10 +53,21 @@ fn paper_l1_fundamental_is_20_hz() {
     assert!((f1 - 20.00).abs() < 0.005, "f1 = {f1}");
     let exact = 2561.35 / 128.07;
     assert!((rows[0].exact_hz.unwrap() - exact).abs() / exact < 1e-5);
-    // The default (automatic) mesh keeps the first ten modes far below zeta = 1e-3.
+    // The default discretisation is consistent mass (its time integration cancels the
+    // spatial error, see discretisation.rs): the FE modes alone are too high by theta²/24
+    // (next term O(theta⁴), negligible at theta < 0.05), theta = i pi h / l.
+    let plan = dthsim::discretisation::scenario_plan(&s);
+    assert_eq!(plan.mass, MassMatrix::Consistent);
+    let (model, _) = mode_table(&s, 1).unwrap();
+    let h = model.mesh().max_element_length_m();
     for r in &rows {
-        assert!(r.relative_error().unwrap().abs() < 1e-6, "{r:?}");
+        let theta = r.mode as f64 * std::f64::consts::PI * h / 128.07;
+        let e = r.relative_error().unwrap();
+        let lead = theta * theta / 24.0;
+        assert!(e > 0.0 && (e - lead).abs() < 0.01 * lead + 1e-11, "{r:?}: {e} vs {lead}");
     }
+    // Space and time together meet the target zeta / 10 up to f_max.
+    assert!(plan.estimated_error.abs() <= plan.target, "{plan:?}");
 }
 
 /// Observed order of the frequency error of modes 1..=10 from three meshes `8i, 16i, 32i`

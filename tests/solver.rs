@@ -56,6 +56,7 @@ fn spec(method: AlphaParams, dt: f64, duration: f64, damping: Damping) -> RunSpe
         duration_s: duration,
         sample_every: 1,
         field_every: 0,
+        field_stride: 1,
         probes: vec![],
         damping,
         feed_force_n: 0.0,

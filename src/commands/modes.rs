@@ -156,7 +156,11 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
         w,
         "mesh: {} elements ({}), h = {:.4} .. {:.4} m, {} mass; FE total mass {:.2} kg",
         mesh.element_count(),
-        if plan.automatic_mesh { "automatic" } else { "from the scenario" },
+        if plan.automatic_mesh {
+            "automatic"
+        } else {
+            "from the scenario"
+        },
         mesh.min_element_length_m(),
         mesh.max_element_length_m(),
         model.mass_kind().name(),
@@ -166,7 +170,11 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
         w,
         "time step: {:.4e} s ({}), {}; Courant number a dt / h = {:.4}",
         plan.dt_s,
-        if plan.automatic_dt { "automatic" } else { "from the scenario" },
+        if plan.automatic_dt {
+            "automatic"
+        } else {
+            "from the scenario"
+        },
         plan.method_name,
         s.string.sections()[0].wave_speed_m_s() * plan.dt_s / mesh.max_element_length_m()
     );
@@ -195,8 +203,10 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             Damping::None => "none".to_string(),
             Damping::Modal { ratio } =>
                 format!("constant modal ratio zeta = {ratio} for every elastic mode"),
-            Damping::Rayleigh { alpha_per_s, beta_s } =>
-                format!("Rayleigh alpha = {alpha_per_s} 1/s, beta = {beta_s} s"),
+            Damping::Rayleigh {
+                alpha_per_s,
+                beta_s,
+            } => format!("Rayleigh alpha = {alpha_per_s} 1/s, beta = {beta_s} s"),
             Damping::Viscous { c_n_s_m2 } => format!("viscous c = {c_n_s_m2} N s/m² (Eq. 1)"),
         }
     );

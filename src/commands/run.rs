@@ -85,10 +85,6 @@ fn field_stride(nodes: usize) -> usize {
 
 struct McapObserver<'a> {
     sink: &'a mut McapSink,
-    stride: usize,
-    u: Vec<f64>,
-    v: Vec<f64>,
-    s: Vec<f64>,
     progress: Option<&'a indicatif::ProgressBar>,
     error: Option<crate::output::OutputError>,
 }
@@ -143,18 +139,12 @@ impl Observer for McapObserver<'_> {
     }
 
     fn field(&mut self, f: &FieldFrame) -> Result<(), String> {
-        let k = self.stride;
-        for (j, i) in (0..f.u_rel_m.len()).step_by(k).enumerate() {
-            self.u[j] = f.u_rel_m[i];
-            self.v[j] = f.v_rel_m_s[i];
-            self.s[j] = f.stress_pa[i];
-        }
         let r = self.sink.write_field(
             f.t_s,
             &FieldSample {
-                u_rel_m: &self.u,
-                v_rel_m_s: &self.v,
-                stress_pa: &self.s,
+                u_rel_m: &f.u_rel_m,
+                v_rel_m_s: &f.v_rel_m_s,
+                stress_pa: &f.stress_pa,
             },
         );
         self.keep(r)
@@ -178,7 +168,11 @@ pub fn run(
     // --- validate every input before any file is created ---
     if let Some(dt) = opts.dt_s {
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(usage("--dt", dt, "must be a finite time step > 0 in seconds"));
+            return Err(usage(
+                "--dt",
+                dt,
+                "must be a finite time step > 0 in seconds",
+            ));
         }
     }
     let mut s = s.clone();
@@ -190,7 +184,11 @@ pub fn run(
         .or(s.integration.duration_s)
         .unwrap_or(DEFAULT_DURATION_S);
     if !(duration.is_finite() && duration > 0.0) {
-        return Err(usage("--duration", duration, "must be a finite duration > 0 in seconds"));
+        return Err(usage(
+            "--duration",
+            duration,
+            "must be a finite duration > 0 in seconds",
+        ));
     }
     let plan = scenario_plan(&s);
     if duration < plan.dt_s {
@@ -217,6 +215,7 @@ pub fn run(
         duration_s: duration,
         sample_every,
         field_every,
+        field_stride: field_stride(model.mesh().node_count()),
         probes: probes
             .iter()
             .map(|p| ProbeSpec {
@@ -238,7 +237,10 @@ pub fn run(
     // --- the output file ---
     let nodes = model.mesh().nodes_m();
     let stride = field_stride(nodes.len());
-    let field_depths: Vec<f64> = nodes.iter().copied().step_by(stride).collect();
+    let field_depths: Vec<f64> = crate::solver::field_nodes(nodes.len(), stride)
+        .into_iter()
+        .map(|i| nodes[i])
+        .collect();
     let info = RunInfo {
         scenario_name: s.name.clone(),
         scenario_path: s.file.display().to_string(),
@@ -246,14 +248,26 @@ pub fn run(
         dthsim_version: env!("CARGO_PKG_VERSION").to_string(),
         discretisation: vec![
             ("elements".into(), model.mesh().element_count().to_string()),
-            ("element_size_m".into(), format!("{:e}", model.mesh().max_element_length_m())),
+            (
+                "element_size_m".into(),
+                format!("{:e}", model.mesh().max_element_length_m()),
+            ),
             ("mass_matrix".into(), plan.mass.name().into()),
             ("method".into(), plan.method_name.clone()),
             ("dt_s".into(), format!("{:e}", plan.dt_s)),
             ("duration_s".into(), format!("{duration}")),
-            ("max_frequency_hz".into(), format!("{}", plan.max_frequency_hz)),
-            ("estimated_frequency_error".into(), format!("{:e}", plan.estimated_error)),
-            ("frequency_error_target".into(), format!("{:e}", plan.target)),
+            (
+                "max_frequency_hz".into(),
+                format!("{}", plan.max_frequency_hz),
+            ),
+            (
+                "estimated_frequency_error".into(),
+                format!("{:e}", plan.estimated_error),
+            ),
+            (
+                "frequency_error_target".into(),
+                format!("{:e}", plan.target),
+            ),
             ("sample_every_steps".into(), sample_every.to_string()),
             ("field_every_steps".into(), field_every.to_string()),
             ("field_node_stride".into(), stride.to_string()),
@@ -267,7 +281,8 @@ pub fn run(
     };
     let mut sink = McapSink::create(&path, &info, &layout).map_err(CommandError::Output)?;
     for w in &plan.warnings {
-        sink.log(0.0, LogLevel::Warning, w).map_err(CommandError::Output)?;
+        sink.log(0.0, LogLevel::Warning, w)
+            .map_err(CommandError::Output)?;
     }
     let bar = (opts.progress && std::io::stderr().is_terminal()).then(|| {
         let b = indicatif::ProgressBar::new((duration * 1000.0) as u64);
@@ -280,13 +295,8 @@ pub fn run(
         );
         b
     });
-    let nf = field_depths.len();
     let mut obs = McapObserver {
         sink: &mut sink,
-        stride,
-        u: vec![0.0; nf],
-        v: vec![0.0; nf],
-        s: vec![0.0; nf],
         progress: bar.as_ref(),
         error: None,
     };
@@ -335,14 +345,31 @@ pub fn run(
         ("formulation".to_string(), stats.formulation.clone()),
         ("setup_wall_s".to_string(), format!("{:.3}", stats.setup_s)),
         ("loop_wall_s".to_string(), format!("{:.3}", stats.loop_s)),
-        ("ns_per_dof_step".to_string(), format!("{:.3}", stats.ns_per_dof_step)),
+        (
+            "ns_per_dof_step".to_string(),
+            format!("{:.3}", stats.ns_per_dof_step),
+        ),
         ("total_wall_s".to_string(), format!("{wall_s:.3}")),
-        ("peak_probe_stress_pa".to_string(), format!("{:e}", stats.peak_probe_stress_pa)),
-        ("peak_field_stress_pa".to_string(), format!("{:e}", stats.peak_field_stress_pa)),
-        ("max_relative_energy_residual".to_string(), format!("{:e}", stats.max_relative_residual)),
-        ("peak_rss_kib".to_string(), peak.map(|p| p.to_string()).unwrap_or_default()),
+        (
+            "peak_probe_stress_pa".to_string(),
+            format!("{:e}", stats.peak_probe_stress_pa),
+        ),
+        (
+            "peak_field_stress_pa".to_string(),
+            format!("{:e}", stats.peak_field_stress_pa),
+        ),
+        (
+            "max_relative_energy_residual".to_string(),
+            format!("{:e}", stats.max_relative_residual),
+        ),
+        (
+            "peak_rss_kib".to_string(),
+            peak.map(|p| p.to_string()).unwrap_or_default(),
+        ),
     ];
-    let counts = sink.finish(&status, &stat_pairs).map_err(CommandError::Output)?;
+    let counts = sink
+        .finish(&status, &stat_pairs)
+        .map_err(CommandError::Output)?;
     if let Some(e) = failure {
         return Err(CommandError::Solver(e));
     }
@@ -374,7 +401,11 @@ fn prepare_output_dir(path: &Path, default_dir: bool) -> Result<(), CommandError
     if let Some(dir) = parent {
         if default_dir {
             std::fs::create_dir_all(dir).map_err(|e| {
-                usage("-o", path.display(), &format!("cannot create folder {}: {e}", dir.display()))
+                usage(
+                    "-o",
+                    path.display(),
+                    &format!("cannot create folder {}: {e}", dir.display()),
+                )
             })?;
         } else if !dir.is_dir() {
             return Err(usage(
@@ -385,7 +416,11 @@ fn prepare_output_dir(path: &Path, default_dir: bool) -> Result<(), CommandError
         }
     }
     if path.is_dir() {
-        return Err(usage("-o", path.display(), "is a folder; give a file name such as run.mcap"));
+        return Err(usage(
+            "-o",
+            path.display(),
+            "is a folder; give a file name such as run.mcap",
+        ));
     }
     Ok(())
 }
@@ -395,7 +430,16 @@ pub fn summary(r: &RunReport) -> String {
     use std::fmt::Write;
     let mut o = String::new();
     let st = &r.stats;
-    let _ = writeln!(o, "wrote {} ({})", r.path.display(), if st.interrupted { "INTERRUPTED: holds the run up to the stop" } else { "complete" });
+    let _ = writeln!(
+        o,
+        "wrote {} ({})",
+        r.path.display(),
+        if st.interrupted {
+            "INTERRUPTED: holds the run up to the stop"
+        } else {
+            "complete"
+        }
+    );
     let _ = writeln!(
         o,
         "steps {} x {} DOF ({} formulation), dt = {:.4e} s, simulated {:.4} s",
@@ -412,7 +456,11 @@ pub fn summary(r: &RunReport) -> String {
         st.peak_probe_stress_pa / 1e6,
         st.peak_field_stress_pa / 1e6
     );
-    let _ = writeln!(o, "energy balance: max |residual| / energy = {:.2e}", st.max_relative_residual);
+    let _ = writeln!(
+        o,
+        "energy balance: max |residual| / energy = {:.2e}",
+        st.max_relative_residual
+    );
     let counts: Vec<String> = r.counts.0.iter().map(|(k, v)| format!("{k} {v}")).collect();
     let _ = writeln!(o, "messages: {}", counts.join(", "));
     if let Some(p) = r.peak_rss_kib {

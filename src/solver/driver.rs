@@ -100,6 +100,8 @@ pub struct RunSpec {
     pub sample_every: u64,
     /// Field snapshots every this many steps (0 = none).
     pub field_every: u64,
+    /// Field snapshots sample every this many nodes (>= 1; the bottom node is always included).
+    pub field_stride: usize,
     /// Probes.
     pub probes: Vec<ProbeSpec>,
     /// Damping.
@@ -141,19 +143,29 @@ pub struct Sample {
     pub momentum_n_s: f64,
 }
 
-/// A full-field snapshot (nodal values; stress averaged from the adjacent elements).
+/// A field snapshot at the field nodes (every `field_stride`-th node and the bottom node);
+/// nodal stress is the average of the two adjacent elements' stresses.
 #[derive(Debug, Clone, Default)]
 pub struct FieldFrame {
     /// Time, s.
     pub t_s: f64,
-    /// Relative displacement per node, m.
+    /// Node index of each field point.
+    pub node_index: Vec<usize>,
+    /// Relative displacement per field node, m.
     pub u_rel_m: Vec<f64>,
-    /// Relative velocity per node, m/s.
+    /// Relative velocity per field node, m/s.
     pub v_rel_m_s: Vec<f64>,
-    /// Stress per node, Pa.
+    /// Stress per field node, Pa.
     pub stress_pa: Vec<f64>,
-    /// Stress per element, Pa.
-    pub element_stress_pa: Vec<f64>,
+}
+
+/// The field nodes for a stride: `0, k, 2k, ...` and the last node.
+pub fn field_nodes(node_count: usize, stride: usize) -> Vec<usize> {
+    let mut v: Vec<usize> = (0..node_count).step_by(stride.max(1)).collect();
+    if v.last() != Some(&(node_count - 1)) {
+        v.push(node_count - 1);
+    }
+    v
 }
 
 /// Receives the run's output. Physics code never writes files; observers do.
@@ -186,7 +198,7 @@ pub struct RunStats {
     pub ns_per_dof_step: f64,
     /// Largest |stress| seen at any probe, Pa.
     pub peak_probe_stress_pa: f64,
-    /// Largest |stress| seen in any element at the field snapshots, Pa.
+    /// Largest |stress| seen at the field nodes of the snapshots, Pa.
     pub peak_field_stress_pa: f64,
     /// Largest |energy residual| relative to the largest energy scale seen.
     pub max_relative_residual: f64,
@@ -404,19 +416,19 @@ pub fn simulate(
     // Output buffers (allocated once).
     let nn = mesh.node_count();
     let ne = mesh.element_count();
-    let mut u_full = vec![0.0; n];
-    let mut v_full = vec![0.0; n];
     let mut sample = Sample {
         probe_u_m: vec![0.0; probes.len()],
         probe_v_m_s: vec![0.0; probes.len()],
         probe_stress_pa: vec![0.0; probes.len()],
         ..Default::default()
     };
+    let fnodes = field_nodes(nn, spec.field_stride);
+    let nf = fnodes.len();
     let mut frame = FieldFrame {
-        u_rel_m: vec![0.0; nn],
-        v_rel_m_s: vec![0.0; nn],
-        stress_pa: vec![0.0; nn],
-        element_stress_pa: vec![0.0; ne],
+        node_index: fnodes,
+        u_rel_m: vec![0.0; nf],
+        v_rel_m_s: vec![0.0; nf],
+        stress_pa: vec![0.0; nf],
         ..Default::default()
     };
     let node_dof: Vec<Option<usize>> = (0..nn).map(|i| model.pattern().dof_of_node(i)).collect();
@@ -429,9 +441,6 @@ pub fn simulate(
     };
     let mut energy_scale: f64 = 0.0;
 
-    // Value of a physical vector at node `i` (0 at a constrained node).
-    let nodal = |i: usize, x: &[f64]| -> f64 { node_dof[i].map_or(0.0, |d| x[d]) };
-
     let steps_total = (spec.duration_s / dt).round() as u64;
     let t_loop = Instant::now();
     let mut emit = |st: &State,
@@ -440,8 +449,6 @@ pub fn simulate(
                     stats: &mut RunStats,
                     field: bool|
      -> Result<(), SolverError> {
-        // Physical displacement/velocity where needed.
-        let need_full = field || matches!(recon, Reconstruct::Physical);
         let sys = stepper.system();
         // Rigid-body motion and energies.
         let (kin_total, strain) = (
@@ -472,21 +479,6 @@ pub fn simulate(
             }
             _ => (0.0, 0.0, 0.0, 0.0),
         };
-        if need_full {
-            match &recon {
-                Reconstruct::Physical => {
-                    u_full.copy_from_slice(&st.u);
-                    v_full.copy_from_slice(&st.v);
-                }
-                Reconstruct::Modal { phi, n_modes } => {
-                    for i in 0..n {
-                        let row = &phi[i * n_modes..(i + 1) * n_modes];
-                        u_full[i] = row.iter().zip(&st.u).map(|(a, b)| a * b).sum();
-                        v_full[i] = row.iter().zip(&st.v).map(|(a, b)| a * b).sum();
-                    }
-                }
-            }
-        }
         // Probes.
         let value_at = |node: usize, x: &[f64]| -> f64 {
             match (&recon, node_dof[node]) {
@@ -535,23 +527,20 @@ pub fn simulate(
         stats.samples += 1;
         if field {
             frame.t_s = st.t;
-            for i in 0..nn {
-                frame.u_rel_m[i] = nodal(i, &u_full) - ur;
-                frame.v_rel_m_s[i] = nodal(i, &v_full) - vr;
-            }
-            for (e, el) in elements.iter().enumerate() {
-                let du = nodal(e + 1, &u_full) - nodal(e, &u_full);
-                frame.element_stress_pa[e] = el.youngs_modulus_pa * du / el.length_m;
-                stats.peak_field_stress_pa = stats
-                    .peak_field_stress_pa
-                    .max(frame.element_stress_pa[e].abs());
-            }
-            for i in 0..nn {
-                frame.stress_pa[i] = match (i, ne) {
-                    (0, _) => frame.element_stress_pa[0],
-                    (i, ne) if i == ne => frame.element_stress_pa[ne - 1],
-                    (i, _) => 0.5 * (frame.element_stress_pa[i - 1] + frame.element_stress_pa[i]),
+            let elem_stress = |e: usize| -> f64 {
+                let el = &elements[e];
+                el.youngs_modulus_pa * (value_at(e + 1, &st.u) - value_at(e, &st.u)) / el.length_m
+            };
+            for (j, &i) in frame.node_index.iter().enumerate() {
+                frame.u_rel_m[j] = value_at(i, &st.u) - ur;
+                frame.v_rel_m_s[j] = value_at(i, &st.v) - vr;
+                frame.stress_pa[j] = match i {
+                    0 => elem_stress(0),
+                    i if i == ne => elem_stress(ne - 1),
+                    i => 0.5 * (elem_stress(i - 1) + elem_stress(i)),
                 };
+                stats.peak_field_stress_pa =
+                    stats.peak_field_stress_pa.max(frame.stress_pa[j].abs());
             }
             observer.field(&frame).map_err(SolverError::Observer)?;
             stats.fields += 1;

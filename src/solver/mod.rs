@@ -27,8 +27,8 @@ pub mod stepper;
 pub mod tridiag;
 
 pub use driver::{
-    simulate, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample, SolverError,
-    StopFlag,
+    field_nodes, simulate, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample,
+    SolverError, StopFlag,
 };
 pub use stepper::{AlphaParams, LinearSystem, State, Stepper};
 pub use tridiag::{Tri, TriLdl};

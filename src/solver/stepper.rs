@@ -118,6 +118,8 @@ pub struct Stepper {
     sys: LinearSystem,
     s: TriLdl,
     damped: bool,
+    /// Newmark (`alpha_m = alpha_f = 0`) on diagonal matrices: the modal formulation.
+    diagonal: Option<DiagonalKernel>,
     // scratch
     us: Vec<f64>,
     vs: Vec<f64>,
@@ -126,6 +128,12 @@ pub struct Stepper {
     cw: Vec<f64>,
     u_old: Vec<f64>,
     v_old: Vec<f64>,
+}
+
+/// Precomputed inverse pivots of a diagonal Newmark system (one fused pass per step).
+#[derive(Debug, Clone)]
+struct DiagonalKernel {
+    inv_s: Vec<f64>,
 }
 
 /// The effective matrix is not positive definite.
@@ -143,12 +151,24 @@ impl Stepper {
         let s = TriLdl::new(&s).ok_or(NotPositiveDefinite)?;
         let n = sys.m.n();
         let damped = sys.c.diag.iter().chain(&sys.c.off).any(|&v| v != 0.0);
+        let diagonal = (p.alpha_m == 0.0
+            && p.alpha_f == 0.0
+            && sys.m.is_diagonal()
+            && sys.c.is_diagonal()
+            && sys.k.is_diagonal())
+        .then(|| {
+            let inv_s: Vec<f64> = (0..n)
+                .map(|i| 1.0 / (sys.m.diag[i] + a_c * sys.c.diag[i] + a_k * sys.k.diag[i]))
+                .collect();
+            DiagonalKernel { inv_s }
+        });
         Ok(Self {
             p,
             dt,
             sys,
             s,
             damped,
+            diagonal,
             us: vec![0.0; n],
             vs: vec![0.0; n],
             tmp: vec![0.0; n],
@@ -193,6 +213,10 @@ impl Stepper {
     /// Advances `st` by one step; `force_next` is `F(t + dt)`.
     #[inline]
     pub fn step(&mut self, st: &mut State, force_next: f64) {
+        if self.diagonal.is_some() {
+            self.step_diagonal(st, force_next);
+            return;
+        }
         let AlphaParams {
             beta,
             gamma,
@@ -254,6 +278,43 @@ impl Stepper {
             }
             st.dissipated += self.sys.c.bilinear(&self.vs, &self.tmp);
         }
+        st.force = force_next;
+        st.step += 1;
+        st.t = st.step as f64 * dt;
+    }
+
+    /// One step for a diagonal Newmark system, fused into a single pass over the modes
+    /// (arithmetically identical to [`Stepper::step`]'s general path with zero off-diagonals).
+    #[inline]
+    fn step_diagonal(&mut self, st: &mut State, force_next: f64) {
+        let Some(kernel) = self.diagonal.as_ref() else {
+            return;
+        };
+        let AlphaParams { beta, gamma, .. } = self.p;
+        let dt = self.dt;
+        let n = st.u.len();
+        let (c_u, c_v) = (dt * dt * (0.5 - beta), dt * (1.0 - gamma));
+        let (bd, gd) = (beta * dt * dt, gamma * dt);
+        let f_mid = 0.5 * (st.force + force_next);
+        let (c, k) = (&self.sys.c.diag[..n], &self.sys.k.diag[..n]);
+        let (b, fc, inv_s) = (&self.sys.b[..n], &self.sys.f_const[..n], &kernel.inv_s[..n]);
+        let (u, v, a) = (&mut st.u[..n], &mut st.v[..n], &mut st.a[..n]);
+        let (mut work, mut diss) = (0.0, 0.0);
+        for i in 0..n {
+            let us = u[i] + dt * v[i] + c_u * a[i];
+            let vs = v[i] + c_v * a[i];
+            let a_new = (b[i] * force_next + fc[i] - k[i] * us - c[i] * vs) * inv_s[i];
+            let u_new = us + bd * a_new;
+            let v_new = vs + gd * a_new;
+            let du = u_new - u[i];
+            work += du * (b[i] * f_mid + fc[i]);
+            diss += du * c[i] * 0.5 * (v[i] + v_new);
+            u[i] = u_new;
+            v[i] = v_new;
+            a[i] = a_new;
+        }
+        st.work += work;
+        st.dissipated += diss;
         st.force = force_next;
         st.step += 1;
         st.t = st.step as f64 * dt;
