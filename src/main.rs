@@ -57,6 +57,9 @@ enum Command {
         /// Time step in seconds (default: integration.dt_s, else automatic).
         #[arg(long)]
         dt: Option<f64>,
+        /// Also write the per-channel message counts as JSON to this file (for checkers).
+        #[arg(long)]
+        counts_json: Option<PathBuf>,
     },
 }
 
@@ -100,6 +103,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             output,
             duration,
             dt,
+            counts_json,
         } => {
             let s = Scenario::load(&scenario)?;
             let stop: dthsim::solver::StopFlag = Default::default();
@@ -115,6 +119,15 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             };
             let report = commands::run::run(&s, &opts, Some(&stop))?;
             print!("{}", commands::run::summary(&report));
+            if let Some(p) = counts_json {
+                std::fs::write(&p, commands::run::counts_json(&report.counts)).map_err(|e| {
+                    CommandError::Usage {
+                        flag: "--counts-json".into(),
+                        value: p.display().to_string(),
+                        allowed: format!("must be a writable file ({e})"),
+                    }
+                })?;
+            }
             if report.stats.interrupted {
                 eprintln!("interrupted by a signal: the file is finished and marked incomplete");
                 return Err(CommandError::Interrupted);

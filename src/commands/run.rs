@@ -85,6 +85,9 @@ fn field_stride(nodes: usize) -> usize {
 
 struct McapObserver<'a> {
     sink: &'a mut McapSink,
+    /// Impact period for the per-blow log events, and the next blow's index.
+    period_s: Option<f64>,
+    next_blow: u64,
     progress: Option<&'a indicatif::ProgressBar>,
     error: Option<crate::output::OutputError>,
 }
@@ -101,6 +104,18 @@ impl McapObserver<'_> {
 
 impl Observer for McapObserver<'_> {
     fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        if let Some(t_period) = self.period_s {
+            while self.next_blow as f64 * t_period <= s.t_s {
+                let msg = format!(
+                    "blow {} at t = {:.6} s",
+                    self.next_blow + 1,
+                    self.next_blow as f64 * t_period
+                );
+                let r = self.sink.log(s.t_s, LogLevel::Info, &msg);
+                self.keep(r)?;
+                self.next_blow += 1;
+            }
+        }
         let sink = &mut *self.sink;
         let r = sink
             .write_probes(
@@ -297,6 +312,8 @@ pub fn run(
     });
     let mut obs = McapObserver {
         sink: &mut sink,
+        period_s: s.excitation.period_s(),
+        next_blow: 0,
         progress: bar.as_ref(),
         error: None,
     };
@@ -467,4 +484,10 @@ pub fn summary(r: &RunReport) -> String {
         let _ = writeln!(o, "peak memory (VmHWM): {} KiB", p);
     }
     o
+}
+
+/// Per-channel counts as a JSON object (`{"/energy": 10, ...}`).
+pub fn counts_json(c: &crate::output::ChannelCounts) -> String {
+    let items: Vec<String> = c.0.iter().map(|(k, v)| format!("\"{k}\": {v}")).collect();
+    format!("{{{}}}\n", items.join(", "))
 }
