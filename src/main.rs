@@ -44,6 +44,16 @@ enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
+    /// Validate the time-domain solution against the analytic modal solution at the paper's
+    /// four lengths; writes report.md and SVG figures.
+    Validate {
+        /// Short runs (1 s per case): references and transient only, for a quick check.
+        #[arg(long)]
+        quick: bool,
+        /// Output folder (default: validation/, or out/validation-quick with --quick).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Integrate in time from rest and stream the result to an MCAP file (Foxglove).
     Run {
         /// Scenario file (TOML).
@@ -97,6 +107,33 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 dthsim::excitation::write_pulse_plot(&s.excitation, harmonics, &p)?;
                 println!("plot written to {}", p.display());
             }
+        }
+        Command::Validate { quick, out } => {
+            let t0 = std::time::Instant::now();
+            let dir = out.unwrap_or_else(|| {
+                PathBuf::from(if quick { "out/validation-quick" } else { "validation" })
+            });
+            let scenarios = dthsim::validation::paper_scenarios()?;
+            let results = dthsim::validation::run_all(&scenarios, quick)
+                .map_err(CommandError::Validation)?;
+            let cmd = format!(
+                "cargo run --release -- validate{}",
+                if quick { " --quick" } else { "" }
+            );
+            let report = dthsim::validation::write_report(
+                &results,
+                &dir,
+                quick,
+                &cmd,
+                t0.elapsed().as_secs_f64(),
+            )
+            .map_err(CommandError::Validation)?;
+            let path = dir.join("report.md");
+            std::fs::write(&path, &report).map_err(|e| {
+                CommandError::Validation(format!("{}: cannot write: {e}", path.display()))
+            })?;
+            print!("{report}");
+            println!("report written to {}", path.display());
         }
         Command::Run {
             scenario,

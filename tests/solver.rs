@@ -57,6 +57,7 @@ fn spec(method: AlphaParams, dt: f64, duration: f64, damping: Damping) -> RunSpe
         sample_every: 1,
         field_every: 0,
         field_stride: 1,
+        dense_from_s: f64::INFINITY,
         probes: vec![],
         damping,
         feed_force_n: 0.0,

@@ -34,6 +34,9 @@ pub enum CommandError {
     /// The output file could not be written.
     #[error(transparent)]
     Output(crate::output::OutputError),
+    /// Validation failed.
+    #[error("validation: {0}")]
+    Validation(String),
     /// The run was stopped by a signal (the output file is finished and marked incomplete).
     #[error("interrupted")]
     Interrupted,
@@ -52,7 +55,7 @@ impl CommandError {
                 | crate::solver::SolverError::Observer(_) => 1,
                 _ => 2,
             },
-            CommandError::Output(_) | CommandError::Interrupted => 1,
+            CommandError::Output(_) | CommandError::Interrupted | CommandError::Validation(_) => 1,
             CommandError::Modal(_) => 1,
         }
     }

@@ -230,6 +230,7 @@ pub fn run(
         duration_s: duration,
         sample_every,
         field_every,
+        dense_from_s: f64::INFINITY,
         field_stride: field_stride(model.mesh().node_count()),
         probes: probes
             .iter()

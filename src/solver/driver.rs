@@ -100,6 +100,9 @@ pub struct RunSpec {
     pub sample_every: u64,
     /// Field snapshots every this many steps (0 = none).
     pub field_every: u64,
+    /// From this time on, samples are taken at every step (`f64::INFINITY`: never), e.g. to
+    /// resolve the peaks of the last period exactly.
+    pub dense_from_s: f64,
     /// Field snapshots sample every this many nodes (>= 1; the bottom node is always included).
     pub field_stride: usize,
     /// Probes.
@@ -299,6 +302,19 @@ pub fn simulate(
     observer: &mut dyn Observer,
     stop: Option<&StopFlag>,
 ) -> Result<RunStats, SolverError> {
+    simulate_with_modes(model, spec, None, force, observer, stop)
+}
+
+/// [`simulate`] with the model's complete FE modes already computed (the modal formulation
+/// needs them; callers that also use the modes elsewhere avoid a second decomposition).
+pub fn simulate_with_modes(
+    model: &FeModel,
+    spec: &RunSpec,
+    modes: Option<&FeModes>,
+    force: &(dyn Fn(f64) -> f64 + Sync),
+    observer: &mut dyn Observer,
+    stop: Option<&StopFlag>,
+) -> Result<RunStats, SolverError> {
     let t_setup = Instant::now();
     let probes = check_spec(model, spec)?;
     let dt = spec.dt_s;
@@ -356,7 +372,14 @@ pub fn simulate(
 
     let (sys, recon, formulation) = match spec.damping {
         Damping::Modal { ratio } => {
-            let modes = FeModes::compute(model, n)?;
+            let owned;
+            let modes = match modes {
+                Some(m) if m.count() == n => m,
+                _ => {
+                    owned = FeModes::compute(model, n)?;
+                    &owned
+                }
+            };
             let nm = modes.count();
             let phi_m = modes.shapes();
             let mut phi = vec![0.0; n * nm];
@@ -558,7 +581,7 @@ pub fn simulate(
         }
         let t_next = (st.step + 1) as f64 * dt;
         stepper.step(&mut st, force(t_next));
-        let s_due = st.step.is_multiple_of(spec.sample_every);
+        let s_due = st.step.is_multiple_of(spec.sample_every) || st.t >= spec.dense_from_s;
         let f_due = spec.field_every > 0 && st.step.is_multiple_of(spec.field_every);
         if s_due || f_due || st.step == steps_total {
             // Guard: a non-finite state stops the run with a clear message.

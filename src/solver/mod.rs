@@ -27,7 +27,7 @@ pub mod stepper;
 pub mod tridiag;
 
 pub use driver::{
-    field_nodes, simulate, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample,
+    field_nodes, simulate, simulate_with_modes, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample,
     SolverError, StopFlag,
 };
 pub use stepper::{AlphaParams, LinearSystem, State, Stepper};

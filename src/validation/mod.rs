@@ -1,0 +1,400 @@
+//! Validation of the time-domain FE solution against the analytic modal solution of the paper
+//! (Eqs. 19-25 with the errata of physics.md §4) at the paper's four lengths.
+//!
+//! For each case the time-domain run starts from rest and runs until *steady*: the slowest
+//! mode (the fundamental) has decayed to `exp(-7) = 0.09 %` of its initial transient, i.e. for
+//! `t_end = ceil(7 / (zeta omega_1) / T) T` (whole periods). The last period is compared with
+//! (b) the FE steady state in the frequency domain on the same mesh ([`frequency`]), (c) the
+//! analytic mode-acceleration series and the closed-form hysteretic transfer function, and (d)
+//! the paper's truncation (50 modes, 1000 harmonics). The whole transient is compared with the
+//! analytic transient from rest (modal Duhamel, exact per step).
+
+pub mod frequency;
+pub mod plot;
+
+use std::fmt::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::analytic::{
+    mode_acceleration_modes, peak_to_peak, ModalDamping, Phasors, Response, SteadyMethod,
+    SteadyState, Transient,
+};
+use crate::commands::modes::model_for;
+use crate::discretisation::scenario_plan;
+use crate::modal::FeModes;
+use crate::scenario::{Damping, Scenario};
+use crate::solver::{simulate_with_modes, FieldFrame, Observer, ProbeSpec, RunSpec, Sample};
+use frequency::{fe_steady_phasors, Functional};
+use plot::{line_plot, Curve};
+
+/// Harmonics of the references (the paper's 1000).
+pub const HARMONICS: usize = 1000;
+/// Samples per period of the fine-grid reference peak-to-peak values.
+pub const FINE_SAMPLES: usize = 1 << 14;
+/// Decay times of the fundamental after which a run counts as steady.
+pub const STEADY_DECAY_TIMES: f64 = 7.0;
+/// Probe depth as a fraction of the length (off the even modes' stress node at l/2).
+pub const PROBE_FRACTION: f64 = 0.3;
+
+/// Results of one length.
+#[derive(Debug, Clone, Default)]
+pub struct CaseResult {
+    /// Scenario name.
+    pub name: String,
+    /// String length, m.
+    pub length_m: f64,
+    /// Elements, mass, dt, estimated frequency error.
+    pub elements: usize,
+    /// Mass matrix name.
+    pub mass: String,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Estimated frequency error of the discretisation.
+    pub estimated_error: f64,
+    /// Simulated time, s.
+    pub t_end_s: f64,
+    /// Periods simulated.
+    pub periods: usize,
+    /// Steady peak-to-peak stress at 0.3 l, Pa: time domain, FE frequency domain, analytic
+    /// mode acceleration, hysteretic closed form, paper truncation.
+    pub stress_pp: [f64; 5],
+    /// Same for the relative bottom displacement, m.
+    pub disp_pp: [f64; 5],
+    /// Change of the time-domain peak-to-peak stress over the last period, relative.
+    pub last_period_change: f64,
+    /// RMS of (time domain - analytic transient) over the whole run / steady p2p: stress.
+    pub transient_rms_stress: f64,
+    /// Same for the relative bottom displacement.
+    pub transient_rms_disp: f64,
+    /// Mode count of the mode-acceleration reference.
+    pub ma_modes: usize,
+    /// Mode count of the analytic transient.
+    pub transient_modes: usize,
+    /// Wall time of the case, s.
+    pub wall_s: f64,
+    /// Wall time per DOF-step of the time loop, ns.
+    pub ns_per_dof_step: f64,
+    /// Last period: (t within the period, [TD, FD, MA, truncated]) stress, Pa.
+    pub last_stress: Vec<(f64, [f64; 4])>,
+    /// Last period: displacement, m.
+    pub last_disp: Vec<(f64, [f64; 4])>,
+    /// Per-period peak-to-peak stress: (t, TD, analytic transient).
+    pub envelope: Vec<(f64, f64, f64)>,
+    /// Stress harmonic amplitudes |H_n| of the analytic steady state, (f, amplitude).
+    pub spectrum: Vec<(f64, f64)>,
+}
+
+#[derive(Default)]
+struct Collect {
+    t: Vec<f64>,
+    stress: Vec<f64>,
+    disp: Vec<f64>,
+}
+
+impl Observer for Collect {
+    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        self.t.push(s.t_s);
+        self.stress.push(s.probe_stress_pa[0]);
+        self.disp.push(s.bottom_u_rel_m);
+        Ok(())
+    }
+    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b) / b
+}
+
+/// Runs one validation case. `duration_override`: simulate this long instead of until steady
+/// (the `--quick` mode).
+pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResult, String> {
+    let t0 = Instant::now();
+    let zeta = match s.damping {
+        Damping::Modal { ratio } => ratio,
+        _ => return Err(format!("{}: validation needs damping.kind = \"modal\"", s.file.display())),
+    };
+    let rod = s
+        .string
+        .as_uniform()
+        .ok_or_else(|| format!("{}: validation needs a uniform string", s.file.display()))?;
+    let period = s
+        .excitation
+        .period_s()
+        .ok_or_else(|| format!("{}: validation needs a periodic excitation", s.file.display()))?;
+    let pp = s
+        .excitation
+        .as_piecewise_polynomial()
+        .ok_or_else(|| format!("{}: validation needs a piecewise-polynomial excitation", s.file.display()))?
+        .clone();
+    let series = s.excitation.fourier(HARMONICS).map_err(|e| e.to_string())?;
+    let l = rod.length_m;
+    let x = PROBE_FRACTION * l;
+    let a = rod.wave_speed_m_s();
+    let w1 = std::f64::consts::PI * a / l;
+    let steady_t = (STEADY_DECAY_TIMES / (zeta * w1) / period).ceil() * period;
+    let t_end = duration_override.unwrap_or(steady_t);
+    let periods = (t_end / period).round() as usize;
+
+    // Time domain.
+    let plan = scenario_plan(s);
+    let model = model_for(s, &plan);
+    let modes = FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
+    let per_period = (period / plan.dt_s).round() as u64;
+    let spec = RunSpec {
+        method: plan.method,
+        method_name: plan.method_name.clone(),
+        dt_s: plan.dt_s,
+        duration_s: t_end,
+        sample_every: (per_period / 400).max(1),
+        field_every: 0,
+        dense_from_s: t_end - 2.0 * period,
+        field_stride: 1,
+        probes: vec![ProbeSpec {
+            name: "x0.3l".into(),
+            depth_m: x,
+        }],
+        damping: s.damping,
+        feed_force_n: s.feed_force_n,
+    };
+    let mut obs = Collect::default();
+    let exc = &s.excitation;
+    let force = |t: f64| exc.force(t);
+    let stats = simulate_with_modes(&model, &spec, Some(&modes), &force, &mut obs, None)
+        .map_err(|e| e.to_string())?;
+    let t_last = stats.t_end_s;
+
+    // References.
+    let damping = ModalDamping::Constant(zeta);
+    let tol = 1e-5 * 1e8; // 1e-5 of a ~1e8 Pa response: well below the 0.1 % comparisons
+    let ma_modes = mode_acceleration_modes(&rod, &series, &damping, HARMONICS, tol)
+        .map_err(|e| e.to_string())?;
+    let build = |m: SteadyMethod| SteadyState::new(&rod, &series, &damping, m).map_err(|e| e.to_string());
+    let ma = build(SteadyMethod::ModeAcceleration { modes: ma_modes, harmonics: HARMONICS })?;
+    let hy = build(SteadyMethod::Hysteretic { harmonics: HARMONICS })?;
+    let tr = build(SteadyMethod::Truncated { modes: 50, harmonics: HARMONICS })?;
+    let ph = |st: &SteadyState, r: Response| st.phasors(r).map_err(|e| e.to_string());
+    let stress_ref: Vec<Phasors> = vec![
+        fe_steady_phasors(&model, &modes, zeta, &series, &Functional::stress_at(&model, x).ok_or("probe")?),
+        ph(&ma, Response::StressPa { x_m: x })?,
+        ph(&hy, Response::StressPa { x_m: x })?,
+        ph(&tr, Response::StressPa { x_m: x })?,
+    ];
+    let disp_ref: Vec<Phasors> = vec![
+        fe_steady_phasors(&model, &modes, zeta, &series, &Functional::displacement_at(&model, l).ok_or("probe")?),
+        ph(&ma, Response::DisplacementM { x_m: l })?,
+        ph(&hy, Response::DisplacementM { x_m: l })?,
+        ph(&tr, Response::DisplacementM { x_m: l })?,
+    ];
+
+    // The last period of the time-domain run (dense samples, every step).
+    let last: Vec<usize> = (0..obs.t.len()).filter(|&i| obs.t[i] > t_last - period).collect();
+    let prev: Vec<usize> = (0..obs.t.len())
+        .filter(|&i| obs.t[i] > t_last - 2.0 * period && obs.t[i] <= t_last - period)
+        .collect();
+    let td_pp = |v: &[f64], idx: &[usize]| peak_to_peak(&idx.iter().map(|&i| v[i]).collect::<Vec<_>>());
+    let mut stress_pp = [td_pp(&obs.stress, &last), 0.0, 0.0, 0.0, 0.0];
+    let mut disp_pp = [td_pp(&obs.disp, &last), 0.0, 0.0, 0.0, 0.0];
+    for k in 0..4 {
+        stress_pp[k + 1] = peak_to_peak(&stress_ref[k].period(FINE_SAMPLES));
+        disp_pp[k + 1] = peak_to_peak(&disp_ref[k].period(FINE_SAMPLES));
+    }
+    let last_period_change = rel(stress_pp[0], td_pp(&obs.stress, &prev));
+    let t_start = t_last - period;
+    let last_stress = last
+        .iter()
+        .step_by(4)
+        .map(|&i| {
+            let t = obs.t[i];
+            (t - t_start, [obs.stress[i], stress_ref[0].at(t), stress_ref[1].at(t), stress_ref[3].at(t)])
+        })
+        .collect();
+    let last_disp = last
+        .iter()
+        .step_by(4)
+        .map(|&i| {
+            let t = obs.t[i];
+            (t - t_start, [obs.disp[i], disp_ref[0].at(t), disp_ref[1].at(t), disp_ref[3].at(t)])
+        })
+        .collect();
+
+    // Analytic transient at the (decimated) time-domain sample times.
+    let f_max = plan.max_frequency_hz;
+    let transient_modes = ((2.0 * f_max / (a / (2.0 * l))).ceil() as usize).max(50);
+    let transient = Transient::new(&rod, &pp, &damping, transient_modes).map_err(|e| e.to_string())?;
+    let idx: Vec<usize> = (0..obs.t.len()).step_by(2).collect();
+    let times: Vec<f64> = idx.iter().map(|&i| obs.t[i]).collect();
+    let an = transient.sample(x, &times).map_err(|e| e.to_string())?;
+    let rms = |td: &[f64], reference: &[f64], scale: f64| {
+        let s2: f64 = idx.iter().zip(reference).map(|(&i, r)| (td[i] - r).powi(2)).sum();
+        (s2 / idx.len() as f64).sqrt() / scale
+    };
+    let transient_rms_stress = rms(&obs.stress, &an.stress_pa, stress_pp[2]);
+    let transient_rms_disp = rms(&obs.disp, &an.bottom_relative_displacement_m, disp_pp[2]);
+    // Build-up envelope per period.
+    let mut envelope = Vec::with_capacity(periods);
+    let mut start = 0;
+    for p in 0..periods {
+        let t_hi = (p + 1) as f64 * period;
+        let mut end = start;
+        while end < idx.len() && times[end] < t_hi {
+            end += 1;
+        }
+        if end > start {
+            let td: Vec<f64> = idx[start..end].iter().map(|&i| obs.stress[i]).collect();
+            envelope.push((t_hi, peak_to_peak(&td), peak_to_peak(&an.stress_pa[start..end])));
+        }
+        start = end;
+    }
+    let spectrum = stress_ref[1]
+        .harmonics
+        .iter()
+        .enumerate()
+        .map(|(n, h)| ((n + 1) as f64 / period, h.norm()))
+        .collect();
+    Ok(CaseResult {
+        name: s.name.clone(),
+        length_m: l,
+        elements: model.mesh().element_count(),
+        mass: plan.mass.name().into(),
+        dt_s: plan.dt_s,
+        estimated_error: plan.estimated_error,
+        t_end_s: t_last,
+        periods,
+        stress_pp,
+        disp_pp,
+        last_period_change,
+        transient_rms_stress,
+        transient_rms_disp,
+        ma_modes,
+        transient_modes,
+        wall_s: t0.elapsed().as_secs_f64(),
+        ns_per_dof_step: stats.ns_per_dof_step,
+        last_stress,
+        last_disp,
+        envelope,
+        spectrum,
+    })
+}
+
+/// Runs all cases in parallel (one rayon task per case).
+pub fn run_all(scenarios: &[Scenario], quick: bool) -> Result<Vec<CaseResult>, String> {
+    let dur = quick.then_some(1.0);
+    scenarios.par_iter().map(|s| run_case(s, dur)).collect()
+}
+
+fn pct(x: f64) -> String {
+    format!("{:+.3} %", 100.0 * x)
+}
+
+/// Writes the figures into `dir/figures` and returns the report text.
+pub fn write_report(results: &[CaseResult], dir: &Path, quick: bool, command: &str, wall_s: f64) -> Result<String, String> {
+    let fig = dir.join("figures");
+    std::fs::create_dir_all(&fig).map_err(|e| format!("{}: {e}", fig.display()))?;
+    let mut r = String::new();
+    let w = &mut r;
+    let _ = writeln!(w, "# dthsim validation report\n");
+    let _ = writeln!(w, "Regenerate with `{command}` (total wall time of this run: {wall_s:.1} s on this machine, 2 cores).{}\n", if quick { " **Quick mode**: 1 s of simulated time per case, so the time-domain steady-state columns are NOT steady; only the references and the transient comparison are meaningful." } else { "" });
+    let _ = writeln!(w, "Cases: the paper's four lengths (scenarios/paper-*.toml): paper impulse (Eq. 22, printed coefficients), zeta = 0.001 for every mode, f0 = 20 Hz. Each time-domain run uses dthsim's default discretisation (consistent mass, Newmark average acceleration at Courant number 1/sqrt(2), constant modal damping in the full FE modal basis) and starts from rest. **Steady criterion**: the run lasts `ceil(7 / (zeta omega_1) / T)` periods, after which the fundamental's transient has decayed to exp(-7) = 0.09 %; the last period is compared. Stress is probed at x = 0.3 l (even modes have a stress node at l/2); displacement is the bottom's, relative to the rigid-body motion. References use {HARMONICS} harmonics; fine-grid peak-to-peak values use {FINE_SAMPLES} samples per period.\n");
+    let _ = writeln!(w, "## Discretisation and runs\n");
+    let _ = writeln!(w, "| case | l (m) | elements | mass | dt (s) | est. freq. error | simulated (s) | periods | wall (s) | ns/DOF-step |");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
+    for c in results {
+        let _ = writeln!(w, "| {} | {} | {} | {} | {:.4e} | {:+.2e} | {:.2} | {} | {:.1} | {:.2} |", c.name, c.length_m, c.elements, c.mass, c.dt_s, c.estimated_error, c.t_end_s, c.periods, c.wall_s, c.ns_per_dof_step);
+    }
+    let _ = writeln!(w, "\n## Steady peak-to-peak stress at x = 0.3 l\n");
+    let _ = writeln!(w, "(a) time domain, last period; (b) FE frequency domain, same mesh; (c1) analytic mode acceleration; (c2) analytic closed form (hysteretic); (d) the paper's truncation (50 modes, 1000 harmonics). Relative errors against (c1).\n");
+    let _ = writeln!(w, "| case | (a) TD (MPa) | (b) FE-FD (MPa) | (c1) MA (MPa) | (c2) closed form (MPa) | (d) paper 50 modes (MPa) | TD vs MA | TD vs FE-FD | closed form vs MA | paper vs MA | TD change over last period |");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for c in results {
+        let p = c.stress_pp;
+        let _ = writeln!(w, "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} | {} |", c.name, p[0] / 1e6, p[1] / 1e6, p[2] / 1e6, p[3] / 1e6, p[4] / 1e6, pct(rel(p[0], p[2])), pct(rel(p[0], p[1])), pct(rel(p[3], p[2])), pct(rel(p[4], p[2])), pct(c.last_period_change));
+    }
+    let _ = writeln!(w, "\n## Steady peak-to-peak relative bottom displacement\n");
+    let _ = writeln!(w, "| case | (a) TD (mm) | (b) FE-FD (mm) | (c1) MA (mm) | (c2) closed form (mm) | (d) paper (mm) | TD vs MA | TD vs FE-FD | closed form vs MA | paper vs MA |");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
+    for c in results {
+        let p = c.disp_pp;
+        let _ = writeln!(w, "| {} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} | {} | {} | {} | {} |", c.name, p[0] * 1e3, p[1] * 1e3, p[2] * 1e3, p[3] * 1e3, p[4] * 1e3, pct(rel(p[0], p[2])), pct(rel(p[0], p[1])), pct(rel(p[3], p[2])), pct(rel(p[4], p[2])));
+    }
+    let _ = writeln!(w, "\n## Whole transient against the analytic transient from rest\n");
+    let _ = writeln!(w, "RMS over the whole run of (time domain - analytic modal Duhamel transient), normalised by the steady analytic peak-to-peak.\n");
+    let _ = writeln!(w, "| case | analytic modes | stress RMS / p2p | displacement RMS / p2p |");
+    let _ = writeln!(w, "|---|---|---|---|");
+    for c in results {
+        let _ = writeln!(w, "| {} | {} | {:.3e} | {:.3e} |", c.name, c.transient_modes, c.transient_rms_stress, c.transient_rms_disp);
+    }
+    // Targets.
+    let _ = writeln!(w, "\n## Targets (measured, met or not)\n");
+    let worst = |f: &dyn Fn(&CaseResult) -> f64| results.iter().map(f).fold(0.0f64, |a, b| a.max(b.abs()));
+    let t1 = worst(&|c| rel(c.stress_pp[0], c.stress_pp[2]));
+    let t2 = worst(&|c| c.transient_rms_stress.max(c.transient_rms_disp));
+    let t3 = worst(&|c| rel(c.stress_pp[0], c.stress_pp[1]));
+    let t4 = worst(&|c| rel(c.stress_pp[3], c.stress_pp[2]));
+    let t5 = worst(&|c| rel(c.stress_pp[4], c.stress_pp[2]));
+    let met = |ok: bool| if ok { "met" } else { "**NOT met**" };
+    let _ = writeln!(w, "| target | measured (worst case) | |\n|---|---|---|");
+    let _ = writeln!(w, "| steady p2p stress, TD vs analytic, within 1 % | {} | {} |", pct(t1), met(t1 <= 0.01 && !quick));
+    let _ = writeln!(w, "| whole transient within 2 % RMS of steady p2p | {t2:.3e} | {} |", met(t2 <= 0.02));
+    let _ = writeln!(w, "| TD vs FE frequency domain (same mesh) within 0.2 % | {} | {} |", pct(t3), met(t3 <= 0.002 && !quick));
+    let _ = writeln!(w, "| closed form vs mode acceleration within 0.1 % | {} | {} |", pct(t4), met(t4 <= 0.001));
+    let _ = writeln!(w, "| the paper's 50-mode truncation | off by up to {} | (reported) |", pct(t5));
+    let _ = writeln!(w, "| full validate under 2 min, --quick under 15 s | {wall_s:.1} s ({}) | {} |", if quick { "quick" } else { "full" }, met(if quick { wall_s < 15.0 } else { wall_s < 120.0 }));
+
+    // Figures.
+    let _ = writeln!(w, "\n## Figures\n");
+    // Figure 7: modal frequencies against length, with the impulse harmonics.
+    let wave = (2.06e11f64 / 7850.0).sqrt();
+    let mut curves = Vec::new();
+    let labels: Vec<String> = (1..=8).map(|i| format!("mode {i}")).collect();
+    for i in 1..=8usize {
+        curves.push(Curve { label: &labels[i - 1], points: (0..=380).map(|k| { let l = 10.0 + 0.5 * k as f64; (l, i as f64 * wave / (2.0 * l)) }).filter(|p| p.1 <= 200.0).collect(), colour: i - 1, dashed: false });
+    }
+    let hl: Vec<String> = (1..=10).map(|n| format!("{} Hz", 20 * n)).collect();
+    for n in 1..=10usize {
+        curves.push(Curve { label: if n == 1 { "harmonics n f0" } else { &hl[n - 1] }, points: vec![(10.0, 20.0 * n as f64), (200.0, 20.0 * n as f64)], colour: 5, dashed: false });
+    }
+    let f7 = fig.join("fig7_modes_vs_length.svg");
+    line_plot(&f7, "Modal frequencies f_i = i a / (2 l) against length, with the harmonics n f0 (f0 = 20 Hz)", "string length l (m)", "frequency (Hz)", &curves, false)?;
+    let _ = writeln!(w, "![modal frequencies against length](figures/fig7_modes_vs_length.svg)\n");
+    let _ = writeln!(w, "Resonant lengths (Eq. 27, l = i a / (2 n f0)) lie where a mode curve crosses a harmonic line: 128.07 m (n = i = 1), 85.38 m (n = 3, i = 2), 64.03 m (n = 2, i = 1); 60 m is off every crossing.\n");
+    for c in results {
+        let names = ["(a) time domain", "(b) FE frequency domain", "(c) analytic (mode acceleration)", "(d) paper truncation"];
+        let mk = |data: &[(f64, [f64; 4])], scale: f64| -> Vec<Curve<'static>> {
+            (0..4).map(|k| Curve { label: names[k], points: data.iter().map(|(t, v)| (t * 1e3, v[k] * scale)).collect(), colour: k, dashed: k == 0 }).collect()
+        };
+        let fs = fig.join(format!("stress_last_period_{}.svg", c.name));
+        line_plot(&fs, &format!("{}: stress at x = 0.3 l over the last period", c.name), "time within the period (ms)", "stress (MPa)", &mk(&c.last_stress, 1e-6), false)?;
+        let fd = fig.join(format!("displacement_last_period_{}.svg", c.name));
+        line_plot(&fd, &format!("{}: relative bottom displacement over the last period", c.name), "time within the period (ms)", "displacement (mm)", &mk(&c.last_disp, 1e3), false)?;
+        let fe = fig.join(format!("buildup_{}.svg", c.name));
+        let env = vec![
+            Curve { label: "time domain", points: c.envelope.iter().map(|e| (e.0, e.1 / 1e6)).collect(), colour: 0, dashed: false },
+            Curve { label: "analytic transient", points: c.envelope.iter().map(|e| (e.0, e.2 / 1e6)).collect(), colour: 1, dashed: true },
+        ];
+        line_plot(&fe, &format!("{}: build-up of the peak-to-peak stress at 0.3 l, per period", c.name), "time (s)", "peak-to-peak stress (MPa)", &env, false)?;
+        let _ = writeln!(w, "### {} (l = {} m)\n", c.name, c.length_m);
+        let _ = writeln!(w, "![stress](figures/stress_last_period_{n}.svg)\n![displacement](figures/displacement_last_period_{n}.svg)\n![build-up](figures/buildup_{n}.svg)\n", n = c.name);
+    }
+    let spec_curves: Vec<Curve> = results.iter().enumerate().map(|(k, c)| Curve { label: &c.name, points: c.spectrum.iter().copied().take(250).collect(), colour: k, dashed: false }).collect();
+    line_plot(&fig.join("fig9_stress_spectrum.svg"), "Frequency-domain response: stress harmonic amplitude at 0.3 l (analytic)", "frequency (Hz)", "amplitude (Pa)", &spec_curves, true)?;
+    let _ = writeln!(w, "### Frequency-domain response\n\n![spectrum](figures/fig9_stress_spectrum.svg)\n");
+    Ok(r)
+}
+
+/// The paper's four scenarios, built in (the files in `scenarios/`).
+pub fn paper_scenarios() -> Result<Vec<Scenario>, crate::scenario::ScenarioError> {
+    [
+        ("scenarios/paper-l1-128m.toml", include_str!("../../scenarios/paper-l1-128m.toml")),
+        ("scenarios/paper-l2-85m.toml", include_str!("../../scenarios/paper-l2-85m.toml")),
+        ("scenarios/paper-l3-64m.toml", include_str!("../../scenarios/paper-l3-64m.toml")),
+        ("scenarios/paper-l4-60m.toml", include_str!("../../scenarios/paper-l4-60m.toml")),
+    ]
+    .iter()
+    .map(|(p, t)| Scenario::from_toml(t, Path::new(p)))
+    .collect()
+}
