@@ -111,11 +111,15 @@ fn run(cli: Cli) -> Result<(), CommandError> {
         Command::Validate { quick, out } => {
             let t0 = std::time::Instant::now();
             let dir = out.unwrap_or_else(|| {
-                PathBuf::from(if quick { "out/validation-quick" } else { "validation" })
+                PathBuf::from(if quick {
+                    "out/validation-quick"
+                } else {
+                    "validation"
+                })
             });
             let scenarios = dthsim::validation::paper_scenarios()?;
-            let results = dthsim::validation::run_all(&scenarios, quick)
-                .map_err(CommandError::Validation)?;
+            let results =
+                dthsim::validation::run_all(&scenarios, quick).map_err(CommandError::Validation)?;
             let cmd = format!(
                 "cargo run --release -- validate{}",
                 if quick { " --quick" } else { "" }

@@ -64,7 +64,10 @@ fn paper_l1_fundamental_is_20_hz() {
         let theta = r.mode as f64 * std::f64::consts::PI * h / 128.07;
         let e = r.relative_error().unwrap();
         let lead = theta * theta / 24.0;
-        assert!(e > 0.0 && (e - lead).abs() < 0.01 * lead + 1e-11, "{r:?}: {e} vs {lead}");
+        assert!(
+            e > 0.0 && (e - lead).abs() < 0.01 * lead + 1e-11,
+            "{r:?}: {e} vs {lead}"
+        );
     }
     // Space and time together meet the target zeta / 10 up to f_max.
     assert!(plan.estimated_error.abs() <= plan.target, "{plan:?}");

@@ -45,7 +45,9 @@ field_rate_hz = 10.0
 }
 
 fn fxhash(s: &str) -> u64 {
-    s.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+    s.bytes().fold(0xcbf29ce484222325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
 }
 
 fn run(args: &[&str]) -> (i32, String, String) {
@@ -57,13 +59,21 @@ fn run(args: &[&str]) -> (i32, String, String) {
     )
 }
 
-fn read_mcap(path: &Path) -> (std::collections::BTreeMap<String, u64>, Vec<(String, std::collections::BTreeMap<String, String>)>) {
+type Counts = std::collections::BTreeMap<String, u64>;
+type Meta = Vec<(String, std::collections::BTreeMap<String, String>)>;
+
+fn read_mcap(path: &Path) -> (Counts, Meta) {
     let bytes = std::fs::read(path).unwrap();
-    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary present");
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("summary present");
     let stats = summary.stats.as_ref().expect("statistics");
     let mut counts = std::collections::BTreeMap::new();
     for (id, ch) in &summary.channels {
-        counts.insert(ch.topic.clone(), *stats.channel_message_counts.get(id).unwrap_or(&0));
+        counts.insert(
+            ch.topic.clone(),
+            *stats.channel_message_counts.get(id).unwrap_or(&0),
+        );
     }
     let mut meta = vec![];
     for idx in &summary.metadata_indexes {
@@ -78,7 +88,16 @@ fn run_writes_a_finished_file_with_the_reported_counts() {
     let sc = small("");
     let out = tmp("ok.mcap");
     let cj = tmp("ok.json");
-    let (code, stdout, err) = run(&["run", sc.to_str().unwrap(), "-o", out.to_str().unwrap(), "--duration", "0.2", "--counts-json", cj.to_str().unwrap()]);
+    let (code, stdout, err) = run(&[
+        "run",
+        sc.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--duration",
+        "0.2",
+        "--counts-json",
+        cj.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("complete"), "{stdout}");
     let (counts, meta) = read_mcap(&out);
@@ -87,8 +106,15 @@ fn run_writes_a_finished_file_with_the_reported_counts() {
     assert_eq!(counts["/force"], 201);
     assert_eq!(counts["/energy"], 201);
     assert_eq!(counts["/field"], 3); // t = 0, 0.1, 0.2
-    let status = meta.iter().find(|(n, _)| n == "run_status").expect("run_status");
-    assert_eq!(status.1.get("status").map(String::as_str), Some("complete"), "{status:?}");
+    let status = meta
+        .iter()
+        .find(|(n, _)| n == "run_status")
+        .expect("run_status");
+    assert_eq!(
+        status.1.get("status").map(String::as_str),
+        Some("complete"),
+        "{status:?}"
+    );
     let j = std::fs::read_to_string(&cj).unwrap();
     assert!(j.contains("\"/probes\": 201"), "{j}");
 }
@@ -106,13 +132,30 @@ fn peak_kib(stdout: &str) -> u64 {
 fn peak_memory_does_not_grow_with_duration() {
     // The history is streamed, not kept: a 60 s run's peak RSS is within 10 % of a 6 s run's.
     let sc = small("");
-    let (c1, s1, e1) = run(&["run", sc.to_str().unwrap(), "-o", tmp("m6.mcap").to_str().unwrap(), "--duration", "6"]);
+    let (c1, s1, e1) = run(&[
+        "run",
+        sc.to_str().unwrap(),
+        "-o",
+        tmp("m6.mcap").to_str().unwrap(),
+        "--duration",
+        "6",
+    ]);
     assert_eq!(c1, 0, "{e1}");
-    let (c2, s2, e2) = run(&["run", sc.to_str().unwrap(), "-o", tmp("m60.mcap").to_str().unwrap(), "--duration", "60"]);
+    let (c2, s2, e2) = run(&[
+        "run",
+        sc.to_str().unwrap(),
+        "-o",
+        tmp("m60.mcap").to_str().unwrap(),
+        "--duration",
+        "60",
+    ]);
     assert_eq!(c2, 0, "{e2}");
     let (m6, m60) = (peak_kib(&s1), peak_kib(&s2));
     println!("peak RSS: 6 s run {m6} KiB, 60 s run {m60} KiB");
-    assert!((m60 as f64) <= 1.10 * m6 as f64, "6 s: {m6} KiB, 60 s: {m60} KiB");
+    assert!(
+        (m60 as f64) <= 1.10 * m6 as f64,
+        "6 s: {m6} KiB, 60 s: {m60} KiB"
+    );
 }
 
 #[test]
@@ -120,14 +163,24 @@ fn sigint_leaves_a_finished_file_marked_interrupted() {
     let sc = small("");
     let out = tmp("int.mcap");
     let child = bin()
-        .args(["run", sc.to_str().unwrap(), "-o", out.to_str().unwrap(), "--duration", "100000"])
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--duration",
+            "100000",
+        ])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
     // SIGINT via kill(1): the binary must stop the loop and finish the file.
-    let st = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(st.success());
     let o = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
@@ -136,7 +189,11 @@ fn sigint_leaves_a_finished_file_marked_interrupted() {
     let (counts, meta) = read_mcap(&out);
     assert!(counts["/probes"] > 10);
     let status = meta.iter().find(|(n, _)| n == "run_status").unwrap();
-    assert_eq!(status.1.get("status").map(String::as_str), Some("interrupted"), "{status:?}");
+    assert_eq!(
+        status.1.get("status").map(String::as_str),
+        Some("interrupted"),
+        "{status:?}"
+    );
 }
 
 #[test]
@@ -144,7 +201,16 @@ fn bad_run_input_is_rejected_before_any_file_exists() {
     let sc = small("");
     let cd = small("").to_str().unwrap().to_string();
     let cd_file = {
-        let text = std::fs::read_to_string(&cd).unwrap().replace("[integration]\ndt_s = 2e-5", "[integration]\nmethod = \"central_difference\"\ndt_s = 1e-3").replace("[mesh]\nelements = 40", "[mesh]\nelements = 40\nmass = \"lumped\"");
+        let text = std::fs::read_to_string(&cd)
+            .unwrap()
+            .replace(
+                "[integration]\ndt_s = 2e-5",
+                "[integration]\nmethod = \"central_difference\"\ndt_s = 1e-3",
+            )
+            .replace(
+                "[mesh]\nelements = 40",
+                "[mesh]\nelements = 40\nmass = \"lumped\"",
+            );
         let p = tmp("cd.toml");
         std::fs::write(&p, text).unwrap();
         p
@@ -152,12 +218,20 @@ fn bad_run_input_is_rejected_before_any_file_exists() {
     let cases: Vec<(Vec<String>, Vec<&str>)> = vec![
         (vec!["--dt".into(), "0".into()], vec!["--dt", "> 0"]),
         (vec!["--dt=-1e-5".into()], vec!["--dt", "> 0"]),
-        (vec!["--duration".into(), "1e-6".into()], vec!["--duration", ">= the time step"]),
+        (
+            vec!["--duration".into(), "1e-6".into()],
+            vec!["--duration", ">= the time step"],
+        ),
         (vec!["--duration=-3".into()], vec!["--duration", "> 0"]),
     ];
     for (i, (args, want)) in cases.iter().enumerate() {
         let out = tmp(&format!("bad{i}.mcap"));
-        let mut a = vec!["run".to_string(), sc.to_str().unwrap().to_string(), "-o".into(), out.to_str().unwrap().to_string()];
+        let mut a = vec![
+            "run".to_string(),
+            sc.to_str().unwrap().to_string(),
+            "-o".into(),
+            out.to_str().unwrap().to_string(),
+        ];
         a.extend(args.iter().cloned());
         let a: Vec<&str> = a.iter().map(String::as_str).collect();
         let (code, _, err) = run(&a);
@@ -170,14 +244,34 @@ fn bad_run_input_is_rejected_before_any_file_exists() {
     }
     // Explicit step above critical: says what the critical step is.
     let out = tmp("cd.mcap");
-    let (code, _, err) = run(&["run", cd_file.to_str().unwrap(), "-o", out.to_str().unwrap(), "--duration", "0.1"]);
+    let (code, _, err) = run(&[
+        "run",
+        cd_file.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--duration",
+        "0.1",
+    ]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("above the critical step") && err.contains("use dt <="), "{err}");
+    assert!(
+        err.contains("above the critical step") && err.contains("use dt <="),
+        "{err}"
+    );
     assert!(!out.exists());
     // Unwritable output path.
-    let (code, _, err) = run(&["run", sc.to_str().unwrap(), "-o", "/nonexistent-dir/x.mcap", "--duration", "0.01"]);
+    let (code, _, err) = run(&[
+        "run",
+        sc.to_str().unwrap(),
+        "-o",
+        "/nonexistent-dir/x.mcap",
+        "--duration",
+        "0.01",
+    ]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("/nonexistent-dir") && err.contains("does not exist"), "{err}");
+    assert!(
+        err.contains("/nonexistent-dir") && err.contains("does not exist"),
+        "{err}"
+    );
     // Probe outside the string (scenario validation names the key).
     let p = small("[[output.probes]]\ndepth_m = 25.0\n");
     let out = tmp("probe.mcap");
@@ -186,7 +280,17 @@ fn bad_run_input_is_rejected_before_any_file_exists() {
     assert!(err.contains("output.probes[0].depth_m = 25"), "{err}");
     assert!(!out.exists());
     // A full disk: a clear error, exit 1, no panic.
-    let (code, _, err) = run(&["run", sc.to_str().unwrap(), "-o", "/dev/full", "--duration", "0.5"]);
+    let (code, _, err) = run(&[
+        "run",
+        sc.to_str().unwrap(),
+        "-o",
+        "/dev/full",
+        "--duration",
+        "0.5",
+    ]);
     assert_eq!(code, 1, "{err}");
-    assert!(err.contains("/dev/full") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("/dev/full") && !err.contains("panicked"),
+        "{err}"
+    );
 }

@@ -50,6 +50,8 @@ impl CommandError {
             CommandError::Excitation(_) => 2,
             CommandError::Solver(e) => match e {
                 crate::solver::SolverError::NonFinite { .. }
+                | crate::solver::SolverError::EnergyDrift { .. }
+                | crate::solver::SolverError::BottomLoad { .. }
                 | crate::solver::SolverError::Modal(_)
                 | crate::solver::SolverError::Singular
                 | crate::solver::SolverError::Observer(_) => 1,

@@ -338,7 +338,9 @@ pub fn run(
         Ok(stats) => (RunStatus::Complete, stats, None),
         Err(e) => {
             let at = match &e {
-                SolverError::NonFinite { time_s, .. } => *time_s,
+                SolverError::NonFinite { time_s, .. }
+                | SolverError::EnergyDrift { time_s, .. }
+                | SolverError::BottomLoad { time_s, .. } => *time_s,
                 _ => 0.0,
             };
             let _ = sink.log(at, LogLevel::Error, &e.to_string());

@@ -88,6 +88,43 @@ impl FeModes {
                 omega.push(lam.max(0.0).sqrt());
             }
         }
+        // The rigid-body mode is known exactly: phi_0 = 1 / sqrt(m) at every DOF. The dense
+        // solver returns it only to ~1e-6 (it mixes in elastic modes through the reduction's
+        // rounding), and that error times the rigid displacement, which grows as t² under the
+        // mean force, would pollute the relative motion. Set it exactly and M-orthogonalise the
+        // other modes against it.
+        if let Some(r) = rigid_body {
+            let mass: f64 = md.iter().sum();
+            let c = 1.0 / mass.sqrt();
+            for i in 0..n {
+                y[(i, r)] = c;
+            }
+            // w = M 1 (row sums of M)
+            let w: Vec<f64> = (0..n)
+                .map(|i| md[i * n..(i + 1) * n].iter().sum())
+                .collect();
+            for j in (0..keep).filter(|&j| j != r) {
+                let proj: f64 = (0..n).map(|i| w[i] * c * y[(i, j)]).sum();
+                for i in 0..n {
+                    y[(i, j)] -= proj * c;
+                }
+                // Renormalise in M (tridiagonal: use the dense rows).
+                let mut norm2 = 0.0;
+                for i in 0..n {
+                    let lo = i.saturating_sub(1);
+                    let hi = (i + 2).min(n);
+                    let mut mi = 0.0;
+                    for k in lo..hi {
+                        mi += md[i * n + k] * y[(k, j)];
+                    }
+                    norm2 += y[(i, j)] * mi;
+                }
+                let s = 1.0 / norm2.sqrt();
+                for i in 0..n {
+                    y[(i, j)] *= s;
+                }
+            }
+        }
         // Fix the sign of each mode: positive at the bottom node (deterministic output).
         let bottom = model.bottom_dof();
         for j in 0..keep {

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use thiserror::Error;
 
-use super::stepper::{AlphaParams, LinearSystem, State, Stepper};
+use super::stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
 use super::tridiag::Tri;
 use crate::modal::{FeModes, ModalError};
 use crate::model::{FeModel, TopBoundary};
@@ -74,6 +74,26 @@ pub enum SolverError {
     /// The observer failed (for example, the output file could not be written).
     #[error("output: {0}")]
     Observer(String),
+    /// The motion-dependent bottom load (contact model) failed.
+    #[error("bottom load at t = {time_s} s (step {step}): {message}")]
+    BottomLoad {
+        /// Time.
+        time_s: f64,
+        /// Step.
+        step: u64,
+        /// What went wrong.
+        message: String,
+    },
+    /// The energy balance residual grew beyond the guard.
+    #[error("the energy balance residual reached {ratio:.3e} of the energy in the system at t = {time_s} s (step {step}); likely cause: a time step above the stability limit (with damping or contact stiffness the limit is lower than the undamped critical step)")]
+    EnergyDrift {
+        /// Time.
+        time_s: f64,
+        /// Step.
+        step: u64,
+        /// |residual| / energy scale.
+        ratio: f64,
+    },
 }
 
 /// A probe to sample.
@@ -293,6 +313,21 @@ pub fn validate(model: &FeModel, spec: &RunSpec) -> Result<(), SolverError> {
     check_spec(model, spec).map(|_| ())
 }
 
+/// |energy residual| / energy scale above which a run stops as unstable. Not an accuracy
+/// threshold: the average acceleration method keeps the residual at rounding level, dissipative
+/// methods count their algorithmic dissipation in it, and the central difference method's
+/// ledger (velocities at whole steps) oscillates by O((omega dt)²) of the energy; an unstable
+/// run grows exponentially past this bound within a few steps.
+pub const ENERGY_GUARD: f64 = 1.0;
+
+/// How the bottom force of a run is given.
+pub enum Forcing<'a> {
+    /// A prescribed history `F(t)`.
+    Prescribed(&'a (dyn Fn(f64) -> f64 + Sync)),
+    /// A motion-dependent load solved with each step (contact model).
+    Coupled(&'a mut dyn BottomLoad),
+}
+
 /// Integrates `model` from rest for `spec`. `force(t)` is the bottom force. Returns the stats;
 /// a stop request ends the loop early with `interrupted = true`.
 pub fn simulate(
@@ -312,6 +347,26 @@ pub fn simulate_with_modes(
     spec: &RunSpec,
     modes: Option<&FeModes>,
     force: &(dyn Fn(f64) -> f64 + Sync),
+    observer: &mut dyn Observer,
+    stop: Option<&StopFlag>,
+) -> Result<RunStats, SolverError> {
+    simulate_driven(
+        model,
+        spec,
+        modes,
+        Forcing::Prescribed(force),
+        observer,
+        stop,
+    )
+}
+
+/// The general entry point: [`simulate`] with precomputed modes (optional) and either a
+/// prescribed bottom force or a motion-dependent [`BottomLoad`].
+pub fn simulate_driven(
+    model: &FeModel,
+    spec: &RunSpec,
+    modes: Option<&FeModes>,
+    mut forcing: Forcing<'_>,
     observer: &mut dyn Observer,
     stop: Option<&StopFlag>,
 ) -> Result<RunStats, SolverError> {
@@ -431,9 +486,18 @@ pub fn simulate_with_modes(
         ),
     };
     let mut stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
-    let mut st: State = stepper
-        .rest(force(0.0))
-        .map_err(|_| SolverError::Singular)?;
+    let force0 = match &mut forcing {
+        Forcing::Prescribed(f) => f(0.0),
+        Forcing::Coupled(load) => {
+            load.solve(0.0, 0.0, 0.0, 0.0, 0.0)
+                .map_err(|message| SolverError::BottomLoad {
+                    time_s: 0.0,
+                    step: 0,
+                    message,
+                })?
+        }
+    };
+    let mut st: State = stepper.rest(force0).map_err(|_| SolverError::Singular)?;
     let setup_s = t_setup.elapsed().as_secs_f64();
 
     // Output buffers (allocated once).
@@ -579,8 +643,21 @@ pub fn simulate_with_modes(
                 break;
             }
         }
-        let t_next = (st.step + 1) as f64 * dt;
-        stepper.step(&mut st, force(t_next));
+        match &mut forcing {
+            Forcing::Prescribed(f) => {
+                let t_next = (st.step + 1) as f64 * dt;
+                stepper.step(&mut st, f(t_next))
+            }
+            Forcing::Coupled(load) => {
+                stepper
+                    .step_coupled(&mut st, *load)
+                    .map_err(|message| SolverError::BottomLoad {
+                        time_s: st.t,
+                        step: st.step,
+                        message,
+                    })?
+            }
+        }
         let s_due = st.step.is_multiple_of(spec.sample_every) || st.t >= spec.dense_from_s;
         let f_due = spec.field_every > 0 && st.step.is_multiple_of(spec.field_every);
         if s_due || f_due || st.step == steps_total {
@@ -594,6 +671,13 @@ pub fn simulate_with_modes(
                 });
             }
             emit(&st, &stepper, observer, &mut stats, f_due)?;
+            if stats.max_relative_residual > ENERGY_GUARD {
+                return Err(SolverError::EnergyDrift {
+                    time_s: st.t,
+                    step: st.step,
+                    ratio: stats.max_relative_residual,
+                });
+            }
         }
     }
     stats.steps = st.step;

@@ -27,8 +27,8 @@ pub mod stepper;
 pub mod tridiag;
 
 pub use driver::{
-    field_nodes, simulate, simulate_with_modes, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample,
-    SolverError, StopFlag,
+    field_nodes, simulate, simulate_driven, simulate_with_modes, validate, FieldFrame, Forcing,
+    Observer, ProbeSpec, RunSpec, RunStats, Sample, SolverError, StopFlag, ENERGY_GUARD,
 };
-pub use stepper::{AlphaParams, LinearSystem, State, Stepper};
+pub use stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
 pub use tridiag::{Tri, TriLdl};

@@ -120,6 +120,9 @@ pub struct Stepper {
     damped: bool,
     /// Newmark (`alpha_m = alpha_f = 0`) on diagonal matrices: the modal formulation.
     diagonal: Option<DiagonalKernel>,
+    /// `g = S^-1 b` and `b^T g`, for steps with a motion-dependent bottom load.
+    g: Vec<f64>,
+    bg: f64,
     // scratch
     us: Vec<f64>,
     vs: Vec<f64>,
@@ -128,6 +131,26 @@ pub struct Stepper {
     cw: Vec<f64>,
     u_old: Vec<f64>,
     v_old: Vec<f64>,
+}
+
+/// A bottom load that depends on the motion of the bottom node (a contact model), solved
+/// together with the string within each step.
+///
+/// Within a step the string is linear, so the bottom node's displacement and velocity at
+/// `t_{n+1}` are affine in the bottom force `F_{n+1}`: `u_b = u0 + gu F`, `v_b = v0 + gv F`
+/// (`gu = (1 - alpha_f) beta dt² b^T S^-1 b`, the string's dynamic flexibility at the bottom for
+/// this step). The load solves its own equations (e.g. Newton on the contact unknowns) for
+/// the `F` consistent with them and returns it; the step then completes with that force. Sign:
+/// `F` is the force on the string's bottom node along `+x`, as in `crate::excitation`.
+pub trait BottomLoad {
+    /// Returns `F_{n+1}` for the affine bottom response; `t_next_s` is `t_{n+1}`.
+    fn solve(&mut self, t_next_s: f64, u0: f64, gu: f64, v0: f64, gv: f64) -> Result<f64, String>;
+}
+
+/// How the bottom force of a step is given.
+enum Drive<'a> {
+    Prescribed(f64),
+    Coupled(&'a mut dyn BottomLoad),
 }
 
 /// Precomputed inverse pivots of a diagonal Newmark system (one fused pass per step).
@@ -162,6 +185,9 @@ impl Stepper {
                 .collect();
             DiagonalKernel { inv_s }
         });
+        let mut g = sys.b.clone();
+        s.solve_in_place(&mut g);
+        let bg = sys.b.iter().zip(&g).map(|(p, q)| p * q).sum();
         Ok(Self {
             p,
             dt,
@@ -169,6 +195,8 @@ impl Stepper {
             s,
             damped,
             diagonal,
+            g,
+            bg,
             us: vec![0.0; n],
             vs: vec![0.0; n],
             tmp: vec![0.0; n],
@@ -217,6 +245,24 @@ impl Stepper {
             self.step_diagonal(st, force_next);
             return;
         }
+        // A prescribed force cannot fail.
+        let _ = self.step_general(st, Drive::Prescribed(force_next));
+    }
+
+    /// Advances `st` by one step with the bottom force given by `load` (solved with the step).
+    pub fn step_coupled(
+        &mut self,
+        st: &mut State,
+        load: &mut dyn BottomLoad,
+    ) -> Result<(), String> {
+        self.step_general(st, Drive::Coupled(load))
+    }
+
+    fn step_general(&mut self, st: &mut State, drive: Drive<'_>) -> Result<(), String> {
+        let force_next = match &drive {
+            Drive::Prescribed(f) => *f,
+            Drive::Coupled(_) => 0.0,
+        };
         let AlphaParams {
             beta,
             gamma,
@@ -259,6 +305,27 @@ impl Stepper {
         }
         self.s.solve_in_place(&mut self.rhs);
         let (bd, gd) = (beta * dt * dt, gamma * dt);
+        let force_next = match drive {
+            Drive::Prescribed(f) => f,
+            Drive::Coupled(load) => {
+                // rhs holds a0 (the step with F_{n+1} = 0); a = a0 + (1 - af) F g.
+                let (mut u0, mut v0) = (0.0, 0.0);
+                for i in 0..n {
+                    u0 += self.sys.b[i] * (self.us[i] + bd * self.rhs[i]);
+                    v0 += self.sys.b[i] * (self.vs[i] + gd * self.rhs[i]);
+                }
+                let w = (1.0 - af) * self.bg;
+                let f = load.solve((st.step + 1) as f64 * dt, u0, bd * w, v0, gd * w)?;
+                if !f.is_finite() {
+                    return Err(format!("the bottom load returned a non-finite force {f}"));
+                }
+                let k = (1.0 - af) * f;
+                for i in 0..n {
+                    self.rhs[i] += k * self.g[i];
+                }
+                f
+            }
+        };
         let f_mid = 0.5 * (st.force + force_next);
         let mut work = 0.0;
         for i in 0..n {
@@ -281,6 +348,7 @@ impl Stepper {
         st.force = force_next;
         st.step += 1;
         st.t = st.step as f64 * dt;
+        Ok(())
     }
 
     /// One step for a diagonal Newmark system, fused into a single pass over the modes
@@ -299,20 +367,51 @@ impl Stepper {
         let (c, k) = (&self.sys.c.diag[..n], &self.sys.k.diag[..n]);
         let (b, fc, inv_s) = (&self.sys.b[..n], &self.sys.f_const[..n], &kernel.inv_s[..n]);
         let (u, v, a) = (&mut st.u[..n], &mut st.v[..n], &mut st.a[..n]);
-        let (mut work, mut diss) = (0.0, 0.0);
-        for i in 0..n {
+        // Lanes of four with independent partial sums for the energy increments, so the loop
+        // vectorises (a single running sum would fix the order of the additions).
+        let (mut work, mut diss) = ([0.0f64; 4], [0.0f64; 4]);
+        let lanes = n / 4 * 4;
+        {
+            let it = u[..lanes]
+                .chunks_exact_mut(4)
+                .zip(v[..lanes].chunks_exact_mut(4))
+                .zip(a[..lanes].chunks_exact_mut(4))
+                .zip(b[..lanes].chunks_exact(4))
+                .zip(fc[..lanes].chunks_exact(4))
+                .zip(k[..lanes].chunks_exact(4))
+                .zip(c[..lanes].chunks_exact(4))
+                .zip(inv_s[..lanes].chunks_exact(4));
+            for (((((((u4, v4), a4), b4), f4), k4), c4), s4) in it {
+                for l in 0..4 {
+                    let us = u4[l] + dt * v4[l] + c_u * a4[l];
+                    let vs = v4[l] + c_v * a4[l];
+                    let a_new = (b4[l] * force_next + f4[l] - k4[l] * us - c4[l] * vs) * s4[l];
+                    let u_new = us + bd * a_new;
+                    let v_new = vs + gd * a_new;
+                    let du = u_new - u4[l];
+                    work[l] += du * (b4[l] * f_mid + f4[l]);
+                    diss[l] += du * c4[l] * 0.5 * (v4[l] + v_new);
+                    u4[l] = u_new;
+                    v4[l] = v_new;
+                    a4[l] = a_new;
+                }
+            }
+        }
+        for i in lanes..n {
             let us = u[i] + dt * v[i] + c_u * a[i];
             let vs = v[i] + c_v * a[i];
             let a_new = (b[i] * force_next + fc[i] - k[i] * us - c[i] * vs) * inv_s[i];
             let u_new = us + bd * a_new;
             let v_new = vs + gd * a_new;
             let du = u_new - u[i];
-            work += du * (b[i] * f_mid + fc[i]);
-            diss += du * c[i] * 0.5 * (v[i] + v_new);
+            work[0] += du * (b[i] * f_mid + fc[i]);
+            diss[0] += du * c[i] * 0.5 * (v[i] + v_new);
             u[i] = u_new;
             v[i] = v_new;
             a[i] = a_new;
         }
+        let work = (work[0] + work[1]) + (work[2] + work[3]);
+        let diss = (diss[0] + diss[1]) + (diss[2] + diss[3]);
         st.work += work;
         st.dissipated += diss;
         st.force = force_next;

@@ -9,6 +9,12 @@
 //! `F(t) = a0 + sum Re(F_n e^{i n w t})`). The mean `a0` gives the inertia-relieved quasi-static
 //! part `sum_j phi_j phi_j(bottom) a0 / omega_j²`. Comparing a time-domain steady state with
 //! this separates the time-integration error from the spatial error.
+//!
+//! With `warp_dt = Some(dt)` the transfer function is evaluated at the warped frequency
+//! `Omega' = (2/dt) tan(Omega dt / 2)`: the exact steady state of the average acceleration method
+//! (the trapezoidal rule, i.e. the bilinear map `s = (2/dt)(z-1)/(z+1)`) at the step times, for a
+//! force sampled at the steps. A time-domain run must then agree with it up to its decayed
+//! transient and rounding: a check of the time loop itself.
 
 use nalgebra::Complex;
 
@@ -64,18 +70,28 @@ pub fn fe_steady_phasors(
     zeta: f64,
     series: &FourierSeries,
     what: &Functional,
+    warp_dt: Option<f64>,
 ) -> Phasors {
     let bottom = model.bottom_dof();
     let phi = modes.shapes();
     let w0 = series.omega_rad_s;
     let elastic: Vec<(f64, f64)> = (0..modes.count())
         .filter(|&j| Some(j) != modes.rigid_body())
-        .map(|j| (modes.omega_rad_s()[j], what.of_mode(modes, j) * phi[(bottom, j)]))
+        .map(|j| {
+            (
+                modes.omega_rad_s()[j],
+                what.of_mode(modes, j) * phi[(bottom, j)],
+            )
+        })
         .collect();
     let mean = elastic.iter().map(|(w, g)| g * series.a0 / (w * w)).sum();
     let harmonics = (0..series.a.len())
         .map(|k| {
-            let om = (k + 1) as f64 * w0;
+            let om_true = (k + 1) as f64 * w0;
+            let om = match warp_dt {
+                Some(dt) => 2.0 / dt * (om_true * dt / 2.0).tan(),
+                None => om_true,
+            };
             let f = Complex::new(series.a[k], -series.b[k]);
             let mut h = Complex::new(0.0, 0.0);
             for &(w, g) in &elastic {

@@ -63,6 +63,9 @@ pub struct CaseResult {
     pub stress_pp: [f64; 5],
     /// Same for the relative bottom displacement, m.
     pub disp_pp: [f64; 5],
+    /// Peak-to-peak of the average-acceleration scheme's exact steady state (warped FE
+    /// frequency domain) at the run's sample times: stress, displacement.
+    pub scheme_pp: [Option<f64>; 2],
     /// Change of the time-domain peak-to-peak stress over the last period, relative.
     pub last_period_change: f64,
     /// RMS of (time domain - analytic transient) over the whole run / steady p2p: stress.
@@ -116,20 +119,32 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
     let t0 = Instant::now();
     let zeta = match s.damping {
         Damping::Modal { ratio } => ratio,
-        _ => return Err(format!("{}: validation needs damping.kind = \"modal\"", s.file.display())),
+        _ => {
+            return Err(format!(
+                "{}: validation needs damping.kind = \"modal\"",
+                s.file.display()
+            ))
+        }
     };
     let rod = s
         .string
         .as_uniform()
         .ok_or_else(|| format!("{}: validation needs a uniform string", s.file.display()))?;
-    let period = s
-        .excitation
-        .period_s()
-        .ok_or_else(|| format!("{}: validation needs a periodic excitation", s.file.display()))?;
+    let period = s.excitation.period_s().ok_or_else(|| {
+        format!(
+            "{}: validation needs a periodic excitation",
+            s.file.display()
+        )
+    })?;
     let pp = s
         .excitation
         .as_piecewise_polynomial()
-        .ok_or_else(|| format!("{}: validation needs a piecewise-polynomial excitation", s.file.display()))?
+        .ok_or_else(|| {
+            format!(
+                "{}: validation needs a piecewise-polynomial excitation",
+                s.file.display()
+            )
+        })?
         .clone();
     let series = s.excitation.fourier(HARMONICS).map_err(|e| e.to_string())?;
     let l = rod.length_m;
@@ -173,30 +188,47 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
     let tol = 1e-5 * 1e8; // 1e-5 of a ~1e8 Pa response: well below the 0.1 % comparisons
     let ma_modes = mode_acceleration_modes(&rod, &series, &damping, HARMONICS, tol)
         .map_err(|e| e.to_string())?;
-    let build = |m: SteadyMethod| SteadyState::new(&rod, &series, &damping, m).map_err(|e| e.to_string());
-    let ma = build(SteadyMethod::ModeAcceleration { modes: ma_modes, harmonics: HARMONICS })?;
-    let hy = build(SteadyMethod::Hysteretic { harmonics: HARMONICS })?;
-    let tr = build(SteadyMethod::Truncated { modes: 50, harmonics: HARMONICS })?;
+    let build =
+        |m: SteadyMethod| SteadyState::new(&rod, &series, &damping, m).map_err(|e| e.to_string());
+    let ma = build(SteadyMethod::ModeAcceleration {
+        modes: ma_modes,
+        harmonics: HARMONICS,
+    })?;
+    let hy = build(SteadyMethod::Hysteretic {
+        harmonics: HARMONICS,
+    })?;
+    let tr = build(SteadyMethod::Truncated {
+        modes: 50,
+        harmonics: HARMONICS,
+    })?;
     let ph = |st: &SteadyState, r: Response| st.phasors(r).map_err(|e| e.to_string());
+    let sx = Functional::stress_at(&model, x).ok_or("probe")?;
+    let ub = Functional::displacement_at(&model, l).ok_or("probe")?;
+    // The warped FE steady state is the exact steady state of the average acceleration method.
+    let aa = plan.method.beta == 0.25 && plan.method.gamma == 0.5 && plan.method.alpha_m == 0.0;
+    let warp = aa.then_some(plan.dt_s);
     let stress_ref: Vec<Phasors> = vec![
-        fe_steady_phasors(&model, &modes, zeta, &series, &Functional::stress_at(&model, x).ok_or("probe")?),
+        fe_steady_phasors(&model, &modes, zeta, &series, &sx, None),
         ph(&ma, Response::StressPa { x_m: x })?,
         ph(&hy, Response::StressPa { x_m: x })?,
         ph(&tr, Response::StressPa { x_m: x })?,
     ];
     let disp_ref: Vec<Phasors> = vec![
-        fe_steady_phasors(&model, &modes, zeta, &series, &Functional::displacement_at(&model, l).ok_or("probe")?),
+        fe_steady_phasors(&model, &modes, zeta, &series, &ub, None),
         ph(&ma, Response::DisplacementM { x_m: l })?,
         ph(&hy, Response::DisplacementM { x_m: l })?,
         ph(&tr, Response::DisplacementM { x_m: l })?,
     ];
 
     // The last period of the time-domain run (dense samples, every step).
-    let last: Vec<usize> = (0..obs.t.len()).filter(|&i| obs.t[i] > t_last - period).collect();
+    let last: Vec<usize> = (0..obs.t.len())
+        .filter(|&i| obs.t[i] > t_last - period)
+        .collect();
     let prev: Vec<usize> = (0..obs.t.len())
         .filter(|&i| obs.t[i] > t_last - 2.0 * period && obs.t[i] <= t_last - period)
         .collect();
-    let td_pp = |v: &[f64], idx: &[usize]| peak_to_peak(&idx.iter().map(|&i| v[i]).collect::<Vec<_>>());
+    let td_pp =
+        |v: &[f64], idx: &[usize]| peak_to_peak(&idx.iter().map(|&i| v[i]).collect::<Vec<_>>());
     let mut stress_pp = [td_pp(&obs.stress, &last), 0.0, 0.0, 0.0, 0.0];
     let mut disp_pp = [td_pp(&obs.disp, &last), 0.0, 0.0, 0.0, 0.0];
     for k in 0..4 {
@@ -204,13 +236,33 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         disp_pp[k + 1] = peak_to_peak(&disp_ref[k].period(FINE_SAMPLES));
     }
     let last_period_change = rel(stress_pp[0], td_pp(&obs.stress, &prev));
+    // The discrete scheme's own steady state, at the same sample times as the run.
+    let (scheme_stress_pp, scheme_disp_pp) = match warp {
+        Some(_) => {
+            let ps = fe_steady_phasors(&model, &modes, zeta, &series, &sx, warp);
+            let pd = fe_steady_phasors(&model, &modes, zeta, &series, &ub, warp);
+            let at = |p: &Phasors| {
+                peak_to_peak(&last.iter().map(|&i| p.at(obs.t[i])).collect::<Vec<_>>())
+            };
+            (Some(at(&ps)), Some(at(&pd)))
+        }
+        None => (None, None),
+    };
     let t_start = t_last - period;
     let last_stress = last
         .iter()
         .step_by(4)
         .map(|&i| {
             let t = obs.t[i];
-            (t - t_start, [obs.stress[i], stress_ref[0].at(t), stress_ref[1].at(t), stress_ref[3].at(t)])
+            (
+                t - t_start,
+                [
+                    obs.stress[i],
+                    stress_ref[0].at(t),
+                    stress_ref[1].at(t),
+                    stress_ref[3].at(t),
+                ],
+            )
         })
         .collect();
     let last_disp = last
@@ -218,19 +270,32 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         .step_by(4)
         .map(|&i| {
             let t = obs.t[i];
-            (t - t_start, [obs.disp[i], disp_ref[0].at(t), disp_ref[1].at(t), disp_ref[3].at(t)])
+            (
+                t - t_start,
+                [
+                    obs.disp[i],
+                    disp_ref[0].at(t),
+                    disp_ref[1].at(t),
+                    disp_ref[3].at(t),
+                ],
+            )
         })
         .collect();
 
     // Analytic transient at the (decimated) time-domain sample times.
     let f_max = plan.max_frequency_hz;
     let transient_modes = ((2.0 * f_max / (a / (2.0 * l))).ceil() as usize).max(50);
-    let transient = Transient::new(&rod, &pp, &damping, transient_modes).map_err(|e| e.to_string())?;
+    let transient =
+        Transient::new(&rod, &pp, &damping, transient_modes).map_err(|e| e.to_string())?;
     let idx: Vec<usize> = (0..obs.t.len()).step_by(2).collect();
     let times: Vec<f64> = idx.iter().map(|&i| obs.t[i]).collect();
     let an = transient.sample(x, &times).map_err(|e| e.to_string())?;
     let rms = |td: &[f64], reference: &[f64], scale: f64| {
-        let s2: f64 = idx.iter().zip(reference).map(|(&i, r)| (td[i] - r).powi(2)).sum();
+        let s2: f64 = idx
+            .iter()
+            .zip(reference)
+            .map(|(&i, r)| (td[i] - r).powi(2))
+            .sum();
         (s2 / idx.len() as f64).sqrt() / scale
     };
     let transient_rms_stress = rms(&obs.stress, &an.stress_pa, stress_pp[2]);
@@ -246,7 +311,11 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         }
         if end > start {
             let td: Vec<f64> = idx[start..end].iter().map(|&i| obs.stress[i]).collect();
-            envelope.push((t_hi, peak_to_peak(&td), peak_to_peak(&an.stress_pa[start..end])));
+            envelope.push((
+                t_hi,
+                peak_to_peak(&td),
+                peak_to_peak(&an.stress_pa[start..end]),
+            ));
         }
         start = end;
     }
@@ -268,6 +337,7 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         stress_pp,
         disp_pp,
         last_period_change,
+        scheme_pp: [scheme_stress_pp, scheme_disp_pp],
         transient_rms_stress,
         transient_rms_disp,
         ma_modes,
@@ -292,7 +362,13 @@ fn pct(x: f64) -> String {
 }
 
 /// Writes the figures into `dir/figures` and returns the report text.
-pub fn write_report(results: &[CaseResult], dir: &Path, quick: bool, command: &str, wall_s: f64) -> Result<String, String> {
+pub fn write_report(
+    results: &[CaseResult],
+    dir: &Path,
+    quick: bool,
+    command: &str,
+    wall_s: f64,
+) -> Result<String, String> {
     let fig = dir.join("figures");
     std::fs::create_dir_all(&fig).map_err(|e| format!("{}: {e}", fig.display()))?;
     let mut r = String::new();
@@ -304,7 +380,20 @@ pub fn write_report(results: &[CaseResult], dir: &Path, quick: bool, command: &s
     let _ = writeln!(w, "| case | l (m) | elements | mass | dt (s) | est. freq. error | simulated (s) | periods | wall (s) | ns/DOF-step |");
     let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
     for c in results {
-        let _ = writeln!(w, "| {} | {} | {} | {} | {:.4e} | {:+.2e} | {:.2} | {} | {:.1} | {:.2} |", c.name, c.length_m, c.elements, c.mass, c.dt_s, c.estimated_error, c.t_end_s, c.periods, c.wall_s, c.ns_per_dof_step);
+        let _ = writeln!(
+            w,
+            "| {} | {} | {} | {} | {:.4e} | {:+.2e} | {:.2} | {} | {:.1} | {:.2} |",
+            c.name,
+            c.length_m,
+            c.elements,
+            c.mass,
+            c.dt_s,
+            c.estimated_error,
+            c.t_end_s,
+            c.periods,
+            c.wall_s,
+            c.ns_per_dof_step
+        );
     }
     let _ = writeln!(w, "\n## Steady peak-to-peak stress at x = 0.3 l\n");
     let _ = writeln!(w, "(a) time domain, last period; (b) FE frequency domain, same mesh; (c1) analytic mode acceleration; (c2) analytic closed form (hysteretic); (d) the paper's truncation (50 modes, 1000 harmonics). Relative errors against (c1).\n");
@@ -312,38 +401,132 @@ pub fn write_report(results: &[CaseResult], dir: &Path, quick: bool, command: &s
     let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|");
     for c in results {
         let p = c.stress_pp;
-        let _ = writeln!(w, "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} | {} |", c.name, p[0] / 1e6, p[1] / 1e6, p[2] / 1e6, p[3] / 1e6, p[4] / 1e6, pct(rel(p[0], p[2])), pct(rel(p[0], p[1])), pct(rel(p[3], p[2])), pct(rel(p[4], p[2])), pct(c.last_period_change));
+        let _ = writeln!(
+            w,
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} | {} |",
+            c.name,
+            p[0] / 1e6,
+            p[1] / 1e6,
+            p[2] / 1e6,
+            p[3] / 1e6,
+            p[4] / 1e6,
+            pct(rel(p[0], p[2])),
+            pct(rel(p[0], p[1])),
+            pct(rel(p[3], p[2])),
+            pct(rel(p[4], p[2])),
+            pct(c.last_period_change)
+        );
+    }
+    let _ = writeln!(
+        w,
+        "\n### The time loop against the scheme's own steady state\n"
+    );
+    let _ = writeln!(w, "(b') is the FE frequency-domain solution at the average acceleration method's warped frequencies `(2/dt) tan(Omega dt/2)`: the exact steady state of the discrete scheme on this mesh and step, evaluated at the run's sample times. (a) must agree with it up to the decayed transient (0.09 %) and rounding. (b) vs (c1) is the spatial error alone (consistent mass is stiff by theta²/24); (b') vs (c1) is space and time together, where the default Courant number makes the two cancel.\n");
+    let _ = writeln!(w, "| case | (b') scheme steady (MPa) | TD vs (b') | (b') vs MA | (b) vs MA | displacement: TD vs (b') |");
+    let _ = writeln!(w, "|---|---|---|---|---|---|");
+    for c in results {
+        if let [Some(ps), Some(pd)] = c.scheme_pp {
+            let _ = writeln!(
+                w,
+                "| {} | {:.3} | {} | {} | {} | {} |",
+                c.name,
+                ps / 1e6,
+                pct(rel(c.stress_pp[0], ps)),
+                pct(rel(ps, c.stress_pp[2])),
+                pct(rel(c.stress_pp[1], c.stress_pp[2])),
+                pct(rel(c.disp_pp[0], pd))
+            );
+        }
     }
     let _ = writeln!(w, "\n## Steady peak-to-peak relative bottom displacement\n");
     let _ = writeln!(w, "| case | (a) TD (mm) | (b) FE-FD (mm) | (c1) MA (mm) | (c2) closed form (mm) | (d) paper (mm) | TD vs MA | TD vs FE-FD | closed form vs MA | paper vs MA |");
     let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
     for c in results {
         let p = c.disp_pp;
-        let _ = writeln!(w, "| {} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} | {} | {} | {} | {} |", c.name, p[0] * 1e3, p[1] * 1e3, p[2] * 1e3, p[3] * 1e3, p[4] * 1e3, pct(rel(p[0], p[2])), pct(rel(p[0], p[1])), pct(rel(p[3], p[2])), pct(rel(p[4], p[2])));
+        let _ = writeln!(
+            w,
+            "| {} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} | {} | {} | {} | {} |",
+            c.name,
+            p[0] * 1e3,
+            p[1] * 1e3,
+            p[2] * 1e3,
+            p[3] * 1e3,
+            p[4] * 1e3,
+            pct(rel(p[0], p[2])),
+            pct(rel(p[0], p[1])),
+            pct(rel(p[3], p[2])),
+            pct(rel(p[4], p[2]))
+        );
     }
-    let _ = writeln!(w, "\n## Whole transient against the analytic transient from rest\n");
+    let _ = writeln!(
+        w,
+        "\n## Whole transient against the analytic transient from rest\n"
+    );
     let _ = writeln!(w, "RMS over the whole run of (time domain - analytic modal Duhamel transient), normalised by the steady analytic peak-to-peak.\n");
-    let _ = writeln!(w, "| case | analytic modes | stress RMS / p2p | displacement RMS / p2p |");
+    let _ = writeln!(
+        w,
+        "| case | analytic modes | stress RMS / p2p | displacement RMS / p2p |"
+    );
     let _ = writeln!(w, "|---|---|---|---|");
     for c in results {
-        let _ = writeln!(w, "| {} | {} | {:.3e} | {:.3e} |", c.name, c.transient_modes, c.transient_rms_stress, c.transient_rms_disp);
+        let _ = writeln!(
+            w,
+            "| {} | {} | {:.3e} | {:.3e} |",
+            c.name, c.transient_modes, c.transient_rms_stress, c.transient_rms_disp
+        );
     }
     // Targets.
     let _ = writeln!(w, "\n## Targets (measured, met or not)\n");
-    let worst = |f: &dyn Fn(&CaseResult) -> f64| results.iter().map(f).fold(0.0f64, |a, b| a.max(b.abs()));
+    let worst =
+        |f: &dyn Fn(&CaseResult) -> f64| results.iter().map(f).fold(0.0f64, |a, b| a.max(b.abs()));
     let t1 = worst(&|c| rel(c.stress_pp[0], c.stress_pp[2]));
     let t2 = worst(&|c| c.transient_rms_stress.max(c.transient_rms_disp));
     let t3 = worst(&|c| rel(c.stress_pp[0], c.stress_pp[1]));
+    let t3b = worst(&|c| c.scheme_pp[0].map_or(f64::INFINITY, |p| rel(c.stress_pp[0], p)));
     let t4 = worst(&|c| rel(c.stress_pp[3], c.stress_pp[2]));
     let t5 = worst(&|c| rel(c.stress_pp[4], c.stress_pp[2]));
     let met = |ok: bool| if ok { "met" } else { "**NOT met**" };
     let _ = writeln!(w, "| target | measured (worst case) | |\n|---|---|---|");
-    let _ = writeln!(w, "| steady p2p stress, TD vs analytic, within 1 % | {} | {} |", pct(t1), met(t1 <= 0.01 && !quick));
-    let _ = writeln!(w, "| whole transient within 2 % RMS of steady p2p | {t2:.3e} | {} |", met(t2 <= 0.02));
-    let _ = writeln!(w, "| TD vs FE frequency domain (same mesh) within 0.2 % | {} | {} |", pct(t3), met(t3 <= 0.002 && !quick));
-    let _ = writeln!(w, "| closed form vs mode acceleration within 0.1 % | {} | {} |", pct(t4), met(t4 <= 0.001));
-    let _ = writeln!(w, "| the paper's 50-mode truncation | off by up to {} | (reported) |", pct(t5));
-    let _ = writeln!(w, "| full validate under 2 min, --quick under 15 s | {wall_s:.1} s ({}) | {} |", if quick { "quick" } else { "full" }, met(if quick { wall_s < 15.0 } else { wall_s < 120.0 }));
+    let _ = writeln!(
+        w,
+        "| steady p2p stress, TD vs analytic, within 1 % | {} | {} |",
+        pct(t1),
+        met(t1 <= 0.01 && !quick)
+    );
+    let _ = writeln!(
+        w,
+        "| whole transient within 2 % RMS of steady p2p | {t2:.3e} | {} |",
+        met(t2 <= 0.02)
+    );
+    let _ = writeln!(
+        w,
+        "| TD vs FE frequency domain (same mesh, exact in time) within 0.2 % | {} | {} |",
+        pct(t3),
+        met(t3 <= 0.002 && !quick)
+    );
+    let _ = writeln!(
+        w,
+        "| TD vs the scheme's own FE steady state (same mesh and step) within 0.2 % | {} | {} |",
+        pct(t3b),
+        met(t3b <= 0.002 && !quick)
+    );
+    let _ = writeln!(
+        w,
+        "| closed form vs mode acceleration within 0.1 % | {} | {} |",
+        pct(t4),
+        met(t4 <= 0.001)
+    );
+    let _ = writeln!(
+        w,
+        "| the paper's 50-mode truncation | off by up to {} | (reported) |",
+        pct(t5)
+    );
+    let _ = writeln!(
+        w,
+        "| full validate under 2 min, --quick under 15 s | {wall_s:.1} s ({}) | {} |",
+        if quick { "quick" } else { "full" },
+        met(if quick { wall_s < 15.0 } else { wall_s < 120.0 })
+    );
 
     // Figures.
     let _ = writeln!(w, "\n## Figures\n");
@@ -352,47 +535,153 @@ pub fn write_report(results: &[CaseResult], dir: &Path, quick: bool, command: &s
     let mut curves = Vec::new();
     let labels: Vec<String> = (1..=8).map(|i| format!("mode {i}")).collect();
     for i in 1..=8usize {
-        curves.push(Curve { label: &labels[i - 1], points: (0..=380).map(|k| { let l = 10.0 + 0.5 * k as f64; (l, i as f64 * wave / (2.0 * l)) }).filter(|p| p.1 <= 200.0).collect(), colour: i - 1, dashed: false });
+        curves.push(Curve {
+            label: &labels[i - 1],
+            points: (0..=380)
+                .map(|k| {
+                    let l = 10.0 + 0.5 * k as f64;
+                    (l, i as f64 * wave / (2.0 * l))
+                })
+                .filter(|p| p.1 <= 200.0)
+                .collect(),
+            colour: i - 1,
+            dashed: false,
+        });
     }
     let hl: Vec<String> = (1..=10).map(|n| format!("{} Hz", 20 * n)).collect();
     for n in 1..=10usize {
-        curves.push(Curve { label: if n == 1 { "harmonics n f0" } else { &hl[n - 1] }, points: vec![(10.0, 20.0 * n as f64), (200.0, 20.0 * n as f64)], colour: 5, dashed: false });
+        curves.push(Curve {
+            label: if n == 1 { "harmonics n f0" } else { &hl[n - 1] },
+            points: vec![(10.0, 20.0 * n as f64), (200.0, 20.0 * n as f64)],
+            colour: 5,
+            dashed: false,
+        });
     }
     let f7 = fig.join("fig7_modes_vs_length.svg");
-    line_plot(&f7, "Modal frequencies f_i = i a / (2 l) against length, with the harmonics n f0 (f0 = 20 Hz)", "string length l (m)", "frequency (Hz)", &curves, false)?;
-    let _ = writeln!(w, "![modal frequencies against length](figures/fig7_modes_vs_length.svg)\n");
+    line_plot(
+        &f7,
+        "Modal frequencies f_i = i a / (2 l) against length, with the harmonics n f0 (f0 = 20 Hz)",
+        "string length l (m)",
+        "frequency (Hz)",
+        &curves,
+        false,
+    )?;
+    let _ = writeln!(
+        w,
+        "![modal frequencies against length](figures/fig7_modes_vs_length.svg)\n"
+    );
     let _ = writeln!(w, "Resonant lengths (Eq. 27, l = i a / (2 n f0)) lie where a mode curve crosses a harmonic line: 128.07 m (n = i = 1), 85.38 m (n = 3, i = 2), 64.03 m (n = 2, i = 1); 60 m is off every crossing.\n");
     for c in results {
-        let names = ["(a) time domain", "(b) FE frequency domain", "(c) analytic (mode acceleration)", "(d) paper truncation"];
+        let names = [
+            "(a) time domain",
+            "(b) FE frequency domain",
+            "(c) analytic (mode acceleration)",
+            "(d) paper truncation",
+        ];
         let mk = |data: &[(f64, [f64; 4])], scale: f64| -> Vec<Curve<'static>> {
-            (0..4).map(|k| Curve { label: names[k], points: data.iter().map(|(t, v)| (t * 1e3, v[k] * scale)).collect(), colour: k, dashed: k == 0 }).collect()
+            (0..4)
+                .map(|k| Curve {
+                    label: names[k],
+                    points: data.iter().map(|(t, v)| (t * 1e3, v[k] * scale)).collect(),
+                    colour: k,
+                    dashed: k == 0,
+                })
+                .collect()
         };
         let fs = fig.join(format!("stress_last_period_{}.svg", c.name));
-        line_plot(&fs, &format!("{}: stress at x = 0.3 l over the last period", c.name), "time within the period (ms)", "stress (MPa)", &mk(&c.last_stress, 1e-6), false)?;
+        line_plot(
+            &fs,
+            &format!("{}: stress at x = 0.3 l over the last period", c.name),
+            "time within the period (ms)",
+            "stress (MPa)",
+            &mk(&c.last_stress, 1e-6),
+            false,
+        )?;
         let fd = fig.join(format!("displacement_last_period_{}.svg", c.name));
-        line_plot(&fd, &format!("{}: relative bottom displacement over the last period", c.name), "time within the period (ms)", "displacement (mm)", &mk(&c.last_disp, 1e3), false)?;
+        line_plot(
+            &fd,
+            &format!(
+                "{}: relative bottom displacement over the last period",
+                c.name
+            ),
+            "time within the period (ms)",
+            "displacement (mm)",
+            &mk(&c.last_disp, 1e3),
+            false,
+        )?;
         let fe = fig.join(format!("buildup_{}.svg", c.name));
         let env = vec![
-            Curve { label: "time domain", points: c.envelope.iter().map(|e| (e.0, e.1 / 1e6)).collect(), colour: 0, dashed: false },
-            Curve { label: "analytic transient", points: c.envelope.iter().map(|e| (e.0, e.2 / 1e6)).collect(), colour: 1, dashed: true },
+            Curve {
+                label: "time domain",
+                points: c.envelope.iter().map(|e| (e.0, e.1 / 1e6)).collect(),
+                colour: 0,
+                dashed: false,
+            },
+            Curve {
+                label: "analytic transient",
+                points: c.envelope.iter().map(|e| (e.0, e.2 / 1e6)).collect(),
+                colour: 1,
+                dashed: true,
+            },
         ];
-        line_plot(&fe, &format!("{}: build-up of the peak-to-peak stress at 0.3 l, per period", c.name), "time (s)", "peak-to-peak stress (MPa)", &env, false)?;
+        line_plot(
+            &fe,
+            &format!(
+                "{}: build-up of the peak-to-peak stress at 0.3 l, per period",
+                c.name
+            ),
+            "time (s)",
+            "peak-to-peak stress (MPa)",
+            &env,
+            false,
+        )?;
         let _ = writeln!(w, "### {} (l = {} m)\n", c.name, c.length_m);
         let _ = writeln!(w, "![stress](figures/stress_last_period_{n}.svg)\n![displacement](figures/displacement_last_period_{n}.svg)\n![build-up](figures/buildup_{n}.svg)\n", n = c.name);
     }
-    let spec_curves: Vec<Curve> = results.iter().enumerate().map(|(k, c)| Curve { label: &c.name, points: c.spectrum.iter().copied().take(250).collect(), colour: k, dashed: false }).collect();
-    line_plot(&fig.join("fig9_stress_spectrum.svg"), "Frequency-domain response: stress harmonic amplitude at 0.3 l (analytic)", "frequency (Hz)", "amplitude (Pa)", &spec_curves, true)?;
-    let _ = writeln!(w, "### Frequency-domain response\n\n![spectrum](figures/fig9_stress_spectrum.svg)\n");
+    let spec_curves: Vec<Curve> = results
+        .iter()
+        .enumerate()
+        .map(|(k, c)| Curve {
+            label: &c.name,
+            points: c.spectrum.iter().copied().take(250).collect(),
+            colour: k,
+            dashed: false,
+        })
+        .collect();
+    line_plot(
+        &fig.join("fig9_stress_spectrum.svg"),
+        "Frequency-domain response: stress harmonic amplitude at 0.3 l (analytic)",
+        "frequency (Hz)",
+        "amplitude (Pa)",
+        &spec_curves,
+        true,
+    )?;
+    let _ = writeln!(
+        w,
+        "### Frequency-domain response\n\n![spectrum](figures/fig9_stress_spectrum.svg)\n"
+    );
     Ok(r)
 }
 
 /// The paper's four scenarios, built in (the files in `scenarios/`).
 pub fn paper_scenarios() -> Result<Vec<Scenario>, crate::scenario::ScenarioError> {
     [
-        ("scenarios/paper-l1-128m.toml", include_str!("../../scenarios/paper-l1-128m.toml")),
-        ("scenarios/paper-l2-85m.toml", include_str!("../../scenarios/paper-l2-85m.toml")),
-        ("scenarios/paper-l3-64m.toml", include_str!("../../scenarios/paper-l3-64m.toml")),
-        ("scenarios/paper-l4-60m.toml", include_str!("../../scenarios/paper-l4-60m.toml")),
+        (
+            "scenarios/paper-l1-128m.toml",
+            include_str!("../../scenarios/paper-l1-128m.toml"),
+        ),
+        (
+            "scenarios/paper-l2-85m.toml",
+            include_str!("../../scenarios/paper-l2-85m.toml"),
+        ),
+        (
+            "scenarios/paper-l3-64m.toml",
+            include_str!("../../scenarios/paper-l3-64m.toml"),
+        ),
+        (
+            "scenarios/paper-l4-60m.toml",
+            include_str!("../../scenarios/paper-l4-60m.toml"),
+        ),
     ]
     .iter()
     .map(|(p, t)| Scenario::from_toml(t, Path::new(p)))

@@ -80,7 +80,11 @@ pub fn line_plot(
                     .collect();
                 if c.dashed {
                     chart
-                        .draw_series(pts.iter().step_by(1).map(|&p| Circle::new(p, 2, colour.filled())))
+                        .draw_series(
+                            pts.iter()
+                                .step_by(1)
+                                .map(|&p| Circle::new(p, 2, colour.filled())),
+                        )
                         .map_err(|e| err(&e))?
                         .label(c.label)
                         .legend(move |(x, y)| Circle::new((x + 10, y), 3, colour.filled()));
@@ -89,7 +93,9 @@ pub fn line_plot(
                         .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
                         .map_err(|e| err(&e))?
                         .label(c.label)
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                        });
                 }
             }
             chart
