@@ -185,16 +185,23 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
 
     // References.
     let damping = ModalDamping::Constant(zeta);
-    let tol = 1e-5 * 1e8; // 1e-5 of a ~1e8 Pa response: well below the 0.1 % comparisons
-    let ma_modes = mode_acceleration_modes(&rod, &series, &damping, HARMONICS, tol)
-        .map_err(|e| e.to_string())?;
     let build =
         |m: SteadyMethod| SteadyState::new(&rod, &series, &damping, m).map_err(|e| e.to_string());
-    let ma = build(SteadyMethod::ModeAcceleration {
-        modes: ma_modes,
+    // Mode count of the mode-acceleration series from its a-priori tail bound (conservative)
+    // at 1e-4 of the response, ten times below the tightest comparison (0.1 %); the response
+    // scale comes from the closed form, which costs O(harmonics).
+    let hy = build(SteadyMethod::Hysteretic {
         harmonics: HARMONICS,
     })?;
-    let hy = build(SteadyMethod::Hysteretic {
+    let scale = peak_to_peak(
+        &hy.phasors(Response::StressPa { x_m: x })
+            .map_err(|e| e.to_string())?
+            .period(1024),
+    );
+    let ma_modes = mode_acceleration_modes(&rod, &series, &damping, HARMONICS, 1e-4 * scale)
+        .map_err(|e| e.to_string())?;
+    let ma = build(SteadyMethod::ModeAcceleration {
+        modes: ma_modes,
         harmonics: HARMONICS,
     })?;
     let tr = build(SteadyMethod::Truncated {
