@@ -61,10 +61,64 @@ enum Command {
         #[arg(long)]
         counts_json: Option<PathBuf>,
     },
+    /// Resonant lengths of Eq. 27 for the scenario's hammer frequency, ranked by harmonic amplitude.
+    Resonance {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Longest length listed, m (default: the scenario's string length).
+        #[arg(long)]
+        max_length: Option<f64>,
+        /// Highest harmonic n considered.
+        #[arg(long, short = 'n', default_value_t = commands::sweep::DEFAULT_RESONANCE_HARMONICS)]
+        harmonics: usize,
+    },
+    /// Steady-state or time-domain sweep from a sweep spec (TOML); CSV and SVG plots out.
+    Sweep {
+        /// Sweep spec file (TOML).
+        spec: PathBuf,
+        /// Compute only shard K of N (1-based) into a part file.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Part file of the shard (default: <output>.part-K-of-N.csv).
+        #[arg(long)]
+        part: Option<PathBuf>,
+    },
+    /// Join the part files of a sharded sweep into its CSV and plots.
+    Merge {
+        /// Sweep spec file (TOML) the parts were computed from.
+        spec: PathBuf,
+        /// Part files (any order).
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Output CSV (default: the spec's output).
+        #[arg(long, short = 'o')]
+        output: Option<PathBuf>,
+    },
 }
 
 fn run(cli: Cli) -> Result<(), CommandError> {
     match cli.command {
+        Command::Resonance {
+            scenario,
+            max_length,
+            harmonics,
+        } => {
+            let s = Scenario::load(&scenario)?;
+            print!(
+                "{}",
+                commands::sweep::resonance_report(&s, max_length, harmonics)?
+            );
+        }
+        Command::Sweep { spec, shard, part } => {
+            print!("{}", commands::sweep::sweep(&spec, shard.as_deref(), part)?);
+        }
+        Command::Merge {
+            spec,
+            parts,
+            output,
+        } => {
+            print!("{}", commands::sweep::merge(&spec, &parts, output)?);
+        }
         Command::Modes { scenario, count } => {
             let s = Scenario::load(&scenario)?;
             print!("{}", commands::modes::modes_report(&s, count)?);

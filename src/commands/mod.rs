@@ -2,6 +2,7 @@
 
 pub mod modes;
 pub mod run;
+pub mod sweep;
 
 use thiserror::Error;
 

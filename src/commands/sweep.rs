@@ -1,0 +1,285 @@
+//! `dthsim resonance`, `dthsim sweep` and `dthsim merge`: the resonance map of Eq. 27 and
+//! parameter sweeps (see [`crate::sweep`]).
+
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::analytic::resonant_lengths;
+use crate::scenario::Scenario;
+use crate::sweep::plot::{write_heatmap, write_length_plot};
+use crate::sweep::{
+    merge_parts, resonance_peaks, run_sweep, Method, Shard, SweepError, SweepSpec, SweepTable,
+};
+
+use super::CommandError;
+
+/// Default number of harmonics listed by `dthsim resonance`.
+pub const DEFAULT_RESONANCE_HARMONICS: usize = 10;
+/// Largest number of table rows `dthsim resonance` prints.
+pub const MAX_RESONANCE_ROWS: usize = 100_000;
+
+/// Maps a sweep error to the command layer: bad input exits with 2, run-time failures with 1.
+pub fn command_error(e: SweepError) -> CommandError {
+    match e {
+        SweepError::Scenario(s) => CommandError::Scenario(s),
+        SweepError::Excitation(x) => CommandError::Excitation(x),
+        e if e.is_input_error() => CommandError::Usage {
+            flag: "the sweep".into(),
+            value: e.to_string(),
+            allowed: "see README.md, \"Resonance map and sweeps\"".into(),
+        },
+        e => CommandError::Solver(crate::solver::SolverError::Observer(e.to_string())),
+    }
+}
+
+fn usage(flag: &str, value: impl std::fmt::Display, allowed: &str) -> CommandError {
+    CommandError::Usage {
+        flag: flag.into(),
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}
+
+/// The text of `dthsim resonance`: every `(n, i, l)` of Eq. 27 with `l <= max_length_m`
+/// (default: the scenario's string length) and `n <= harmonics`, ranked by `|c_n|`.
+pub fn resonance_report(
+    s: &Scenario,
+    max_length_m: Option<f64>,
+    harmonics: usize,
+) -> Result<String, CommandError> {
+    if !(1..=100_000).contains(&harmonics) {
+        return Err(usage(
+            "--harmonics",
+            harmonics,
+            "must be an integer in 1..=100000",
+        ));
+    }
+    let max_l = max_length_m.unwrap_or(s.string.length_m());
+    if !(max_l.is_finite() && max_l > 0.0) {
+        return Err(usage(
+            "--max-length",
+            max_l,
+            "must be a finite length > 0 in metres",
+        ));
+    }
+    let rod = s.string.as_uniform().ok_or_else(|| {
+        usage(
+            "SCENARIO",
+            s.file.display(),
+            "Eq. 27 needs a uniform string (one wave speed)",
+        )
+    })?;
+    let period = s
+        .excitation
+        .period_s()
+        .ok_or_else(|| usage("SCENARIO", s.file.display(), "needs a periodic excitation"))?;
+    let f0 = 1.0 / period;
+    let a = rod.wave_speed_m_s();
+    let series = s.excitation.fourier(harmonics)?;
+    let list = resonant_lengths(a, f0, max_l, harmonics, &series);
+    if list.len() > MAX_RESONANCE_ROWS {
+        return Err(usage(
+            "--harmonics",
+            harmonics,
+            &format!("gives {} resonances up to {max_l} m; at most {MAX_RESONANCE_ROWS} are listed (lower --harmonics or --max-length)", list.len()),
+        ));
+    }
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{}: resonances of Eq. 27, l = i a / (2 n f0), a = {a:.2} m/s, f0 = {f0} Hz, l <= {max_l} m, n <= {harmonics}",
+        s.name
+    );
+    let _ = writeln!(
+        out,
+        "each length once, with its lowest (n, i); the multiples (k n, k i) resonate there too; ranked by |c_n|"
+    );
+    let _ = writeln!(
+        out,
+        "{:>5}  {:>4}  {:>5}  {:>12}  {:>10}  {:>12}",
+        "rank", "n", "i", "length [m]", "n f0 [Hz]", "|c_n| [N]"
+    );
+    for (k, r) in list.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "{:>5}  {:>4}  {:>5}  {:>12.4}  {:>10.1}  {:>12.2}",
+            k + 1,
+            r.n,
+            r.i,
+            r.length_m,
+            r.n as f64 * f0,
+            r.harmonic_amplitude_n
+        );
+    }
+    Ok(out)
+}
+
+fn draw_plots(spec: &SweepSpec, table: &SweepTable, out: &mut String) -> Result<(), SweepError> {
+    let (Method::Analytic { settings, .. }, Some(rod)) =
+        (&spec.method, spec.scenario.string.as_uniform())
+    else {
+        return Ok(());
+    };
+    if let Some(p) = &spec.plots.length {
+        write_length_plot(table, settings.depth_fraction, p)?;
+        let _ = writeln!(out, "length plot written to {}", p.display());
+    }
+    if let Some(p) = &spec.plots.heatmap {
+        write_heatmap(table, rod.wave_speed_m_s(), p)?;
+        let _ = writeln!(out, "heat map written to {}", p.display());
+    }
+    Ok(())
+}
+
+/// The strongest resonance peaks of a length sweep at the first frequency, with the nearest
+/// Eq. 27 length.
+fn peaks_summary(spec: &SweepSpec, table: &SweepTable, out: &mut String) {
+    let (
+        Method::Analytic {
+            lengths_m,
+            settings,
+            ..
+        },
+        Some(rod),
+    ) = (&spec.method, spec.scenario.string.as_uniform())
+    else {
+        return;
+    };
+    let (Some(l), Some(f), Some(v)) = (
+        table.column("length_m"),
+        table.column("f0_hz"),
+        table.column("ptp_stress_pa"),
+    ) else {
+        return;
+    };
+    if lengths_m.len() < 3 || l.len() < 3 {
+        return;
+    }
+    let f_first = f[0];
+    let (xs, ys): (Vec<f64>, Vec<f64>) = l
+        .iter()
+        .zip(&f)
+        .zip(&v)
+        .filter(|((_, &fi), _)| fi == f_first)
+        .map(|((&x, _), &y)| (x, y))
+        .unzip();
+    let mut peaks = resonance_peaks(&xs, &ys, 3.0);
+    peaks.sort_by(|p, q| q.value.total_cmp(&p.value));
+    if peaks.is_empty() {
+        return;
+    }
+    let a = rod.wave_speed_m_s();
+    let _ = writeln!(
+        out,
+        "strongest resonance peaks at f0 = {f_first} Hz (peak-to-peak stress at {} l):",
+        settings.depth_fraction
+    );
+    for p in peaks.iter().take(10) {
+        // nearest Eq. 27 length with n <= harmonics
+        let mut best = (f64::INFINITY, 0, 0);
+        for n in 1..=settings.harmonics.min(50) {
+            let i = (p.x * 2.0 * n as f64 * f_first / a).round().max(1.0) as usize;
+            let li = i as f64 * a / (2.0 * n as f64 * f_first);
+            // strictly better by more than rounding: keep the lowest n of equal lengths
+            if (li - p.x).abs() < best.0 - 1e-9 {
+                best = ((li - p.x).abs(), n, i);
+            }
+        }
+        let _ = writeln!(
+            out,
+            "  l = {:.3} m: {:.3} MPa (Eq. 27 nearest, n <= 50: n = {}, i = {}, {:.4} m)",
+            p.x,
+            p.value * 1e-6,
+            best.1,
+            best.2,
+            best.2 as f64 * a / (2.0 * best.1 as f64 * f_first)
+        );
+    }
+}
+
+/// `dthsim sweep SPEC [--shard K/N] [--part FILE]`: runs the sweep, writes the CSV (or the part
+/// file of a shard, default `<output>.part-K-of-N.csv`) and the plots; returns the summary.
+pub fn sweep(
+    spec_path: &Path,
+    shard: Option<&str>,
+    part: Option<PathBuf>,
+) -> Result<String, CommandError> {
+    let t0 = Instant::now();
+    let shard = shard.map(Shard::parse).transpose().map_err(command_error)?;
+    if part.is_some() && shard.is_none() {
+        return Err(usage("--part", "(given)", "only with --shard K/N"));
+    }
+    let spec = SweepSpec::load(spec_path).map_err(command_error)?;
+    let table = run_sweep(&spec, shard).map_err(command_error)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "sweep {}: {} of {} cases in {wall:.3} s on {} thread(s)",
+        spec.name,
+        table.rows.len(),
+        table.total_cases,
+        rayon::current_num_threads()
+    );
+    match shard {
+        Some(s) => {
+            let path = part.unwrap_or_else(|| part_path(&spec.output, s));
+            table.write(&path).map_err(command_error)?;
+            let _ = writeln!(
+                out,
+                "part {}/{} written to {} (join the parts with dthsim merge)",
+                s.index,
+                s.count,
+                path.display()
+            );
+        }
+        None => {
+            table.write(&spec.output).map_err(command_error)?;
+            let _ = writeln!(out, "results written to {}", spec.output.display());
+            peaks_summary(&spec, &table, &mut out);
+            draw_plots(&spec, &table, &mut out).map_err(command_error)?;
+        }
+    }
+    Ok(out)
+}
+
+/// The default part file of a shard: `<output>.part-K-of-N.csv`.
+pub fn part_path(output: &Path, s: Shard) -> PathBuf {
+    let mut name = output.as_os_str().to_owned();
+    name.push(format!(".part-{}-of-{}.csv", s.index, s.count));
+    PathBuf::from(name)
+}
+
+/// `dthsim merge SPEC PART...`: joins the part files into the spec's output CSV (or `output`)
+/// and draws the spec's plots.
+pub fn merge(
+    spec_path: &Path,
+    parts: &[PathBuf],
+    output: Option<PathBuf>,
+) -> Result<String, CommandError> {
+    let spec = SweepSpec::load(spec_path).map_err(command_error)?;
+    let table = merge_parts(parts).map_err(command_error)?;
+    if table.fingerprint != spec.fingerprint {
+        return Err(command_error(SweepError::Part {
+            file: parts[0].clone(),
+            message: format!(
+                "was computed from another spec or scenario than {}",
+                spec_path.display()
+            ),
+        }));
+    }
+    let path = output.unwrap_or_else(|| spec.output.clone());
+    table.write(&path).map_err(command_error)?;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "merged {} parts, {} cases, into {}",
+        parts.len(),
+        table.rows.len(),
+        path.display()
+    );
+    peaks_summary(&spec, &table, &mut out);
+    draw_plots(&spec, &table, &mut out).map_err(command_error)?;
+    Ok(out)
+}

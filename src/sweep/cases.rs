@@ -1,0 +1,238 @@
+//! Case enumeration and evaluation. Analytic cases are `(f0, l)` pairs, frequency outermost;
+//! time-domain cases are the cartesian product of the swept keys, the first key outermost.
+//! Each case is one rayon task; results are collected in case order.
+
+use rayon::prelude::*;
+
+use super::engine::{HystereticMap, LengthResponse};
+use super::spec::{Method, SweepSpec};
+use super::table::SweepTable;
+use super::time_domain::{derived_scenario, run_case};
+use super::SweepError;
+use crate::excitation::FourierSeries;
+use crate::scenario::{Damping, Scenario};
+
+/// A deterministic slice of the cases: shard `index` of `count` (1-based) holds the cases
+/// `[(index-1) M / count, index M / count)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// 1-based shard index `K`.
+    pub index: usize,
+    /// Number of shards `N`.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `K/N` with `1 <= K <= N`.
+    pub fn parse(text: &str) -> Result<Self, SweepError> {
+        let bad =
+            || SweepError::invalid("--shard", text, "K/N with integers 1 <= K <= N, e.g. 2/8");
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let index: usize = k.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if index == 0 || index > count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+
+    /// The case range of this shard among `total` cases.
+    pub fn range(&self, total: usize) -> std::ops::Range<usize> {
+        let edge = |k: usize| ((k as u128 * total as u128) / self.count as u128) as usize;
+        edge(self.index - 1)..edge(self.index)
+    }
+}
+
+/// Column names of an analytic sweep.
+pub const ANALYTIC_COLUMNS: [&str; 10] = [
+    "case",
+    "length_m",
+    "f0_hz",
+    "depth_m",
+    "peak_stress_pa",
+    "ptp_stress_pa",
+    "string_peak_stress_pa",
+    "string_ptp_stress_pa",
+    "string_ptp_depth_m",
+    "bottom_ptp_displacement_m",
+];
+
+/// The Fourier series of the scenario's excitation repeated at `f0_hz` (the pulse shape kept,
+/// the period `1 / f0`).
+pub fn series_at(s: &Scenario, f0_hz: f64, harmonics: usize) -> Result<FourierSeries, SweepError> {
+    let period = 1.0 / f0_hz;
+    if s.excitation.period_s() == Some(period) {
+        return Ok(s.excitation.fourier(harmonics)?);
+    }
+    let pp = s.excitation.as_piecewise_polynomial().ok_or_else(|| {
+        SweepError::invalid(
+            "f0_hz",
+            f0_hz,
+            "the scenario's own f0 (other frequencies need a piecewise-polynomial excitation)",
+        )
+    })?;
+    let end = pp.pieces.iter().map(|p| p.t_end_s).fold(0.0, f64::max);
+    if end > period {
+        return Err(SweepError::invalid(
+            "f0_hz",
+            f0_hz,
+            format!(
+                "<= {} Hz: the period 1/f0 must hold the whole pulse ({end} s)",
+                1.0 / end
+            ),
+        ));
+    }
+    let mut repeated = pp.clone();
+    repeated.period_s = Some(period);
+    repeated
+        .fourier_series(harmonics)
+        .ok_or_else(|| SweepError::invalid("f0_hz", f0_hz, "a periodic excitation"))
+}
+
+fn format_analytic(r: &LengthResponse) -> String {
+    format!(
+        "{},{},{},{},{},{},{},{},{}",
+        r.length_m,
+        r.f0_hz,
+        r.depth_m,
+        r.peak_stress_pa,
+        r.ptp_stress_pa,
+        r.string_peak_stress_pa,
+        r.string_ptp_stress_pa,
+        r.string_ptp_depth_m,
+        r.bottom_ptp_displacement_m
+    )
+}
+
+/// Runs the sweep (or one shard of it) on the current rayon pool.
+pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, SweepError> {
+    let total = spec.case_count();
+    let range = shard.map_or(0..total, |s| s.range(total));
+    let (header, rows) = match &spec.method {
+        Method::Analytic {
+            settings,
+            lengths_m,
+            frequencies_hz,
+        } => {
+            let zeta = match spec.scenario.damping {
+                Damping::Modal { ratio } => ratio,
+                _ => 0.0,
+            };
+            let rod =
+                spec.scenario.string.as_uniform().ok_or_else(|| {
+                    SweepError::invalid("string", "non-uniform", "a uniform string")
+                })?;
+            let nl = lengths_m.len();
+            // only the frequencies this shard touches
+            let (f_lo, f_hi) = if range.is_empty() {
+                (0, 0)
+            } else {
+                (range.start / nl, (range.end - 1) / nl + 1)
+            };
+            let maps: Vec<HystereticMap> = frequencies_hz[f_lo..f_hi]
+                .par_iter()
+                .map(|&f0| {
+                    let series = series_at(&spec.scenario, f0, settings.harmonics)?;
+                    HystereticMap::new(&rod, &series, zeta, settings)
+                })
+                .collect::<Result<_, _>>()?;
+            let rows: Vec<(usize, String)> = match maps.first() {
+                None => Vec::new(),
+                Some(first) => range
+                    .clone()
+                    .into_par_iter()
+                    .map_init(
+                        || first.workspace(),
+                        |ws, case| {
+                            let map = &maps[case / nl - f_lo];
+                            map.evaluate(lengths_m[case % nl], ws)
+                                .map(|r| (case, format_analytic(&r)))
+                        },
+                    )
+                    .collect::<Result<_, _>>()?,
+            };
+            (
+                ANALYTIC_COLUMNS.iter().map(|s| s.to_string()).collect(),
+                rows,
+            )
+        }
+        Method::TimeDomain {
+            parameters,
+            duration_s,
+            depth_fraction,
+        } => {
+            let mut header = vec!["case".to_string()];
+            header.extend(parameters.iter().map(|p| p.key.replace(',', ";")));
+            header.extend(
+                [
+                    "length_m",
+                    "f0_hz",
+                    "depth_m",
+                    "peak_stress_pa",
+                    "ptp_stress_pa",
+                    "bottom_ptp_displacement_m",
+                    "steps",
+                    "dt_s",
+                    "elements",
+                ]
+                .iter()
+                .map(|s| s.to_string()),
+            );
+            let rows: Vec<(usize, String)> = range
+                .clone()
+                .into_par_iter()
+                .map(|case| {
+                    // mixed radix, last parameter fastest
+                    let mut rest = case;
+                    let mut picks = vec![0usize; parameters.len()];
+                    for (k, p) in parameters.iter().enumerate().rev() {
+                        picks[k] = rest % p.values.len();
+                        rest /= p.values.len();
+                    }
+                    let overrides: Vec<(&str, &toml::Value)> = parameters
+                        .iter()
+                        .zip(&picks)
+                        .map(|(p, &j)| (p.key.as_str(), &p.values[j]))
+                        .collect();
+                    let values = overrides
+                        .iter()
+                        .map(|(_, v)| v.to_string().replace(',', ";"))
+                        .collect::<Vec<_>>();
+                    let s = derived_scenario(&spec.scenario, &overrides)?;
+                    let r = run_case(&s, *duration_s, *depth_fraction).map_err(|message| {
+                        SweepError::Case {
+                            case,
+                            values: values.join(" "),
+                            message,
+                        }
+                    })?;
+                    Ok((
+                        case,
+                        format!(
+                            "{},{},{},{},{},{},{},{},{},{}",
+                            values.join(","),
+                            r.length_m,
+                            r.f0_hz,
+                            r.depth_m,
+                            r.peak_stress_pa,
+                            r.ptp_stress_pa,
+                            r.bottom_ptp_displacement_m,
+                            r.steps,
+                            r.dt_s,
+                            r.elements
+                        ),
+                    ))
+                })
+                .collect::<Result<_, SweepError>>()?;
+            (header, rows)
+        }
+    };
+    Ok(SweepTable {
+        name: spec.name.replace([',', ':'], "_"),
+        fingerprint: spec.fingerprint,
+        total_cases: total,
+        header,
+        rows,
+        shard: shard.map(|s| (s.index, s.count)),
+    })
+}

@@ -1,0 +1,335 @@
+//! Resonance map and sweeps (issue 8): the analytic length map against the analytic module,
+//! Eq. 27, the paper's ordering, and determinism across threads and shards.
+
+use std::path::{Path, PathBuf};
+
+use dthsim::analytic::{
+    mode_acceleration_modes, peak_to_peak, ModalDamping, SteadyMethod, SteadyState,
+};
+use dthsim::scenario::Scenario;
+use dthsim::sweep::{
+    merge_parts, resonance_peaks, run_sweep, HystereticMap, MapSettings, Method, Shard, SweepError,
+    SweepSpec,
+};
+
+const ZETA: f64 = 0.001;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn paper_scenario() -> Scenario {
+    Scenario::load(&root().join("scenarios/paper-l1-128m.toml")).unwrap()
+}
+
+/// A spec file in a fresh temporary directory, pointing at the repository's scenarios.
+fn spec_in_tmp(tag: &str, body: &str) -> (PathBuf, SweepSpec) {
+    let dir = std::env::temp_dir().join(format!("dthsim-sweep-test-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("spec.toml");
+    let text = body.replace("@SCEN@", &root().join("scenarios").display().to_string());
+    std::fs::write(&path, text).unwrap();
+    let spec = SweepSpec::load(&path).unwrap();
+    (dir, spec)
+}
+
+fn map(harmonics: usize) -> HystereticMap {
+    let s = paper_scenario();
+    let rod = s.string.as_uniform().unwrap();
+    let series = s.excitation.fourier(harmonics).unwrap();
+    HystereticMap::new(&rod, &series, ZETA, &MapSettings::with_harmonics(harmonics)).unwrap()
+}
+
+/// The engine evaluates the same closed form as `SteadyMethod::Hysteretic`, by power
+/// recurrences and an FFT instead of complex exponentials and a direct sum. Both round at
+/// most ~`4 N eps` relative per term (N multiplications in a power, log2 S FFT stages), so the
+/// samples agree to `4 N eps * sum_n |sigma_n|`.
+#[test]
+fn engine_matches_analytic_hysteretic_samples() {
+    let s = paper_scenario();
+    let n = 400;
+    let m = map(n);
+    let series = s.excitation.fourier(n).unwrap();
+    let mut ws = m.workspace();
+    let samples = m.samples_per_period();
+    let mut out = vec![0.0; samples];
+    for &l in &[60.0, 64.03, 85.38, 128.07, 10.3] {
+        let mut rod = s.string.as_uniform().unwrap();
+        rod.length_m = l;
+        let st = SteadyState::new(
+            &rod,
+            &series,
+            &ModalDamping::Constant(ZETA),
+            SteadyMethod::Hysteretic { harmonics: n },
+        )
+        .unwrap();
+        for &x in &[0.3 * l, 0.77 * l, l] {
+            m.stress_period_into(l, x, &mut ws, &mut out).unwrap();
+            let ph = st
+                .phasors(dthsim::analytic::Response::StressPa { x_m: x })
+                .unwrap();
+            let reference = ph.period(samples);
+            let l1: f64 = ph.mean.abs() + ph.harmonics.iter().map(|h| h.norm()).sum::<f64>();
+            let tol = 4.0 * n as f64 * f64::EPSILON * l1;
+            for (a, b) in out.iter().zip(&reference) {
+                assert!((a - b).abs() <= tol, "l {l} x {x}: {a} vs {b} (tol {tol})");
+            }
+        }
+    }
+}
+
+/// Check of the engine against the paper's constant-zeta model, by the mode-acceleration sum.
+/// The two transfer functions differ only in the damping term off resonance: hysteretic loss
+/// `2 zeta w_i^2` against viscous `2 zeta w_i W`; relative to `|w_i^2 - W^2|` the difference
+/// is at most `2 zeta` (1 part in 500), and at resonance they coincide. The modal tail is
+/// bounded by `mode_acceleration_modes` to 1e-4 of the response. Peak-to-peak values are taken
+/// on the same sample grid.
+#[test]
+fn map_agrees_with_mode_acceleration() {
+    let s = paper_scenario();
+    let n = 1000;
+    let m = map(n);
+    let series = s.excitation.fourier(n).unwrap();
+    let mut ws = m.workspace();
+    let samples = m.samples_per_period();
+    let mut out = vec![0.0; samples];
+    for &l in &[128.07, 85.38, 64.03, 60.0] {
+        let x = 0.3 * l;
+        m.stress_period_into(l, x, &mut ws, &mut out).unwrap();
+        let fast = peak_to_peak(&out);
+        let mut rod = s.string.as_uniform().unwrap();
+        rod.length_m = l;
+        let damping = ModalDamping::Constant(ZETA);
+        let modes = mode_acceleration_modes(&rod, &series, &damping, n, 1e-4 * fast).unwrap();
+        let st = SteadyState::new(
+            &rod,
+            &series,
+            &damping,
+            SteadyMethod::ModeAcceleration {
+                modes,
+                harmonics: n,
+            },
+        )
+        .unwrap();
+        let slow = peak_to_peak(&st.stress_period(x, samples).unwrap());
+        let rel = (fast - slow).abs() / slow;
+        println!("l = {l} m: hysteretic {fast:.6e} Pa, mode acceleration ({modes} modes) {slow:.6e} Pa, rel {rel:.2e}");
+        assert!(
+            rel <= 2.0 * ZETA + 1e-4,
+            "l {l}: {fast} vs {slow}, rel {rel}"
+        );
+    }
+}
+
+/// The paper's ordering (§5): the response at 128.07 m > 64.03 m > 85.38 m > 60 m, measured as
+/// the steady peak-to-peak stress at x = 0.3 l (2000 harmonics).
+#[test]
+fn paper_ordering_at_0_3_l() {
+    let spec = SweepSpec::load(&root().join("scenarios/sweeps/paper-lengths.toml")).unwrap();
+    let t = run_sweep(&spec, None).unwrap();
+    let l = t.column("length_m").unwrap();
+    let ptp = t.column("ptp_stress_pa").unwrap();
+    let at = |x: f64| ptp[l.iter().position(|&v| v == x).unwrap()];
+    println!(
+        "ptp stress at 0.3 l: 128.07 m {:.4e}, 64.03 m {:.4e}, 85.38 m {:.4e}, 60 m {:.4e} Pa",
+        at(128.07),
+        at(64.03),
+        at(85.38),
+        at(60.0)
+    );
+    assert!(at(128.07) > at(64.03));
+    assert!(at(64.03) > at(85.38));
+    assert!(at(85.38) > at(60.0));
+}
+
+/// Resonance peaks of a 10..200 m sweep at 0.01 m (500 harmonics) lie within one step of a
+/// length of Eq. 27, and the families `i = 1` (harmonic n meets mode 1, and all their
+/// multiples) for n = 1..=12 each show a peak within one step. A peak is a local maximum
+/// clearly above the background (3x the median); with the half-power width `2 zeta l >= 0.02 m`
+/// at l >= 10 m, a 0.01 m step samples every resonance.
+#[test]
+fn resonant_lengths_coincide_with_eq27() {
+    let s = paper_scenario();
+    let a = s.string.as_uniform().unwrap().wave_speed_m_s();
+    let f0 = 20.0;
+    let step = 0.01;
+    let m = map(500);
+    let mut ws = m.workspace();
+    let lengths: Vec<f64> = (0..19_001).map(|k| 10.0 + k as f64 * step).collect();
+    let ptp: Vec<f64> = lengths
+        .iter()
+        .map(|&l| m.evaluate(l, &mut ws).unwrap().ptp_stress_pa)
+        .collect();
+    let peaks = resonance_peaks(&lengths, &ptp, 3.0);
+    assert!(!peaks.is_empty());
+    let eq27 = |n: usize, l: f64| {
+        let i = (l * 2.0 * n as f64 * f0 / a).round().max(1.0);
+        (i * a / (2.0 * n as f64 * f0) - l).abs()
+    };
+    for p in &peaks {
+        let d = (1..=500)
+            .map(|n| eq27(n, p.x))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            d <= step,
+            "peak at {} m is {d} m from every Eq. 27 length",
+            p.x
+        );
+    }
+    for n in 1..=12 {
+        let l = a / (2.0 * n as f64 * f0);
+        let d = peaks
+            .iter()
+            .map(|p| (p.x - l).abs())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            d <= step,
+            "no peak within one step of l = {l} m (n = {n}, i = 1): nearest {d} m"
+        );
+    }
+    println!("{} peaks; n = 1: {:.4} m", peaks.len(), a / (2.0 * f0));
+}
+
+const SMALL_ANALYTIC: &str = r#"
+scenario = "@SCEN@/paper-l1-128m.toml"
+harmonics = 200
+string_points = 3
+output = "unused.csv"
+[lengths]
+start_m = 10.0
+stop_m = 60.0
+step_m = 0.5
+[frequencies]
+values_hz = [19.0, 20.0, 21.5]
+"#;
+
+const SMALL_TIME_DOMAIN: &str = r#"
+scenario = "@SCEN@/paper-l4-60m.toml"
+method = "time_domain"
+duration_s = 0.06
+output = "unused.csv"
+[[parameters]]
+key = "excitation.period_s"
+values = [0.05, 0.04]
+[[parameters]]
+key = "mesh.elements"
+values = [30, 40]
+[[parameters]]
+key = "integration.method"
+values = ["central_difference"]
+[[parameters]]
+key = "mesh.mass"
+values = ["lumped"]
+"#;
+
+fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+fn check_deterministic(tag: &str, body: &str) {
+    let (dir, spec) = spec_in_tmp(tag, body);
+    let one = with_threads(1, || run_sweep(&spec, None).unwrap()).to_csv();
+    let two = with_threads(2, || run_sweep(&spec, None).unwrap()).to_csv();
+    assert_eq!(one, two, "1 vs 2 threads");
+    // 1 shard merged and 3 shards merged, parts given out of order
+    for n in [1usize, 3] {
+        let mut paths = Vec::new();
+        for k in (1..=n).rev() {
+            let t = with_threads(2, || {
+                run_sweep(&spec, Some(Shard { index: k, count: n })).unwrap()
+            });
+            let p = dir.join(format!("part-{k}-of-{n}.csv"));
+            t.write(&p).unwrap();
+            paths.push(p);
+        }
+        let merged = merge_parts(&paths).unwrap().to_csv();
+        assert_eq!(merged, one, "{n} shards merged");
+    }
+    // an incomplete set of parts is refused
+    let t = run_sweep(&spec, Some(Shard { index: 1, count: 3 })).unwrap();
+    let p = dir.join("lonely.csv");
+    t.write(&p).unwrap();
+    assert!(matches!(merge_parts(&[p]), Err(SweepError::Part { .. })));
+}
+
+#[test]
+fn analytic_sweep_is_deterministic_over_threads_and_shards() {
+    check_deterministic("analytic", SMALL_ANALYTIC);
+}
+
+#[test]
+fn time_domain_sweep_is_deterministic_over_threads_and_shards() {
+    check_deterministic("time", SMALL_TIME_DOMAIN);
+    let (_, spec) = spec_in_tmp("time-values", SMALL_TIME_DOMAIN);
+    let t = run_sweep(&spec, None).unwrap();
+    assert_eq!(t.rows.len(), 4);
+    // the impact stress enters at the bottom: some stress reaches the probe at 0.3 l
+    for v in t.column("ptp_stress_pa").unwrap() {
+        assert!(v > 0.0 && v.is_finite());
+    }
+    let f0 = t.column("f0_hz").unwrap();
+    assert_eq!(f0[0], 20.0);
+    assert_eq!(f0[2], 25.0);
+}
+
+#[test]
+fn spec_errors_name_the_key() {
+    let bad = |tag: &str, body: &str| {
+        let dir =
+            std::env::temp_dir().join(format!("dthsim-sweep-bad-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("spec.toml");
+        std::fs::write(
+            &path,
+            body.replace("@SCEN@", &root().join("scenarios").display().to_string()),
+        )
+        .unwrap();
+        SweepSpec::load(&path).unwrap_err()
+    };
+    let e = bad(
+        "unknown",
+        "scenario = \"@SCEN@/paper-l1-128m.toml\"\noutput = \"x.csv\"\nharmonix = 3\n",
+    );
+    assert!(
+        matches!(e, SweepError::SpecSyntax { .. }) && e.to_string().contains("harmonix"),
+        "{e}"
+    );
+    let e = bad(
+        "step",
+        "scenario = \"@SCEN@/paper-l1-128m.toml\"\noutput = \"x.csv\"\n[lengths]\nstart_m = 10.0\nstop_m = 20.0\nstep_m = -1.0\n",
+    );
+    assert!(
+        e.to_string().contains("lengths.step_m") && e.to_string().contains("-1"),
+        "{e}"
+    );
+    let e = bad(
+        "fe",
+        "scenario = \"@SCEN@/paper-l1-128m.toml\"\noutput = \"x.csv\"\nmethod = \"fe_frequency\"\n",
+    );
+    assert!(matches!(e, SweepError::NotImplemented { .. }), "{e}");
+    let e = bad("f0", "scenario = \"@SCEN@/paper-l1-128m.toml\"\noutput = \"x.csv\"\n[frequencies]\nvalues_hz = [5000.0]\n");
+    assert!(
+        e.to_string().contains("frequencies") && e.to_string().contains("5000"),
+        "{e}"
+    );
+    assert!(
+        Shard::parse("0/3").is_err() && Shard::parse("4/3").is_err() && Shard::parse("2/3").is_ok()
+    );
+    // shards cover the cases exactly once
+    let total = 10;
+    let mut covered = Vec::new();
+    for k in 1..=3 {
+        covered.extend(Shard { index: k, count: 3 }.range(total));
+    }
+    assert_eq!(covered, (0..total).collect::<Vec<_>>());
+    let _ = Path::new("");
+    let _ = Method::TimeDomain {
+        parameters: vec![],
+        duration_s: 1.0,
+        depth_fraction: 0.3,
+    };
+}
