@@ -145,8 +145,11 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
                         || first.workspace(),
                         |ws, case| {
                             let map = &maps[case / nl - f_lo];
-                            map.evaluate(lengths_m[case % nl], ws)
-                                .map(|r| (case, format_analytic(&r)))
+                            map.evaluate(lengths_m[case % nl], ws).map(|mut r| {
+                                // the requested value, not its round trip through w = 2 pi / T
+                                r.f0_hz = frequencies_hz[case / nl];
+                                (case, format_analytic(&r))
+                            })
                         },
                     )
                     .collect::<Result<_, _>>()?,

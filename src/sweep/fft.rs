@@ -17,7 +17,8 @@ type C64 = Complex<f64>;
 #[derive(Debug, Clone)]
 pub struct Fft {
     size: usize,
-    /// `e^{+2 pi i k / S}` for `k = 0..S/2`.
+    /// Per stage of half-width `h = 1, 2, 4, ..., S/2`, the twiddles `e^{+2 pi i k / (2 h)}`,
+    /// `k = 0..h`, stored one stage after the other (`S - 1` values, read contiguously).
     twiddles: Vec<C64>,
     /// Bit-reversed index of each position.
     reversed: Vec<u32>,
@@ -30,9 +31,19 @@ impl Fft {
             return None;
         }
         let bits = size.trailing_zeros();
-        let twiddles = (0..size / 2)
-            .map(|k| C64::from_polar(1.0, std::f64::consts::TAU * k as f64 / size as f64))
-            .collect();
+        let mut twiddles = Vec::with_capacity(size - 1);
+        let mut half = 1;
+        while half < size {
+            let stride = size / (2 * half);
+            // the same angles as one table of S points, so every stage rounds alike
+            twiddles.extend((0..half).map(|k| {
+                C64::from_polar(
+                    1.0,
+                    std::f64::consts::TAU * (k * stride) as f64 / size as f64,
+                )
+            }));
+            half *= 2;
+        }
         let reversed = (0..size as u32)
             .map(|i| i.reverse_bits() >> (32 - bits))
             .collect();
@@ -61,11 +72,11 @@ impl Fft {
         }
         let mut half = 1;
         while half < self.size {
-            let stride = self.size / (2 * half);
+            let tw = &self.twiddles[half - 1..2 * half - 1];
             for block in data.chunks_exact_mut(2 * half) {
                 let (lo, hi) = block.split_at_mut(half);
-                for (k, (a, b)) in lo.iter_mut().zip(hi.iter_mut()).enumerate() {
-                    let t = *b * self.twiddles[k * stride];
+                for ((a, b), w) in lo.iter_mut().zip(hi.iter_mut()).zip(tw) {
+                    let t = *b * *w;
                     *b = *a - t;
                     *a += t;
                 }

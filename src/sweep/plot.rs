@@ -14,10 +14,10 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> SweepError {
     SweepError::io("cannot draw plot", path, e)
 }
 
-fn columns(
-    t: &SweepTable,
-    path: &Path,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), SweepError> {
+/// `(length_m, f0_hz, ptp_stress_pa, string_ptp_stress_pa)` columns.
+type Columns = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+fn columns(t: &SweepTable, path: &Path) -> Result<Columns, SweepError> {
     let get = |name: &str| {
         t.column(name)
             .ok_or_else(|| plot_err(path, format!("the table has no numeric column `{name}`")))
