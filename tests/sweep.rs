@@ -333,3 +333,21 @@ fn spec_errors_name_the_key() {
         depth_fraction: 0.3,
     };
 }
+
+/// Bad input exits with 2 (spec errors, missing files, bad shards), as the other commands do.
+#[test]
+fn command_exit_codes() {
+    use dthsim::commands::sweep::sweep;
+    let missing = sweep(Path::new("/nonexistent/spec.toml"), None, None).unwrap_err();
+    assert_eq!(missing.exit_code(), 2, "{missing}");
+    let spec = root().join("scenarios/sweeps/paper-lengths.toml");
+    let shard = sweep(&spec, Some("4/3"), None).unwrap_err();
+    assert_eq!(shard.exit_code(), 2, "{shard}");
+    let (dir, _) = spec_in_tmp("exit", SMALL_ANALYTIC);
+    let spec = dir.join("spec.toml");
+    let out = dir.join("parts-unwritable/x.csv");
+    // a part file in a directory that is a file: a run-time failure (exit 1)
+    std::fs::write(dir.join("parts-unwritable"), "").unwrap();
+    let e = sweep(&spec, Some("1/2"), Some(out)).unwrap_err();
+    assert_eq!(e.exit_code(), 1, "{e}");
+}

@@ -156,9 +156,14 @@ impl SweepError {
         }
     }
 
-    /// Whether the error is bad input (spec, scenario, values, part files) rather than a failure
-    /// at run time (I/O, a diverging case).
+    /// Whether the error is bad input (spec, scenario, values, part files, a file that cannot be
+    /// read) rather than a failure at run time (writing output, a diverging case).
     pub fn is_input_error(&self) -> bool {
-        !matches!(self, Self::Io { .. } | Self::Case { .. })
+        match self {
+            // a spec or part file that cannot be read is a bad argument
+            Self::Io { action, .. } => *action == "cannot read",
+            Self::Case { .. } => false,
+            _ => true,
+        }
     }
 }
