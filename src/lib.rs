@@ -14,4 +14,5 @@ pub mod model;
 pub mod output;
 pub mod scenario;
 pub mod solver;
+pub mod sweep;
 pub mod validation;
