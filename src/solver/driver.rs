@@ -225,6 +225,8 @@ pub struct RunStats {
     pub peak_field_stress_pa: f64,
     /// Largest |energy residual| relative to the largest energy scale seen.
     pub max_relative_residual: f64,
+    /// |energy residual| relative to the energy scale at the latest sample.
+    pub last_relative_residual: f64,
     /// Samples written.
     pub samples: u64,
     /// Field snapshots written.
@@ -313,12 +315,15 @@ pub fn validate(model: &FeModel, spec: &RunSpec) -> Result<(), SolverError> {
     check_spec(model, spec).map(|_| ())
 }
 
-/// |energy residual| / energy scale above which a run stops as unstable. Not an accuracy
-/// threshold: the average acceleration method keeps the residual at rounding level, dissipative
-/// methods count their algorithmic dissipation in it, and the central difference method's
-/// ledger (velocities at whole steps) oscillates by O((omega dt)²) of the energy; an unstable
-/// run grows exponentially past this bound within a few steps.
-pub const ENERGY_GUARD: f64 = 1.0;
+/// |energy residual| / energy scale above which a run stops as unstable (checked from step
+/// [`ENERGY_GUARD_FROM_STEP`] on). Not an accuracy threshold: the average acceleration method
+/// keeps the residual at rounding level, dissipative methods count their algorithmic
+/// dissipation in it, and the central difference method's ledger (velocities at whole steps)
+/// differs from its conserved (shadow) energy by up to the energy itself, most in the first
+/// steps of a pulse; an unstable run grows exponentially past this bound within a few steps.
+pub const ENERGY_GUARD: f64 = 10.0;
+/// First step at which [`ENERGY_GUARD`] applies.
+pub const ENERGY_GUARD_FROM_STEP: u64 = 10;
 
 /// How the bottom force of a run is given.
 pub enum Forcing<'a> {
@@ -605,6 +610,7 @@ pub fn simulate_driven(
         sample.momentum_n_s = p_mom;
         energy_scale = energy_scale.max(kin_total + strain).max(st.work.abs());
         if energy_scale > 0.0 {
+            stats.last_relative_residual = sample.residual_j.abs() / energy_scale;
             stats.max_relative_residual = stats
                 .max_relative_residual
                 .max(sample.residual_j.abs() / energy_scale);
@@ -671,11 +677,11 @@ pub fn simulate_driven(
                 });
             }
             emit(&st, &stepper, observer, &mut stats, f_due)?;
-            if stats.max_relative_residual > ENERGY_GUARD {
+            if st.step >= ENERGY_GUARD_FROM_STEP && stats.last_relative_residual > ENERGY_GUARD {
                 return Err(SolverError::EnergyDrift {
                     time_s: st.t,
                     step: st.step,
-                    ratio: stats.max_relative_residual,
+                    ratio: stats.last_relative_residual,
                 });
             }
         }

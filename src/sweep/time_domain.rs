@@ -110,6 +110,8 @@ pub fn run_case(s: &Scenario, duration_s: f64, depth_fraction: f64) -> Result<Ca
         duration_s,
         sample_every,
         field_every: 0,
+        // Every step in the last period, so its peaks are resolved.
+        dense_from_s: duration_s - period,
         field_stride: 1,
         probes: vec![ProbeSpec {
             name: "probe".into(),

@@ -36,6 +36,8 @@ pub const HARMONICS: usize = 1000;
 pub const FINE_SAMPLES: usize = 1 << 14;
 /// Decay times of the fundamental after which a run counts as steady.
 pub const STEADY_DECAY_TIMES: f64 = 7.0;
+/// Periods per point of the build-up envelope.
+pub const ENVELOPE_BLOCK: usize = 10;
 /// Probe depth as a fraction of the length (off the even modes' stress node at l/2).
 pub const PROBE_FRACTION: f64 = 0.3;
 
@@ -307,9 +309,13 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
     };
     let transient_rms_stress = rms(&obs.stress, &an.stress_pa, stress_pp[2]);
     let transient_rms_disp = rms(&obs.disp, &an.bottom_relative_displacement_m, disp_pp[2]);
-    // Build-up envelope per period.
-    let mut envelope = Vec::with_capacity(periods);
+    // Build-up envelope: per block of ENVELOPE_BLOCK periods, the largest per-period
+    // peak-to-peak of the samples (outside the dense last periods the run is sampled every
+    // `sample_every` steps, which can miss a sharp peak in any one period; the sampling phase
+    // drifts from period to period, so the block maximum recovers the envelope).
+    let mut envelope = Vec::with_capacity(periods / ENVELOPE_BLOCK + 1);
     let mut start = 0;
+    let mut block = (0.0f64, 0.0f64);
     for p in 0..periods {
         let t_hi = (p + 1) as f64 * period;
         let mut end = start;
@@ -318,11 +324,12 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         }
         if end > start {
             let td: Vec<f64> = idx[start..end].iter().map(|&i| obs.stress[i]).collect();
-            envelope.push((
-                t_hi,
-                peak_to_peak(&td),
-                peak_to_peak(&an.stress_pa[start..end]),
-            ));
+            block.0 = block.0.max(peak_to_peak(&td));
+            block.1 = block.1.max(peak_to_peak(&an.stress_pa[start..end]));
+        }
+        if (p + 1) % ENVELOPE_BLOCK == 0 || p + 1 == periods {
+            envelope.push((t_hi, block.0, block.1));
+            block = (0.0, 0.0);
         }
         start = end;
     }
