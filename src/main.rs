@@ -178,8 +178,14 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 "cargo run --release -- validate{}",
                 if quick { " --quick" } else { "" }
             );
+            let conv = if quick {
+                None
+            } else {
+                Some(dthsim::validation::convergence(&scenarios).map_err(CommandError::Validation)?)
+            };
             let report = dthsim::validation::write_report(
                 &results,
+                conv.as_ref(),
                 &dir,
                 quick,
                 &cmd,

@@ -128,6 +128,27 @@ impl Mesh {
     }
 }
 
+impl Mesh {
+    /// Weights for the stress at depth `x_m`: element stresses are second-order accurate at
+    /// element midpoints, so the stress at `x` interpolates linearly between the two nearest
+    /// midpoints of the same section (near the ends, or next to a section change where the
+    /// stress itself jumps, the containing element's value alone). `None` outside `[0, l]`.
+    pub fn stress_weights(&self, x_m: f64) -> Option<[(usize, f64); 2]> {
+        let (e, xi) = self.locate(x_m)?;
+        let ne = self.elements.len();
+        let other = if xi < 0.5 { e.checked_sub(1) } else { (e + 1 < ne).then_some(e + 1) };
+        match other {
+            Some(o) if self.elements[o].section == self.elements[e].section => {
+                let mid = |k: usize| 0.5 * (self.nodes_m[k] + self.nodes_m[k + 1]);
+                let (me, mo) = (mid(e), mid(o));
+                let w_o = (x_m - me) / (mo - me);
+                Some([(e, 1.0 - w_o), (o, w_o)])
+            }
+            _ => Some([(e, 1.0), (e, 0.0)]),
+        }
+    }
+}
+
 /// Splits `total` elements among segments proportionally to `lengths` (largest remainder),
 /// each getting at least one.
 fn split_count(total: usize, lengths: &[f64]) -> Vec<usize> {
@@ -177,6 +198,21 @@ mod tests {
         for b in s.section_boundaries_m() {
             assert!(m.nodes_m().iter().any(|&x| (x - b).abs() < 1e-9), "{b}");
         }
+    }
+
+    #[test]
+    fn stress_weights_interpolate_between_midpoints() {
+        let s = DrillString::uniform(sec(10.0));
+        let m = Mesh::build(&s, MeshResolution::Elements(10));
+        // x = 3.0 is the node between elements 2 (mid 2.5) and 3 (mid 3.5): half each.
+        let w = m.stress_weights(3.0).unwrap();
+        assert_eq!(w[0].0, 3);
+        assert!((w[0].1 - 0.5).abs() < 1e-12 && (w[1].1 - 0.5).abs() < 1e-12 && w[1].0 == 2);
+        // At an element midpoint: that element alone.
+        let w = m.stress_weights(3.5).unwrap();
+        assert!((w[0].1 - 1.0).abs() < 1e-12 && w[1].1.abs() < 1e-12);
+        // Ends: the end element.
+        assert_eq!(m.stress_weights(0.1).unwrap(), [(0, 1.0), (0, 0.0)]);
     }
 
     #[test]

@@ -251,7 +251,8 @@ enum Reconstruct {
 struct ProbeAt {
     n0: usize,
     xi: f64,
-    e: usize,
+    /// Element stress weights (see `Mesh::stress_weights`).
+    stress: [(usize, f64); 2],
 }
 
 /// Checks a run specification against a model before anything is written: time step,
@@ -279,7 +280,8 @@ fn check_spec(model: &FeModel, spec: &RunSpec) -> Result<Vec<ProbeAt>, SolverErr
                 depth_m: p.depth_m,
                 length_m: length,
             })?;
-        probes.push(ProbeAt { n0: e, xi, e });
+        let stress = mesh.stress_weights(p.depth_m).unwrap_or([(e, 1.0), (e, 0.0)]);
+        probes.push(ProbeAt { n0: e, xi, stress });
     }
     let explicit = spec.method.beta == 0.0;
     if explicit && model.mass_kind() != crate::model::MassMatrix::Lumped {
@@ -491,8 +493,17 @@ pub fn simulate_driven(
         ),
     };
     let mut stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
+    // A prescribed force is sampled at the step times as the mean of its one-sided limits:
+    // at a jump (the paper's pulse starts at F(0+) = -22 kN) the trapezoidal rule then keeps
+    // its second-order impulse, dt (F(t-) + F(t+)) / 2 over the two intervals that share the
+    // step; elsewhere the mean equals F(t) to O(delta) at a kink and O(delta²) where smooth.
+    // delta: 1e-10 of a step, but at least a few ulps of t so that t +- delta differ from t.
+    let sampled = |f: &(dyn Fn(f64) -> f64 + Sync), t: f64| {
+        let delta = (1e-10 * dt).max(8.0 * f64::EPSILON * t.abs());
+        0.5 * (f(t - delta) + f(t + delta))
+    };
     let force0 = match &mut forcing {
-        Forcing::Prescribed(f) => f(0.0),
+        Forcing::Prescribed(f) => sampled(*f, 0.0),
         Forcing::Coupled(load) => {
             load.solve(0.0, 0.0, 0.0, 0.0, 0.0)
                 .map_err(|message| SolverError::BottomLoad {
@@ -587,10 +598,21 @@ pub fn simulate_driven(
         for (k, p) in probes.iter().enumerate() {
             let (u0, u1) = (value_at(p.n0, &st.u), value_at(p.n0 + 1, &st.u));
             let (v0, v1) = (value_at(p.n0, &st.v), value_at(p.n0 + 1, &st.v));
-            let el = &elements[p.e];
             sample.probe_u_m[k] = (1.0 - p.xi) * u0 + p.xi * u1 - ur;
             sample.probe_v_m_s[k] = (1.0 - p.xi) * v0 + p.xi * v1 - vr;
-            sample.probe_stress_pa[k] = el.youngs_modulus_pa * (u1 - u0) / el.length_m;
+            let mut sigma = 0.0;
+            for &(e, w) in &p.stress {
+                if w != 0.0 {
+                    let el = &elements[e];
+                    let du = if e == p.n0 {
+                        u1 - u0
+                    } else {
+                        value_at(e + 1, &st.u) - value_at(e, &st.u)
+                    };
+                    sigma += w * el.youngs_modulus_pa * du / el.length_m;
+                }
+            }
+            sample.probe_stress_pa[k] = sigma;
             stats.peak_probe_stress_pa = stats
                 .peak_probe_stress_pa
                 .max(sample.probe_stress_pa[k].abs());
@@ -652,7 +674,7 @@ pub fn simulate_driven(
         match &mut forcing {
             Forcing::Prescribed(f) => {
                 let t_next = (st.step + 1) as f64 * dt;
-                stepper.step(&mut st, f(t_next))
+                stepper.step(&mut st, sampled(*f, t_next))
             }
             Forcing::Coupled(load) => {
                 stepper

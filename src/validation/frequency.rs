@@ -31,17 +31,22 @@ pub struct Functional {
 }
 
 impl Functional {
-    /// Stress `E du/dx` of the element containing depth `x_m` (`None` outside the string).
+    /// Stress `E du/dx` at depth `x_m`, interpolated between element midpoints like the
+    /// solver's probes (`Mesh::stress_weights`); `None` outside the string.
     pub fn stress_at(model: &FeModel, x_m: f64) -> Option<Self> {
-        let (e, _) = model.mesh().locate(x_m)?;
-        let el = model.mesh().elements()[e];
-        let g = el.youngs_modulus_pa / el.length_m;
         let mut terms = vec![];
-        if let Some(d) = model.pattern().dof_of_node(e + 1) {
-            terms.push((d, g));
-        }
-        if let Some(d) = model.pattern().dof_of_node(e) {
-            terms.push((d, -g));
+        for (e, w) in model.mesh().stress_weights(x_m)? {
+            if w == 0.0 {
+                continue;
+            }
+            let el = model.mesh().elements()[e];
+            let g = w * el.youngs_modulus_pa / el.length_m;
+            if let Some(d) = model.pattern().dof_of_node(e + 1) {
+                terms.push((d, g));
+            }
+            if let Some(d) = model.pattern().dof_of_node(e) {
+                terms.push((d, -g));
+            }
         }
         Some(Self { terms })
     }

@@ -371,13 +371,165 @@ pub fn run_all(scenarios: &[Scenario], quick: bool) -> Result<Vec<CaseResult>, S
     scenarios.par_iter().map(|s| run_case(s, dur)).collect()
 }
 
+/// One row of a convergence table.
+#[derive(Debug, Clone)]
+pub struct ConvergenceRow {
+    /// Element count, or time step in seconds.
+    pub parameter: f64,
+    /// The quantity (peak-to-peak stress, Pa).
+    pub value: f64,
+    /// Error against the reference (relative), or the change from the previous row.
+    pub error: f64,
+    /// Observed order from this and the previous row (`log2` of the error ratio).
+    pub order: Option<f64>,
+}
+
+/// Mesh convergence of the FE steady state (frequency domain, exact in time, so only the
+/// spatial error is left) of the peak-to-peak stress at 0.3 l, against the analytic
+/// mode-acceleration value: consistent and mixed mass, element counts `n0 * 2^k`.
+pub fn mesh_convergence(
+    s: &Scenario,
+    n0: usize,
+    levels: usize,
+    harmonics: usize,
+) -> Result<Vec<(String, Vec<ConvergenceRow>)>, String> {
+    let zeta = match s.damping {
+        Damping::Modal { ratio } => ratio,
+        _ => return Err("mesh convergence needs modal damping".into()),
+    };
+    let rod = s.string.as_uniform().ok_or("uniform string needed")?;
+    let series = s.excitation.fourier(harmonics).map_err(|e| e.to_string())?;
+    let x = PROBE_FRACTION * rod.length_m;
+    let damping = ModalDamping::Constant(zeta);
+    let hy = SteadyState::new(&rod, &series, &damping, SteadyMethod::Hysteretic { harmonics }).map_err(|e| e.to_string())?;
+    let scale = peak_to_peak(&hy.phasors(Response::StressPa { x_m: x }).map_err(|e| e.to_string())?.period(1024));
+    let m = mode_acceleration_modes(&rod, &series, &damping, harmonics, 1e-6 * scale).map_err(|e| e.to_string())?;
+    let ma = SteadyState::new(&rod, &series, &damping, SteadyMethod::ModeAcceleration { modes: m, harmonics }).map_err(|e| e.to_string())?;
+    let reference = peak_to_peak(&ma.stress_period(x, FINE_SAMPLES).map_err(|e| e.to_string())?);
+    let mut out = Vec::new();
+    for mass in [crate::model::MassMatrix::Consistent, crate::model::MassMatrix::Mixed] {
+        let rows: Result<Vec<(f64, f64)>, String> = (0..levels)
+            .into_par_iter()
+            .map(|k| {
+                let n = n0 << k;
+                let model = crate::model::FeModel::new(
+                    crate::model::Mesh::build(&s.string, crate::model::MeshResolution::Elements(n)),
+                    mass,
+                    s.top,
+                );
+                let modes = FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
+                let f = Functional::stress_at(&model, x).ok_or("probe")?;
+                let p = fe_steady_phasors(&model, &modes, zeta, &series, &f, None);
+                Ok((n as f64, peak_to_peak(&p.period(FINE_SAMPLES))))
+            })
+            .collect();
+        let mut table = Vec::new();
+        for (i, (n, v)) in rows?.into_iter().enumerate() {
+            let err = (v - reference) / reference;
+            let order = (i > 0).then(|| {
+                let prev: &ConvergenceRow = &table[i - 1];
+                (prev.error.abs() / err.abs()).log2()
+            });
+            table.push(ConvergenceRow { parameter: n, value: v, error: err, order });
+        }
+        out.push((mass.name().to_string(), table));
+    }
+    Ok(out)
+}
+
+/// Time-step convergence of the time domain (average acceleration) on a fixed coarse mesh:
+/// the stress at 0.3 l over the 2nd period from rest, for steps `dt0 / 2^k`; the error of each
+/// row is the RMS change from the next finer step (Richardson), normalised by the peak-to-peak.
+pub fn time_step_convergence(s: &Scenario, elements: usize, dt0: f64, levels: usize) -> Result<Vec<ConvergenceRow>, String> {
+    let period = s.excitation.period_s().ok_or("periodic excitation needed")?;
+    let model = crate::model::FeModel::new(
+        crate::model::Mesh::build(&s.string, crate::model::MeshResolution::Elements(elements)),
+        crate::model::MassMatrix::Consistent,
+        s.top,
+    );
+    let modes = FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
+    let x = PROBE_FRACTION * s.string.length_m();
+    let n_out = 2000usize;
+    let grid: Vec<f64> = (0..n_out).map(|k| period + period * k as f64 / n_out as f64).collect();
+    let runs: Result<Vec<Vec<f64>>, String> = (0..levels)
+        .into_par_iter()
+        .map(|k| {
+            let dt = dt0 / (1u64 << k) as f64;
+            let spec = RunSpec {
+                method: crate::solver::AlphaParams::average_acceleration(),
+                method_name: "average acceleration".into(),
+                dt_s: dt,
+                duration_s: 2.0 * period,
+                sample_every: 1,
+                field_every: 0,
+                dense_from_s: f64::INFINITY,
+                field_stride: 1,
+                probes: vec![ProbeSpec { name: "p".into(), depth_m: x }],
+                damping: s.damping,
+                feed_force_n: 0.0,
+            };
+            let mut obs = Collect::default();
+            let exc = &s.excitation;
+            let force = |t: f64| exc.force(t);
+            simulate_with_modes(&model, &spec, Some(&modes), &force, &mut obs, None).map_err(|e| e.to_string())?;
+            // Linear interpolation onto the common output grid.
+            Ok(grid
+                .iter()
+                .map(|&t| {
+                    let i = ((t / dt).floor() as usize).min(obs.t.len() - 2);
+                    let w = (t - obs.t[i]) / dt;
+                    (1.0 - w) * obs.stress[i] + w * obs.stress[i + 1]
+                })
+                .collect())
+        })
+        .collect();
+    let runs = runs?;
+    let pp = peak_to_peak(runs.last().ok_or("no runs")?);
+    let mut rows = Vec::new();
+    for k in 0..levels - 1 {
+        let rms = (runs[k].iter().zip(&runs[k + 1]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n_out as f64).sqrt() / pp;
+        let order = (k > 0).then(|| {
+            let prev: &ConvergenceRow = &rows[k - 1];
+            (prev.error / rms).log2()
+        });
+        rows.push(ConvergenceRow { parameter: dt0 / (1u64 << k) as f64, value: peak_to_peak(&runs[k]), error: rms, order });
+    }
+    Ok(rows)
+}
+
 fn pct(x: f64) -> String {
     format!("{:+.3} %", 100.0 * x)
+}
+
+/// Convergence studies of the full validation.
+#[derive(Debug, Clone, Default)]
+pub struct Convergence {
+    /// (case name, [(mass, rows)]).
+    pub mesh: Vec<(String, Vec<(String, Vec<ConvergenceRow>)>)>,
+    /// (case name, elements, rows).
+    pub time: Vec<(String, usize, Vec<ConvergenceRow>)>,
+}
+
+/// Harmonics of the mesh-convergence study (1 kHz: every mesh of the study resolves them, so
+/// the observed orders are asymptotic).
+pub const CONVERGENCE_HARMONICS: usize = 50;
+
+/// Runs the convergence studies at the non-resonant 60 m: mesh (frequency domain, exact in time,
+/// [`CONVERGENCE_HARMONICS`] harmonics) and time step (time domain, 200 elements).
+pub fn convergence(scenarios: &[Scenario]) -> Result<Convergence, String> {
+    let mut c = Convergence::default();
+    if let Some(s) = scenarios.iter().find(|s| s.name.contains("l4")) {
+        c.mesh.push((s.name.clone(), mesh_convergence(s, 100, 5, CONVERGENCE_HARMONICS)?));
+        let elements = 200;
+        c.time.push((s.name.clone(), elements, time_step_convergence(s, elements, 1e-5, 5)?));
+    }
+    Ok(c)
 }
 
 /// Writes the figures into `dir/figures` and returns the report text.
 pub fn write_report(
     results: &[CaseResult],
+    conv: Option<&Convergence>,
     dir: &Path,
     quick: bool,
     command: &str,
@@ -488,6 +640,25 @@ pub fn write_report(
             "| {} | {} | {:.3e} | {:.3e} |",
             c.name, c.transient_modes, c.transient_rms_stress, c.transient_rms_disp
         );
+    }
+    if let Some(conv) = conv {
+        let _ = writeln!(w, "\n## Mesh convergence (FE frequency domain, exact in time: spatial error only)\n");
+        let _ = writeln!(w, "Peak-to-peak stress at 0.3 l of the non-resonant 60 m string under the first {CONVERGENCE_HARMONICS} harmonics of the pulse (up to 1 kHz), against the analytic mode-acceleration value with the same harmonics; observed order = log2 of the error ratio of successive meshes (theory: 2 for consistent mass, 4 for mixed mass). At a resonant length the amplitude error is the frequency error amplified by up to 1/(2 zeta) = 500, so orders there are asymptotic only once the resonant harmonics' frequency error is well below zeta, which is why the study uses the non-resonant length; the headline comparison above uses all 1000 harmonics.\n");
+        for (case, tables) in &conv.mesh {
+            for (mass, rows) in tables {
+                let _ = writeln!(w, "**{case}, {mass} mass**\n\n| elements | p2p stress (MPa) | error vs analytic | observed order |\n|---|---|---|---|");
+                for r in rows {
+                    let _ = writeln!(w, "| {} | {:.4} | {} | {} |", r.parameter, r.value / 1e6, pct(r.error), r.order.map(|o| format!("{o:.2}")).unwrap_or_else(|| "-".into()));
+                }
+                let _ = writeln!(w);
+            }
+        }
+        for (case, elements, rows) in &conv.time {
+            let _ = writeln!(w, "## Time-step convergence (time domain, average acceleration)\n\n{case}, {elements} elements, consistent mass, modal damping: stress at 0.3 l over the second period from rest; the error of a step is the RMS change to the next finer step, normalised by the peak-to-peak (theory: order 2).\n\n| dt (s) | p2p stress (MPa) | RMS change to dt/2 | observed order |\n|---|---|---|---|");
+            for r in rows {
+                let _ = writeln!(w, "| {:.4e} | {:.4} | {:.3e} | {} |", r.parameter, r.value / 1e6, r.error, r.order.map(|o| format!("{o:.2}")).unwrap_or_else(|| "-".into()));
+            }
+        }
     }
     // Targets.
     let _ = writeln!(w, "\n## Targets (measured, met or not)\n");
