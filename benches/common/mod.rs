@@ -85,17 +85,23 @@ pub fn modal_system(elements: usize, zeta: f64) -> LinearSystem {
     let mut k = Tri::zeros(n);
     let mut c = Tri::zeros(n);
     let mut b = vec![0.0; n];
-    for j in 0..n {
+    for (j, ((kj, cj), bj)) in k
+        .diag
+        .iter_mut()
+        .zip(c.diag.iter_mut())
+        .zip(b.iter_mut())
+        .enumerate()
+    {
         let t = j as f64 * std::f64::consts::PI / elements as f64;
         let w2 = 12.0 * a * a / (h * h) * (1.0 - t.cos()) / (2.0 + t.cos());
-        k.diag[j] = w2;
-        c.diag[j] = if j == 0 { 0.0 } else { 2.0 * zeta * w2.sqrt() };
+        *kj = w2;
+        *cj = if j == 0 { 0.0 } else { 2.0 * zeta * w2.sqrt() };
         let norm = if j == 0 {
             1.0 / mass.sqrt()
         } else {
             (2.0 / mass).sqrt()
         };
-        b[j] = norm * if j % 2 == 0 { 1.0 } else { -1.0 };
+        *bj = norm * if j % 2 == 0 { 1.0 } else { -1.0 };
     }
     LinearSystem {
         m: Tri {
