@@ -10,7 +10,6 @@ mod common;
 
 use std::hint::black_box;
 
-use common::proto::{DiagonalExplicit, FusedNewmark};
 use common::{
     explicit_dt, force_table, implicit_dt, modal_system, model, physical_system,
     RAYLEIGH_ALPHA_PER_S, RAYLEIGH_BETA_S, ZETA,
@@ -97,6 +96,23 @@ fn check_prototype(
     }
 }
 
+/// A bottom load that returns a given force: drives `Stepper::step_coupled`, i.e. the general
+/// (unfused) path of the step, with a prescribed force.
+struct Given(f64);
+
+impl dthsim::solver::BottomLoad for Given {
+    fn solve(&mut self, _t: f64, _u0: f64, _gu: f64, _v0: f64, _gv: f64) -> Result<f64, String> {
+        Ok(self.0)
+    }
+}
+
+/// One step of the general path with the force `f` at the new time.
+fn general_step(s: &mut Stepper, st: &mut dthsim::solver::State, f: f64) {
+    if s.step_coupled(st, &mut Given(f)).is_err() {
+        panic!("general path failed");
+    }
+}
+
 fn stepper_or_panic(sys: dthsim::solver::LinearSystem, p: AlphaParams, dt: f64) -> Stepper {
     match Stepper::new(sys, p, dt) {
         Ok(s) => s,
@@ -119,14 +135,14 @@ fn newmark_rayleigh(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("stepper", ne), |bch| {
             bch.iter(|| stepper.step(black_box(&mut st), f.next()))
         });
-        let Some(mut fused) = FusedNewmark::new(&sys, 0.25, 0.5, dt) else {
-            panic!("fused: not positive definite")
-        };
-        check_prototype(&mut stepper, &mut |st, f| fused.step(st, f), dt, 300);
+        // The general (unfused) path of the same step, reached through `step_coupled` with
+        // the force given: checked against the fused kernel, then timed.
+        let mut general = stepper_or_panic(sys.clone(), AlphaParams::average_acceleration(), dt);
+        check_prototype(&mut stepper, &mut |st, f| general_step(&mut general, st, f), dt, 300);
         let mut st = stepper.rest(0.0).unwrap_or_else(|_| panic!("rest"));
         let mut f = Forces::new(dt);
-        g.bench_function(BenchmarkId::new("fused", ne), |bch| {
-            bch.iter(|| fused.step(black_box(&mut st), f.next()))
+        g.bench_function(BenchmarkId::new("general", ne), |bch| {
+            bch.iter(|| general_step(&mut general, black_box(&mut st), f.next()))
         });
     }
     g.finish();
@@ -147,14 +163,12 @@ fn explicit(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("stepper", ne), |bch| {
             bch.iter(|| stepper.step(black_box(&mut st), f.next()))
         });
-        let Some(mut diag) = DiagonalExplicit::new(&sys, dt) else {
-            panic!("explicit: S not diagonal")
-        };
-        check_prototype(&mut stepper, &mut |st, f| diag.step(st, f), dt, 300);
+        let mut general = stepper_or_panic(sys.clone(), AlphaParams::central_difference(), dt);
+        check_prototype(&mut stepper, &mut |st, f| general_step(&mut general, st, f), dt, 300);
         let mut st = stepper.rest(0.0).unwrap_or_else(|_| panic!("rest"));
         let mut f = Forces::new(dt);
-        g.bench_function(BenchmarkId::new("diagonal", ne), |bch| {
-            bch.iter(|| diag.step(black_box(&mut st), f.next()))
+        g.bench_function(BenchmarkId::new("general", ne), |bch| {
+            bch.iter(|| general_step(&mut general, black_box(&mut st), f.next()))
         });
     }
     g.finish();

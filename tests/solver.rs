@@ -453,3 +453,52 @@ fn constant_modal_damping_decays_every_mode_at_zeta_omega() {
         assert!(rel.abs() < 0.02, "mode {i}: {rel}");
     }
 }
+
+/// A bottom load returning a given force: runs the general (unfused) path of the step.
+struct Given(f64);
+
+impl dthsim::solver::BottomLoad for Given {
+    fn solve(&mut self, _t: f64, _u0: f64, _gu: f64, _v0: f64, _gv: f64) -> Result<f64, String> {
+        Ok(self.0)
+    }
+}
+
+#[test]
+fn fused_kernels_equal_the_general_path() {
+    // The fused physical Newmark kernel and the one-pass explicit kernel compute the same step
+    // as the general path with the additions in another order: after 500 steps the states agree
+    // to 500 steps * ~10 operations * 2 eps * (condition of S < 2) ~ 4e-12 relative.
+    for (mass, p, damping) in [
+        (MassMatrix::Consistent, AlphaParams::average_acceleration(), (0.5, 2e-6)),
+        (MassMatrix::Mixed, AlphaParams::newmark(1.0 / 6.0, 0.5), (0.0, 1e-6)),
+        (MassMatrix::Lumped, AlphaParams::central_difference(), (3.0, 0.0)),
+    ] {
+        let model = fe(30.0, 300, mass);
+        let m = Tri::from_csr(model.mass());
+        let k = Tri::from_csr(model.stiffness());
+        let mut b = vec![0.0; model.dof_count()];
+        b[model.bottom_dof()] = 1.0;
+        let sys = LinearSystem {
+            c: Tri::combine(damping.0, &m, damping.1, &k),
+            m,
+            k,
+            b,
+            f_const: vec![0.0; model.dof_count()],
+        };
+        let dt = 0.9 * (30.0 / 300.0) / wave_speed() / 2.0;
+        let mut fused = Stepper::new(sys.clone(), p, dt).unwrap();
+        let mut general = Stepper::new(sys, p, dt).unwrap();
+        let mut s1 = fused.rest(0.0).unwrap();
+        let mut s2 = general.rest(0.0).unwrap();
+        for step in 1..=500 {
+            let f = if step < 40 { 1e5 * (step as f64 / 40.0 * std::f64::consts::PI).sin() } else { 0.0 };
+            fused.step(&mut s1, f);
+            general.step_coupled(&mut s2, &mut Given(f)).unwrap();
+        }
+        let scale = s1.u.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        let err = s1.u.iter().zip(&s2.u).fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+        assert!(err <= 1e-11 * scale, "{mass:?}: {err:e} of {scale:e}");
+        assert!((s1.work - s2.work).abs() <= 1e-11 * s1.work.abs(), "{mass:?}: work");
+        assert!((s1.dissipated - s2.dissipated).abs() <= 1e-11 * s1.work.abs(), "{mass:?}: dissipated");
+    }
+}

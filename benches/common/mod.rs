@@ -3,7 +3,6 @@
 
 #![allow(dead_code)]
 
-pub mod proto;
 
 use std::path::Path;
 

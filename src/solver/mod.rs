@@ -23,6 +23,7 @@
 //! the kinetic energy splits exactly into `m V² / 2` and the relative part.
 
 mod driver;
+mod kernels;
 pub mod stepper;
 pub mod tridiag;
 

@@ -120,6 +120,9 @@ pub struct Stepper {
     damped: bool,
     /// Newmark (`alpha_m = alpha_f = 0`) on diagonal matrices: the modal formulation.
     diagonal: Option<DiagonalKernel>,
+    /// Fused Newmark kernels for physical coordinates (`alpha_m = alpha_f = 0`).
+    fused: Option<super::kernels::FusedNewmark>,
+    explicit: Option<super::kernels::DiagonalExplicit>,
     /// `g = S^-1 b` and `b^T g`, for steps with a motion-dependent bottom load.
     g: Vec<f64>,
     bg: f64,
@@ -185,6 +188,13 @@ impl Stepper {
                 .collect();
             DiagonalKernel { inv_s }
         });
+        let newmark = p.alpha_m == 0.0 && p.alpha_f == 0.0;
+        let explicit = (newmark && p.beta == 0.0 && p.gamma == 0.5 && diagonal.is_none())
+            .then(|| super::kernels::DiagonalExplicit::new(&sys, dt))
+            .flatten();
+        let fused = (newmark && diagonal.is_none() && explicit.is_none() && n >= 2)
+            .then(|| super::kernels::FusedNewmark::new(&sys, p.beta, p.gamma, dt))
+            .flatten();
         let mut g = sys.b.clone();
         s.solve_in_place(&mut g);
         let bg = sys.b.iter().zip(&g).map(|(p, q)| p * q).sum();
@@ -195,6 +205,8 @@ impl Stepper {
             s,
             damped,
             diagonal,
+            fused,
+            explicit,
             g,
             bg,
             us: vec![0.0; n],
@@ -243,6 +255,14 @@ impl Stepper {
     pub fn step(&mut self, st: &mut State, force_next: f64) {
         if self.diagonal.is_some() {
             self.step_diagonal(st, force_next);
+            return;
+        }
+        if let Some(k) = self.explicit.as_mut() {
+            k.step(st, force_next);
+            return;
+        }
+        if let Some(k) = self.fused.as_mut() {
+            k.step(st, force_next);
             return;
         }
         // A prescribed force cannot fail.

@@ -1,6 +1,4 @@
-//! Prototype kernels for the linear time step, measured against `dthsim::solver::Stepper` by the
-//! `step` bench. They implement exactly the Newmark step of `src/solver/stepper.rs`
-//! (`alpha_m = alpha_f = 0`):
+//! Fused kernels of the Newmark step (`alpha_m = alpha_f = 0`) for physical coordinates:
 //!
 //! ```text
 //! u* = u + dt v + dt² (1/2 - beta) a,   v* = v + dt (1 - gamma) a
@@ -9,15 +7,18 @@
 //! work += du . (b (F + F')/2 + f_const), dissipated += du . C (v + v')/2,  du = u' - u
 //! ```
 //!
-//! with fewer passes over memory: [`FusedNewmark`] builds the right-hand side inside the forward
-//! substitution of `S = L D L^T` and completes the update (state, energy ledger) inside the
-//! backward substitution; [`DiagonalExplicit`] is the central difference step with a diagonal
-//! `S` (lumped mass, diagonal or zero damping), one pass and no substitution at all.
-//! Padding with zeros at both ends (ghost entries) removes every special case from the loops.
+//! [`FusedNewmark`] builds the right-hand side inside the forward substitution of
+//! `S = L D L^T` and completes the update (state and energy ledger) inside the backward
+//! substitution: three passes over memory instead of about fourteen. [`DiagonalExplicit`] is the
+//! central difference step when `S = M + dt/2 C` is diagonal (lumped mass, zero or diagonal
+//! damping): one pass, no substitution. Zero ghost entries at both ends remove every special case
+//! from the loops. Both are arithmetically the same step as `Stepper`'s general path (the
+//! energy sums are accumulated in a different order); `tests/solver.rs` and the `step` bench
+//! check them against it.
 
-#![allow(dead_code)]
-
-use dthsim::solver::{LinearSystem, State, Tri};
+use super::stepper::State;
+use super::stepper::LinearSystem;
+use super::tridiag::Tri;
 
 /// `L D L^T` of a symmetric tridiagonal matrix; `l` padded to length `n` (last entry 0).
 fn ldl(a: &Tri) -> Option<(Vec<f64>, Vec<f64>)> {
@@ -50,7 +51,8 @@ fn ghost_off(a: &Tri) -> Vec<f64> {
 }
 
 /// Fused physical-coordinates Newmark step (tridiagonal `M`, `C`, `K`).
-pub struct FusedNewmark {
+#[derive(Debug, Clone)]
+pub(super) struct FusedNewmark {
     dt: f64,
     c_u: f64,
     c_v: f64,
@@ -74,7 +76,7 @@ pub struct FusedNewmark {
 
 impl FusedNewmark {
     /// Factorises `S`; `None` if it is not positive definite.
-    pub fn new(sys: &LinearSystem, beta: f64, gamma: f64, dt: f64) -> Option<Self> {
+    pub(super) fn new(sys: &LinearSystem, beta: f64, gamma: f64, dt: f64) -> Option<Self> {
         let n = sys.m.n();
         let mc = Tri::combine(1.0, &sys.m, gamma * dt, &sys.c);
         let s = Tri::combine(1.0, &mc, beta * dt * dt, &sys.k);
@@ -103,7 +105,7 @@ impl FusedNewmark {
 
     /// One step; `force_next` is `F(t + dt)`.
     #[inline]
-    pub fn step(&mut self, st: &mut State, force_next: f64) {
+    pub(super) fn step(&mut self, st: &mut State, force_next: f64) {
         let n = self.kd.len();
         let (dt, c_u, c_v, bd, gd) = (self.dt, self.c_u, self.c_v, self.bd, self.gd);
         let (u, v, a) = (&mut st.u[..n], &mut st.v[..n], &mut st.a[..n]);
@@ -175,7 +177,8 @@ impl FusedNewmark {
 
 /// Explicit central difference with a diagonal effective matrix `S = M + dt/2 C` (lumped mass,
 /// diagonal or zero damping): one pass, no substitution.
-pub struct DiagonalExplicit {
+#[derive(Debug, Clone)]
+pub(super) struct DiagonalExplicit {
     dt: f64,
     c_u: f64,
     c_v: f64,
@@ -191,7 +194,7 @@ pub struct DiagonalExplicit {
 
 impl DiagonalExplicit {
     /// `None` unless `M` and `C` are diagonal and `S` positive.
-    pub fn new(sys: &LinearSystem, dt: f64) -> Option<Self> {
+    pub(super) fn new(sys: &LinearSystem, dt: f64) -> Option<Self> {
         if !(sys.m.is_diagonal() && sys.c.is_diagonal()) {
             return None;
         }
@@ -220,7 +223,7 @@ impl DiagonalExplicit {
 
     /// One step; `force_next` is `F(t + dt)`.
     #[inline]
-    pub fn step(&mut self, st: &mut State, force_next: f64) {
+    pub(super) fn step(&mut self, st: &mut State, force_next: f64) {
         let n = self.kd.len();
         let (dt, c_u, c_v, gd) = (self.dt, self.c_u, self.c_v, self.gd);
         let (u, v, a) = (&mut st.u[..n], &mut st.v[..n], &mut st.a[..n]);
