@@ -18,29 +18,7 @@
 
 use super::stepper::State;
 use super::stepper::LinearSystem;
-use super::tridiag::Tri;
-
-/// `L D L^T` of a symmetric tridiagonal matrix; `l` padded to length `n` (last entry 0).
-fn ldl(a: &Tri) -> Option<(Vec<f64>, Vec<f64>)> {
-    let n = a.n();
-    let mut inv_d = vec![0.0; n];
-    let mut l = vec![0.0; n];
-    let mut d_prev = 0.0;
-    for i in 0..n {
-        let d = if i == 0 {
-            a.diag[0]
-        } else {
-            l[i - 1] = a.off[i - 1] / d_prev;
-            a.diag[i] - l[i - 1] * a.off[i - 1]
-        };
-        if !(d.is_finite() && d > 0.0) {
-            return None;
-        }
-        inv_d[i] = 1.0 / d;
-        d_prev = d;
-    }
-    Some((inv_d, l))
-}
+use super::tridiag::{Tri, TriLdl};
 
 /// Off-diagonal with a zero ghost on each side: `ext[i] = A[i-1, i]`, `ext[0] = ext[n] = 0`.
 fn ghost_off(a: &Tri) -> Vec<f64> {
@@ -80,7 +58,8 @@ impl FusedNewmark {
         let n = sys.m.n();
         let mc = Tri::combine(1.0, &sys.m, gamma * dt, &sys.c);
         let s = Tri::combine(1.0, &mc, beta * dt * dt, &sys.k);
-        let (inv_d, l) = ldl(&s)?;
+        let f = TriLdl::new(&s)?;
+        let (inv_d, l) = (f.inv_pivots().to_vec(), f.lower());
         let mut lg = vec![0.0; n + 1];
         lg[1..n].copy_from_slice(&l[..n - 1]);
         Some(Self {

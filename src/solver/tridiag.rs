@@ -118,6 +118,15 @@ impl TriLdl {
         }
         Some(Self { inv_d, l })
     }
+    /// Inverted pivots `1 / d_i`.
+    pub fn inv_pivots(&self) -> &[f64] {
+        &self.inv_d
+    }
+    /// Sub-diagonal of the unit lower factor, `L[i+1, i]` (length `n - 1`).
+    pub fn lower(&self) -> &[f64] {
+        &self.l
+    }
+
     /// Solves `A x = b` in place.
     #[inline]
     pub fn solve_in_place(&self, x: &mut [f64]) {
