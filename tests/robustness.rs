@@ -856,7 +856,7 @@ fn check_scenario_result(text: &str, file: &Path) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(fuzz_config(1500))]
+    #![proptest_config(fuzz_config(6000))]
 
     /// Mutated corpus scenarios (1 to 6 mutations each). The scenario "lives" in the corpus
     /// folder, so `path = "force.csv"` resolves to the committed table.
@@ -942,7 +942,7 @@ fn check_csv(text: &str, csv: &Path) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(fuzz_config(3000))]
+    #![proptest_config(fuzz_config(10000))]
 
     #[test]
     fn fuzz_csv_loader(text in csv_text(), raw in "\\PC{0,120}") {
@@ -953,7 +953,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(fuzz_config(100))]
+    #![proptest_config(fuzz_config(300))]
 
     /// The CSV loader behind a scenario (`kind = "csv"`, periodic or not): the file is read,
     /// parsed and validated with the scenario; the same contract holds.
