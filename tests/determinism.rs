@@ -39,11 +39,14 @@ field_rate_hz = 20.0
     p
 }
 
+/// One message: log time ns, publish time ns, sequence, payload.
+type Message = (u64, u64, u32, Vec<u8>);
+
 /// Everything a run wrote, by channel and by record name.
 #[derive(Debug, PartialEq)]
 struct Contents {
     /// Per topic: (log time ns, publish time ns, sequence, payload) in file order.
-    messages: BTreeMap<String, Vec<(u64, u64, u32, Vec<u8>)>>,
+    messages: BTreeMap<String, Vec<Message>>,
     /// Metadata records by name.
     metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Attachments: (name, media type, data).
