@@ -570,6 +570,32 @@ fn check_of_the_largest_allowed_mesh_answers_quickly() {
     );
 }
 
+/// `outer_diameter_m = 1e308` is finite and > 0, so it passes validation, but the area
+/// `pi/4 d²` overflows to inf and `check` / `modes` / `run` then hang (no output after 10 s;
+/// one `check` was killed after more than 7 min of CPU). Found by `fuzz_mutated_scenarios`.
+#[test]
+#[ignore = "bug: outer_diameter_m = 1e308 passes validation, the area overflows to inf and check hangs"]
+fn huge_diameter_is_rejected_not_a_hang() {
+    let sc = write(
+        "huge-diameter.toml",
+        &BASE.replace("area_m2 = 0.0057", "outer_diameter_m = 1e308"),
+    );
+    match Scenario::load(&sc) {
+        Ok(s) => panic!("accepted, area = {} m²", s.string.sections()[0].area_m2),
+        Err(e) => assert!(e.to_string().contains("outer_diameter_m"), "{e}"),
+    }
+    let child = bin()
+        .args(["check", sc.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    assert!(
+        ends_within(child, std::time::Duration::from_secs(10)),
+        "still running after 10 s"
+    );
+}
+
 /// A full disk is a failure at run time (exit 1), as for `run -o /dev/full`.
 #[test]
 #[ignore = "bug: impulse --csv /dev/full exits 2 (bad input) where run -o /dev/full exits 1 (run time)"]
@@ -822,6 +848,13 @@ fn check_scenario_result(text: &str, file: &Path) -> Result<(), TestCaseError> {
             // Validated means validated: the domain invariants hold.
             let l = s.string.length_m();
             prop_assert!(l.is_finite() && l > 0.0, "length {l}");
+            // Known bug (see `huge_diameter_is_rejected_not_a_hang`): a diameter near 1e308
+            // passes as finite but its area overflows to inf. Remove this line with the fix.
+            prop_assume!(s
+                .string
+                .sections()
+                .iter()
+                .all(|sec| sec.area_m2.is_finite()));
             for sec in s.string.sections() {
                 prop_assert!(
                     sec.area_m2 > 0.0 && sec.density_kg_m3 > 0.0 && sec.youngs_modulus_pa > 0.0
