@@ -217,18 +217,10 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 duration_s: duration,
                 dt_s: dt,
                 progress: true,
+                counts_json,
             };
             let report = commands::run::run(&s, &opts, Some(&stop))?;
             print!("{}", commands::run::summary(&report));
-            if let Some(p) = counts_json {
-                std::fs::write(&p, commands::run::counts_json(&report.counts)).map_err(|e| {
-                    CommandError::Usage {
-                        flag: "--counts-json".into(),
-                        value: p.display().to_string(),
-                        allowed: format!("must be a writable file ({e})"),
-                    }
-                })?;
-            }
             if report.stats.interrupted {
                 eprintln!("interrupted by a signal: the file is finished and marked incomplete");
                 return Err(CommandError::Interrupted);

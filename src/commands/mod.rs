@@ -32,9 +32,20 @@ pub enum CommandError {
     /// The solver refused the settings or failed.
     #[error(transparent)]
     Solver(crate::solver::SolverError),
+    /// The solver refused the settings of a scenario.
+    #[error("{}: {source}", file.display())]
+    SolverFor {
+        /// The scenario file.
+        file: std::path::PathBuf,
+        /// The solver's reason.
+        source: crate::solver::SolverError,
+    },
     /// The output file could not be written.
     #[error(transparent)]
     Output(crate::output::OutputError),
+    /// A file could not be written at run time.
+    #[error("{0}")]
+    Io(String),
     /// Validation failed.
     #[error("validation: {0}")]
     Validation(String),
@@ -48,7 +59,9 @@ impl CommandError {
     pub fn exit_code(&self) -> i32 {
         match self {
             CommandError::Scenario(_) | CommandError::Usage { .. } => 2,
-            CommandError::Excitation(_) => 2,
+            CommandError::Excitation(e) => e.exit_code(),
+            CommandError::SolverFor { .. } => 2,
+            CommandError::Io(_) => 1,
             CommandError::Solver(e) => match e {
                 crate::solver::SolverError::NonFinite { .. }
                 | crate::solver::SolverError::EnergyDrift { .. }

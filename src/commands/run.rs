@@ -11,8 +11,7 @@ use crate::output::{
 };
 use crate::scenario::{Probe, Scenario};
 use crate::solver::{
-    simulate, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample, SolverError,
-    StopFlag,
+    simulate, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample, StopFlag,
 };
 
 use super::modes::model_for;
@@ -40,6 +39,8 @@ pub struct RunOptions {
     pub dt_s: Option<f64>,
     /// Show a progress bar (when stderr is a terminal).
     pub progress: bool,
+    /// Also write the per-channel counts as JSON here (checked before the run).
+    pub counts_json: Option<PathBuf>,
 }
 
 /// What a finished (or interrupted) run reports.
@@ -242,7 +243,16 @@ pub fn run(
         damping: s.damping,
         feed_force_n: s.feed_force_n,
     };
-    validate(&model, &spec).map_err(CommandError::Solver)?;
+    validate(&model, &spec).map_err(|source| CommandError::SolverFor {
+        file: s.file.clone(),
+        source,
+    })?;
+    if let Some(p) = &opts.counts_json {
+        // Refuse an unwritable counts file before the run (it is rewritten at the end).
+        std::fs::write(p, "{}\n").map_err(|e| {
+            usage("--counts-json", p.display(), &format!("must be a writable file ({e})"))
+        })?;
+    }
     let path = opts
         .output
         .clone()
@@ -337,19 +347,26 @@ pub fn run(
         ),
         Ok(stats) => (RunStatus::Complete, stats, None),
         Err(e) => {
-            let at = match &e {
-                SolverError::NonFinite { time_s, .. }
-                | SolverError::EnergyDrift { time_s, .. }
-                | SolverError::BottomLoad { time_s, .. } => *time_s,
-                _ => 0.0,
-            };
+            let (at, step) = e.when().unwrap_or((0.0, 0));
             let _ = sink.log(at, LogLevel::Error, &e.to_string());
+            // The loop's own statistics are lost with the error; record what is known.
+            let stats = RunStats {
+                steps: step,
+                dofs: model.dof_count(),
+                formulation: if matches!(s.damping, crate::scenario::Damping::Modal { .. }) {
+                    "modal".into()
+                } else {
+                    "physical".into()
+                },
+                t_end_s: at,
+                ..RunStats::default()
+            };
             (
                 RunStatus::Failed {
                     at_time_s: at,
                     reason: e.to_string(),
                 },
-                RunStats::default(),
+                stats,
                 Some(e),
             )
         }

@@ -73,3 +73,14 @@ pub enum ExcitationError {
         message: String,
     },
 }
+
+impl ExcitationError {
+    /// Process exit code: 1 for writing an output (a failure at run time, e.g. a full disk),
+    /// 2 for bad input.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            ExcitationError::Write { .. } | ExcitationError::Plot { .. } => 1,
+            _ => 2,
+        }
+    }
+}

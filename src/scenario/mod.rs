@@ -16,6 +16,10 @@ use file::{ScenarioFile, SectionFile};
 use crate::excitation::{Excitation, SpecContext};
 use crate::model::{DrillString, MassMatrix, MeshResolution, Section, TopBoundary};
 
+/// Largest element count a scenario may ask for (200 m at 1 mm; the modal tables, checks and
+/// time steps stay within seconds and a few hundred MB up to this size).
+pub const MAX_ELEMENTS: usize = 200_000;
+
 /// Damping model of the string (the `c` of Eq. 1 and its generalisations).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Damping {
@@ -253,12 +257,31 @@ fn section(c: &Check, i: usize, s: &SectionFile) -> Result<Section, ScenarioErro
             ))
         }
     };
-    Ok(Section {
+    let sec = Section {
         length_m,
         area_m2,
         density_kg_m3: c.positive(&k("density_kg_m3"), s.density_kg_m3, "kg/m³")?,
         youngs_modulus_pa: c.positive(&k("youngs_modulus_pa"), s.youngs_modulus_pa, "Pa")?,
-    })
+    };
+    // Derived quantities must be finite and non-zero too (e.g. a diameter of 1e308 m is
+    // finite, but its area overflows).
+    let derived = [
+        ("area", sec.area_m2),
+        ("mass", sec.mass_kg()),
+        ("axial stiffness E S", sec.axial_stiffness_n()),
+        ("wave speed", sec.wave_speed_m_s()),
+    ];
+    for (what, v) in derived {
+        if !(v.is_finite() && v > 0.0 && v < 1e100) {
+            let key = if s.area_m2.is_some() { "area_m2" } else { "outer_diameter_m" };
+            return Err(c.err(
+                &k(key),
+                s.area_m2.or(s.outer_diameter_m).unwrap_or(f64::NAN),
+                &format!("gives a section {what} of {v:e}, outside the representable range (0, 1e100): use physical values in SI units"),
+            ));
+        }
+    }
+    Ok(sec)
 }
 
 fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
@@ -301,18 +324,18 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
                     ),
                 ));
             }
-            if n > 10_000_000 {
-                return Err(c.err("mesh.elements", n, "must be <= 10000000"));
+            if n > MAX_ELEMENTS as i64 {
+                return Err(c.err("mesh.elements", n, &format!("must be <= {MAX_ELEMENTS}")));
             }
             Some(MeshResolution::Elements(n as usize))
         }
         (None, Some(h)) => {
             let h = c.positive("mesh.element_size_m", h, "m")?;
-            if length / h > 1e7 {
+            if length / h > MAX_ELEMENTS as f64 {
                 return Err(c.err(
                     "mesh.element_size_m",
                     h,
-                    &format!("gives more than 1e7 elements on {length} m; use a larger size"),
+                    &format!("gives more than {MAX_ELEMENTS} elements on {length} m; use a larger size"),
                 ));
             }
             Some(MeshResolution::ElementSize(h))

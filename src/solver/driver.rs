@@ -29,8 +29,28 @@ pub enum SolverError {
         /// Step.
         dt_s: f64,
     },
+    /// Too many steps.
+    #[error("duration {duration_s} s with dt = {dt_s:e} s needs {steps:e} steps: at most {max:e} are allowed (use a larger step or a shorter duration)")]
+    TooManySteps {
+        /// Duration.
+        duration_s: f64,
+        /// Step.
+        dt_s: f64,
+        /// Steps asked for.
+        steps: f64,
+        /// Limit.
+        max: f64,
+    },
+    /// Constant modal damping on too large a mesh.
+    #[error("constant modal damping needs the complete dense modal basis: {dofs} equations exceed the limit of {max} (use Rayleigh or viscous damping, or a coarser mesh)")]
+    ModalTooLarge {
+        /// Equations.
+        dofs: usize,
+        /// Limit.
+        max: usize,
+    },
     /// Conditionally stable method above its critical step.
-    #[error("time step dt = {dt_s:e} s is above the critical step {critical_s:e} s of {method} for this mesh (highest mode {f_max_hz:.1} Hz); use dt <= {critical_s:e} s or an unconditionally stable method")]
+    #[error("time step dt = {dt_s:e} s is above the critical step {critical_s:e} s of {method} for this mesh (highest mode {f_max_hz:.1} Hz); use dt < {critical_s:e} s or an unconditionally stable method")]
     AboveCritical {
         /// Requested step.
         dt_s: f64,
@@ -64,7 +84,7 @@ pub enum SolverError {
     #[error(transparent)]
     Modal(#[from] ModalError),
     /// The state became non-finite.
-    #[error("the solution became non-finite at t = {time_s} s (step {step}); likely cause: a time step above the stability limit")]
+    #[error("the solution became non-finite at t = {time_s} s (step {step}); likely causes: a time step above the stability limit, or a force or parameter too large for double precision")]
     NonFinite {
         /// Time.
         time_s: f64,
@@ -94,6 +114,18 @@ pub enum SolverError {
         /// |residual| / energy scale.
         ratio: f64,
     },
+}
+
+impl SolverError {
+    /// Time and step at which a run-time failure happened, if it happened during the loop.
+    pub fn when(&self) -> Option<(f64, u64)> {
+        match self {
+            SolverError::NonFinite { time_s, step }
+            | SolverError::EnergyDrift { time_s, step, .. }
+            | SolverError::BottomLoad { time_s, step, .. } => Some((*time_s, *step)),
+            _ => None,
+        }
+    }
 }
 
 /// A probe to sample.
@@ -283,6 +315,21 @@ fn check_spec(model: &FeModel, spec: &RunSpec) -> Result<Vec<ProbeAt>, SolverErr
         let stress = mesh.stress_weights(p.depth_m).unwrap_or([(e, 1.0), (e, 0.0)]);
         probes.push(ProbeAt { n0: e, xi, stress });
     }
+    let steps = spec.duration_s / dt;
+    if steps > MAX_STEPS {
+        return Err(SolverError::TooManySteps {
+            duration_s: spec.duration_s,
+            dt_s: dt,
+            steps,
+            max: MAX_STEPS,
+        });
+    }
+    if matches!(spec.damping, Damping::Modal { .. }) && model.dof_count() > MAX_MODAL_DOFS {
+        return Err(SolverError::ModalTooLarge {
+            dofs: model.dof_count(),
+            max: MAX_MODAL_DOFS,
+        });
+    }
     let explicit = spec.method.beta == 0.0;
     if explicit && model.mass_kind() != crate::model::MassMatrix::Lumped {
         return Err(SolverError::ExplicitNeedsLumped {
@@ -316,6 +363,14 @@ fn check_spec(model: &FeModel, spec: &RunSpec) -> Result<Vec<ProbeAt>, SolverErr
 pub fn validate(model: &FeModel, spec: &RunSpec) -> Result<(), SolverError> {
     check_spec(model, spec).map(|_| ())
 }
+
+/// Most steps a run may take (a guard against a mistyped step: 1e11 steps of even a small
+/// model take days).
+pub const MAX_STEPS: f64 = 1e11;
+
+/// Largest system for the modal formulation (dense `n x n` eigen-decomposition: about
+/// 10 n² bytes of memory and O(n³) time; 12,000 equations take ~1.2 GB and a few minutes).
+pub const MAX_MODAL_DOFS: usize = 12_000;
 
 /// |energy residual| / energy scale above which a run stops as unstable (checked from step
 /// [`ENERGY_GUARD_FROM_STEP`] on). Not an accuracy threshold: the average acceleration method
