@@ -7,6 +7,7 @@
 
 pub mod analytic;
 pub mod commands;
+pub mod contact;
 pub mod discretisation;
 pub mod excitation;
 pub mod modal;

@@ -1,0 +1,64 @@
+//! The piston-bit-rock contact model at the bottom node (paper §3.1; physics.md §7): the
+//! force on the string comes out of a one-dimensional percussive model solved together with
+//! the string in every time step, instead of the prescribed Eq. 22.
+//!
+//! # The model
+//!
+//! Three bodies along `x` (downwards, as the string): the **piston** (striker), the **bit**
+//! and the **rock**; the string's bottom end sits on the bit's top face (the hammer casing /
+//! chuck shoulder). Each body is a rigid mass or an elastic rod (FE, consistent mass), all
+//! integrated with average-acceleration Newmark like the string ([`body`]). Interfaces:
+//!
+//! ```text
+//! piston-bit:  delta_a  = u_piston,bottom - u_bit,top - gap_a   F_a  = max(0, k_a delta_a  + c_a d(delta_a)/dt)  if delta_a  > 0
+//! bit-string:  delta_bs = u_string,bottom - u_bit,top - gap_bs  F_bs = max(0, k_bs delta_bs + c_bs d(delta_bs)/dt) if delta_bs > 0
+//! bit-rock:    w = u_bit,bottom, Lundberg's bilinear law F_b(w) with permanent penetration (see rock)
+//! ```
+//!
+//! The bit carries `+F_a` and `+F_bs` (downwards) on its top face and `-F_b` on its bottom face;
+//! the piston carries `-F_a`; the string's bottom node carries `-F_bs`.
+//!
+//! # Sign convention and the paper's force
+//!
+//! The value returned to the solver is the force ON the string's bottom node along `+x`
+//! (physics.md §3, `crate::excitation`): `F_string = -F_bs <= 0`, the bit pushing the string
+//! up. The paper's effective force is `F = F_b - F_a` (rock force minus piston force, positive
+//! when the bit is driven into the bottom of the string), and only its positive part acts. For a
+//! point-mass bit, `F_bs = F_b - F_a - m_bit a_bit` and, where the bit's inertia is negligible,
+//! `F_bs ~ max(F_b - F_a, 0)`: the paper's positive `F(t)` corresponds to `-F_string` here. The
+//! string is linear, so the opposite sign only mirrors the response (the peak-to-peak figures
+//! are equal); `calibrate` compares `-F_string` with Eq. 22.
+//!
+//! # Blows and the return stroke
+//!
+//! Blow `n` (1-based) starts at `t = (n - 1) T`. The return stroke is not simulated: at each
+//! launch the piston's remaining kinetic and strain energy (its rebound, reported per blow) is
+//! removed, and the piston is placed as an unstrained body with its bottom face at the closure
+//! `delta_a = -gap_a` from the bit's current top face, moving at the impact velocity (paper:
+//! 7.2 m/s). This stands for the air cycle that stops the rebounding piston, drives it back
+//! up and accelerates it again; its duration and the air pressure on the casing are not
+//! modelled. At the same instant the rock under the bit is renewed (Lundberg's indexing): the
+//! hole bottom advances to the permanent penetration of the previous blow.
+//!
+//! # Coupling
+//!
+//! Within a step the string's bottom node is affine in its force (`u = u0 + gu F`,
+//! `crate::solver::BottomLoad`), so the whole step is a piecewise-linear problem in the three
+//! forces, solved exactly by an active-set iteration ([`model`]). With average acceleration
+//! for the string too, the discrete energy balance of the linear parts is exact (trapezoidal
+//! work of the contact forces); an opening or closing inside a step costs at most
+//! `k (v dt)² / 8` of energy (the penalty spring switched at a step end instead of at the
+//! crossing).
+
+mod body;
+mod error;
+pub mod model;
+mod rock;
+pub mod spec;
+
+pub use error::ContactError;
+pub use model::{
+    BlowSummary, ContactEvent, ContactLedger, ContactModel, ContactMonitor, ContactState,
+    ContactStats, Interface, MonitorHandle,
+};
+pub use spec::{BodySpec, ContactLaw, ContactSpec, RockLaw};

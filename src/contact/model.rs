@@ -1,0 +1,687 @@
+//! The coupled piston-bit-rock model: a [`BottomLoad`] solved with every string step.
+//!
+//! Unknowns of a step: the three compressive contact forces `F = (F_a, F_bs, F_b)` (piston on
+//! bit, bit on string, rock on bit), all `>= 0`. Every position at `t_{n+1}` is affine in them
+//! (bodies: [`super::body`]; string: `u_s = u0 + gu F_string`, `F_string = -F_bs`), and every
+//! law is piecewise linear, so the step is an exact piecewise-linear complementarity problem.
+//! It is solved by a semismooth Newton (active-set) iteration started from the previous step's
+//! branches, which terminates when the branches repeat; if it does not within a few
+//! iterations, all 12 branch combinations are tried (the laws are monotone and the
+//! flexibilities positive definite, so exactly one is consistent).
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use super::body::{Body, EndResponse};
+use super::rock::{Rock, RockPiece};
+use super::spec::{ContactLaw, ContactSpec};
+use super::ContactError;
+use crate::solver::BottomLoad;
+
+/// One of the three interfaces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interface {
+    /// Piston on bit (force `F_a`).
+    PistonBit,
+    /// Bit on the string's bottom end.
+    BitString,
+    /// Bit on rock (force `F_b`).
+    BitRock,
+}
+
+impl Interface {
+    /// Short name for logs.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Interface::PistonBit => "piston-bit",
+            Interface::BitString => "bit-string",
+            Interface::BitRock => "bit-rock",
+        }
+    }
+}
+
+/// A contact opening or closing, at the end of the step where it happened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactEvent {
+    /// Time, s.
+    pub t_s: f64,
+    /// Which interface.
+    pub interface: Interface,
+    /// `true` = closed (came into contact), `false` = opened.
+    pub closed: bool,
+}
+
+/// The state of the model at the end of a step (what `/contact` records).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactState {
+    /// Time, s.
+    pub t_s: f64,
+    /// Piston-on-bit force `F_a`, N (compression positive).
+    pub piston_bit_force_n: f64,
+    /// Rock-on-bit force `F_b`, N (compression positive).
+    pub rock_force_n: f64,
+    /// Bit-on-string compressive force, N.
+    pub bit_string_force_n: f64,
+    /// Force on the string's bottom node along +x, N (`= -bit_string_force_n`).
+    pub force_on_string_n: f64,
+    /// Displacement of the piston's bottom face along +x, m.
+    pub piston_u_m: f64,
+    /// Velocity of the piston's bottom face along +x, m/s.
+    pub piston_v_m_s: f64,
+    /// Displacement of the bit's top face along +x, m.
+    pub bit_u_m: f64,
+    /// Velocity of the bit's top face along +x, m/s.
+    pub bit_v_m_s: f64,
+    /// Bit bottom below the hole bottom of this blow, m (negative: stand-off).
+    pub penetration_m: f64,
+    /// Permanent depth drilled since the start, m.
+    pub depth_drilled_m: f64,
+    /// Kinetic plus strain energy of piston and bit plus recoverable contact and rock
+    /// energy, J.
+    pub stored_energy_j: f64,
+    /// Index of the current blow (1-based).
+    pub blow: u64,
+}
+
+/// Figures of one blow, from its launch to the next launch (or the end of the run).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BlowSummary {
+    /// 1-based index.
+    pub index: u64,
+    /// Launch time, s.
+    pub start_s: f64,
+    /// End time, s.
+    pub end_s: f64,
+    /// Kinetic energy of the piston at launch, J.
+    pub piston_energy_j: f64,
+    /// Net work done on the rock in this blow, J (dissipated plus still stored).
+    pub rock_energy_j: f64,
+    /// Net work done on the string in this blow, J.
+    pub string_energy_j: f64,
+    /// Kinetic plus strain energy of the piston at the end of the blow (removed by the return
+    /// stroke), J.
+    pub rebound_energy_j: f64,
+    /// Permanent penetration of this blow, m.
+    pub penetration_m: f64,
+    /// Depth drilled at the end of the blow, m.
+    pub depth_m: f64,
+    /// Largest compressive bit-string force, N.
+    pub peak_string_force_n: f64,
+    /// Largest rock force, N.
+    pub peak_rock_force_n: f64,
+    /// Largest piston-bit force, N.
+    pub peak_piston_bit_force_n: f64,
+    /// Impulse of the force on the string, N s (along +x; negative = upwards).
+    pub string_impulse_n_s: f64,
+}
+
+/// Counters of the model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ContactStats {
+    /// Steps solved.
+    pub steps: u64,
+    /// Open/close transitions per interface (piston-bit, bit-string, bit-rock).
+    pub transitions: [u64; 3],
+    /// Active-set (Newton) iterations in total.
+    pub iterations: u64,
+    /// Steps that needed the exhaustive branch search.
+    pub fallbacks: u64,
+    /// Launches while the piston was still in contact with the bit (energy not conserved at
+    /// those instants).
+    pub launches_in_contact: u64,
+}
+
+/// What the model shares with an observer (the run command drains it at its cadence).
+#[derive(Debug, Clone, Default)]
+pub struct ContactMonitor {
+    /// State at the end of the last step.
+    pub latest: ContactState,
+    /// Events since the last drain (recorded only when `record_events` is set).
+    pub events: Vec<ContactEvent>,
+    /// Blows finished since the last drain (recorded only when `record_events` is set).
+    pub blows: Vec<BlowSummary>,
+    /// Whether to record events and blows.
+    pub record_events: bool,
+}
+
+/// Shared handle to a [`ContactMonitor`].
+pub type MonitorHandle = Rc<RefCell<ContactMonitor>>;
+
+/// Energy ledger (trapezoidal work of the contact forces, consistent with Newmark).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactLedger {
+    /// Kinetic energy given to the piston by the launches, J.
+    pub launched_j: f64,
+    /// Energy removed by the return strokes (piston energy at each reset), J.
+    pub removed_j: f64,
+    /// Work done on the string's bottom node, J.
+    pub string_work_j: f64,
+    /// Work done on the rock, J.
+    pub rock_work_j: f64,
+    /// Work done on the two penalty contacts (potential plus damping), J.
+    pub contact_work_j: f64,
+}
+
+/// Branches of one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Pieces {
+    pb: bool,
+    bs: bool,
+    rock: RockPiece,
+}
+
+/// An affine function `c + g . F` of the three forces.
+#[derive(Debug, Clone, Copy, Default)]
+struct Affine {
+    c: f64,
+    g: [f64; 3],
+}
+
+impl Affine {
+    fn at(&self, f: &[f64; 3]) -> f64 {
+        self.c + self.g[0] * f[0] + self.g[1] * f[1] + self.g[2] * f[2]
+    }
+    fn combine(a: f64, x: &Affine, b: f64, y: &Affine) -> Affine {
+        Affine {
+            c: a * x.c + b * y.c,
+            g: [
+                a * x.g[0] + b * y.g[0],
+                a * x.g[1] + b * y.g[1],
+                a * x.g[2] + b * y.g[2],
+            ],
+        }
+    }
+}
+
+/// The piston-bit-rock model coupled to the string's bottom node.
+#[derive(Debug)]
+pub struct ContactModel {
+    spec: ContactSpec,
+    dt: f64,
+    piston: Body,
+    bit: Body,
+    rock: Rock,
+    /// Forces at the current step `(F_a, F_bs, F_b)`.
+    f: [f64; 3],
+    pieces: Pieces,
+    /// Closures and positions at the current step (for the ledger).
+    d_pb: f64,
+    d_bs: f64,
+    w: f64,
+    u_s: f64,
+    t: f64,
+    started: bool,
+    blow: BlowSummary,
+    next_launch_s: f64,
+    ledger: ContactLedger,
+    stats: ContactStats,
+    monitor: MonitorHandle,
+    finished: Vec<BlowSummary>,
+    keep_blows: bool,
+}
+
+fn contact_force(law: &ContactLaw, d: f64, dd: f64) -> f64 {
+    if d > 0.0 {
+        (law.stiffness_n_m * d + law.damping_n_s_m * dd).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// Solves the 3x3 system `a x = b` by Gaussian elimination with partial pivoting.
+fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
+    for col in 0..3 {
+        let p = (col..3).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[p][col].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(col, p);
+        b.swap(col, p);
+        for r in col + 1..3 {
+            let m = a[r][col] / a[col][col];
+            for c in col..3 {
+                a[r][c] -= m * a[col][c];
+            }
+            b[r] -= m * b[col];
+        }
+    }
+    let mut x = [0.0; 3];
+    for r in (0..3).rev() {
+        let mut s = b[r];
+        for c in r + 1..3 {
+            s -= a[r][c] * x[c];
+        }
+        x[r] = s / a[r][r];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+impl ContactModel {
+    /// Builds the model for a string integrated with time step `dt_s` (validates `spec`).
+    pub fn new(spec: &ContactSpec, dt_s: f64) -> Result<Self, ContactError> {
+        spec.validate()?;
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(ContactError::invalid(
+                "integration.dt_s",
+                dt_s,
+                "must be a finite time step > 0 in seconds",
+            ));
+        }
+        let body = |b, key: &str| {
+            Body::new(b, dt_s).ok_or_else(|| {
+                ContactError::invalid(key, "(matrix)", "the body's effective matrix is singular")
+            })
+        };
+        let piston = body(&spec.piston, "contact.piston")?;
+        let bit = body(&spec.bit, "contact.bit")?;
+        let rock = Rock::new(&spec.rock);
+        Ok(Self {
+            spec: *spec,
+            dt: dt_s,
+            piston,
+            bit,
+            rock,
+            f: [0.0; 3],
+            pieces: Pieces {
+                pb: false,
+                bs: false,
+                rock: RockPiece::Open,
+            },
+            d_pb: -spec.piston_bit.gap_m,
+            d_bs: -spec.bit_string.gap_m,
+            w: 0.0,
+            u_s: 0.0,
+            t: 0.0,
+            started: false,
+            blow: BlowSummary::default(),
+            next_launch_s: 0.0,
+            ledger: ContactLedger::default(),
+            stats: ContactStats::default(),
+            monitor: Rc::new(RefCell::new(ContactMonitor::default())),
+            finished: Vec::new(),
+            keep_blows: true,
+        })
+    }
+
+    /// The validated parameters.
+    pub fn spec(&self) -> &ContactSpec {
+        &self.spec
+    }
+    /// Time step, s.
+    pub fn dt_s(&self) -> f64 {
+        self.dt
+    }
+    /// Shared monitor for observers.
+    pub fn monitor(&self) -> MonitorHandle {
+        self.monitor.clone()
+    }
+    /// Whether finished blows are also kept in [`ContactModel::blows`] (default: yes).
+    pub fn set_keep_blows(&mut self, keep: bool) {
+        self.keep_blows = keep;
+    }
+    /// The finished blows (when kept).
+    pub fn blows(&self) -> &[BlowSummary] {
+        &self.finished
+    }
+    /// The blow in progress (figures so far).
+    pub fn current_blow(&self) -> BlowSummary {
+        let mut b = self.blow;
+        b.end_s = self.t;
+        b.rebound_energy_j = self.piston.energy_j();
+        b.depth_m = self.rock.depth_m();
+        b.penetration_m = self.rock.w_p - b.penetration_m;
+        b
+    }
+    /// Counters.
+    pub fn stats(&self) -> ContactStats {
+        self.stats
+    }
+    /// Energy ledger.
+    pub fn ledger(&self) -> ContactLedger {
+        self.ledger
+    }
+    /// Elements of the piston and the bit (1 node = rigid mass).
+    pub fn body_nodes(&self) -> (usize, usize) {
+        (self.piston.nodes(), self.bit.nodes())
+    }
+    /// State at the end of the last step.
+    pub fn state(&self) -> ContactState {
+        let pn = self.piston.nodes() - 1;
+        ContactState {
+            t_s: self.t,
+            piston_bit_force_n: self.f[0],
+            rock_force_n: self.f[2],
+            bit_string_force_n: self.f[1],
+            force_on_string_n: -self.f[1],
+            piston_u_m: self.piston.u[pn],
+            piston_v_m_s: self.piston.v[pn],
+            bit_u_m: self.bit.u[0],
+            bit_v_m_s: self.bit.v[0],
+            penetration_m: self.w - self.rock.w_s,
+            depth_drilled_m: self.rock.depth_m(),
+            stored_energy_j: self.stored_energy_j(),
+            blow: self.blow.index,
+        }
+    }
+
+    /// Kinetic and strain energy of the bodies plus the recoverable energy of the two contact
+    /// springs and of the rock, J.
+    pub fn stored_energy_j(&self) -> f64 {
+        let spring = |law: &ContactLaw, d: f64| 0.5 * law.stiffness_n_m * d.max(0.0).powi(2);
+        self.piston.energy_j()
+            + self.bit.energy_j()
+            + spring(&self.spec.piston_bit, self.d_pb)
+            + spring(&self.spec.bit_string, self.d_bs)
+            + self.rock.stored_j(self.f[2])
+    }
+
+    /// Mean velocity of the piston (momentum / mass) along +x, m/s.
+    pub fn piston_mean_velocity_m_s(&self) -> f64 {
+        self.piston.momentum_n_s() / self.piston.mass_kg()
+    }
+
+    /// Total momentum of piston and bit along +x, N s.
+    pub fn momentum_n_s(&self) -> f64 {
+        self.piston.momentum_n_s() + self.bit.momentum_n_s()
+    }
+
+    /// Closes the blow in progress (call at the end of a run to get its figures).
+    pub fn finish_blow(&mut self) -> BlowSummary {
+        let b = self.current_blow();
+        self.push_blow(b);
+        b
+    }
+
+    fn push_blow(&mut self, b: BlowSummary) {
+        if b.index == 0 {
+            return;
+        }
+        if self.keep_blows {
+            self.finished.push(b);
+        }
+        let mut m = self.monitor.borrow_mut();
+        if m.record_events {
+            m.blows.push(b);
+        }
+    }
+
+    /// Launches the next blow at time `t`: closes the previous blow, removes the piston's
+    /// energy (return stroke), places the piston with its bottom face on the bit's top face
+    /// (closure `-gap`) moving at the impact velocity, and gives the rock fresh material.
+    fn launch(&mut self, t: f64) {
+        if self.blow.index > 0 {
+            let b = self.current_blow();
+            self.push_blow(b);
+        }
+        if self.f[0] > 0.0 {
+            self.stats.launches_in_contact += 1;
+        }
+        self.ledger.removed_j += self.piston.energy_j()
+            + 0.5 * self.spec.piston_bit.stiffness_n_m * self.d_pb.max(0.0).powi(2);
+        self.ledger.contact_work_j -=
+            0.5 * self.spec.piston_bit.stiffness_n_m * self.d_pb.max(0.0).powi(2);
+        let v = self.spec.impact_velocity_m_s;
+        self.piston.launch(self.bit.u[0], v);
+        self.f[0] = 0.0;
+        self.d_pb = -self.spec.piston_bit.gap_m;
+        self.pieces.pb = false;
+        let e0 = 0.5 * self.piston.mass_kg() * v * v;
+        self.ledger.launched_j += e0;
+        self.rock.new_blow(self.w);
+        self.blow = BlowSummary {
+            index: self.blow.index + 1,
+            start_s: t,
+            piston_energy_j: e0,
+            // holds the hole bottom at the start until the blow is closed
+            penetration_m: self.rock.w_p,
+            ..Default::default()
+        };
+        self.next_launch_s = self.blow.index as f64 * self.spec.period_s;
+    }
+
+    fn pieces_at(
+        &self,
+        f: &[f64; 3],
+        d_pb: &Affine,
+        v_pb: &Affine,
+        d_bs: &Affine,
+        v_bs: &Affine,
+        w: &Affine,
+    ) -> Pieces {
+        let closed = |law: &ContactLaw, d: &Affine, v: &Affine| {
+            let (d, v) = (d.at(f), v.at(f));
+            d > 0.0 && law.stiffness_n_m * d + law.damping_n_s_m * v > 0.0
+        };
+        Pieces {
+            pb: closed(&self.spec.piston_bit, d_pb, v_pb),
+            bs: closed(&self.spec.bit_string, d_bs, v_bs),
+            rock: self.rock.piece(w.at(f)),
+        }
+    }
+
+    /// The forces for given branches: solves `F_i = phi_i(F)` with each law linear.
+    fn solve_pieces(
+        &self,
+        p: Pieces,
+        d_pb: &Affine,
+        v_pb: &Affine,
+        d_bs: &Affine,
+        v_bs: &Affine,
+        w: &Affine,
+    ) -> Option<[f64; 3]> {
+        let law_row = |on: bool, law: &ContactLaw, d: &Affine, v: &Affine| {
+            if on {
+                Affine::combine(law.stiffness_n_m, d, law.damping_n_s_m, v)
+            } else {
+                Affine::default()
+            }
+        };
+        let (ra, rb) = self.rock.affine(p.rock);
+        let rows = [
+            law_row(p.pb, &self.spec.piston_bit, d_pb, v_pb),
+            law_row(p.bs, &self.spec.bit_string, d_bs, v_bs),
+            Affine {
+                c: ra + rb * w.c,
+                g: [rb * w.g[0], rb * w.g[1], rb * w.g[2]],
+            },
+        ];
+        // (I - G) F = c
+        let mut a = [[0.0; 3]; 3];
+        let mut b = [0.0; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                a[i][j] = if i == j { 1.0 } else { 0.0 } - rows[i].g[j];
+            }
+            b[i] = rows[i].c;
+        }
+        solve3(a, b)
+    }
+
+    fn step(&mut self, t_next: f64, u0: f64, gu: f64, v0: f64, gv: f64) -> Result<f64, String> {
+        let t_now = t_next - self.dt;
+        if t_now >= self.next_launch_s - 0.5 * self.dt {
+            self.launch(t_now);
+        }
+        let (p_top, p_bot) = self.piston.predict();
+        let (b_top, b_bot) = self.bit.predict();
+        let _ = p_top;
+        let rp = self.piston.velocity_per_displacement();
+        let rb = self.bit.velocity_per_displacement();
+        // Positions as affine functions of (F_a, F_bs, F_b). Piston bottom carries -F_a; bit
+        // top carries F_a + F_bs, bit bottom -F_b; the string's bottom -F_bs.
+        let body_u = |e: &EndResponse, f_a_top: f64, f_bs_top: f64, f_b_bot: f64| Affine {
+            c: e.u0,
+            g: [e.c_top * f_a_top, e.c_top * f_bs_top, e.c_bot * f_b_bot],
+        };
+        // Piston: its only load is -F_a on the bottom node.
+        let u_p = Affine {
+            c: p_bot.u0,
+            g: [-p_bot.c_bot, 0.0, 0.0],
+        };
+        let u_bt = body_u(&b_top, 1.0, 1.0, -1.0);
+        let u_bb = body_u(&b_bot, 1.0, 1.0, -1.0);
+        let vel = |u: &Affine, e: &EndResponse, r: f64| Affine {
+            c: e.v0,
+            g: [r * u.g[0], r * u.g[1], r * u.g[2]],
+        };
+        let v_p = vel(&u_p, &p_bot, rp);
+        let v_bt = vel(&u_bt, &b_top, rb);
+        let u_s = Affine {
+            c: u0,
+            g: [0.0, -gu, 0.0],
+        };
+        let v_s = Affine {
+            c: v0,
+            g: [0.0, -gv, 0.0],
+        };
+        let mut d_pb = Affine::combine(1.0, &u_p, -1.0, &u_bt);
+        d_pb.c -= self.spec.piston_bit.gap_m;
+        let dv_pb = Affine::combine(1.0, &v_p, -1.0, &v_bt);
+        let mut d_bs = Affine::combine(1.0, &u_s, -1.0, &u_bt);
+        d_bs.c -= self.spec.bit_string.gap_m;
+        let dv_bs = Affine::combine(1.0, &v_s, -1.0, &v_bt);
+
+        // Active-set Newton from the previous branches.
+        let mut p = self.pieces;
+        let mut found = None;
+        for _ in 0..8 {
+            self.stats.iterations += 1;
+            let Some(f) = self.solve_pieces(p, &d_pb, &dv_pb, &d_bs, &dv_bs, &u_bb) else {
+                break;
+            };
+            let q = self.pieces_at(&f, &d_pb, &dv_pb, &d_bs, &dv_bs, &u_bb);
+            if q == p {
+                found = Some((f, p));
+                break;
+            }
+            p = q;
+        }
+        if found.is_none() {
+            self.stats.fallbacks += 1;
+            let mut best: Option<([f64; 3], Pieces, f64)> = None;
+            for pb in [false, true] {
+                for bs in [false, true] {
+                    for rock in [RockPiece::Open, RockPiece::Unloading, RockPiece::Loading] {
+                        let p = Pieces { pb, bs, rock };
+                        let Some(f) = self.solve_pieces(p, &d_pb, &dv_pb, &d_bs, &dv_bs, &u_bb)
+                        else {
+                            continue;
+                        };
+                        // Residual of the true (piecewise) laws at f.
+                        let r = [
+                            f[0] - contact_force(&self.spec.piston_bit, d_pb.at(&f), dv_pb.at(&f)),
+                            f[1] - contact_force(&self.spec.bit_string, d_bs.at(&f), dv_bs.at(&f)),
+                            f[2] - self.rock.force(u_bb.at(&f)),
+                        ];
+                        let scale = 1.0 + f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                        let res = r.iter().fold(0.0f64, |m, x| m.max(x.abs())) / scale;
+                        if best.as_ref().is_none_or(|b| res < b.2) {
+                            best = Some((f, p, res));
+                        }
+                    }
+                }
+            }
+            match best {
+                Some((f, p, res)) if res < 1e-9 => found = Some((f, p)),
+                Some((_, _, res)) => {
+                    return Err(ContactError::NoSolution {
+                        time_s: t_next,
+                        what: format!("smallest relative residual {res:e}"),
+                    }
+                    .to_string())
+                }
+                None => {
+                    return Err(ContactError::NoSolution {
+                        time_s: t_next,
+                        what: "every branch system is singular".into(),
+                    }
+                    .to_string())
+                }
+            }
+        }
+        let Some((f, p)) = found else {
+            return Err("unreachable: no contact state".into());
+        };
+        // Commit.
+        self.piston.commit(0.0, -f[0]);
+        self.bit.commit(f[0] + f[1], -f[2]);
+        let (dpb, dbs, w, us) = (d_pb.at(&f), d_bs.at(&f), u_bb.at(&f), u_s.at(&f));
+        let half = 0.5;
+        let f_s_old = -self.f[1];
+        let f_s_new = -f[1];
+        let string_work = half * (f_s_old + f_s_new) * (us - self.u_s);
+        let rock_work = half * (self.f[2] + f[2]) * (w - self.w);
+        self.ledger.string_work_j += string_work;
+        self.ledger.rock_work_j += rock_work;
+        self.ledger.contact_work_j += half * (self.f[0] + f[0]) * (dpb - self.d_pb)
+            + half * (self.f[1] + f[1]) * (dbs - self.d_bs);
+        self.blow.string_energy_j += string_work;
+        self.blow.rock_energy_j += rock_work;
+        self.blow.string_impulse_n_s += half * (f_s_old + f_s_new) * self.dt;
+        self.blow.peak_string_force_n = self.blow.peak_string_force_n.max(f[1]);
+        self.blow.peak_rock_force_n = self.blow.peak_rock_force_n.max(f[2]);
+        self.blow.peak_piston_bit_force_n = self.blow.peak_piston_bit_force_n.max(f[0]);
+        self.rock.commit(w);
+        // Events.
+        let was = [self.f[0] > 0.0, self.f[1] > 0.0, self.f[2] > 0.0];
+        let now = [f[0] > 0.0, f[1] > 0.0, f[2] > 0.0];
+        {
+            let mut m = self.monitor.borrow_mut();
+            for (i, iface) in [
+                Interface::PistonBit,
+                Interface::BitString,
+                Interface::BitRock,
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                if was[i] != now[i] {
+                    self.stats.transitions[i] += 1;
+                    if m.record_events {
+                        m.events.push(ContactEvent {
+                            t_s: t_next,
+                            interface: iface,
+                            closed: now[i],
+                        });
+                    }
+                }
+            }
+        }
+        self.f = f;
+        self.pieces = p;
+        self.d_pb = dpb;
+        self.d_bs = dbs;
+        self.w = w;
+        self.u_s = us;
+        self.t = t_next;
+        self.stats.steps += 1;
+        let st = self.state();
+        self.monitor.borrow_mut().latest = st;
+        Ok(-f[1])
+    }
+}
+
+impl BottomLoad for ContactModel {
+    /// See the module doc; `solve(0, 0, 0, 0, 0)` launches the first blow and returns the
+    /// initial force 0 (everything at rest and, with gaps >= 0, not compressed).
+    fn solve(&mut self, t_next_s: f64, u0: f64, gu: f64, v0: f64, gv: f64) -> Result<f64, String> {
+        if !self.started {
+            self.started = true;
+            if t_next_s == 0.0 && gu == 0.0 && gv == 0.0 {
+                self.u_s = u0;
+                self.launch(0.0);
+                let st = self.state();
+                self.monitor.borrow_mut().latest = st;
+                return Ok(0.0);
+            }
+        }
+        let expected = self.t + self.dt;
+        if (t_next_s - expected).abs() > 1e-6 * self.dt {
+            return Err(format!(
+                "the contact model was built for dt = {:e} s but was asked for t = {t_next_s:e} s after t = {:e} s",
+                self.dt, self.t
+            ));
+        }
+        self.step(t_next_s, u0, gu, v0, gv)
+    }
+}

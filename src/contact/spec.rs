@@ -1,0 +1,211 @@
+//! The validated parameters of the piston-bit-rock model (domain types). Validation happens
+//! once, in [`ContactSpec::validate`]; the time loop never re-checks.
+
+use super::ContactError;
+
+/// A body of the percussive train: a rigid mass or an elastic rod.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BodySpec {
+    /// A rigid mass.
+    Rigid {
+        /// Mass in kg (> 0).
+        mass_kg: f64,
+    },
+    /// A uniform elastic rod, FE-discretised with linear bar elements and consistent mass.
+    Rod {
+        /// Length in m (> 0).
+        length_m: f64,
+        /// Cross-section in m² (> 0).
+        area_m2: f64,
+        /// Density in kg/m³ (> 0).
+        density_kg_m3: f64,
+        /// Young's modulus in Pa (> 0).
+        youngs_modulus_pa: f64,
+        /// Element count; `None` = from the time step at Courant number `a dt / h = 1/sqrt(2)`
+        /// (physics.md §6: with consistent mass and average acceleration the second-order
+        /// dispersion errors cancel there).
+        elements: Option<usize>,
+    },
+}
+
+impl BodySpec {
+    /// Total mass in kg.
+    pub fn mass_kg(&self) -> f64 {
+        match *self {
+            BodySpec::Rigid { mass_kg } => mass_kg,
+            BodySpec::Rod {
+                length_m,
+                area_m2,
+                density_kg_m3,
+                ..
+            } => length_m * area_m2 * density_kg_m3,
+        }
+    }
+    /// Axial impedance `Z = rho a A = A sqrt(E rho)` in N s/m (`None` for a rigid mass).
+    pub fn impedance_n_s_m(&self) -> Option<f64> {
+        match *self {
+            BodySpec::Rigid { .. } => None,
+            BodySpec::Rod {
+                area_m2,
+                density_kg_m3,
+                youngs_modulus_pa,
+                ..
+            } => Some(area_m2 * (youngs_modulus_pa * density_kg_m3).sqrt()),
+        }
+    }
+}
+
+/// A unilateral (compression-only) penalty contact:
+/// `F = max(0, k delta + c d(delta)/dt)` while `delta > 0`, else `F = 0`, with the closure
+/// `delta = (approach of the two faces) - gap`. The damping term never pulls.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactLaw {
+    /// Contact stiffness in N/m (> 0).
+    pub stiffness_n_m: f64,
+    /// Initial gap in m (>= 0).
+    pub gap_m: f64,
+    /// Contact damping in N s/m (>= 0).
+    pub damping_n_s_m: f64,
+}
+
+/// Lundberg's bilinear force-penetration law of the rock (no tension).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RockLaw {
+    /// Loading stiffness `k1` in N/m (> 0).
+    pub loading_stiffness_n_m: f64,
+    /// Unloading stiffness `k2` in N/m (>= `k1`; equal = elastic rock).
+    pub unloading_stiffness_n_m: f64,
+    /// Initial stand-off of the bit above the hole bottom, m (>= 0).
+    pub gap_m: f64,
+}
+
+impl RockLaw {
+    /// Closed form of one blow of a rigid mass `m` arriving at `v` on fresh rock:
+    /// maximum penetration `v sqrt(m / k1)` and permanent penetration
+    /// `v sqrt(m / k1) (1 - k1 / k2)`, in m.
+    pub fn rigid_blow_penetration_m(&self, mass_kg: f64, velocity_m_s: f64) -> (f64, f64) {
+        let d_max = velocity_m_s * (mass_kg / self.loading_stiffness_n_m).sqrt();
+        (
+            d_max,
+            d_max * (1.0 - self.loading_stiffness_n_m / self.unloading_stiffness_n_m),
+        )
+    }
+}
+
+/// The whole piston-bit-rock model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactSpec {
+    /// The piston (striker).
+    pub piston: BodySpec,
+    /// The drill bit.
+    pub bit: BodySpec,
+    /// Piston-bit contact (closure: piston bottom below bit top).
+    pub piston_bit: ContactLaw,
+    /// Bit-string contact (closure: bit top above the string's bottom end).
+    pub bit_string: ContactLaw,
+    /// The rock under the bit.
+    pub rock: RockLaw,
+    /// Piston velocity at launch in m/s along +x (> 0; paper: 7.2 m/s).
+    pub impact_velocity_m_s: f64,
+    /// Blow period T in s (> 0; paper: 0.05 s).
+    pub period_s: f64,
+}
+
+fn positive(key: &str, v: f64, unit: &str) -> Result<(), ContactError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ContactError::invalid(
+            key,
+            v,
+            format!("must be a finite number > 0 ({unit})"),
+        ))
+    }
+}
+
+fn non_negative(key: &str, v: f64, unit: &str) -> Result<(), ContactError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ContactError::invalid(
+            key,
+            v,
+            format!("must be a finite number >= 0 ({unit})"),
+        ))
+    }
+}
+
+impl BodySpec {
+    fn validate(&self, key: &str) -> Result<(), ContactError> {
+        match *self {
+            BodySpec::Rigid { mass_kg } => positive(&format!("{key}.mass_kg"), mass_kg, "kg"),
+            BodySpec::Rod {
+                length_m,
+                area_m2,
+                density_kg_m3,
+                youngs_modulus_pa,
+                elements,
+            } => {
+                positive(&format!("{key}.length_m"), length_m, "m")?;
+                positive(&format!("{key}.area_m2"), area_m2, "m²")?;
+                positive(&format!("{key}.density_kg_m3"), density_kg_m3, "kg/m³")?;
+                positive(&format!("{key}.youngs_modulus_pa"), youngs_modulus_pa, "Pa")?;
+                match elements {
+                    Some(n) if !(1..=100_000).contains(&n) => Err(ContactError::invalid(
+                        format!("{key}.elements"),
+                        n,
+                        "must be an integer in 1..=100000",
+                    )),
+                    _ => Ok(()),
+                }
+            }
+        }
+    }
+}
+
+impl ContactLaw {
+    fn validate(&self, key: &str) -> Result<(), ContactError> {
+        positive(&format!("{key}.stiffness_n_m"), self.stiffness_n_m, "N/m")?;
+        non_negative(&format!("{key}.gap_m"), self.gap_m, "m")?;
+        non_negative(&format!("{key}.damping_n_s_m"), self.damping_n_s_m, "N s/m")
+    }
+}
+
+impl ContactSpec {
+    /// Checks every parameter; the key paths are those of the scenario's `[contact]` table.
+    pub fn validate(&self) -> Result<(), ContactError> {
+        self.piston.validate("contact.piston")?;
+        self.bit.validate("contact.bit")?;
+        self.piston_bit.validate("contact.piston_bit")?;
+        self.bit_string.validate("contact.bit_string")?;
+        let r = &self.rock;
+        positive(
+            "contact.rock.loading_stiffness_n_m",
+            r.loading_stiffness_n_m,
+            "N/m",
+        )?;
+        positive(
+            "contact.rock.unloading_stiffness_n_m",
+            r.unloading_stiffness_n_m,
+            "N/m",
+        )?;
+        if r.unloading_stiffness_n_m < r.loading_stiffness_n_m {
+            return Err(ContactError::invalid(
+                "contact.rock.unloading_stiffness_n_m",
+                r.unloading_stiffness_n_m,
+                format!(
+                    "must be >= contact.rock.loading_stiffness_n_m = {} (Lundberg's law unloads \
+                     at least as steeply as it loads; equal = elastic rock)",
+                    r.loading_stiffness_n_m
+                ),
+            ));
+        }
+        non_negative("contact.rock.gap_m", r.gap_m, "m")?;
+        positive(
+            "contact.impact_velocity_m_s",
+            self.impact_velocity_m_s,
+            "m/s",
+        )?;
+        positive("contact.period_s", self.period_s, "s")
+    }
+}

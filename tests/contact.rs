@@ -1,0 +1,397 @@
+//! Piston-bit-rock contact model (project issue 6): closed-form reference cases, energy
+//! conservation of the coupled scheme, and parameter errors.
+
+use dthsim::contact::{BodySpec, ContactLaw, ContactModel, ContactSpec, RockLaw};
+use dthsim::model::{DrillString, FeModel, MassMatrix, Mesh, MeshResolution, Section, TopBoundary};
+use dthsim::scenario::Damping;
+use dthsim::solver::{
+    simulate_driven, AlphaParams, BottomLoad, FieldFrame, Forcing, Observer, RunSpec, Sample,
+};
+
+const STEEL_RHO: f64 = 7850.0;
+const STEEL_E: f64 = 2.06e11;
+
+fn law(k: f64) -> ContactLaw {
+    ContactLaw {
+        stiffness_n_m: k,
+        gap_m: 0.0,
+        damping_n_s_m: 0.0,
+    }
+}
+
+fn rigid(m: f64) -> BodySpec {
+    BodySpec::Rigid { mass_kg: m }
+}
+
+fn rod(length_m: f64, area_m2: f64, elements: usize) -> BodySpec {
+    BodySpec::Rod {
+        length_m,
+        area_m2,
+        density_kg_m3: STEEL_RHO,
+        youngs_modulus_pa: STEEL_E,
+        elements: Some(elements),
+    }
+}
+
+fn spec(piston: BodySpec, bit: BodySpec, k_pb: f64, rock: RockLaw, period_s: f64) -> ContactSpec {
+    ContactSpec {
+        piston,
+        bit,
+        piston_bit: law(k_pb),
+        bit_string: law(1e9),
+        rock,
+        impact_velocity_m_s: 7.2,
+        period_s,
+    }
+}
+
+/// Drives the model against a string that is a fixed wall at u = 0 (gu = gv = 0); calls
+/// `each` after every step.
+fn against_wall(m: &mut ContactModel, steps: usize, mut each: impl FnMut(&ContactModel)) {
+    let dt = m.dt_s();
+    m.solve(0.0, 0.0, 0.0, 0.0, 0.0).expect("initial solve");
+    each(m);
+    for n in 1..=steps {
+        m.solve(n as f64 * dt, 0.0, 0.0, 0.0, 0.0).expect("step");
+        each(m);
+    }
+}
+
+/// Linear interpolation of the zero crossing of `y` between `(t0, y0)` and `(t1, y1)`.
+fn crossing(t0: f64, y0: f64, t1: f64, y1: f64, level: f64) -> f64 {
+    t0 + (level - y0) * (t1 - t0) / (y1 - y0)
+}
+
+#[test]
+fn rigid_mass_on_a_linear_spring_gives_a_half_sine() {
+    // Piston m1 on a free bit m2 through the piston-bit spring k: the relative motion is that
+    // of the reduced mass mu = m1 m2 / (m1 + m2) on k, a half-sine of duration pi sqrt(mu/k)
+    // and peak v sqrt(k mu). The rock is 1 m away, the string (wall) recedes.
+    let (m1, m2, k, v): (f64, f64, f64, f64) = (10.0, 30.0, 1e9, 7.2);
+    let mu = m1 * m2 / (m1 + m2);
+    let duration = std::f64::consts::PI * (mu / k).sqrt();
+    let peak = v * (k * mu).sqrt();
+    let rock = RockLaw {
+        loading_stiffness_n_m: 1e9,
+        unloading_stiffness_n_m: 1e9,
+        gap_m: 1.0,
+    };
+    let s = spec(rigid(m1), rigid(m2), k, rock, 1.0);
+    // 1000 steps per pulse: Newmark's period error (omega dt)²/12 = 8e-7 and the linear
+    // interpolation of the end crossing, O((omega dt)²), are far below the 0.5 % required.
+    let dt = duration / 1000.0;
+    let mut m = ContactModel::new(&s, dt).expect("model");
+    let mut prev = (0.0, 0.0);
+    let mut end = None;
+    let mut f_max: f64 = 0.0;
+    against_wall(&mut m, 1500, |m| {
+        let st = m.state();
+        let d = st.piston_u_m - st.bit_u_m;
+        f_max = f_max.max(st.piston_bit_force_n);
+        if end.is_none() && st.t_s > 0.0 && prev.1 > 0.0 && d <= 0.0 {
+            end = Some(crossing(prev.0, prev.1, st.t_s, d, 0.0));
+        }
+        prev = (st.t_s, d);
+    });
+    let end = end.expect("the contact opened");
+    let err_t = (end - duration) / duration;
+    let err_f = (f_max - peak) / peak;
+    println!(
+        "half-sine: duration {end:.6e} s vs pi sqrt(mu/k) = {duration:.6e} s ({:+.3e}), peak {f_max:.6e} N vs {peak:.6e} N ({:+.3e})",
+        err_t, err_f
+    );
+    assert!(err_t.abs() < 0.005, "duration error {err_t:e}");
+    // The sampled maximum misses the peak by at most (omega dt)²/8 = 1.2e-6.
+    assert!(err_f.abs() < 0.005, "peak error {err_f:e}");
+    assert_eq!(m.stats().fallbacks, 0);
+}
+
+#[test]
+fn elastic_striker_on_a_rod_of_equal_impedance_gives_a_rectangular_pulse() {
+    // Striker of length L_s and a 5 L_s bit of the same steel and section: pulse Z v / 2 for
+    // 2 L_s / a, then the striker is at rest and separates. Mesh h = L_s / 200 on both, time
+    // step at Courant number 1/sqrt(2) (physics.md §6); contact stiffness EA/h (one more element:
+    // its rise time Z / (2 k) is one step and it adds about h/a to the duration, 0.25 % here).
+    // A much stiffer penalty (10 EA/h) is not resolved by the step and chatters open/closed
+    // every step with the non-dissipative average-acceleration scheme (the mean force is
+    // still right).
+    let (ls, area, v) = (0.2, 1e-3, 7.2);
+    let a = (STEEL_E / STEEL_RHO).sqrt();
+    let z = STEEL_RHO * a * area;
+    let h = ls / 200.0;
+    let dt = h / (a * std::f64::consts::SQRT_2);
+    let k = STEEL_E * area / h;
+    let rock = RockLaw {
+        loading_stiffness_n_m: 1e9,
+        unloading_stiffness_n_m: 1e9,
+        gap_m: 1.0,
+    };
+    let s = spec(rod(ls, area, 200), rod(5.0 * ls, area, 1000), k, rock, 1.0);
+    let mut m = ContactModel::new(&s, dt).expect("model");
+    let t_pulse = 2.0 * ls / a;
+    let amp = z * v / 2.0;
+    let steps = (3.0 * t_pulse / dt) as usize; // the bit's far-end reflection returns at 10 L_s/a
+    let mut hist: Vec<(f64, f64)> = Vec::with_capacity(steps + 1);
+    let mut v_after = f64::NAN;
+    let mut open_after = true;
+    against_wall(&mut m, steps, |m| {
+        let st = m.state();
+        hist.push((st.t_s, st.piston_bit_force_n));
+        if st.t_s > 1.2 * t_pulse {
+            open_after &= st.piston_bit_force_n == 0.0;
+        }
+        v_after = m.piston_mean_velocity_m_s();
+    });
+    let plateau: Vec<f64> = hist
+        .iter()
+        .filter(|(t, _)| *t > 0.2 * t_pulse && *t < 0.8 * t_pulse)
+        .map(|p| p.1)
+        .collect();
+    let mean = plateau.iter().sum::<f64>() / plateau.len() as f64;
+    let (mut up, mut down) = (None, None);
+    for w in hist.windows(2) {
+        let ((t0, f0), (t1, f1)) = (w[0], w[1]);
+        if up.is_none() && f0 < amp / 2.0 && f1 >= amp / 2.0 {
+            up = Some(crossing(t0, f0, t1, f1, amp / 2.0));
+        }
+        if up.is_some() && down.is_none() && f0 >= amp / 2.0 && f1 < amp / 2.0 {
+            down = Some(crossing(t0, f0, t1, f1, amp / 2.0));
+        }
+    }
+    let duration = down.expect("pulse end") - up.expect("pulse start");
+    let (e_amp, e_dur) = ((mean - amp) / amp, (duration - t_pulse) / t_pulse);
+    println!(
+        "striker: plateau {mean:.5e} N vs Zv/2 = {amp:.5e} N ({e_amp:+.3e}); duration {duration:.5e} s vs 2L/a = {t_pulse:.5e} s ({e_dur:+.3e}); piston mean velocity after {v_after:+.3e} m/s ({:+.3e} of v)",
+        v_after / v
+    );
+    assert!(e_amp.abs() < 0.01, "amplitude error {e_amp:e}");
+    assert!(e_dur.abs() < 0.01, "duration error {e_dur:e}");
+    assert!(
+        (v_after / v).abs() < 0.01,
+        "piston not at rest: {v_after} m/s"
+    );
+    assert!(open_after, "the striker did not separate");
+}
+
+#[derive(Default)]
+struct Energy {
+    string_j: Vec<(f64, f64)>,
+}
+
+impl Observer for Energy {
+    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        self.string_j
+            .push((s.t_s, s.kinetic_relative_j + s.kinetic_rigid_j + s.strain_j));
+        Ok(())
+    }
+    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Wraps the model to record its stored energy and net input next to each string step.
+struct Recorder<'a> {
+    model: &'a mut ContactModel,
+    log: Vec<(f64, f64, f64)>,
+}
+
+impl BottomLoad for Recorder<'_> {
+    fn solve(&mut self, t: f64, u0: f64, gu: f64, v0: f64, gv: f64) -> Result<f64, String> {
+        let f = self.model.solve(t, u0, gu, v0, gv)?;
+        let l = self.model.ledger();
+        self.log
+            .push((t, self.model.stored_energy_j(), l.launched_j - l.removed_j));
+        Ok(f)
+    }
+}
+
+#[test]
+fn elastic_system_conserves_energy_over_100_blows() {
+    // 10 m string clamped at the top (so it stays on the bit), 100 elements, average
+    // acceleration; elastic rock (k1 = k2), elastic contacts, no damping, T = 2 ms.
+    // Energy in the system (string + bodies + springs + rock) must equal the launched energy
+    // minus what the return strokes removed. Discrete error: each open/close event switches a
+    // spring at a step end, at most k (v dt)² / 8 = (omega dt)²/4 of the colliding energy; at
+    // dt = 2.5e-7 s and the stiffest pair (omega = sqrt(k/mu) = 1.7e4 rad/s) that is 5e-6 per
+    // event, so even ~1000 same-signed events stay within the required 0.5 %.
+    let section = Section {
+        length_m: 10.0,
+        area_m2: 0.0057,
+        density_kg_m3: STEEL_RHO,
+        youngs_modulus_pa: STEEL_E,
+    };
+    let model = FeModel::new(
+        Mesh::build(
+            &DrillString::uniform(section),
+            MeshResolution::Elements(100),
+        ),
+        MassMatrix::Consistent,
+        TopBoundary::Fixed,
+    );
+    let rock = RockLaw {
+        loading_stiffness_n_m: 5e8,
+        unloading_stiffness_n_m: 5e8,
+        gap_m: 0.0,
+    };
+    let period = 2e-3;
+    let s = spec(rigid(10.0), rigid(5.0), 1e9, rock, period);
+    let dt = 2.5e-7;
+    let mut contact = ContactModel::new(&s, dt).expect("model");
+    let run = RunSpec {
+        method: AlphaParams::average_acceleration(),
+        method_name: "average acceleration".into(),
+        dt_s: dt,
+        duration_s: 100.0 * period - dt,
+        sample_every: 1,
+        field_every: 0,
+        field_stride: 1,
+        dense_from_s: f64::INFINITY,
+        probes: vec![],
+        damping: Damping::None,
+        feed_force_n: 0.0,
+    };
+    let mut obs = Energy::default();
+    let mut rec = Recorder {
+        model: &mut contact,
+        log: Vec::new(),
+    };
+    simulate_driven(
+        &model,
+        &run,
+        None,
+        Forcing::Coupled(&mut rec),
+        &mut obs,
+        None,
+    )
+    .expect("run");
+    let log = std::mem::take(&mut rec.log);
+    assert_eq!(log.len(), obs.string_j.len());
+    let mut worst: f64 = 0.0;
+    let mut last = 0.0;
+    for ((t, stored, net), (ts, e_string)) in log.iter().zip(&obs.string_j) {
+        assert!((t - ts).abs() < 1e-12);
+        let err = (stored + e_string - net) / net;
+        worst = worst.max(err.abs());
+        last = err;
+    }
+    let st = contact.stats();
+    println!(
+        "energy: worst |E - E_in| / E_in = {worst:.3e}, at the end {last:+.3e}; blows {}, transitions {:?}, launches in contact {}, fallbacks {}",
+        contact.blows().len() + 1,
+        st.transitions,
+        st.launches_in_contact,
+        st.fallbacks
+    );
+    assert!(worst < 0.005, "energy error {worst:e}");
+}
+
+#[test]
+fn penetration_per_blow_of_a_rigid_bit_on_bilinear_rock_matches_the_closed_form() {
+    // Equal rigid piston and bit: the (stiff, elastic) collision hands the piston's velocity v
+    // to the bit before it reaches the rock 5 mm below; the bit then penetrates at most
+    // v sqrt(m/k1) and permanently v sqrt(m/k1) (1 - k1/k2), every blow on fresh rock.
+    // Errors: each of the ~4 open/close events before the deepest point shifts the energy by
+    // at most (omega dt)²/4 = 1.3e-5 (collision: omega dt = 7e-3), so the penetration is
+    // within 1e-4; the test allows 1e-3.
+    let (m_kg, v) = (8.0, 7.2);
+    let rock = RockLaw {
+        loading_stiffness_n_m: 2e8,
+        unloading_stiffness_n_m: 1e9,
+        gap_m: 5e-3,
+    };
+    let period = 0.01;
+    let s = spec(rigid(m_kg), rigid(m_kg), 1e10, rock, period);
+    let dt = 1e-7;
+    let mut model = ContactModel::new(&s, dt).expect("model");
+    let blows = 5;
+    against_wall(
+        &mut model,
+        (blows as f64 * period / dt) as usize - 1,
+        |_| {},
+    );
+    model.finish_blow();
+    let (_, expected) = rock.rigid_blow_penetration_m(m_kg, v);
+    let b = model.blows();
+    assert_eq!(b.len(), blows);
+    for blow in b {
+        let err = (blow.penetration_m - expected) / expected;
+        println!(
+            "blow {}: penetration {:.6e} m vs closed form {expected:.6e} m ({err:+.2e}), depth {:.6e} m",
+            blow.index, blow.penetration_m, blow.depth_m
+        );
+        assert!(err.abs() < 1e-3, "blow {}: error {err:e}", blow.index);
+    }
+    let depth = b[blows - 1].depth_m;
+    assert!((depth - blows as f64 * expected).abs() < 1e-3 * blows as f64 * expected);
+}
+
+#[test]
+fn bad_parameters_give_clear_errors() {
+    let rock = RockLaw {
+        loading_stiffness_n_m: 2e8,
+        unloading_stiffness_n_m: 1e9,
+        gap_m: 0.0,
+    };
+    let good = spec(rigid(8.0), rigid(5.0), 1e10, rock, 0.05);
+    assert!(good.validate().is_ok());
+    let cases: Vec<(ContactSpec, &str)> = vec![
+        (
+            ContactSpec {
+                piston: rigid(0.0),
+                ..good
+            },
+            "contact.piston.mass_kg = 0: must be a finite number > 0 (kg)",
+        ),
+        (
+            ContactSpec {
+                bit: rigid(-1.0),
+                ..good
+            },
+            "contact.bit.mass_kg = -1: must be a finite number > 0 (kg)",
+        ),
+        (
+            ContactSpec {
+                piston_bit: ContactLaw {
+                    stiffness_n_m: -5.0,
+                    ..good.piston_bit
+                },
+                ..good
+            },
+            "contact.piston_bit.stiffness_n_m = -5: must be a finite number > 0 (N/m)",
+        ),
+        (
+            ContactSpec {
+                bit_string: ContactLaw {
+                    gap_m: -1e-3,
+                    ..good.bit_string
+                },
+                ..good
+            },
+            "contact.bit_string.gap_m = -0.001: must be a finite number >= 0 (m)",
+        ),
+        (
+            ContactSpec {
+                rock: RockLaw {
+                    unloading_stiffness_n_m: 1e8,
+                    ..rock
+                },
+                ..good
+            },
+            "contact.rock.unloading_stiffness_n_m = 100000000: must be >= contact.rock.loading_stiffness_n_m = 200000000",
+        ),
+        (
+            ContactSpec {
+                piston: rod(0.3, 0.0, 10),
+                ..good
+            },
+            "contact.piston.area_m2 = 0: must be a finite number > 0 (m²)",
+        ),
+    ];
+    for (s, expected) in cases {
+        let e = s.validate().expect_err(expected).to_string();
+        assert!(e.starts_with(expected), "got: {e}\nexpected: {expected}");
+        assert!(!e.contains('\n'));
+        // The model refuses it too.
+        assert!(ContactModel::new(&s, 1e-6).is_err());
+    }
+}
