@@ -71,6 +71,15 @@ enum Command {
         #[arg(long)]
         counts_json: Option<PathBuf>,
     },
+    /// Fit the rock and contact stiffnesses of the scenario's [contact] model so that the force
+    /// on the string matches the target pulse (the scenario's excitation, default Eq. 22).
+    Calibrate {
+        /// Scenario file (TOML) with bottom.kind = "contact".
+        scenario: PathBuf,
+        /// Largest number of single-blow simulations.
+        #[arg(long, default_value_t = 400)]
+        evaluations: usize,
+    },
 }
 
 fn run(cli: Cli) -> Result<(), CommandError> {
@@ -173,6 +182,14 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 eprintln!("interrupted by a signal: the file is finished and marked incomplete");
                 return Err(CommandError::Interrupted);
             }
+        }
+        Command::Calibrate {
+            scenario,
+            evaluations,
+        } => {
+            let s = Scenario::load(&scenario)?;
+            let c = commands::calibrate::calibrate(&s, evaluations.clamp(10, 100_000))?;
+            print!("{}", commands::calibrate::report(&c));
         }
     }
     Ok(())

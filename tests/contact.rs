@@ -395,3 +395,32 @@ fn bad_parameters_give_clear_errors() {
         assert!(ContactModel::new(&s, 1e-6).is_err());
     }
 }
+
+#[test]
+fn scenario_contact_table_errors_name_file_key_value_and_rule() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/contact-granite-4in.toml");
+    let text = std::fs::read_to_string(&path).expect("preset");
+    let s = dthsim::scenario::Scenario::from_toml(&text, &path).expect("preset is valid");
+    assert!(s.contact.is_some());
+    let bad = text.replace(
+        "unloading_stiffness_n_m = 2.5e9",
+        "unloading_stiffness_n_m = 1.0e8",
+    );
+    let e = dthsim::scenario::Scenario::from_toml(&bad, &path)
+        .expect_err("softer unloading")
+        .to_string();
+    assert!(
+        e.contains("contact-granite-4in.toml: contact.rock.unloading_stiffness_n_m = 100000000: must be >= contact.rock.loading_stiffness_n_m"),
+        "{e}"
+    );
+    let bad = text.replace("mass_kg = 9.0", "mass_kg = -9.0");
+    let e = dthsim::scenario::Scenario::from_toml(&bad, &path)
+        .expect_err("negative mass")
+        .to_string();
+    assert!(
+        e.contains("contact.bit.mass_kg = -9: must be a finite number > 0 (kg)"),
+        "{e}"
+    );
+    assert!(!e.contains('\n'));
+}

@@ -1,5 +1,6 @@
 //! The text the CLI commands print, as library functions (so tests can call them).
 
+pub mod calibrate;
 pub mod modes;
 pub mod run;
 

@@ -11,8 +11,8 @@ use crate::output::{
 };
 use crate::scenario::{Probe, Scenario};
 use crate::solver::{
-    simulate, validate, FieldFrame, Observer, ProbeSpec, RunSpec, RunStats, Sample, SolverError,
-    StopFlag,
+    simulate, simulate_driven, validate, FieldFrame, Forcing, Observer, ProbeSpec, RunSpec,
+    RunStats, Sample, SolverError, StopFlag,
 };
 
 use super::modes::model_for;
@@ -90,6 +90,8 @@ struct McapObserver<'a> {
     next_blow: u64,
     progress: Option<&'a indicatif::ProgressBar>,
     error: Option<crate::output::OutputError>,
+    /// The contact model's shared state (runs with `bottom.kind = "contact"`).
+    contact: Option<crate::contact::MonitorHandle>,
 }
 
 impl McapObserver<'_> {
@@ -116,6 +118,55 @@ impl Observer for McapObserver<'_> {
                 self.next_blow += 1;
             }
         }
+        // --- contact model (issue 6): events, per-blow figures, /contact ---
+        if let Some(handle) = self.contact.clone() {
+            let mut m = handle.borrow_mut();
+            for e in m.events.drain(..) {
+                let msg = format!(
+                    "{} contact {} at t = {:.7} s",
+                    e.interface.name(),
+                    if e.closed { "closed" } else { "opened" },
+                    e.t_s
+                );
+                let r = self.sink.log(s.t_s, LogLevel::Info, &msg);
+                self.keep(r)?;
+            }
+            for b in m.blows.drain(..) {
+                let msg = format!(
+                    "blow {} figures: piston {:.2} J, into rock {:.2} J, into string {:.2} J, rebound {:.2} J, penetration {:.4e} m, depth {:.4e} m, peak bit-string force {:.4e} N, string impulse {:.4e} N s",
+                    b.index,
+                    b.piston_energy_j,
+                    b.rock_energy_j,
+                    b.string_energy_j,
+                    b.rebound_energy_j,
+                    b.penetration_m,
+                    b.depth_m,
+                    b.peak_string_force_n,
+                    b.string_impulse_n_s
+                );
+                let r = self.sink.log(s.t_s, LogLevel::Info, &msg);
+                self.keep(r)?;
+            }
+            let c = m.latest;
+            drop(m);
+            let r = self.sink.write_contact(
+                s.t_s,
+                &crate::output::ContactSample {
+                    piston_bit_force_n: c.piston_bit_force_n,
+                    rock_force_n: c.rock_force_n,
+                    force_on_string_n: c.force_on_string_n,
+                    piston_displacement_m: c.piston_u_m,
+                    piston_velocity_m_s: c.piston_v_m_s,
+                    bit_displacement_m: c.bit_u_m,
+                    bit_velocity_m_s: c.bit_v_m_s,
+                    penetration_m: c.penetration_m,
+                    depth_drilled_m: c.depth_drilled_m,
+                    blow: c.blow as f64,
+                },
+            );
+            self.keep(r)?;
+        }
+        // --- end contact model ---
         let sink = &mut *self.sink;
         let r = sink
             .write_probes(
@@ -311,16 +362,50 @@ pub fn run(
         );
         b
     });
+    // --- contact model (issue 6): the bottom force comes from the piston-bit-rock model ---
+    let mut contact = match &s.contact {
+        Some(c) => {
+            let m = crate::contact::ContactModel::new(c, plan.dt_s)
+                .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
+            if let Some(dt_max) = m.suggested_max_dt_s() {
+                if plan.dt_s > dt_max {
+                    sink.log(
+                        0.0,
+                        LogLevel::Warning,
+                        &format!(
+                            "dt = {:e} s resolves the stiffest contact with fewer than 50 steps per half period; use integration.dt_s <= {dt_max:e} s",
+                            plan.dt_s
+                        ),
+                    )
+                    .map_err(CommandError::Output)?;
+                }
+            }
+            m.monitor().borrow_mut().record_events = true;
+            Some(m)
+        }
+        None => None,
+    };
     let mut obs = McapObserver {
         sink: &mut sink,
-        period_s: s.excitation.period_s(),
+        period_s: match &s.contact {
+            Some(c) => Some(c.period_s),
+            None => s.excitation.period_s(),
+        },
         next_blow: 0,
         progress: bar.as_ref(),
         error: None,
+        contact: contact.as_ref().map(|m| m.monitor()),
     };
     let excitation = &s.excitation;
     let force = |t: f64| excitation.force(t);
-    let result = simulate(&model, &spec, &force, &mut obs, stop);
+    let result = match contact.as_mut() {
+        Some(m) => {
+            m.set_keep_blows(false);
+            simulate_driven(&model, &spec, None, Forcing::Coupled(m), &mut obs, stop)
+        }
+        None => simulate(&model, &spec, &force, &mut obs, stop),
+    };
+    // --- end contact model ---
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -387,6 +472,29 @@ pub fn run(
             peak.map(|p| p.to_string()).unwrap_or_default(),
         ),
     ];
+    // --- contact model (issue 6): counters and the last blow ---
+    let mut stat_pairs = stat_pairs;
+    if let Some(m) = contact.as_mut() {
+        m.monitor().borrow_mut().record_events = false;
+        let last = m.finish_blow();
+        let st = m.stats();
+        let names = ["piston_bit", "bit_string", "bit_rock"];
+        for (name, n) in names.iter().zip(st.transitions) {
+            stat_pairs.push((format!("contact_transitions_{name}"), n.to_string()));
+        }
+        stat_pairs.push((
+            "contact_active_set_iterations".into(),
+            st.iterations.to_string(),
+        ));
+        stat_pairs.push(("contact_fallbacks".into(), st.fallbacks.to_string()));
+        stat_pairs.push((
+            "contact_launches_in_contact".into(),
+            st.launches_in_contact.to_string(),
+        ));
+        stat_pairs.push(("contact_blows".into(), last.index.to_string()));
+        stat_pairs.push(("depth_drilled_m".into(), format!("{:e}", last.depth_m)));
+    }
+    // --- end contact model ---
     let counts = sink
         .finish(&status, &stat_pairs)
         .map_err(CommandError::Output)?;

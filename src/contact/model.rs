@@ -229,6 +229,7 @@ fn contact_force(law: &ContactLaw, d: f64, dd: f64) -> f64 {
 }
 
 /// Solves the 3x3 system `a x = b` by Gaussian elimination with partial pivoting.
+#[allow(clippy::needless_range_loop)] // small dense index arithmetic
 fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
     for col in 0..3 {
         let p = (col..3).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
@@ -375,6 +376,29 @@ impl ContactModel {
             + self.rock.stored_j(self.f[2])
     }
 
+    /// The largest time step that resolves the stiffest penalty contact between rigid bodies
+    /// with 50 steps per half period `pi sqrt(mu / k)` (`mu` the reduced mass; a rod counts
+    /// with its whole mass, a lower bound of its end's participation). `None` if no pair of
+    /// rigid bodies is in contact.
+    pub fn suggested_max_dt_s(&self) -> Option<f64> {
+        let rigid = |b: &super::spec::BodySpec| match b {
+            super::spec::BodySpec::Rigid { mass_kg } => Some(*mass_kg),
+            super::spec::BodySpec::Rod { .. } => None,
+        };
+        let (mp, mb) = (rigid(&self.spec.piston), rigid(&self.spec.bit));
+        let half = |mu: f64, k: f64| std::f64::consts::PI * (mu / k).sqrt() / 50.0;
+        let mut best: Option<f64> = None;
+        let mut take = |v: f64| best = Some(best.map_or(v, |b: f64| b.min(v)));
+        if let (Some(a), Some(b)) = (mp, mb) {
+            take(half(a * b / (a + b), self.spec.piston_bit.stiffness_n_m));
+        }
+        if let Some(b) = mb {
+            take(half(b, self.spec.bit_string.stiffness_n_m));
+            take(half(b, self.spec.rock.unloading_stiffness_n_m));
+        }
+        best
+    }
+
     /// Mean velocity of the piston (momentum / mass) along +x, m/s.
     pub fn piston_mean_velocity_m_s(&self) -> f64 {
         self.piston.momentum_n_s() / self.piston.mass_kg()
@@ -460,6 +484,7 @@ impl ContactModel {
     }
 
     /// The forces for given branches: solves `F_i = phi_i(F)` with each law linear.
+    #[allow(clippy::needless_range_loop)] // small dense index arithmetic
     fn solve_pieces(
         &self,
         p: Pieces,

@@ -21,7 +21,12 @@ pub(crate) const TOPIC_ENERGY: usize = 3;
 pub(crate) const TOPIC_RIGID: usize = 4;
 pub(crate) const TOPIC_SCENE: usize = 5;
 pub(crate) const TOPIC_LOG: usize = 6;
-pub(crate) const TOPIC_COUNT: usize = 7;
+pub(crate) const TOPIC_CONTACT: usize = 7;
+pub(crate) const TOPIC_COUNT: usize = 8;
+
+/// Channels written only by some runs (`/contact`: runs with `bottom.kind = "contact"`); they
+/// appear in the message counts once written.
+pub(crate) const OPTIONAL_TOPICS: [usize; 1] = [TOPIC_CONTACT];
 
 const fn number(name: &'static str, description: &'static str) -> FieldSpec {
     FieldSpec {
@@ -159,6 +164,48 @@ pub(crate) static TOPICS: [TopicSpec; TOPIC_COUNT] = [
             proto("name", "always `dthsim`"),
             proto("file", "empty"),
             proto("line", "0"),
+        ],
+    },
+    TopicSpec {
+        topic: "/contact",
+        schema_name: "dthsim.Contact",
+        encoding: TopicEncoding::Json,
+        fields: &[
+            T_S,
+            number(
+                "piston_bit_force_n",
+                "piston-on-bit force F_a, newtons, compression positive",
+            ),
+            number(
+                "rock_force_n",
+                "rock-on-bit force F_b, newtons, compression positive",
+            ),
+            number(
+                "force_on_string_n",
+                "force on the string's bottom end along +x (down), newtons; the paper's F = F_b - F_a maps to its negative",
+            ),
+            number(
+                "piston_displacement_m",
+                "displacement of the piston's bottom face along +x, metres",
+            ),
+            number(
+                "piston_velocity_m_s",
+                "velocity of the piston's bottom face along +x, metres per second",
+            ),
+            number(
+                "bit_displacement_m",
+                "displacement of the bit's top face along +x, metres",
+            ),
+            number(
+                "bit_velocity_m_s",
+                "velocity of the bit's top face along +x, metres per second",
+            ),
+            number(
+                "penetration_m",
+                "bit bottom below the hole bottom of this blow, metres (negative: stand-off)",
+            ),
+            number("depth_drilled_m", "permanent depth drilled, metres"),
+            number("blow", "index of the current blow, 1-based"),
         ],
     },
 ];

@@ -23,13 +23,13 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 
 use super::json::{
-    json_schema, JsonWriter, NonFinite, TOPICS, TOPIC_COUNT, TOPIC_ENERGY, TOPIC_FIELD,
-    TOPIC_FORCE, TOPIC_LOG, TOPIC_PROBES, TOPIC_RIGID, TOPIC_SCENE,
+    json_schema, JsonWriter, NonFinite, OPTIONAL_TOPICS, TOPICS, TOPIC_CONTACT, TOPIC_COUNT,
+    TOPIC_ENERGY, TOPIC_FIELD, TOPIC_FORCE, TOPIC_LOG, TOPIC_PROBES, TOPIC_RIGID, TOPIC_SCENE,
 };
 use super::scene::{SceneDrawer, DISPLAY_HEIGHT};
 use super::{
-    ChannelCounts, EnergySample, FieldSample, Layout, LogLevel, OutputError, ProbeSample,
-    RigidSample, RunInfo, RunStatus, TopicEncoding,
+    ChannelCounts, ContactSample, EnergySample, FieldSample, Layout, LogLevel, OutputError,
+    ProbeSample, RigidSample, RunInfo, RunStatus, TopicEncoding,
 };
 
 /// Target uncompressed chunk size in bytes: large enough for good zstd ratios, small enough
@@ -130,7 +130,13 @@ impl Output {
         result.map_err(|e| self.mcap_error("writing a message", e))?;
         self.sequences[topic] = self.sequences[topic].wrapping_add(1);
         self.last_ns = t_ns;
-        if let Some(c) = self.counts.0.get_mut(TOPICS[topic].topic) {
+        if OPTIONAL_TOPICS.contains(&topic) {
+            *self
+                .counts
+                .0
+                .entry(TOPICS[topic].topic.to_string())
+                .or_default() += 1;
+        } else if let Some(c) = self.counts.0.get_mut(TOPICS[topic].topic) {
             *c += 1;
         }
         Ok(())
@@ -419,7 +425,14 @@ impl McapSink {
                 return Err(err);
             }
         };
-        let counts = ChannelCounts(TOPICS.iter().map(|t| (t.topic.to_string(), 0)).collect());
+        let counts = ChannelCounts(
+            TOPICS
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| !OPTIONAL_TOPICS.contains(i))
+                .map(|(_, t)| (t.topic.to_string(), 0))
+                .collect(),
+        );
         let n_nodes = layout.node_depth_m.len();
         // Digits per value: at most 24 characters plus a comma, four arrays.
         let json_capacity = 128 + 4 * 25 * n_nodes.max(layout.probe_depth_m.len());
@@ -547,6 +560,27 @@ impl McapSink {
             .and_then(|_| j.number("displacement_m", r.displacement_m))
             .and_then(|_| j.number("velocity_m_s", r.velocity_m_s))
             .and_then(|_| j.number("acceleration_m_s2", r.acceleration_m_s2))
+            .map_err(|e| self.out.non_finite(topic, e))?;
+        self.out.write(topic, t_ns, self.json.end())
+    }
+
+    /// Writes one `/contact` message (piston-bit-rock model).
+    pub fn write_contact(&mut self, t_s: f64, c: &ContactSample) -> Result<(), OutputError> {
+        let topic = TOPIC_CONTACT;
+        let t_ns = self.out.time_ns(topic, t_s)?;
+        let j = &mut self.json;
+        j.begin();
+        j.number("t_s", t_s)
+            .and_then(|_| j.number("piston_bit_force_n", c.piston_bit_force_n))
+            .and_then(|_| j.number("rock_force_n", c.rock_force_n))
+            .and_then(|_| j.number("force_on_string_n", c.force_on_string_n))
+            .and_then(|_| j.number("piston_displacement_m", c.piston_displacement_m))
+            .and_then(|_| j.number("piston_velocity_m_s", c.piston_velocity_m_s))
+            .and_then(|_| j.number("bit_displacement_m", c.bit_displacement_m))
+            .and_then(|_| j.number("bit_velocity_m_s", c.bit_velocity_m_s))
+            .and_then(|_| j.number("penetration_m", c.penetration_m))
+            .and_then(|_| j.number("depth_drilled_m", c.depth_drilled_m))
+            .and_then(|_| j.number("blow", c.blow))
             .map_err(|e| self.out.non_finite(topic, e))?;
         self.out.write(topic, t_ns, self.json.end())
     }

@@ -24,6 +24,7 @@
 //! | `/rigid` | JSON | rigid-body displacement, velocity, acceleration |
 //! | `/scene` | protobuf `foxglove.SceneUpdate` | the string drawn vertically, coloured by stress, hammer and bit below it |
 //! | `/log` | protobuf `foxglove.Log` | events: blows, contact changes, warnings |
+//! | `/contact` | JSON | the piston-bit-rock model ([`ContactSample`]); only runs with `bottom.kind = "contact"` write it, and it enters the message counts once written |
 //!
 //! Probe values are arrays rather than per-name properties so that the layout in
 //! `tools/foxglove/` works for any scenario (`/probes.stress_pa[0]` is the first probe); the
@@ -194,6 +195,25 @@ pub struct RigidSample {
     pub displacement_m: f64,
     pub velocity_m_s: f64,
     pub acceleration_m_s2: f64,
+}
+
+/// The piston-bit-rock model's state (`/contact`), SI units, forces in newtons.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactSample {
+    /// Piston-on-bit force `F_a`, compression positive.
+    pub piston_bit_force_n: f64,
+    /// Rock-on-bit force `F_b`, compression positive.
+    pub rock_force_n: f64,
+    /// Force on the string's bottom end along +x.
+    pub force_on_string_n: f64,
+    pub piston_displacement_m: f64,
+    pub piston_velocity_m_s: f64,
+    pub bit_displacement_m: f64,
+    pub bit_velocity_m_s: f64,
+    pub penetration_m: f64,
+    pub depth_drilled_m: f64,
+    /// Index of the current blow, 1-based.
+    pub blow: f64,
 }
 
 /// Severity of a `/log` event (maps onto `foxglove.Log.Level`).

@@ -33,6 +33,10 @@ pub struct ScenarioFile {
     /// Output.
     #[serde(default)]
     pub output: OutputFile,
+    // --- contact model (issue 6) ---
+    /// The piston-bit-rock model (`bottom.kind = "contact"`).
+    pub contact: Option<ContactFile>,
+    // --- end contact model ---
 }
 
 /// `[string]`: the sections from top to bottom, `[[string.sections]]`.
@@ -164,6 +168,73 @@ pub struct IntegrationFile {
     /// Target relative frequency error for the automatic discretisation (dimensionless).
     pub frequency_error_target: Option<f64>,
 }
+
+// --- contact model (issue 6) ---
+/// `[contact]`: the piston-bit-rock model driving the bottom (`bottom.kind = "contact"`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactFile {
+    /// Piston velocity at launch in m/s (> 0; paper: 7.2).
+    pub impact_velocity_m_s: f64,
+    /// Blow period in s (> 0; default 0.05 s, the paper's T).
+    pub period_s: Option<f64>,
+    /// `[contact.piston]`.
+    pub piston: ContactBodyFile,
+    /// `[contact.bit]`.
+    pub bit: ContactBodyFile,
+    /// `[contact.piston_bit]`.
+    pub piston_bit: ContactLawFile,
+    /// `[contact.bit_string]`.
+    pub bit_string: ContactLawFile,
+    /// `[contact.rock]`.
+    pub rock: RockFile,
+}
+
+/// `[contact.piston]` / `[contact.bit]`: `kind = "rigid"` (`mass_kg`) or `"rod"` (`length_m`,
+/// `area_m2`, `density_kg_m3`, `youngs_modulus_pa`, optional `elements`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactBodyFile {
+    /// `"rigid"` or `"rod"`.
+    pub kind: String,
+    /// Mass in kg (rigid).
+    pub mass_kg: Option<f64>,
+    /// Length in m (rod).
+    pub length_m: Option<f64>,
+    /// Cross-section in m² (rod).
+    pub area_m2: Option<f64>,
+    /// Density in kg/m³ (rod).
+    pub density_kg_m3: Option<f64>,
+    /// Young's modulus in Pa (rod).
+    pub youngs_modulus_pa: Option<f64>,
+    /// Element count (rod; default from the time step at Courant number 1/sqrt(2)).
+    pub elements: Option<i64>,
+}
+
+/// `[contact.piston_bit]` / `[contact.bit_string]`: a compression-only penalty contact.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactLawFile {
+    /// Stiffness in N/m (> 0).
+    pub stiffness_n_m: f64,
+    /// Initial gap in m (>= 0, default 0).
+    pub gap_m: Option<f64>,
+    /// Damping in N s/m (>= 0, default 0; never pulls).
+    pub damping_n_s_m: Option<f64>,
+}
+
+/// `[contact.rock]`: Lundberg's bilinear law.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RockFile {
+    /// Loading stiffness k1 in N/m (> 0).
+    pub loading_stiffness_n_m: f64,
+    /// Unloading stiffness k2 in N/m (>= k1).
+    pub unloading_stiffness_n_m: f64,
+    /// Initial stand-off of the bit above the hole bottom in m (>= 0, default 0).
+    pub gap_m: Option<f64>,
+}
+// --- end contact model ---
 
 /// `[output]`: what a run writes.
 #[derive(Debug, Clone, Default, Deserialize)]

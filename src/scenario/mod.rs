@@ -131,6 +131,9 @@ pub struct Scenario {
     pub integration: IntegrationSettings,
     /// Output.
     pub output: OutputSettings,
+    /// The piston-bit-rock model driving the bottom (`bottom.kind = "contact"`); when present,
+    /// `excitation` is not used by `run`.
+    pub contact: Option<crate::contact::ContactSpec>,
 }
 
 impl Scenario {
@@ -396,16 +399,28 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
     let feed_force_n = c.finite("top.feed_force_n", t.feed_force_n.unwrap_or(0.0), "N")?;
 
     // [bottom]
-    match raw.bottom.kind.as_str() {
-        "free" => {}
-        "contact" => return Err(ScenarioError::NotImplemented {
-            file: file.to_path_buf(),
-            key: "bottom.kind".into(),
-            value: "\"contact\"".into(),
-            what:
-                "the piston-bit-rock contact model; use bottom.kind = \"free\" with an [excitation]"
-                    .into(),
-        }),
+    // --- contact model (issue 6) ---
+    let contact = match raw.bottom.kind.as_str() {
+        "free" => {
+            if raw.contact.is_some() {
+                return Err(c.err(
+                    "contact",
+                    "(table)",
+                    "only allowed with bottom.kind = \"contact\"",
+                ));
+            }
+            None
+        }
+        "contact" => {
+            let cf = raw.contact.as_ref().ok_or_else(|| {
+                c.err(
+                    "contact",
+                    "(missing)",
+                    "a [contact] table is required with bottom.kind = \"contact\"",
+                )
+            })?;
+            Some(contact_spec(&c, cf)?)
+        }
         other => {
             return Err(c.err(
                 "bottom.kind",
@@ -413,7 +428,8 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
                 "must be \"free\" (loaded by the excitation) or \"contact\"",
             ))
         }
-    }
+    };
+    // --- end contact model ---
 
     // [damping]
     let d = &raw.damping;
@@ -659,5 +675,100 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         excitation,
         integration,
         output,
+        contact,
     })
 }
+
+// --- contact model (issue 6) ---
+fn contact_body(
+    c: &Check,
+    key: &str,
+    b: &file::ContactBodyFile,
+) -> Result<crate::contact::BodySpec, ScenarioError> {
+    use crate::contact::BodySpec;
+    let k = |name: &str| format!("{key}.{name}");
+    let need = |name: &str, v: Option<f64>, kind: &str| {
+        v.ok_or_else(|| {
+            c.err(
+                &k(name),
+                "(missing)",
+                &format!("required with {key}.kind = \"{kind}\""),
+            )
+        })
+    };
+    match b.kind.as_str() {
+        "rigid" => {
+            let why = &format!("not used with {key}.kind = \"rigid\"");
+            c.unused(&k("length_m"), b.length_m, why)?;
+            c.unused(&k("area_m2"), b.area_m2, why)?;
+            c.unused(&k("density_kg_m3"), b.density_kg_m3, why)?;
+            c.unused(&k("youngs_modulus_pa"), b.youngs_modulus_pa, why)?;
+            c.unused(&k("elements"), b.elements.map(|n| n as f64), why)?;
+            Ok(BodySpec::Rigid {
+                mass_kg: need("mass_kg", b.mass_kg, "rigid")?,
+            })
+        }
+        "rod" => {
+            c.unused(
+                &k("mass_kg"),
+                b.mass_kg,
+                &format!("not used with {key}.kind = \"rod\" (the mass is rho A L)"),
+            )?;
+            let elements = match b.elements {
+                None => None,
+                Some(n) if (1..=100_000).contains(&n) => Some(n as usize),
+                Some(n) => {
+                    return Err(c.err(&k("elements"), n, "must be an integer in 1..=100000"))
+                }
+            };
+            Ok(BodySpec::Rod {
+                length_m: need("length_m", b.length_m, "rod")?,
+                area_m2: need("area_m2", b.area_m2, "rod")?,
+                density_kg_m3: need("density_kg_m3", b.density_kg_m3, "rod")?,
+                youngs_modulus_pa: need("youngs_modulus_pa", b.youngs_modulus_pa, "rod")?,
+                elements,
+            })
+        }
+        other => Err(c.err(
+            &k("kind"),
+            format!("\"{other}\""),
+            "must be \"rigid\" or \"rod\"",
+        )),
+    }
+}
+
+/// `[contact]` into the validated [`crate::contact::ContactSpec`].
+fn contact_spec(
+    c: &Check,
+    f: &file::ContactFile,
+) -> Result<crate::contact::ContactSpec, ScenarioError> {
+    use crate::contact::{ContactError, ContactLaw, ContactSpec, RockLaw};
+    let law = |l: &file::ContactLawFile| ContactLaw {
+        stiffness_n_m: l.stiffness_n_m,
+        gap_m: l.gap_m.unwrap_or(0.0),
+        damping_n_s_m: l.damping_n_s_m.unwrap_or(0.0),
+    };
+    let spec = ContactSpec {
+        piston: contact_body(c, "contact.piston", &f.piston)?,
+        bit: contact_body(c, "contact.bit", &f.bit)?,
+        piston_bit: law(&f.piston_bit),
+        bit_string: law(&f.bit_string),
+        rock: RockLaw {
+            loading_stiffness_n_m: f.rock.loading_stiffness_n_m,
+            unloading_stiffness_n_m: f.rock.unloading_stiffness_n_m,
+            gap_m: f.rock.gap_m.unwrap_or(0.0),
+        },
+        impact_velocity_m_s: f.impact_velocity_m_s,
+        period_s: f.period_s.unwrap_or(0.05),
+    };
+    spec.validate().map_err(|e| match e {
+        ContactError::Invalid {
+            key,
+            value,
+            allowed,
+        } => c.err(&key, value, &allowed),
+        other => c.err("contact", "(table)", &other.to_string()),
+    })?;
+    Ok(spec)
+}
+// --- end contact model ---
