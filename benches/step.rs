@@ -138,7 +138,12 @@ fn newmark_rayleigh(c: &mut Criterion) {
         // The general (unfused) path of the same step, reached through `step_coupled` with
         // the force given: checked against the fused kernel, then timed.
         let mut general = stepper_or_panic(sys.clone(), AlphaParams::average_acceleration(), dt);
-        check_prototype(&mut stepper, &mut |st, f| general_step(&mut general, st, f), dt, 300);
+        check_prototype(
+            &mut stepper,
+            &mut |st, f| general_step(&mut general, st, f),
+            dt,
+            300,
+        );
         let mut st = stepper.rest(0.0).unwrap_or_else(|_| panic!("rest"));
         let mut f = Forces::new(dt);
         g.bench_function(BenchmarkId::new("general", ne), |bch| {
@@ -164,7 +169,12 @@ fn explicit(c: &mut Criterion) {
             bch.iter(|| stepper.step(black_box(&mut st), f.next()))
         });
         let mut general = stepper_or_panic(sys.clone(), AlphaParams::central_difference(), dt);
-        check_prototype(&mut stepper, &mut |st, f| general_step(&mut general, st, f), dt, 300);
+        check_prototype(
+            &mut stepper,
+            &mut |st, f| general_step(&mut general, st, f),
+            dt,
+            300,
+        );
         let mut st = stepper.rest(0.0).unwrap_or_else(|_| panic!("rest"));
         let mut f = Forces::new(dt);
         g.bench_function(BenchmarkId::new("general", ne), |bch| {

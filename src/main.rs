@@ -104,6 +104,15 @@ enum Command {
         #[arg(long, short = 'o')]
         output: Option<PathBuf>,
     },
+    /// Fit the rock and contact stiffnesses of the scenario's [contact] model so that the force
+    /// on the string matches the target pulse (the scenario's excitation, default Eq. 22).
+    Calibrate {
+        /// Scenario file (TOML) with bottom.kind = "contact".
+        scenario: PathBuf,
+        /// Largest number of single-blow simulations.
+        #[arg(long, default_value_t = 400)]
+        evaluations: usize,
+    },
 }
 
 fn run(cli: Cli) -> Result<(), CommandError> {
@@ -150,6 +159,11 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                     allowed: "must be an integer in 1..=1000000".into(),
                 });
             }
+            for (flag, p) in [("--csv", &csv), ("--plot", &plot)] {
+                if let Some(p) = p {
+                    commands::check_output_path(flag, p)?;
+                }
+            }
             let s = Scenario::load(&scenario)?;
             let report = dthsim::excitation::impulse_report(&s.excitation, harmonics)?;
             print!("{report}");
@@ -181,7 +195,10 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             let conv = if quick {
                 None
             } else {
-                Some(dthsim::validation::convergence(&scenarios).map_err(CommandError::Validation)?)
+                Some(
+                    dthsim::validation::convergence(&scenarios)
+                        .map_err(CommandError::Validation)?,
+                )
             };
             let report = dthsim::validation::write_report(
                 &results,
@@ -226,12 +243,45 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 return Err(CommandError::Interrupted);
             }
         }
+        Command::Calibrate {
+            scenario,
+            evaluations,
+        } => {
+            let s = Scenario::load(&scenario)?;
+            let c = commands::calibrate::calibrate(&s, evaluations.clamp(10, 100_000))?;
+            print!("{}", commands::calibrate::report(&c));
+        }
     }
     Ok(())
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            match e.kind() {
+                ErrorKind::DisplayHelp
+                | ErrorKind::DisplayVersion
+                | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+                _ => {
+                    // One line, like every other error: clap's first line plus a pointer.
+                    let text = e.to_string();
+                    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+                    let mut first = lines.next().unwrap_or("invalid usage").to_string();
+                    if first.ends_with(':') {
+                        // "the following required arguments were not provided:" + the names
+                        if let Some(next) = lines.next() {
+                            first = format!("{first} {next}");
+                        }
+                    }
+                    let first = first.trim_start_matches("error: ");
+                    eprintln!("error: {first} (see dthsim --help)");
+                    return ExitCode::from(2);
+                }
+            }
+        }
+    };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

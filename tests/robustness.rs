@@ -190,9 +190,9 @@ fn cases(dir: &Path) -> Vec<Case> {
         c("probe-two-depths", s(append("[[output.probes]]\ndepth_fraction = 0.5\ndepth_m = 1.0")), check(), 2, vec!["{S}", "output.probes[0].depth_m = 1", "not both"]),
         c("probe-no-depth", s(append("[[output.probes]]\nname = \"x\"")), check(), 2, vec!["{S}", "output.probes[0].depth_m = (missing)", "depth_fraction"]),
         c("sample-rate-zero", s(with("sample_rate_hz = 1000.0", "sample_rate_hz = 0.0")), check(), 2, vec!["{S}", "output.sample_rate_hz = 0", "> 0 (Hz)"]),
-        c("elements-too-many", s(with("elements = 40", "elements = 100000000")), check(), 2, vec!["{S}", "mesh.elements = 100000000", "<= 10000000"]),
+        c("elements-too-many", s(with("elements = 40", "elements = 100000000")), check(), 2, vec!["{S}", "mesh.elements = 100000000", "<= 200000"]),
         c("elements-float", s(with("elements = 40", "elements = 40.5")), check(), 2, vec!["{S}", ":8:", "mesh.elements", "40.5", "expected i64"]),
-        c("element-size-tiny", s(with("elements = 40", "element_size_m = 1e-9")), check(), 2, vec!["{S}", "mesh.element_size_m = 0.000000001", "more than 1e7 elements"]),
+        c("element-size-tiny", s(with("elements = 40", "element_size_m = 1e-9")), check(), 2, vec!["{S}", "mesh.element_size_m = 0.000000001", "more than 200000 elements"]),
         c("rho-infinity", s(with("dt_s = 2e-5", "dt_s = 2e-5\nmethod = \"generalized_alpha\"\nrho_infinity = 2.0")), check(), 2, vec!["{S}", "integration.rho_infinity = 2", "[0, 1]"]),
         c("newmark-gamma", s(with("dt_s = 2e-5", "dt_s = 2e-5\nmethod = \"newmark\"\nbeta = 0.25\ngamma = 0.3")), check(), 2, vec!["{S}", "integration.gamma = 0.3", ">= 0.5"]),
         c("newmark-without-beta", s(with("dt_s = 2e-5", "dt_s = 2e-5\nmethod = \"newmark\"")), check(), 2, vec!["{S}", "integration.beta = (missing)", "required"]),
@@ -203,9 +203,9 @@ fn cases(dir: &Path) -> Vec<Case> {
         c("modes-count-too-big", s(BASE.into()), vec!["modes", "{S}", "--count", "100001"], 2, vec!["--count", "100001", "1..=100000"]),
         c("harmonics-zero", s(BASE.into()), vec!["impulse", "{S}", "--harmonics", "0"], 2, vec!["--harmonics", "0", "1..=1000000"]),
         c("harmonics-too-many", s(BASE.into()), vec!["impulse", "{S}", "-n", "2000000"], 2, vec!["--harmonics", "2000000", "1..=1000000"]),
-        c("spectrum-csv-no-folder", s(BASE.into()), vec!["impulse", "{S}", "--csv", "/nonexistent-dthsim/x.csv"], 2, vec!["/nonexistent-dthsim/x.csv", "cannot write spectrum CSV"]),
-        c("spectrum-csv-is-folder", s(BASE.into()), vec!["impulse", "{S}", "--csv", "/tmp"], 2, vec!["/tmp", "cannot write spectrum CSV", "Is a directory"]),
-        c("plot-no-folder", s(BASE.into()), vec!["impulse", "{S}", "--plot", "/nonexistent-dthsim/p.svg"], 2, vec!["/nonexistent-dthsim/p.svg", "cannot draw the pulse plot"]),
+        c("spectrum-csv-no-folder", s(BASE.into()), vec!["impulse", "{S}", "--csv", "/nonexistent-dthsim/x.csv"], 2, vec!["--csv", "/nonexistent-dthsim/x.csv", "folder /nonexistent-dthsim does not exist"]),
+        c("spectrum-csv-is-folder", s(BASE.into()), vec!["impulse", "{S}", "--csv", "/tmp"], 2, vec!["--csv", "/tmp", "is a folder"]),
+        c("plot-no-folder", s(BASE.into()), vec!["impulse", "{S}", "--plot", "/nonexistent-dthsim/p.svg"], 2, vec!["--plot", "/nonexistent-dthsim/p.svg", "folder /nonexistent-dthsim does not exist"]),
         c("run-output-is-folder", s(BASE.into()), vec!["run", "{S}", "-o", "/tmp"], 2, vec!["-o", "/tmp", "is a folder"]),
         c("run-output-under-a-file", s(BASE.into()), vec!["run", "{S}", "-o", "{S}/x.mcap", "--duration", "0.01"], 2, vec!["-o", "{S}/x.mcap", "does not exist"]),
         c("run-duration-nan", s(BASE.into()), vec!["run", "{S}", "-o", "{O}", "--duration", "nan"], 2, vec!["--duration", "NaN", "finite"]),
@@ -273,10 +273,10 @@ fn malformed_scenarios_and_invocations_table() {
     assert!(failures.is_empty(), "\n{}", failures.join("\n"));
 }
 
-/// Parses the critical step out of the "use dt <= X s" advice of an above-critical error.
+/// Parses the critical step out of the "use dt < X s" advice of an above-critical error.
 fn advised_critical_step(stderr: &str) -> f64 {
     stderr
-        .split("use dt <= ")
+        .split("use dt < ")
         .nth(1)
         .and_then(|r| r.split_whitespace().next())
         .and_then(|v| v.parse().ok())
@@ -324,7 +324,13 @@ fn assert_failed_run(code: i32, stderr: &str, out: &Path, dt: f64) -> (f64, u64,
     assert_eq!(at, t_fail);
     assert!(counts["/probes"] > 0 && counts["/log"] > 0, "{counts:?}");
     for (topic, n) in &counts {
-        assert_eq!(status[&format!("count:{topic}")], n.to_string(), "{topic}");
+        // Optional channels (/contact) are registered always but counted only once written.
+        let want = n.to_string();
+        let got = status
+            .get(&format!("count:{topic}"))
+            .map(String::as_str)
+            .unwrap_or("0");
+        assert_eq!(got, want, "{topic}");
     }
     // Everything up to the failure is there, nothing after it (one sample period of slack;
     // log times are whole nanoseconds, rounded).
@@ -442,7 +448,6 @@ fn stiffness_proportional_damping_does_not_lower_the_explicit_limit() {
 /// On failure the `run_statistics` record should still count the steps taken before the guard
 /// fired; today it holds `RunStats::default()` (steps 0, dofs 0, formulation "").
 #[test]
-#[ignore = "bug: a failed run's run_statistics metadata says steps = 0, dofs = 0 (the stats are dropped on error)"]
 fn failed_run_statistics_count_the_steps_taken() {
     let sc = write("unstable-stats.toml", &explicit_scenario(0.0));
     let sc = sc.to_str().unwrap();
@@ -524,7 +529,6 @@ fn ends_within(mut child: std::process::Child, limit: std::time::Duration) -> bo
 /// `--dt 1e-300 --duration 1` asks for 1e300 steps: it should be refused up front (exit 2)
 /// instead of running until killed.
 #[test]
-#[ignore = "bug: run --dt 1e-300 --duration 1 starts 1e300 steps (a hang) instead of refusing the step count"]
 fn absurd_step_count_is_refused() {
     let sc = write("tiny-dt.toml", BASE);
     let out = tmp_dir().join("tiny-dt.mcap");
@@ -549,14 +553,16 @@ fn absurd_step_count_is_refused() {
     );
 }
 
-/// `mesh.elements = 10000000` is inside the allowed range, but `dthsim check` then runs for
-/// minutes and takes gigabytes; measured: still running after 60 s at 2.97 GB peak RSS.
+/// The largest allowed mesh (`MAX_ELEMENTS`) answers `check` within seconds (10,000,000
+/// elements used to be allowed and ran for minutes at 3 GB).
 #[test]
-#[ignore = "bug: check with mesh.elements = 10000000 (allowed) runs > 60 s at ~3 GB instead of answering"]
 fn check_of_the_largest_allowed_mesh_answers_quickly() {
     let sc = write(
         "huge-mesh.toml",
-        &with("elements = 40", "elements = 10000000"),
+        &with(
+            "elements = 40",
+            &format!("elements = {}", dthsim::scenario::MAX_ELEMENTS),
+        ),
     );
     let child = bin()
         .args(["check", sc.to_str().unwrap()])
@@ -574,7 +580,6 @@ fn check_of_the_largest_allowed_mesh_answers_quickly() {
 /// `pi/4 d²` overflows to inf and `check` / `modes` / `run` then hang (no output after 10 s;
 /// one `check` was killed after more than 7 min of CPU). Found by `fuzz_mutated_scenarios`.
 #[test]
-#[ignore = "bug: outer_diameter_m = 1e308 passes validation, the area overflows to inf and check hangs"]
 fn huge_diameter_is_rejected_not_a_hang() {
     let sc = write(
         "huge-diameter.toml",
@@ -598,7 +603,6 @@ fn huge_diameter_is_rejected_not_a_hang() {
 
 /// A full disk is a failure at run time (exit 1), as for `run -o /dev/full`.
 #[test]
-#[ignore = "bug: impulse --csv /dev/full exits 2 (bad input) where run -o /dev/full exits 1 (run time)"]
 fn full_disk_on_spectrum_csv_is_a_run_time_failure() {
     let sc = write("full.toml", BASE);
     let (code, _, err) = run(&["impulse", sc.to_str().unwrap(), "--csv", "/dev/full"]);
@@ -612,7 +616,6 @@ fn full_disk_on_spectrum_csv_is_a_run_time_failure() {
 /// A `--counts-json` path that cannot be written is bad input (exit 2), so it should be refused
 /// before the run, like `-o`; today the whole run happens and its MCAP is left behind.
 #[test]
-#[ignore = "bug: run --counts-json /nonexistent/c.json runs the whole simulation, writes the MCAP, then exits 2"]
 fn counts_json_path_is_checked_before_the_run() {
     let sc = write("counts.toml", BASE);
     let out = tmp_dir().join("counts.mcap");
@@ -633,7 +636,6 @@ fn counts_json_path_is_checked_before_the_run() {
 
 /// Usage errors from the argument parser are one line, like every other error.
 #[test]
-#[ignore = "bug: clap usage errors (missing or unknown arguments) print 5-6 lines, not one"]
 fn usage_errors_are_one_line() {
     for args in [
         vec!["check"],
@@ -848,13 +850,6 @@ fn check_scenario_result(text: &str, file: &Path) -> Result<(), TestCaseError> {
             // Validated means validated: the domain invariants hold.
             let l = s.string.length_m();
             prop_assert!(l.is_finite() && l > 0.0, "length {l}");
-            // Known bug (see `huge_diameter_is_rejected_not_a_hang`): a diameter near 1e308
-            // passes as finite but its area overflows to inf. Remove this line with the fix.
-            prop_assume!(s
-                .string
-                .sections()
-                .iter()
-                .all(|sec| sec.area_m2.is_finite()));
             for sec in s.string.sections() {
                 prop_assert!(
                     sec.area_m2 > 0.0 && sec.density_kg_m3 > 0.0 && sec.youngs_modulus_pa > 0.0

@@ -71,7 +71,7 @@ fn bad_scenarios_get_one_line_errors() {
         ("ratio-with-rayleigh-key", GOOD.replace("ratio = 0.001", "ratio = 0.001\nbeta_s = 1e-6"), vec!["damping.beta_s", "0.000001", "not used with damping.kind = \"modal\""]),
         ("spring-without-stiffness", format!("{GOOD}\n[top]\nkind = \"spring\"\n"), vec!["top.stiffness_n_m", "(missing)", "required"]),
         ("bad-top", format!("{GOOD}\n[top]\nkind = \"clamped\"\n"), vec!["top.kind", "\"clamped\"", "\"free\", \"fixed\" or \"spring\""]),
-        ("contact-not-implemented", format!("{GOOD}\n[bottom]\nkind = \"contact\"\n"), vec!["bottom.kind", "\"contact\"", "not implemented yet"]),
+        ("contact-without-table", format!("{GOOD}\n[bottom]\nkind = \"contact\"\n"), vec!["contact", "(missing)", "[contact] table is required"]),
         ("probe-outside", format!("{GOOD}\n[[output.probes]]\ndepth_m = 150.0\n"), vec!["output.probes[0].depth_m", "150", "0 <= depth_m <= 100"]),
         ("dt-negative", format!("{GOOD}\n[integration]\ndt_s = -1e-5\n"), vec!["integration.dt_s", "-0.00001", "> 0"]),
         ("duration-below-dt", format!("{GOOD}\n[integration]\ndt_s = 1e-3\nduration_s = 1e-4\n"), vec!["integration.duration_s", "0.0001", ">= integration.dt_s"]),

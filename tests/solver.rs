@@ -469,9 +469,21 @@ fn fused_kernels_equal_the_general_path() {
     // as the general path with the additions in another order: after 500 steps the states agree
     // to 500 steps * ~10 operations * 2 eps * (condition of S < 2) ~ 4e-12 relative.
     for (mass, p, damping) in [
-        (MassMatrix::Consistent, AlphaParams::average_acceleration(), (0.5, 2e-6)),
-        (MassMatrix::Mixed, AlphaParams::newmark(1.0 / 6.0, 0.5), (0.0, 1e-6)),
-        (MassMatrix::Lumped, AlphaParams::central_difference(), (3.0, 0.0)),
+        (
+            MassMatrix::Consistent,
+            AlphaParams::average_acceleration(),
+            (0.5, 2e-6),
+        ),
+        (
+            MassMatrix::Mixed,
+            AlphaParams::newmark(1.0 / 6.0, 0.5),
+            (0.0, 1e-6),
+        ),
+        (
+            MassMatrix::Lumped,
+            AlphaParams::central_difference(),
+            (3.0, 0.0),
+        ),
     ] {
         let model = fe(30.0, 300, mass);
         let m = Tri::from_csr(model.mass());
@@ -491,14 +503,27 @@ fn fused_kernels_equal_the_general_path() {
         let mut s1 = fused.rest(0.0).unwrap();
         let mut s2 = general.rest(0.0).unwrap();
         for step in 1..=500 {
-            let f = if step < 40 { 1e5 * (step as f64 / 40.0 * std::f64::consts::PI).sin() } else { 0.0 };
+            let f = if step < 40 {
+                1e5 * (step as f64 / 40.0 * std::f64::consts::PI).sin()
+            } else {
+                0.0
+            };
             fused.step(&mut s1, f);
             general.step_coupled(&mut s2, &mut Given(f)).unwrap();
         }
         let scale = s1.u.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-        let err = s1.u.iter().zip(&s2.u).fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+        let err =
+            s1.u.iter()
+                .zip(&s2.u)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
         assert!(err <= 1e-11 * scale, "{mass:?}: {err:e} of {scale:e}");
-        assert!((s1.work - s2.work).abs() <= 1e-11 * s1.work.abs(), "{mass:?}: work");
-        assert!((s1.dissipated - s2.dissipated).abs() <= 1e-11 * s1.work.abs(), "{mass:?}: dissipated");
+        assert!(
+            (s1.work - s2.work).abs() <= 1e-11 * s1.work.abs(),
+            "{mass:?}: work"
+        );
+        assert!(
+            (s1.dissipated - s2.dissipated).abs() <= 1e-11 * s1.work.abs(),
+            "{mass:?}: dissipated"
+        );
     }
 }

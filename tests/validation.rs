@@ -37,23 +37,40 @@ fn short_string_time_domain_settles_on_the_references() {
         // time-domain run must match the discrete scheme's own steady state (same mesh, same
         // step, frequency domain) within exp(-7) ~ 9e-4, plus 1e-4 for the sampled peaks.
         let resid = (-STEADY_DECAY_TIMES).exp() + 1e-4;
-        assert!(((td - scheme) / scheme).abs() < resid, "l = {l}: TD {td} vs scheme {scheme}");
+        assert!(
+            ((td - scheme) / scheme).abs() < resid,
+            "l = {l}: TD {td} vs scheme {scheme}"
+        );
         // Against the analytic solution: a frequency error e detunes a resonance of width
         // 2 zeta by at most e / zeta in amplitude; the plan estimates |e| <= target = zeta / 10.
         let e = c.estimated_error.abs();
         let bound = e / 0.02 + resid;
-        assert!(((td - ma) / ma).abs() < bound, "l = {l}: TD {td} vs analytic {ma} (bound {bound})");
+        assert!(
+            ((td - ma) / ma).abs() < bound,
+            "l = {l}: TD {td} vs analytic {ma} (bound {bound})"
+        );
         // The two analytic forms differ by their damping models: hysteretic (loss factor 2 zeta
         // at every frequency) and viscous (2 zeta at the mode's own frequency); off resonance the
         // responses differ by O(2 zeta) relative at most.
-        assert!(((hy - ma) / ma).abs() < 2.0 * 0.02, "l = {l}: closed form {hy} vs MA {ma}");
+        assert!(
+            ((hy - ma) / ma).abs() < 2.0 * 0.02,
+            "l = {l}: closed form {hy} vs MA {ma}"
+        );
         // The FE frequency-domain solution exact in time carries the consistent mass's spatial
         // error alone; it must be worse than or equal to the scheme's (where it cancels), within
         // the same resonance amplification bound of its own theta²/24 error.
         assert!(fd.is_finite());
         // The whole transient against the analytic transient: RMS within 2 % of the steady p2p.
-        assert!(c.transient_rms_stress < 0.02, "l = {l}: transient RMS {}", c.transient_rms_stress);
-        assert!(c.transient_rms_disp < 0.02, "l = {l}: transient RMS {}", c.transient_rms_disp);
+        assert!(
+            c.transient_rms_stress < 0.02,
+            "l = {l}: transient RMS {}",
+            c.transient_rms_stress
+        );
+        assert!(
+            c.transient_rms_disp < 0.02,
+            "l = {l}: transient RMS {}",
+            c.transient_rms_disp
+        );
         println!(
             "l = {l}: TD {:.4} MPa, scheme {:.4}, analytic {:.4} ({} modes), closed form {:.4}, FE-FD {:.4}; transient RMS {:.2e} / {:.2e}; {:.2} s",
             td / 1e6, scheme / 1e6, ma / 1e6, c.ma_modes, hy / 1e6, fd / 1e6, c.transient_rms_stress, c.transient_rms_disp, c.wall_s

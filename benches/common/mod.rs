@@ -3,7 +3,6 @@
 
 #![allow(dead_code)]
 
-
 use std::path::Path;
 
 use dthsim::excitation::{Excitation, ExcitationSpec, SpecContext};

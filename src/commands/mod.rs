@@ -1,5 +1,6 @@
 //! The text the CLI commands print, as library functions (so tests can call them).
 
+pub mod calibrate;
 pub mod modes;
 pub mod run;
 pub mod sweep;
@@ -74,5 +75,25 @@ impl CommandError {
             CommandError::Output(_) | CommandError::Interrupted | CommandError::Validation(_) => 1,
             CommandError::Modal(_) => 1,
         }
+    }
+}
+
+/// Checks before any work that an output path can be created: its folder exists and it is not
+/// itself a folder (bad input, exit code 2).
+pub fn check_output_path(flag: &str, path: &std::path::Path) -> Result<(), CommandError> {
+    let usage = |allowed: String| CommandError::Usage {
+        flag: flag.into(),
+        value: path.display().to_string(),
+        allowed,
+    };
+    if path.is_dir() {
+        return Err(usage("is a folder; give a file name".into()));
+    }
+    match path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        Some(dir) if !dir.is_dir() => Err(usage(format!(
+            "the folder {} does not exist",
+            dir.display()
+        ))),
+        _ => Ok(()),
     }
 }

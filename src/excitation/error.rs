@@ -79,7 +79,16 @@ impl ExcitationError {
     /// 2 for bad input.
     pub fn exit_code(&self) -> i32 {
         match self {
-            ExcitationError::Write { .. } | ExcitationError::Plot { .. } => 1,
+            // A path that cannot be opened (missing folder, no permission, a folder) is bad
+            // input; a write that fails once open (a full disk) is a run-time failure.
+            ExcitationError::Write { source, .. } => match source.kind() {
+                std::io::ErrorKind::NotFound
+                | std::io::ErrorKind::PermissionDenied
+                | std::io::ErrorKind::IsADirectory
+                | std::io::ErrorKind::NotADirectory => 2,
+                _ => 1,
+            },
+            ExcitationError::Plot { .. } => 1,
             _ => 2,
         }
     }

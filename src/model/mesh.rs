@@ -136,7 +136,11 @@ impl Mesh {
     pub fn stress_weights(&self, x_m: f64) -> Option<[(usize, f64); 2]> {
         let (e, xi) = self.locate(x_m)?;
         let ne = self.elements.len();
-        let other = if xi < 0.5 { e.checked_sub(1) } else { (e + 1 < ne).then_some(e + 1) };
+        let other = if xi < 0.5 {
+            e.checked_sub(1)
+        } else {
+            (e + 1 < ne).then_some(e + 1)
+        };
         match other {
             Some(o) if self.elements[o].section == self.elements[e].section => {
                 let mid = |k: usize| 0.5 * (self.nodes_m[k] + self.nodes_m[k + 1]);

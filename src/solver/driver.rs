@@ -257,7 +257,9 @@ pub struct RunStats {
     pub peak_field_stress_pa: f64,
     /// Largest |energy residual| relative to the largest energy scale seen.
     pub max_relative_residual: f64,
-    /// |energy residual| relative to the energy scale at the latest sample.
+    /// |energy residual| relative to the largest |work| put in so far, at the latest sample
+    /// (the quantity the energy guard watches: an unstable scheme creates energy out of
+    /// nothing, so its residual outgrows the work done on the system).
     pub last_relative_residual: f64,
     /// Samples written.
     pub samples: u64,
@@ -312,7 +314,9 @@ fn check_spec(model: &FeModel, spec: &RunSpec) -> Result<Vec<ProbeAt>, SolverErr
                 depth_m: p.depth_m,
                 length_m: length,
             })?;
-        let stress = mesh.stress_weights(p.depth_m).unwrap_or([(e, 1.0), (e, 0.0)]);
+        let stress = mesh
+            .stress_weights(p.depth_m)
+            .unwrap_or([(e, 1.0), (e, 0.0)]);
         probes.push(ProbeAt { n0: e, xi, stress });
     }
     let steps = spec.duration_s / dt;
@@ -372,7 +376,7 @@ pub const MAX_STEPS: f64 = 1e11;
 /// 10 n² bytes of memory and O(n³) time; 12,000 equations take ~1.2 GB and a few minutes).
 pub const MAX_MODAL_DOFS: usize = 12_000;
 
-/// |energy residual| / energy scale above which a run stops as unstable (checked from step
+/// |energy residual| / largest |work| so far above which a run stops as unstable (checked from step
 /// [`ENERGY_GUARD_FROM_STEP`] on). Not an accuracy threshold: the average acceleration method
 /// keeps the residual at rounding level, dissipative methods count their algorithmic
 /// dissipation in it, and the central difference method's ledger (velocities at whole steps)
@@ -598,6 +602,8 @@ pub fn simulate_driven(
         ..Default::default()
     };
     let mut energy_scale: f64 = 0.0;
+    // The energy budget: the largest |work| put in so far (a passive system never holds more).
+    let mut work_scale: f64 = 0.0;
 
     let steps_total = (spec.duration_s / dt).round() as u64;
     let t_loop = Instant::now();
@@ -686,8 +692,11 @@ pub fn simulate_driven(
         sample.residual_j = kin_total + strain + st.dissipated - st.work;
         sample.momentum_n_s = p_mom;
         energy_scale = energy_scale.max(kin_total + strain).max(st.work.abs());
+        work_scale = work_scale.max(st.work.abs());
+        if work_scale > 0.0 {
+            stats.last_relative_residual = sample.residual_j.abs() / work_scale;
+        }
         if energy_scale > 0.0 {
-            stats.last_relative_residual = sample.residual_j.abs() / energy_scale;
             stats.max_relative_residual = stats
                 .max_relative_residual
                 .max(sample.residual_j.abs() / energy_scale);

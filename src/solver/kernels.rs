@@ -16,8 +16,8 @@
 //! energy sums are accumulated in a different order); `tests/solver.rs` and the `step` bench
 //! check them against it.
 
-use super::stepper::State;
 use super::stepper::LinearSystem;
+use super::stepper::State;
 use super::tridiag::{Tri, TriLdl};
 
 /// Off-diagonal with a zero ghost on each side: `ext[i] = A[i-1, i]`, `ext[0] = ext[n] = 0`.

@@ -392,7 +392,7 @@ pub fn mesh_convergence(
     n0: usize,
     levels: usize,
     harmonics: usize,
-) -> Result<Vec<(String, Vec<ConvergenceRow>)>, String> {
+) -> Result<MeshTables, String> {
     let zeta = match s.damping {
         Damping::Modal { ratio } => ratio,
         _ => return Err("mesh convergence needs modal damping".into()),
@@ -401,13 +401,39 @@ pub fn mesh_convergence(
     let series = s.excitation.fourier(harmonics).map_err(|e| e.to_string())?;
     let x = PROBE_FRACTION * rod.length_m;
     let damping = ModalDamping::Constant(zeta);
-    let hy = SteadyState::new(&rod, &series, &damping, SteadyMethod::Hysteretic { harmonics }).map_err(|e| e.to_string())?;
-    let scale = peak_to_peak(&hy.phasors(Response::StressPa { x_m: x }).map_err(|e| e.to_string())?.period(1024));
-    let m = mode_acceleration_modes(&rod, &series, &damping, harmonics, 1e-6 * scale).map_err(|e| e.to_string())?;
-    let ma = SteadyState::new(&rod, &series, &damping, SteadyMethod::ModeAcceleration { modes: m, harmonics }).map_err(|e| e.to_string())?;
-    let reference = peak_to_peak(&ma.stress_period(x, FINE_SAMPLES).map_err(|e| e.to_string())?);
+    let hy = SteadyState::new(
+        &rod,
+        &series,
+        &damping,
+        SteadyMethod::Hysteretic { harmonics },
+    )
+    .map_err(|e| e.to_string())?;
+    let scale = peak_to_peak(
+        &hy.phasors(Response::StressPa { x_m: x })
+            .map_err(|e| e.to_string())?
+            .period(1024),
+    );
+    let m = mode_acceleration_modes(&rod, &series, &damping, harmonics, 1e-6 * scale)
+        .map_err(|e| e.to_string())?;
+    let ma = SteadyState::new(
+        &rod,
+        &series,
+        &damping,
+        SteadyMethod::ModeAcceleration {
+            modes: m,
+            harmonics,
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let reference = peak_to_peak(
+        &ma.stress_period(x, FINE_SAMPLES)
+            .map_err(|e| e.to_string())?,
+    );
     let mut out = Vec::new();
-    for mass in [crate::model::MassMatrix::Consistent, crate::model::MassMatrix::Mixed] {
+    for mass in [
+        crate::model::MassMatrix::Consistent,
+        crate::model::MassMatrix::Mixed,
+    ] {
         let rows: Result<Vec<(f64, f64)>, String> = (0..levels)
             .into_par_iter()
             .map(|k| {
@@ -417,7 +443,8 @@ pub fn mesh_convergence(
                     mass,
                     s.top,
                 );
-                let modes = FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
+                let modes =
+                    FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
                 let f = Functional::stress_at(&model, x).ok_or("probe")?;
                 let p = fe_steady_phasors(&model, &modes, zeta, &series, &f, None);
                 Ok((n as f64, peak_to_peak(&p.period(FINE_SAMPLES))))
@@ -430,7 +457,12 @@ pub fn mesh_convergence(
                 let prev: &ConvergenceRow = &table[i - 1];
                 (prev.error.abs() / err.abs()).log2()
             });
-            table.push(ConvergenceRow { parameter: n, value: v, error: err, order });
+            table.push(ConvergenceRow {
+                parameter: n,
+                value: v,
+                error: err,
+                order,
+            });
         }
         out.push((mass.name().to_string(), table));
     }
@@ -440,8 +472,16 @@ pub fn mesh_convergence(
 /// Time-step convergence of the time domain (average acceleration) on a fixed coarse mesh:
 /// the stress at 0.3 l over the 2nd period from rest, for steps `dt0 / 2^k`; the error of each
 /// row is the RMS change from the next finer step (Richardson), normalised by the peak-to-peak.
-pub fn time_step_convergence(s: &Scenario, elements: usize, dt0: f64, levels: usize) -> Result<Vec<ConvergenceRow>, String> {
-    let period = s.excitation.period_s().ok_or("periodic excitation needed")?;
+pub fn time_step_convergence(
+    s: &Scenario,
+    elements: usize,
+    dt0: f64,
+    levels: usize,
+) -> Result<Vec<ConvergenceRow>, String> {
+    let period = s
+        .excitation
+        .period_s()
+        .ok_or("periodic excitation needed")?;
     let model = crate::model::FeModel::new(
         crate::model::Mesh::build(&s.string, crate::model::MeshResolution::Elements(elements)),
         crate::model::MassMatrix::Consistent,
@@ -450,7 +490,9 @@ pub fn time_step_convergence(s: &Scenario, elements: usize, dt0: f64, levels: us
     let modes = FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
     let x = PROBE_FRACTION * s.string.length_m();
     let n_out = 2000usize;
-    let grid: Vec<f64> = (0..n_out).map(|k| period + period * k as f64 / n_out as f64).collect();
+    let grid: Vec<f64> = (0..n_out)
+        .map(|k| period + period * k as f64 / n_out as f64)
+        .collect();
     let runs: Result<Vec<Vec<f64>>, String> = (0..levels)
         .into_par_iter()
         .map(|k| {
@@ -464,14 +506,18 @@ pub fn time_step_convergence(s: &Scenario, elements: usize, dt0: f64, levels: us
                 field_every: 0,
                 dense_from_s: f64::INFINITY,
                 field_stride: 1,
-                probes: vec![ProbeSpec { name: "p".into(), depth_m: x }],
+                probes: vec![ProbeSpec {
+                    name: "p".into(),
+                    depth_m: x,
+                }],
                 damping: s.damping,
                 feed_force_n: 0.0,
             };
             let mut obs = Collect::default();
             let exc = &s.excitation;
             let force = |t: f64| exc.force(t);
-            simulate_with_modes(&model, &spec, Some(&modes), &force, &mut obs, None).map_err(|e| e.to_string())?;
+            simulate_with_modes(&model, &spec, Some(&modes), &force, &mut obs, None)
+                .map_err(|e| e.to_string())?;
             // Linear interpolation onto the common output grid.
             Ok(grid
                 .iter()
@@ -487,12 +533,24 @@ pub fn time_step_convergence(s: &Scenario, elements: usize, dt0: f64, levels: us
     let pp = peak_to_peak(runs.last().ok_or("no runs")?);
     let mut rows = Vec::new();
     for k in 0..levels - 1 {
-        let rms = (runs[k].iter().zip(&runs[k + 1]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n_out as f64).sqrt() / pp;
+        let rms = (runs[k]
+            .iter()
+            .zip(&runs[k + 1])
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            / n_out as f64)
+            .sqrt()
+            / pp;
         let order = (k > 0).then(|| {
             let prev: &ConvergenceRow = &rows[k - 1];
             (prev.error / rms).log2()
         });
-        rows.push(ConvergenceRow { parameter: dt0 / (1u64 << k) as f64, value: peak_to_peak(&runs[k]), error: rms, order });
+        rows.push(ConvergenceRow {
+            parameter: dt0 / (1u64 << k) as f64,
+            value: peak_to_peak(&runs[k]),
+            error: rms,
+            order,
+        });
     }
     Ok(rows)
 }
@@ -501,11 +559,14 @@ fn pct(x: f64) -> String {
     format!("{:+.3} %", 100.0 * x)
 }
 
+/// Mesh-convergence tables of one case: (mass matrix name, rows).
+pub type MeshTables = Vec<(String, Vec<ConvergenceRow>)>;
+
 /// Convergence studies of the full validation.
 #[derive(Debug, Clone, Default)]
 pub struct Convergence {
     /// (case name, [(mass, rows)]).
-    pub mesh: Vec<(String, Vec<(String, Vec<ConvergenceRow>)>)>,
+    pub mesh: Vec<(String, MeshTables)>,
     /// (case name, elements, rows).
     pub time: Vec<(String, usize, Vec<ConvergenceRow>)>,
 }
@@ -519,9 +580,16 @@ pub const CONVERGENCE_HARMONICS: usize = 50;
 pub fn convergence(scenarios: &[Scenario]) -> Result<Convergence, String> {
     let mut c = Convergence::default();
     if let Some(s) = scenarios.iter().find(|s| s.name.contains("l4")) {
-        c.mesh.push((s.name.clone(), mesh_convergence(s, 100, 5, CONVERGENCE_HARMONICS)?));
+        c.mesh.push((
+            s.name.clone(),
+            mesh_convergence(s, 100, 5, CONVERGENCE_HARMONICS)?,
+        ));
         let elements = 200;
-        c.time.push((s.name.clone(), elements, time_step_convergence(s, elements, 1e-5, 5)?));
+        c.time.push((
+            s.name.clone(),
+            elements,
+            time_step_convergence(s, elements, 1e-5, 5)?,
+        ));
     }
     Ok(c)
 }
@@ -642,13 +710,25 @@ pub fn write_report(
         );
     }
     if let Some(conv) = conv {
-        let _ = writeln!(w, "\n## Mesh convergence (FE frequency domain, exact in time: spatial error only)\n");
+        let _ = writeln!(
+            w,
+            "\n## Mesh convergence (FE frequency domain, exact in time: spatial error only)\n"
+        );
         let _ = writeln!(w, "Peak-to-peak stress at 0.3 l of the non-resonant 60 m string under the first {CONVERGENCE_HARMONICS} harmonics of the pulse (up to 1 kHz), against the analytic mode-acceleration value with the same harmonics; observed order = log2 of the error ratio of successive meshes (theory: 2 for consistent mass, 4 for mixed mass). At a resonant length the amplitude error is the frequency error amplified by up to 1/(2 zeta) = 500, so orders there are asymptotic only once the resonant harmonics' frequency error is well below zeta, which is why the study uses the non-resonant length; the headline comparison above uses all 1000 harmonics.\n");
         for (case, tables) in &conv.mesh {
             for (mass, rows) in tables {
                 let _ = writeln!(w, "**{case}, {mass} mass**\n\n| elements | p2p stress (MPa) | error vs analytic | observed order |\n|---|---|---|---|");
                 for r in rows {
-                    let _ = writeln!(w, "| {} | {:.4} | {} | {} |", r.parameter, r.value / 1e6, pct(r.error), r.order.map(|o| format!("{o:.2}")).unwrap_or_else(|| "-".into()));
+                    let _ = writeln!(
+                        w,
+                        "| {} | {:.4} | {} | {} |",
+                        r.parameter,
+                        r.value / 1e6,
+                        pct(r.error),
+                        r.order
+                            .map(|o| format!("{o:.2}"))
+                            .unwrap_or_else(|| "-".into())
+                    );
                 }
                 let _ = writeln!(w);
             }
@@ -656,7 +736,16 @@ pub fn write_report(
         for (case, elements, rows) in &conv.time {
             let _ = writeln!(w, "## Time-step convergence (time domain, average acceleration)\n\n{case}, {elements} elements, consistent mass, modal damping: stress at 0.3 l over the second period from rest; the error of a step is the RMS change to the next finer step, normalised by the peak-to-peak (theory: order 2).\n\n| dt (s) | p2p stress (MPa) | RMS change to dt/2 | observed order |\n|---|---|---|---|");
             for r in rows {
-                let _ = writeln!(w, "| {:.4e} | {:.4} | {:.3e} | {} |", r.parameter, r.value / 1e6, r.error, r.order.map(|o| format!("{o:.2}")).unwrap_or_else(|| "-".into()));
+                let _ = writeln!(
+                    w,
+                    "| {:.4e} | {:.4} | {:.3e} | {} |",
+                    r.parameter,
+                    r.value / 1e6,
+                    r.error,
+                    r.order
+                        .map(|o| format!("{o:.2}"))
+                        .unwrap_or_else(|| "-".into())
+                );
             }
         }
     }
