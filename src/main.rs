@@ -47,7 +47,7 @@ enum Command {
     /// Validate the time-domain solution against the analytic modal solution at the paper's
     /// four lengths; writes report.md and SVG figures.
     Validate {
-        /// Short runs (1 s per case): references and transient only, for a quick check.
+        /// Short runs (0.5 s per case): references and transient only, for a quick check.
         #[arg(long)]
         quick: bool,
         /// Output folder (default: validation/, or out/validation-quick with --quick).

@@ -36,6 +36,8 @@ pub const HARMONICS: usize = 1000;
 pub const FINE_SAMPLES: usize = 1 << 14;
 /// Decay times of the fundamental after which a run counts as steady.
 pub const STEADY_DECAY_TIMES: f64 = 7.0;
+/// Simulated time per case of `validate --quick`, s (10 impacts).
+pub const QUICK_DURATION_S: f64 = 0.5;
 /// Periods per point of the build-up envelope.
 pub const ENVELOPE_BLOCK: usize = 10;
 /// Probe depth as a fraction of the length (off the even modes' stress node at l/2).
@@ -367,7 +369,7 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
 
 /// Runs all cases in parallel (one rayon task per case).
 pub fn run_all(scenarios: &[Scenario], quick: bool) -> Result<Vec<CaseResult>, String> {
-    let dur = quick.then_some(1.0);
+    let dur = quick.then_some(QUICK_DURATION_S);
     scenarios.par_iter().map(|s| run_case(s, dur)).collect()
 }
 
@@ -608,7 +610,7 @@ pub fn write_report(
     let mut r = String::new();
     let w = &mut r;
     let _ = writeln!(w, "# dthsim validation report\n");
-    let _ = writeln!(w, "Regenerate with `{command}` (total wall time of this run: {wall_s:.1} s on this machine, 2 cores).{}\n", if quick { " **Quick mode**: 1 s of simulated time per case, so the time-domain steady-state columns are NOT steady; only the references and the transient comparison are meaningful." } else { "" });
+    let _ = writeln!(w, "Regenerate with `{command}` (total wall time of this run: {wall_s:.1} s on this machine, 2 cores).{}\n", if quick { format!(" **Quick mode**: {QUICK_DURATION_S} s of simulated time per case, so the time-domain steady-state columns are NOT steady; only the references and the transient comparison are meaningful.") } else { String::new() });
     let _ = writeln!(w, "Cases: the paper's four lengths (scenarios/paper-*.toml): paper impulse (Eq. 22, printed coefficients), zeta = 0.001 for every mode, f0 = 20 Hz. Each time-domain run uses dthsim's default discretisation (consistent mass, Newmark average acceleration at Courant number 1/sqrt(2), constant modal damping in the full FE modal basis) and starts from rest. **Steady criterion**: the run lasts `ceil(7 / (zeta omega_1) / T)` periods, after which the fundamental's transient has decayed to exp(-7) = 0.09 %; the last period is compared. Stress is probed at x = 0.3 l (even modes have a stress node at l/2); displacement is the bottom's, relative to the rigid-body motion. References use {HARMONICS} harmonics; fine-grid peak-to-peak values use {FINE_SAMPLES} samples per period.\n");
     let _ = writeln!(w, "## Discretisation and runs\n");
     let _ = writeln!(w, "| case | l (m) | elements | mass | dt (s) | est. freq. error | simulated (s) | periods | wall (s) | ns/DOF-step |");
