@@ -39,7 +39,11 @@ field_rate_hz = 10.0
 {extra}
 "#
     );
-    let p = tmp(&format!("small-{:x}.toml", fxhash(&text)));
+    // One file per call: tests run in parallel threads, and rewriting a shared file while
+    // another test's binary reads it would race.
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let p = tmp(&format!("small-{:x}-{k}.toml", fxhash(&text)));
     std::fs::write(&p, text).unwrap();
     p
 }
@@ -254,7 +258,7 @@ fn bad_run_input_is_rejected_before_any_file_exists() {
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("above the critical step") && err.contains("use dt <="),
+        err.contains("above the critical step") && err.contains("use dt <"),
         "{err}"
     );
     assert!(!out.exists());

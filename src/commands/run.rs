@@ -520,6 +520,11 @@ pub fn run(
     let counts = sink
         .finish(&status, &stat_pairs)
         .map_err(CommandError::Output)?;
+    if let Some(p) = &opts.counts_json {
+        std::fs::write(p, counts_json(&counts)).map_err(|e| {
+            CommandError::Io(format!("{}: cannot write the counts: {e}", p.display()))
+        })?;
+    }
     if let Some(e) = failure {
         return Err(CommandError::Solver(e));
     }
