@@ -383,8 +383,10 @@ pub const MAX_MODAL_DOFS: usize = 12_000;
 /// differs from its conserved (shadow) energy by up to the energy itself, most in the first
 /// steps of a pulse; an unstable run grows exponentially past this bound within a few steps.
 pub const ENERGY_GUARD: f64 = 10.0;
-/// First step at which [`ENERGY_GUARD`] applies.
-pub const ENERGY_GUARD_FROM_STEP: u64 = 10;
+/// First step at which [`ENERGY_GUARD`] applies: in the first steps of a pulse the work done
+/// is still small against the central difference ledger's O(1) oscillation; an unstable run
+/// keeps growing past the bound long after.
+pub const ENERGY_GUARD_FROM_STEP: u64 = 1000;
 
 /// How the bottom force of a run is given.
 pub enum Forcing<'a> {
