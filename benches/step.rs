@@ -69,12 +69,19 @@ fn check_prototype(
         proto(&mut st, force);
     }
     let tol = steps as f64 * 10.0 * 2.0 * f64::EPSILON * 10.0;
+    let umax = reference.u.iter().map(|p| p.abs()).fold(0.0, f64::max);
     for (name, x, y) in [
         ("u", &reference.u, &st.u),
         ("v", &reference.v, &st.v),
         ("a", &reference.a, &st.a),
     ] {
-        let scale = x.iter().map(|p| p.abs()).fold(0.0, f64::max);
+        let mut scale = x.iter().map(|p| p.abs()).fold(0.0, f64::max);
+        if name == "a" {
+            // a = S^-1 (f - K u* - ...) is a difference of terms of size omega_max² |u|; with
+            // omega_max dt <= 2.45 at these steps, omega_max² <= 6 / dt²: that is the scale the
+            // rounding of a is relative to (the cancellation can make |a| itself much smaller).
+            scale = scale.max(6.0 / (dt * dt) * umax);
+        }
         let err = x
             .iter()
             .zip(y)
