@@ -382,7 +382,8 @@ fn close(
 
 impl McapSink {
     /// Creates `path` and writes schemas, channels, metadata and the scenario attachment. On
-    /// error nothing is left behind (a regular file created here is removed).
+    /// error nothing is left behind: a regular file at `path` is removed (one that existed was
+    /// already truncated by the create); a device such as `/dev/full` is left alone.
     pub fn create(path: &Path, info: &RunInfo, layout: &Layout) -> Result<Self, OutputError> {
         let path_str = path.display().to_string();
         validate_layout(&path_str, layout)?;
@@ -407,8 +408,8 @@ impl McapSink {
         let (writer, channel_ids) = match preamble {
             Ok(ok) => ok,
             Err(err) => {
-                // The failed writer was dropped inside the chain; remove what it left, unless
-                // the path is something we must not delete (a device such as /dev/full).
+                // The failed writer was dropped inside the chain; remove the partial file, but
+                // never a device such as /dev/full.
                 let is_file = path
                     .symlink_metadata()
                     .map(|m| m.is_file())
