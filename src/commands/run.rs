@@ -318,7 +318,7 @@ pub fn run(
 
     // --- the output file ---
     let nodes = model.mesh().nodes_m();
-    let stride = field_stride(nodes.len());
+    let stride = spec.field_stride;
     let field_depths: Vec<f64> = crate::solver::field_nodes(nodes.len(), stride)
         .into_iter()
         .map(|i| nodes[i])

@@ -192,6 +192,10 @@ impl Check<'_> {
     fn err(&self, key: &str, value: impl std::fmt::Display, allowed: &str) -> ScenarioError {
         ScenarioError::invalid(self.file, key, value, allowed)
     }
+    /// An unknown choice for a string-valued key (`kind`, `mass`, `method`, ...).
+    fn unknown(&self, key: &str, value: &str, allowed: &str) -> ScenarioError {
+        self.err(key, format!("\"{value}\""), allowed)
+    }
     fn positive(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -357,9 +361,9 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         Some("lumped") => Some(MassMatrix::Lumped),
         Some("mixed") => Some(MassMatrix::Mixed),
         Some(other) => {
-            return Err(c.err(
+            return Err(c.unknown(
                 "mesh.mass",
-                format!("\"{other}\""),
+                other,
                 "must be \"consistent\", \"lumped\" or \"mixed\"",
             ))
         }
@@ -418,9 +422,9 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             )?,
         },
         other => {
-            return Err(c.err(
+            return Err(c.unknown(
                 "top.kind",
-                format!("\"{other}\""),
+                other,
                 "must be \"free\", \"fixed\" or \"spring\"",
             ))
         }
@@ -451,9 +455,9 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             Some(contact_spec(&c, cf)?)
         }
         other => {
-            return Err(c.err(
+            return Err(c.unknown(
                 "bottom.kind",
-                format!("\"{other}\""),
+                other,
                 "must be \"free\" (loaded by the excitation) or \"contact\"",
             ))
         }
@@ -542,9 +546,9 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             }
         }
         other => {
-            return Err(c.err(
+            return Err(c.unknown(
                 "damping.kind",
-                format!("\"{other}\""),
+                other,
                 "must be \"modal\", \"rayleigh\", \"viscous\" or \"none\"",
             ))
         }
@@ -595,11 +599,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             MethodChoice::Newmark { beta, gamma }
         }
         other => {
-            return Err(c.err(
-                "integration.method",
-                format!("\"{other}\""),
-                "must be \"average_acceleration\", \"linear_acceleration\", \"fox_goodwin\", \"newmark\", \"generalized_alpha\" or \"central_difference\"",
-            ))
+            return Err(c.unknown("integration.method", other, "must be \"average_acceleration\", \"linear_acceleration\", \"fox_goodwin\", \"newmark\", \"generalized_alpha\" or \"central_difference\""))
         }
     };
     let opt_pos =
@@ -758,11 +758,7 @@ fn contact_body(
                 elements,
             })
         }
-        other => Err(c.err(
-            &k("kind"),
-            format!("\"{other}\""),
-            "must be \"rigid\" or \"rod\"",
-        )),
+        other => Err(c.unknown(&k("kind"), other, "must be \"rigid\" or \"rod\"")),
     }
 }
 
