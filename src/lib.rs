@@ -6,12 +6,14 @@
 //! (Eq. 22). The crate keeps model, excitation, method, driver and output apart.
 
 pub mod analytic;
+pub mod case;
 pub mod commands;
 pub mod contact;
 pub mod discretisation;
 pub mod excitation;
 pub mod modal;
 pub mod model;
+pub mod optim;
 pub mod output;
 pub mod scenario;
 pub mod solver;

@@ -175,70 +175,6 @@ fn with_params(base: &ContactSpec, p: &[f64], fit_bit_mass: bool) -> ContactSpec
     s
 }
 
-/// Nelder-Mead on `f` from `x0` (any dimension) with initial steps `step`; returns the best
-/// point, its value and the evaluations used.
-fn nelder_mead(
-    f: &mut dyn FnMut(&[f64]) -> f64,
-    x0: &[f64],
-    step: f64,
-    max_evals: usize,
-) -> (Vec<f64>, f64, usize) {
-    let d = x0.len();
-    let mut pts: Vec<(Vec<f64>, f64)> = Vec::with_capacity(d + 1);
-    pts.push((x0.to_vec(), f(x0)));
-    for i in 0..d {
-        let mut x = x0.to_vec();
-        x[i] += step;
-        let v = f(&x);
-        pts.push((x, v));
-    }
-    let mut evals = d + 1;
-    let comb = |a: &[f64], b: &[f64], t: f64| -> Vec<f64> {
-        a.iter().zip(b).map(|(a, b)| a + t * (b - a)).collect()
-    };
-    while evals < max_evals {
-        pts.sort_by(|a, b| a.1.total_cmp(&b.1));
-        if (pts[d].1 - pts[0].1).abs() <= 1e-10 * (1.0 + pts[0].1.abs()) {
-            break;
-        }
-        let mut c = vec![0.0; d];
-        for p in &pts[..d] {
-            for (ci, xi) in c.iter_mut().zip(&p.0) {
-                *ci += xi / d as f64;
-            }
-        }
-        let worst = pts[d].clone();
-        let xr = comb(&c, &worst.0, -1.0);
-        let fr = f(&xr);
-        evals += 1;
-        if fr < pts[0].1 {
-            let xe = comb(&c, &worst.0, -2.0);
-            let fe = f(&xe);
-            evals += 1;
-            pts[d] = if fe < fr { (xe, fe) } else { (xr, fr) };
-        } else if fr < pts[d - 1].1 {
-            pts[d] = (xr, fr);
-        } else {
-            let xc = comb(&c, &worst.0, 0.5);
-            let fc = f(&xc);
-            evals += 1;
-            if fc < worst.1 {
-                pts[d] = (xc, fc);
-            } else {
-                let best = pts[0].0.clone();
-                for p in pts.iter_mut().skip(1) {
-                    p.0 = comb(&best, &p.0, 0.5);
-                    p.1 = f(&p.0);
-                    evals += 1;
-                }
-            }
-        }
-    }
-    pts.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let (x, v) = pts.swap_remove(0);
-    (x, v, evals)
-}
-
 /// What `calibrate` fits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Fit {
@@ -279,7 +215,7 @@ pub fn calibrate(
     // The run's time step: a fitted contact must be resolved by it (50 steps per half period
     // of every rigid-body contact, as `run` asks), else the fit could exploit the energy a
     // penalty contact switched at step ends creates when it is too stiff for the step.
-    let run_dt = crate::discretisation::scenario_plan(s).dt_s;
+    let run_dt = crate::case::Case::from_scenario(s)?.plan.dt_s;
     // 500 steps over the target pulse; simulate 12 pulse lengths (the two-way load path
     // delays the pulse by the bit's round trip to the rock, about three pulse lengths here).
     let dt = tau / 500.0;
@@ -365,7 +301,8 @@ pub fn calibrate(
         // the budget; the best is then restarted with a fresh simplex while that still improves
         // (a collapsed simplex stalls on the kinks of the piecewise-linear laws).
         let share = (max_evaluations / 6).max(2 * x0.len() + 2);
-        let (mut best, mut residual, mut evaluations) = nelder_mead(&mut obj, &x0, 0.5, share);
+        let (mut best, mut residual, mut evaluations) =
+            crate::optim::nelder_mead(&mut obj, &x0, 0.5, share);
         for pattern in 0..4 {
             if evaluations + share > max_evaluations {
                 break;
@@ -383,7 +320,7 @@ pub fn calibrate(
                     x + sign
                 })
                 .collect();
-            let (x, v, n) = nelder_mead(&mut obj, &start, 0.5, share);
+            let (x, v, n) = crate::optim::nelder_mead(&mut obj, &start, 0.5, share);
             evaluations += n;
             if v < residual {
                 best = x;
@@ -391,7 +328,8 @@ pub fn calibrate(
             }
         }
         while evaluations < max_evaluations {
-            let (x, v, n) = nelder_mead(&mut obj, &best, 0.25, max_evaluations - evaluations);
+            let (x, v, n) =
+                crate::optim::nelder_mead(&mut obj, &best, 0.25, max_evaluations - evaluations);
             evaluations += n;
             let gain = residual - v;
             if v < residual {

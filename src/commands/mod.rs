@@ -50,6 +50,9 @@ pub enum CommandError {
     /// Validation failed.
     #[error("validation: {0}")]
     Validation(String),
+    /// The scenario could not be turned into a runnable case.
+    #[error(transparent)]
+    Case(#[from] crate::case::CaseError),
     /// The run was stopped by a signal (the output file is finished and marked incomplete).
     #[error("interrupted")]
     Interrupted,
@@ -63,18 +66,28 @@ impl CommandError {
             CommandError::Excitation(e) => e.exit_code(),
             CommandError::SolverFor { .. } => 2,
             CommandError::Io(_) => 1,
-            CommandError::Solver(e) => match e {
-                crate::solver::SolverError::NonFinite { .. }
-                | crate::solver::SolverError::EnergyDrift { .. }
-                | crate::solver::SolverError::BottomLoad { .. }
-                | crate::solver::SolverError::Modal(_)
-                | crate::solver::SolverError::Singular
-                | crate::solver::SolverError::Observer(_) => 1,
-                _ => 2,
-            },
+            CommandError::Solver(e) => solver_exit_code(e),
             CommandError::Output(_) | CommandError::Interrupted | CommandError::Validation(_) => 1,
             CommandError::Modal(_) => 1,
+            CommandError::Case(crate::case::CaseError::Contact { .. }) => 2,
+            CommandError::Case(crate::case::CaseError::Solver { source, .. }) => {
+                solver_exit_code(source)
+            }
         }
+    }
+}
+
+/// Exit code of a solver error: 1 for a failure during the run, 2 for settings it refused.
+fn solver_exit_code(e: &crate::solver::SolverError) -> i32 {
+    use crate::solver::SolverError as E;
+    match e {
+        E::NonFinite { .. }
+        | E::EnergyDrift { .. }
+        | E::BottomLoad { .. }
+        | E::Modal(_)
+        | E::Singular
+        | E::Observer(_) => 1,
+        _ => 2,
     }
 }
 

@@ -2,22 +2,12 @@
 
 use std::fmt::Write;
 
-use crate::discretisation::{scenario_plan, Plan};
+use crate::case::Case;
 use crate::modal::{elastic_frequencies_hz, exact_frequencies_hz};
-use crate::model::{FeModel, Mesh, TopBoundary};
+use crate::model::{FeModel, TopBoundary};
 use crate::scenario::{Damping, MethodChoice, Scenario};
 
 use super::CommandError;
-
-/// Builds the FE model a scenario describes (mesh plan applied).
-pub fn build_model(s: &Scenario) -> FeModel {
-    model_for(s, &scenario_plan(s))
-}
-
-/// Builds the FE model of a scenario for a given plan.
-pub fn model_for(s: &Scenario, plan: &Plan) -> FeModel {
-    FeModel::new(Mesh::build(&s.string, plan.resolution), plan.mass, s.top)
-}
 
 /// One row of the modal table.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,7 +30,7 @@ impl ModeRow {
 /// The first `count` elastic modes of the scenario's FE model, with the exact frequencies where
 /// the string is uniform.
 pub fn mode_table(s: &Scenario, count: usize) -> Result<(FeModel, Vec<ModeRow>), CommandError> {
-    let model = build_model(s);
+    let model = Case::from_scenario(s)?.model;
     let fe = elastic_frequencies_hz(&model, count);
     let exact = s
         .string
@@ -127,8 +117,8 @@ fn top_name(t: TopBoundary) -> String {
 
 /// The text of `dthsim check`.
 pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
-    let plan = scenario_plan(s);
-    let model = model_for(s, &plan);
+    let case = Case::from_scenario(s)?;
+    let (plan, model) = (&case.plan, &case.model);
     let mesh = model.mesh();
     let mut out = String::new();
     let w = &mut out;

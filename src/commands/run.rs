@@ -4,19 +4,16 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::discretisation::{scenario_plan, Plan};
+use crate::discretisation::Plan;
 use crate::output::{
     EnergySample, FieldSample, Layout, LogLevel, McapSink, ProbeSample, RigidSample, RunInfo,
     RunStatus,
 };
-use crate::scenario::{Probe, Scenario};
-use crate::solver::{
-    simulate, simulate_driven, validate, FieldFrame, Forcing, Observer, ProbeSpec, RunSpec,
-    RunStats, Sample, StopFlag,
-};
+use crate::scenario::Scenario;
+use crate::solver::{validate, FieldFrame, Observer, RunStats, Sample, StopFlag};
 
-use super::modes::model_for;
 use super::CommandError;
+use crate::case::{Case, CaseForcing, RunSettings};
 
 /// Default simulated duration of `dthsim run`, s: 200 impacts at 20 Hz, enough to show the
 /// build-up of resonance at 128 m (time constant 1/(zeta omega_1) = 8 s) within a minute here.
@@ -306,7 +303,8 @@ pub fn run(
             "must be a finite duration > 0 in seconds",
         ));
     }
-    let plan = scenario_plan(&s);
+    let case = Case::from_scenario(&s)?;
+    let plan = &case.plan;
     if duration < plan.dt_s {
         return Err(usage(
             "--duration",
@@ -314,36 +312,20 @@ pub fn run(
             &format!("must be >= the time step dt = {:e} s", plan.dt_s),
         ));
     }
-    let model = model_for(&s, &plan);
+    let model = &case.model;
     let sample_rate = s.output.sample_rate_hz.unwrap_or(DEFAULT_SAMPLE_RATE_HZ);
     let field_rate = s.output.field_rate_hz.unwrap_or(DEFAULT_FIELD_RATE_HZ);
     let sample_every = ((1.0 / (sample_rate * plan.dt_s)).round() as u64).max(1);
     let field_every = ((1.0 / (field_rate * plan.dt_s)).round() as u64).max(1);
-    let probes: Vec<Probe> = if s.output.probes.is_empty() {
-        default_probes(s.string.length_m())
-    } else {
-        s.output.probes.clone()
-    };
-    let spec = RunSpec {
-        method: plan.method,
-        method_name: plan.method_name.clone(),
-        dt_s: plan.dt_s,
+    let probes = &case.probes;
+    let spec = case.run_spec(&RunSettings {
         duration_s: duration,
         sample_every,
         field_every,
         dense_from_s: f64::INFINITY,
         field_stride: field_stride(model.mesh().node_count()),
-        probes: probes
-            .iter()
-            .map(|p| ProbeSpec {
-                name: p.name.clone(),
-                depth_m: p.depth_m,
-            })
-            .collect(),
-        damping: s.damping,
-        feed_force_n: s.feed_force_n,
-    };
-    validate(&model, &spec).map_err(|source| CommandError::SolverFor {
+    });
+    validate(model, &spec).map_err(|source| CommandError::SolverFor {
         file: s.file.clone(),
         source,
     })?;
@@ -467,8 +449,8 @@ pub fn run(
         b
     });
     // --- contact model (issue 6): the bottom force comes from the piston-bit-rock model ---
-    let mut contact = match &s.contact {
-        Some(c) => {
+    let mut contact = match &case.forcing {
+        CaseForcing::Contact(c) => {
             let m = crate::contact::ContactModel::new(c, plan.dt_s)
                 .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
             if let Some(dt_max) = m.suggested_max_dt_s() {
@@ -487,28 +469,20 @@ pub fn run(
             m.monitor().borrow_mut().record_events = true;
             Some(m)
         }
-        None => None,
+        CaseForcing::Prescribed(_) => None,
     };
     let mut obs = McapObserver {
         sink: &mut sink,
-        period_s: match &s.contact {
-            Some(c) => Some(c.period_s),
-            None => s.excitation.period_s(),
-        },
+        period_s: case.period_s(),
         next_blow: 0,
         progress: bar.as_ref(),
         error: None,
         contact: contact.as_ref().map(|m| m.monitor()),
     };
-    let excitation = &s.excitation;
-    let force = |t: f64| excitation.force(t);
-    let result = match contact.as_mut() {
-        Some(m) => {
-            m.set_keep_blows(false);
-            simulate_driven(&model, &spec, None, Forcing::Coupled(m), &mut obs, stop)
-        }
-        None => simulate(&model, &spec, &force, &mut obs, stop),
-    };
+    if let Some(m) = contact.as_mut() {
+        m.set_keep_blows(false);
+    }
+    let result = case.simulate_with(&spec, contact.as_mut(), &mut obs, stop);
     // --- end contact model ---
     if let Some(b) = &bar {
         b.finish_and_clear();
@@ -649,22 +623,10 @@ pub fn run(
         stats,
         counts,
         wall_s,
-        plan,
+        plan: case.plan.clone(),
         peak_rss_kib: peak,
         contact_summary,
     })
-}
-
-/// Probes when the scenario names none: top, 0.3 l (off the even modes' stress node at l/2),
-/// mid-string and bottom.
-fn default_probes(l: f64) -> Vec<Probe> {
-    [("top", 0.0), ("x0.3l", 0.3), ("mid", 0.5), ("bottom", 1.0)]
-        .iter()
-        .map(|(n, f)| Probe {
-            name: (*n).into(),
-            depth_m: f * l,
-        })
-        .collect()
 }
 
 /// The default `out/` folder is created; a folder the user names must exist.

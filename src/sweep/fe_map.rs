@@ -32,7 +32,7 @@ use nalgebra::Complex;
 use super::engine::{LengthResponse, MapSettings};
 use super::fft::Fft;
 use super::SweepError;
-use crate::commands::modes::model_for;
+use crate::case::Case;
 use crate::discretisation::scenario_plan;
 use crate::excitation::FourierSeries;
 use crate::model::{FeModel, TopBoundary};
@@ -163,7 +163,7 @@ pub fn evaluate(
         // the time step's period error to cancel its own, which is absent here)
         plan.mass = crate::model::MassMatrix::Mixed;
     }
-    let model: FeModel = model_for(&s, &plan);
+    let model: FeModel = Case::with_plan(&s, plan).model;
     let n = model.dof_count();
     let k = Tri::from_csr(model.stiffness());
     let m = Tri::from_csr(model.mass());

@@ -1,14 +1,13 @@
-//! One time-domain case of a sweep: the FE model (`dthsim run`'s setup: the scenario's
-//! discretisation plan and model) integrated from rest by [`crate::solver::simulate`], reduced
+//! One time-domain case of a sweep: the scenario's [`Case`] (the same model, plan and forcing
+//! as `dthsim run`: the prescribed history or the contact model) integrated from rest, reduced
 //! by a [`SummaryObserver`] to peak and peak-to-peak values over the last impact period
-//! `[t_end - T, t_end]` (the steady state is approached as `e^{-zeta w_1 t}`; see physics.md §6
+//! `[t_end - T, t_end]` (the steady state is approached as `e^{-zeta w_1 t}`; see docs/physics.md §6
 //! for the time it takes).
 
 use crate::analytic::peak_trough;
-use crate::commands::modes::model_for;
-use crate::discretisation::scenario_plan;
+use crate::case::{Case, RunSettings};
 use crate::scenario::Scenario;
-use crate::solver::{simulate, FieldFrame, Observer, ProbeSpec, RunSpec, Sample};
+use crate::solver::{FieldFrame, Observer, ProbeSpec, Sample};
 
 use super::SweepError;
 
@@ -94,37 +93,35 @@ pub struct CaseSummary {
 /// Integrates `s` for `duration_s` and summarises the last period at `depth_fraction * l`.
 /// Errors are returned as text for the caller to attach the case.
 pub fn run_case(s: &Scenario, duration_s: f64, depth_fraction: f64) -> Result<CaseSummary, String> {
-    let period = s
-        .excitation
+    let case = Case::from_scenario(s).map_err(|e| e.to_string())?;
+    let period = case
         .period_s()
-        .ok_or("a time-domain sweep needs a periodic excitation")?;
-    let plan = scenario_plan(s);
-    let model = model_for(s, &plan);
+        .ok_or("a time-domain sweep needs a periodic excitation or a contact model")?;
+    let plan = &case.plan;
     let length = s.string.length_m();
     let depth_m = depth_fraction * length;
     let sample_every = ((1.0 / (SUMMARY_SAMPLE_RATE_HZ * plan.dt_s)).floor() as u64).max(1);
-    let spec = RunSpec {
-        method: plan.method,
-        method_name: plan.method_name.clone(),
-        dt_s: plan.dt_s,
+    let settings = RunSettings {
         duration_s,
         sample_every,
         field_every: 0,
         // Every step in the last period, so its peaks are resolved.
         dense_from_s: duration_s - period,
         field_stride: 1,
-        probes: vec![ProbeSpec {
+    };
+    let spec = case.run_spec_with_probes(
+        &settings,
+        vec![ProbeSpec {
             name: "probe".into(),
             depth_m,
         }],
-        damping: s.damping,
-        feed_force_n: s.feed_force_n,
-    };
+    );
     let window = (duration_s - period).max(0.0);
     let expected = (period / (plan.dt_s * sample_every as f64)).ceil() as usize + 2;
     let mut obs = SummaryObserver::new(window, expected);
-    let force = |t: f64| s.excitation.force(t);
-    let stats = simulate(&model, &spec, &force, &mut obs, None).map_err(|e| e.to_string())?;
+    let stats = case
+        .simulate(&spec, &mut obs, None)
+        .map_err(|e| e.to_string())?;
     let (peak, ptp) = obs.stress_summary();
     Ok(CaseSummary {
         length_m: length,
@@ -135,7 +132,7 @@ pub fn run_case(s: &Scenario, duration_s: f64, depth_fraction: f64) -> Result<Ca
         bottom_ptp_displacement_m: obs.bottom_ptp_m(),
         steps: stats.steps,
         dt_s: plan.dt_s,
-        elements: model.mesh().element_count(),
+        elements: case.model.mesh().element_count(),
     })
 }
 

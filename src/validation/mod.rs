@@ -22,8 +22,7 @@ use crate::analytic::{
     mode_acceleration_modes, peak_to_peak, ModalDamping, Phasors, Response, SteadyMethod,
     SteadyState, Transient,
 };
-use crate::commands::modes::model_for;
-use crate::discretisation::scenario_plan;
+use crate::case::{Case, RunSettings};
 use crate::modal::FeModes;
 use crate::scenario::{Damping, Scenario};
 use crate::solver::{simulate_with_modes, FieldFrame, Observer, ProbeSpec, RunSpec, Sample};
@@ -160,30 +159,27 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
     let periods = (t_end / period).round() as usize;
 
     // Time domain.
-    let plan = scenario_plan(s);
-    let model = model_for(s, &plan);
-    let modes = FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
+    let case = Case::from_scenario(s).map_err(|e| e.to_string())?;
+    let (plan, model) = (&case.plan, &case.model);
+    let modes = FeModes::compute(model, model.dof_count()).map_err(|e| e.to_string())?;
     let per_period = (period / plan.dt_s).round() as u64;
-    let spec = RunSpec {
-        method: plan.method,
-        method_name: plan.method_name.clone(),
-        dt_s: plan.dt_s,
-        duration_s: t_end,
-        sample_every: (per_period / 400).max(1),
-        field_every: 0,
-        dense_from_s: t_end - 2.0 * period,
-        field_stride: 1,
-        probes: vec![ProbeSpec {
+    let spec = case.run_spec_with_probes(
+        &RunSettings {
+            duration_s: t_end,
+            sample_every: (per_period / 400).max(1),
+            field_every: 0,
+            dense_from_s: t_end - 2.0 * period,
+            field_stride: 1,
+        },
+        vec![ProbeSpec {
             name: "x0.3l".into(),
             depth_m: x,
         }],
-        damping: s.damping,
-        feed_force_n: s.feed_force_n,
-    };
+    );
     let mut obs = Collect::default();
     let exc = &s.excitation;
     let force = |t: f64| exc.force(t);
-    let stats = simulate_with_modes(&model, &spec, Some(&modes), &force, &mut obs, None)
+    let stats = simulate_with_modes(model, &spec, Some(&modes), &force, &mut obs, None)
         .map_err(|e| e.to_string())?;
     let t_last = stats.t_end_s;
 
@@ -440,11 +436,8 @@ pub fn mesh_convergence(
             .into_par_iter()
             .map(|k| {
                 let n = n0 << k;
-                let model = crate::model::FeModel::new(
-                    crate::model::Mesh::build(&s.string, crate::model::MeshResolution::Elements(n)),
-                    mass,
-                    s.top,
-                );
+                let model =
+                    Case::with_mesh(s, crate::model::MeshResolution::Elements(n), mass).model;
                 let modes =
                     FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
                 let f = Functional::stress_at(&model, x).ok_or("probe")?;
@@ -484,11 +477,12 @@ pub fn time_step_convergence(
         .excitation
         .period_s()
         .ok_or("periodic excitation needed")?;
-    let model = crate::model::FeModel::new(
-        crate::model::Mesh::build(&s.string, crate::model::MeshResolution::Elements(elements)),
+    let model = Case::with_mesh(
+        s,
+        crate::model::MeshResolution::Elements(elements),
         crate::model::MassMatrix::Consistent,
-        s.top,
-    );
+    )
+    .model;
     let modes = FeModes::compute(&model, model.dof_count()).map_err(|e| e.to_string())?;
     let x = PROBE_FRACTION * s.string.length_m();
     let n_out = 2000usize;

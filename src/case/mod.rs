@@ -1,0 +1,282 @@
+//! The case layer: the one place where a validated [`Scenario`] becomes something runnable.
+//!
+//! A [`Case`] holds everything a run of the scenario needs and nothing it has to re-derive:
+//! the discretisation plan (`crate::discretisation`: mesh, mass matrix, method and step chosen
+//! from the dispersion relations of `docs/physics.md` §6), the FE model built from it, the
+//! forcing at the bottom node (the prescribed history `F(t)` of Eq. 22 or another
+//! `[excitation]`, or the piston-bit-rock contact model of `docs/physics.md` §7), the probes
+//! and the damping. `run`, `check`, `modes`, `sweep` (every method), `validate` and
+//! `calibrate` all start from a `Case`; nothing below the command layer builds a model or
+//! chooses a forcing by hand, so a study cannot silently integrate the `[excitation]` table of a
+//! scenario that is driven by its contact model.
+//!
+//! ```text
+//! Scenario --Case::from_scenario--> Case { plan, model, forcing, probes }
+//!     Case::run_spec(settings)           -> RunSpec (what to sample, for how long)
+//!     Case::simulate(&spec, obs, stop)   -> RunStats (prescribed or contact, as the scenario says)
+//! ```
+
+use crate::contact::{ContactError, ContactModel, ContactSpec};
+use crate::discretisation::{scenario_plan, Plan};
+use crate::excitation::Excitation;
+use crate::model::{FeModel, MassMatrix, Mesh, MeshResolution};
+use crate::scenario::{Damping, Probe, Scenario};
+use crate::solver::{
+    simulate_driven, Forcing, Observer, ProbeSpec, RunSpec, RunStats, SolverError, StopFlag,
+};
+
+/// Errors of building or running a case (the case layer's one error enum).
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// The scenario's `[contact]` table does not give a usable contact model at the run's step.
+    #[error("{}: [contact]: {source}", file.display())]
+    Contact {
+        /// Scenario file.
+        file: std::path::PathBuf,
+        /// What is wrong.
+        source: ContactError,
+    },
+    /// The solver refused the run or failed during it.
+    #[error("{}: {source}", file.display())]
+    Solver {
+        /// Scenario file.
+        file: std::path::PathBuf,
+        /// What went wrong.
+        source: SolverError,
+    },
+}
+
+/// What drives the bottom node of the string.
+#[derive(Debug, Clone)]
+pub enum CaseForcing {
+    /// A prescribed force history `F(t)` (the `[excitation]` table; Eq. 22 by default).
+    Prescribed(Excitation),
+    /// The piston-bit-rock contact model (`[contact]`), solved with the string in every step.
+    Contact(ContactSpec),
+}
+
+impl CaseForcing {
+    /// Short name for messages and reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CaseForcing::Prescribed(_) => "prescribed force",
+            CaseForcing::Contact(_) => "contact model",
+        }
+    }
+}
+
+/// Fraction of the string length of the default probes (the stress node of even modes is at
+/// `l / 2`, so the paper's comparisons probe at `0.3 l`; `docs/physics.md` §5).
+pub const DEFAULT_PROBE_FRACTION: f64 = 0.3;
+
+/// A runnable case: a scenario with its discretisation, model and forcing resolved.
+#[derive(Debug, Clone)]
+pub struct Case {
+    /// The scenario it was built from (kept for names, files and outputs).
+    pub scenario: Scenario,
+    /// Mesh, mass matrix, method and step, with where they came from.
+    pub plan: Plan,
+    /// The FE model of the string on the plan's mesh.
+    pub model: FeModel,
+    /// What drives the bottom node.
+    pub forcing: CaseForcing,
+    /// The probes (the scenario's, or the defaults: top, `0.3 l`, middle, bottom).
+    pub probes: Vec<Probe>,
+}
+
+/// What to record and for how long (the parts of a [`RunSpec`] that are not the scenario's).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSettings {
+    /// Simulated duration, s.
+    pub duration_s: f64,
+    /// Probe sample every this many steps (>= 1).
+    pub sample_every: u64,
+    /// Field snapshot every this many steps (0 = never).
+    pub field_every: u64,
+    /// Sample every step from this time on (`f64::INFINITY` = never).
+    pub dense_from_s: f64,
+    /// Node stride of field snapshots (>= 1).
+    pub field_stride: usize,
+}
+
+/// Builds the FE model of a scenario for a given plan (the plan's mesh, mass matrix and the
+/// scenario's top boundary).
+pub fn model_for(s: &Scenario, plan: &Plan) -> FeModel {
+    FeModel::new(Mesh::build(&s.string, plan.resolution), plan.mass, s.top)
+}
+
+/// The default probes of a string of length `l`: top, `0.3 l`, middle and bottom.
+pub fn default_probes(l: f64) -> Vec<Probe> {
+    [
+        ("top", 0.0),
+        ("x0.3l", DEFAULT_PROBE_FRACTION),
+        ("mid", 0.5),
+        ("bottom", 1.0),
+    ]
+    .into_iter()
+    .map(|(name, f)| Probe {
+        name: name.into(),
+        depth_m: f * l,
+    })
+    .collect()
+}
+
+impl Case {
+    /// The case of a validated scenario: its discretisation plan (automatic or explicit, see
+    /// `crate::discretisation`), the FE model on that plan, the forcing (the contact model where
+    /// the scenario has a `[contact]` table, else the `[excitation]` history) and its probes.
+    pub fn from_scenario(s: &Scenario) -> Result<Case, CaseError> {
+        let plan = scenario_plan(s);
+        Ok(Self::with_plan(s, plan))
+    }
+
+    /// [`Case::from_scenario`] with a given plan (studies that change the mesh or step).
+    pub fn with_plan(s: &Scenario, plan: Plan) -> Case {
+        let model = model_for(s, &plan);
+        let forcing = match &s.contact {
+            Some(c) => CaseForcing::Contact(c.clone()),
+            None => CaseForcing::Prescribed(s.excitation.clone()),
+        };
+        let probes = if s.output.probes.is_empty() {
+            default_probes(s.string.length_m())
+        } else {
+            s.output.probes.clone()
+        };
+        Case {
+            scenario: s.clone(),
+            plan,
+            model,
+            forcing,
+            probes,
+        }
+    }
+
+    /// The case on an explicit mesh and mass matrix (convergence studies, frequency-domain
+    /// maps): the scenario's plan with its resolution and mass replaced; the time step and
+    /// method stay the plan's.
+    pub fn with_mesh(s: &Scenario, resolution: MeshResolution, mass: MassMatrix) -> Case {
+        let mut plan = scenario_plan(s);
+        plan.resolution = resolution;
+        plan.mass = mass;
+        Self::with_plan(s, plan)
+    }
+
+    /// The blow period of the forcing, s: the contact model's `period_s`, or the period of a
+    /// periodic excitation (`None` for a transient one).
+    pub fn period_s(&self) -> Option<f64> {
+        match &self.forcing {
+            CaseForcing::Contact(c) => Some(c.period_s),
+            CaseForcing::Prescribed(e) => e.period_s(),
+        }
+    }
+
+    /// The damping model of the run.
+    pub fn damping(&self) -> Damping {
+        self.scenario.damping
+    }
+
+    /// The solver's run specification for these settings, probing at the case's probes.
+    pub fn run_spec(&self, settings: &RunSettings) -> RunSpec {
+        let probes = self
+            .probes
+            .iter()
+            .map(|p| ProbeSpec {
+                name: p.name.clone(),
+                depth_m: p.depth_m,
+            })
+            .collect();
+        self.run_spec_with_probes(settings, probes)
+    }
+
+    /// [`Case::run_spec`] with other probes than the case's (studies that probe one depth).
+    pub fn run_spec_with_probes(&self, settings: &RunSettings, probes: Vec<ProbeSpec>) -> RunSpec {
+        RunSpec {
+            method: self.plan.method,
+            method_name: self.plan.method_name.clone(),
+            dt_s: self.plan.dt_s,
+            duration_s: settings.duration_s,
+            sample_every: settings.sample_every,
+            field_every: settings.field_every,
+            dense_from_s: settings.dense_from_s,
+            field_stride: settings.field_stride,
+            probes,
+            damping: self.scenario.damping,
+            feed_force_n: self.scenario.feed_force_n,
+        }
+    }
+
+    /// The contact model of a contact case at the plan's step (`None` for a prescribed force).
+    pub fn contact_model(&self) -> Result<Option<ContactModel>, CaseError> {
+        match &self.forcing {
+            CaseForcing::Contact(c) => self.contact_model_of(c).map(Some),
+            CaseForcing::Prescribed(_) => Ok(None),
+        }
+    }
+
+    fn contact_model_of(&self, c: &ContactSpec) -> Result<ContactModel, CaseError> {
+        ContactModel::new(c, self.plan.dt_s).map_err(|source| CaseError::Contact {
+            file: self.scenario.file.clone(),
+            source,
+        })
+    }
+
+    /// Integrates the case from rest for `spec`, driven as the scenario says: the prescribed
+    /// history, or a fresh contact model (per-blow records not kept). The entry point of
+    /// studies (sweeps, validation); `run` uses [`Case::simulate_with`] to watch its own
+    /// contact model.
+    pub fn simulate(
+        &self,
+        spec: &RunSpec,
+        observer: &mut dyn Observer,
+        stop: Option<&StopFlag>,
+    ) -> Result<RunStats, CaseError> {
+        let mut contact = self.contact_model()?;
+        if let Some(m) = contact.as_mut() {
+            m.set_keep_blows(false);
+        }
+        self.simulate_with(spec, contact.as_mut(), observer, stop)
+            .map_err(|source| CaseError::Solver {
+                file: self.scenario.file.clone(),
+                source,
+            })
+    }
+
+    /// Integrates the case with a contact model the caller holds (to read its monitor and
+    /// per-blow figures). A contact case given no model gets a fresh one; a prescribed case
+    /// ignores `contact`: the forcing is always the scenario's.
+    pub fn simulate_with(
+        &self,
+        spec: &RunSpec,
+        contact: Option<&mut ContactModel>,
+        observer: &mut dyn Observer,
+        stop: Option<&StopFlag>,
+    ) -> Result<RunStats, SolverError> {
+        let model = &self.model;
+        match (&self.forcing, contact) {
+            (CaseForcing::Prescribed(e), _) => {
+                let force = |t: f64| e.force(t);
+                simulate_driven(
+                    model,
+                    spec,
+                    None,
+                    Forcing::Prescribed(&force),
+                    observer,
+                    stop,
+                )
+            }
+            (CaseForcing::Contact(_), Some(m)) => {
+                simulate_driven(model, spec, None, Forcing::Coupled(m), observer, stop)
+            }
+            (CaseForcing::Contact(c), None) => {
+                let mut m =
+                    ContactModel::new(c, self.plan.dt_s).map_err(|e| SolverError::BottomLoad {
+                        time_s: 0.0,
+                        step: 0,
+                        message: e.to_string(),
+                    })?;
+                m.set_keep_blows(false);
+                simulate_driven(model, spec, None, Forcing::Coupled(&mut m), observer, stop)
+            }
+        }
+    }
+}

@@ -1,0 +1,171 @@
+//! The case layer (issue 14): one path from scenario to run.
+//!
+//! * A time-domain sweep of a contact scenario integrates the contact model (it used to
+//!   integrate the `[excitation]` table silently): two impact velocities give different rows,
+//!   and a row equals `dthsim run` of the same scenario and duration.
+//! * No module under `src/` other than `main.rs` names `crate::commands` (the studies and the
+//!   lower layers do not reach up into the command layer; commands use `super::`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use dthsim::sweep::{run_sweep, SweepSpec};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dthsim-case-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// String length of the small contact case, m: the calibrated 128.07 m preset shortened so the
+/// test stays cheap, with its element size kept (4420 elements over 128.07 m = 0.029 m, the
+/// preset's Courant number 1/sqrt(2) at its dt = 4e-6 s).
+const LENGTH_M: f64 = 20.0;
+const ELEMENTS: usize = 690;
+const DURATION_S: f64 = 0.1;
+
+/// The contact preset at `LENGTH_M`, with every-step probe output at `0.3 l` (so the run's file
+/// holds every sample the sweep's last-period window sees).
+fn small_contact_scenario(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("scenarios/contact-paper-128m.toml")).unwrap();
+    let text = text
+        .replace("length_m = 128.07 ", &format!("length_m = {LENGTH_M:?} "))
+        .replace("elements = 4420 ", &format!("elements = {ELEMENTS} "))
+        .replace(
+            "duration_s = 1.0 ",
+            &format!("duration_s = {DURATION_S:?} "),
+        );
+    assert!(
+        text.contains(&format!("length_m = {LENGTH_M:?}")),
+        "preset changed"
+    );
+    assert!(
+        text.contains(&format!("elements = {ELEMENTS}")),
+        "preset changed"
+    );
+    let depth = 0.3 * LENGTH_M;
+    let text = format!(
+        "{text}\n[output]\nsample_rate_hz = 250000.0\nprobes = [{{ name = \"p\", depth_m = {depth:?} }}]\n"
+    );
+    let p = dir.join("contact-small.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn probe_stress_from_mcap(path: &Path, from_s: f64) -> Vec<f64> {
+    let buf = std::fs::read(path).unwrap();
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic != "/probes" {
+            continue;
+        }
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        let t = v["t_s"].as_f64().unwrap();
+        if t >= from_s {
+            out.push(v["stress_pa"][0].as_f64().unwrap());
+        }
+    }
+    out
+}
+
+#[test]
+fn time_domain_sweep_of_a_contact_scenario_runs_the_contact_model_like_run() {
+    let dir = tmp("contact-sweep");
+    let scenario = small_contact_scenario(&dir);
+    let spec_path = dir.join("spec.toml");
+    std::fs::write(
+        &spec_path,
+        format!(
+            "scenario = {:?}\nmethod = \"time_domain\"\nduration_s = {DURATION_S:?}\ndepth_fraction = 0.3\noutput = \"unused.csv\"\n[[parameters]]\nkey = \"contact.impact_velocity_m_s\"\nvalues = [7.2, 3.6]\n",
+            scenario.display().to_string()
+        ),
+    )
+    .unwrap();
+    let spec = SweepSpec::load(&spec_path).unwrap();
+    let table = run_sweep(&spec, None).unwrap();
+    let ptp = table.column("ptp_stress_pa").unwrap();
+    let peak = table.column("peak_stress_pa").unwrap();
+    assert_eq!(ptp.len(), 2);
+    // Half the impact velocity: a different blow (a prescribed force would give equal rows).
+    assert!(
+        (ptp[0] - ptp[1]).abs() > 0.05 * ptp[0],
+        "rows must differ: {ptp:?}"
+    );
+
+    // `dthsim run` of the same scenario (7.2 m/s, the preset's) and duration.
+    let mcap = dir.join("run.mcap");
+    let st = Command::new(env!("CARGO_BIN_EXE_dthsim"))
+        .arg("run")
+        .arg(&scenario)
+        .arg("-o")
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    // The sweep summarises t >= duration - T (T = the contact period, 0.05 s).
+    let window = DURATION_S - 0.05;
+    let stress = probe_stress_from_mcap(&mcap, window);
+    assert!(stress.len() > 10_000, "{} samples", stress.len());
+    let hi = stress.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let lo = stress.iter().cloned().fold(f64::INFINITY, f64::min);
+    let (run_peak, run_ptp) = (hi.max(-lo), hi - lo);
+    println!(
+        "sweep rows p2p {:.6e} / {:.6e} Pa; run p2p {run_ptp:.6e} Pa, peak {run_peak:.6e} Pa",
+        ptp[0], ptp[1]
+    );
+    // The same arithmetic on the same samples: equal to rounding of the JSON round trip
+    // (shortest round-trip printing, exact), so 1e-12 relative is a bound with room.
+    let rel = |a: f64, b: f64| ((a - b) / b).abs();
+    assert!(
+        rel(ptp[0], run_ptp) <= 1e-12,
+        "p2p sweep {} vs run {run_ptp}",
+        ptp[0]
+    );
+    assert!(
+        rel(peak[0], run_peak) <= 1e-12,
+        "peak sweep {} vs run {run_peak}",
+        peak[0]
+    );
+}
+
+/// Every `.rs` file under `src/` (recursively).
+fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            sources(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn nothing_below_the_command_layer_imports_commands() {
+    let src = root().join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    assert!(files.len() > 20, "found the sources");
+    let mut offenders = Vec::new();
+    for f in files {
+        if f == src.join("main.rs") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&f).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            if line.contains("crate::commands") || line.contains("dthsim::commands") {
+                offenders.push(format!("{}:{}: {}", f.display(), i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(offenders.is_empty(), "{}", offenders.join("\n"));
+}
