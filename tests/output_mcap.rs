@@ -375,42 +375,62 @@ fn layout_paths(value: &serde_json::Value, out: &mut Vec<(String, Option<String>
     }
 }
 
-#[test]
-fn foxglove_layout_references_only_written_topics_and_fields() -> TestResult {
+fn foxglove_layout(name: &str) -> Result<serde_json::Value, Box<dyn std::error::Error>> {
     let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/foxglove/dthsim_layout.json"),
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tools/foxglove")
+            .join(name),
     )?;
-    let layout: serde_json::Value = serde_json::from_str(&text)?;
-    let mut paths = Vec::new();
-    layout_paths(&layout, &mut paths);
-    assert!(paths.len() >= 10, "layout has {} paths", paths.len());
+    Ok(serde_json::from_str(&text)?)
+}
+
+/// The two layouts (prescribed force, contact model) name only topics and fields the sink
+/// writes; together they show every channel; the prescribed one has no empty `/contact` panel;
+/// the along-the-string plots select whole arrays (`[:]`) against depth. That the panels show
+/// data from real runs is checked in CI by `tools/foxglove/check_layout.py`.
+#[test]
+fn foxglove_layouts_reference_only_written_topics_and_fields() -> TestResult {
     let mut used_topics = BTreeSet::new();
-    for (topic, field) in &paths {
-        let spec = topics()
-            .iter()
-            .find(|t| t.topic == topic)
-            .ok_or_else(|| format!("layout uses topic {topic} that the sink does not write"))?;
-        if let Some(field) = field {
-            assert!(
-                spec.fields.iter().any(|f| f.name == field),
-                "layout uses {topic}.{field}, not a field of {}",
-                spec.schema_name
-            );
+    for (name, contact) in [
+        ("dthsim_layout.json", false),
+        ("dthsim_contact_layout.json", true),
+    ] {
+        let layout = foxglove_layout(name)?;
+        let mut paths = Vec::new();
+        layout_paths(&layout, &mut paths);
+        assert!(paths.len() >= 10, "{name} has {} paths", paths.len());
+        for (topic, field) in &paths {
+            let spec = topics()
+                .iter()
+                .find(|t| t.topic == topic)
+                .ok_or_else(|| format!("{name} uses topic {topic} that the sink does not write"))?;
+            if let Some(field) = field {
+                assert!(
+                    spec.fields.iter().any(|f| f.name == field),
+                    "{name} uses {topic}.{field}, not a field of {}",
+                    spec.schema_name
+                );
+            }
+            used_topics.insert(topic.clone());
         }
-        used_topics.insert(topic.as_str());
+        assert_eq!(
+            paths.iter().any(|(t, _)| t == "/contact"),
+            contact,
+            "{name}: /contact panel only in the contact layout"
+        );
+        // The field plot uses "path (current)": whole arrays against depth.
+        let field_plot = &layout["configById"]["Plot!dthsim_field"];
+        assert_eq!(field_plot["xAxisVal"], "currentCustom");
+        assert_eq!(field_plot["xAxisPath"]["value"], "/field.depth_m[:]");
+        assert_eq!(field_plot["paths"][0]["value"], "/field.stress_pa[:]");
     }
-    // The layout shows every channel.
     for t in topics() {
         assert!(
             used_topics.contains(t.topic),
-            "{} not in the layout",
+            "{} not in either layout",
             t.topic
         );
     }
-    // The field plot uses "path (current)" with depth on the x axis.
-    let field_plot = &layout["configById"]["Plot!dthsim_field"];
-    assert_eq!(field_plot["xAxisVal"], "currentCustom");
-    assert_eq!(field_plot["xAxisPath"]["value"], "/field.depth_m");
     Ok(())
 }
 

@@ -148,11 +148,7 @@ fn contact_preset_calibration_table() {
         "contact-paper-128m-net-force",
         "contact-granite-4in",
     ] {
-        let out = dthsim(&[
-            "calibrate",
-            &format!("scenarios/{preset}.toml"),
-            "--no-fit",
-        ]);
+        let out = dthsim(&["calibrate", &format!("scenarios/{preset}.toml"), "--no-fit"]);
         let pct = |name: &str| -> f64 {
             let line = out
                 .lines()
