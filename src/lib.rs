@@ -19,3 +19,5 @@ pub mod scenario;
 pub mod solver;
 pub mod sweep;
 pub mod validation;
+
+pub use case::{run, Case, Options, Results};

@@ -169,3 +169,58 @@ fn nothing_below_the_command_layer_imports_commands() {
     }
     assert!(offenders.is_empty(), "{}", offenders.join("\n"));
 }
+
+/// `dthsim::run` (the one-call API) returns the same probe values as the MCAP file of
+/// `dthsim run` with the same scenario and duration: the same case, step and sampling, so the
+/// values are equal to the JSON round trip (exact for shortest round-trip printing).
+#[test]
+fn one_call_api_equals_the_run_command() {
+    let dir = tmp("api");
+    let scenario = root().join("scenarios/paper-l4-60m.toml");
+    let mcap = dir.join("run.mcap");
+    let st = Command::new(env!("CARGO_BIN_EXE_dthsim"))
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--duration",
+            "0.06",
+            "-o",
+        ])
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let s = dthsim::scenario::Scenario::load(&scenario).unwrap();
+    let r = dthsim::run(
+        &s,
+        &dthsim::Options {
+            duration_s: Some(0.06),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let buf = std::fs::read(&mcap).unwrap();
+    let mut k = 0usize;
+    let mut worst = 0.0f64;
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic != "/probes" {
+            continue;
+        }
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        assert_eq!(v["t_s"].as_f64().unwrap(), r.t_s[k], "sample {k} time");
+        for (i, x) in v["stress_pa"].as_array().unwrap().iter().enumerate() {
+            let a = x.as_f64().unwrap();
+            let b = r.stress_pa[i][k];
+            worst = worst.max((a - b).abs() / b.abs().max(1.0));
+        }
+        k += 1;
+    }
+    assert_eq!(k, r.t_s.len(), "same number of samples");
+    assert!(k > 500, "{k} samples");
+    assert!(worst <= 1e-12, "largest relative difference {worst:e}");
+}

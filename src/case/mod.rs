@@ -25,9 +25,23 @@ use crate::solver::{
     simulate_driven, Forcing, Observer, ProbeSpec, RunSpec, RunStats, SolverError, StopFlag,
 };
 
+pub mod results;
+
+pub use results::{run, run_with_stop, Options, Results};
+
 /// Errors of building or running a case (the case layer's one error enum).
 #[derive(Debug, thiserror::Error)]
 pub enum CaseError {
+    /// An option of the one-call API is out of range.
+    #[error("option {key} = {value}: must be {allowed}")]
+    Options {
+        /// The option.
+        key: String,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
     /// The scenario's `[contact]` table does not give a usable contact model at the run's step.
     #[error("{}: [contact]: {source}", file.display())]
     Contact {
@@ -64,6 +78,15 @@ impl CaseForcing {
         }
     }
 }
+
+/// Default simulated duration of a run, s: 200 impacts at 20 Hz, enough to show the build-up of
+/// resonance at 128 m (time constant `1/(zeta omega_1)` = 8 s).
+pub const DEFAULT_DURATION_S: f64 = 10.0;
+/// Default probe, force and energy sample rate, Hz.
+pub const DEFAULT_SAMPLE_RATE_HZ: f64 = 10_000.0;
+/// Default full-field snapshot rate, Hz (not a multiple of 20 Hz, so successive snapshots see
+/// different phases of the impact cycle).
+pub const DEFAULT_FIELD_RATE_HZ: f64 = 50.0;
 
 /// Fraction of the string length of the default probes (the stress node of even modes is at
 /// `l / 2`, so the paper's comparisons probe at `0.3 l`; `docs/physics.md` §5).
@@ -134,7 +157,7 @@ impl Case {
     pub fn with_plan(s: &Scenario, plan: Plan) -> Case {
         let model = model_for(s, &plan);
         let forcing = match &s.contact {
-            Some(c) => CaseForcing::Contact(c.clone()),
+            Some(c) => CaseForcing::Contact(*c),
             None => CaseForcing::Prescribed(s.excitation.clone()),
         };
         let probes = if s.output.probes.is_empty() {
@@ -168,6 +191,27 @@ impl Case {
             CaseForcing::Contact(c) => Some(c.period_s),
             CaseForcing::Prescribed(e) => e.period_s(),
         }
+    }
+
+    /// Steps between probe samples for a sample rate (default: the scenario's
+    /// `output.sample_rate_hz`, else [`DEFAULT_SAMPLE_RATE_HZ`]): `round(1 / (rate dt))`, at
+    /// least 1. The solver also samples at every field snapshot and at the last step.
+    pub fn sample_every(&self, rate_hz: Option<f64>) -> u64 {
+        let rate = rate_hz
+            .or(self.scenario.output.sample_rate_hz)
+            .unwrap_or(DEFAULT_SAMPLE_RATE_HZ);
+        ((1.0 / (rate * self.plan.dt_s)).round() as u64).max(1)
+    }
+
+    /// Steps between field snapshots (the scenario's `output.field_rate_hz`, else
+    /// [`DEFAULT_FIELD_RATE_HZ`]), at least 1.
+    pub fn field_every(&self) -> u64 {
+        let rate = self
+            .scenario
+            .output
+            .field_rate_hz
+            .unwrap_or(DEFAULT_FIELD_RATE_HZ);
+        ((1.0 / (rate * self.plan.dt_s)).round() as u64).max(1)
     }
 
     /// The damping model of the run.

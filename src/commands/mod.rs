@@ -69,7 +69,9 @@ impl CommandError {
             CommandError::Solver(e) => solver_exit_code(e),
             CommandError::Output(_) | CommandError::Interrupted | CommandError::Validation(_) => 1,
             CommandError::Modal(_) => 1,
-            CommandError::Case(crate::case::CaseError::Contact { .. }) => 2,
+            CommandError::Case(
+                crate::case::CaseError::Contact { .. } | crate::case::CaseError::Options { .. },
+            ) => 2,
             CommandError::Case(crate::case::CaseError::Solver { source, .. }) => {
                 solver_exit_code(source)
             }

@@ -267,7 +267,7 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
         );
     }
     let n_show = 5usize.min(mesh.element_count());
-    let fe = elastic_frequencies_hz(&model, n_show);
+    let fe = elastic_frequencies_hz(model, n_show);
     let exact = s
         .string
         .as_uniform()

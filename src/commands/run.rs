@@ -15,14 +15,7 @@ use crate::solver::{validate, FieldFrame, Observer, RunStats, Sample, StopFlag};
 use super::CommandError;
 use crate::case::{Case, CaseForcing, RunSettings};
 
-/// Default simulated duration of `dthsim run`, s: 200 impacts at 20 Hz, enough to show the
-/// build-up of resonance at 128 m (time constant 1/(zeta omega_1) = 8 s) within a minute here.
-pub const DEFAULT_DURATION_S: f64 = 10.0;
-/// Default probe, force and energy sample rate, Hz.
-pub const DEFAULT_SAMPLE_RATE_HZ: f64 = 10_000.0;
-/// Default full-field snapshot rate, Hz (not a multiple of 20 Hz, so successive snapshots see
-/// different phases of the impact cycle).
-pub const DEFAULT_FIELD_RATE_HZ: f64 = 50.0;
+pub use crate::case::{DEFAULT_DURATION_S, DEFAULT_FIELD_RATE_HZ, DEFAULT_SAMPLE_RATE_HZ};
 /// Field snapshots carry at most this many points along the string (evenly strided nodes).
 pub const MAX_FIELD_POINTS: usize = 501;
 
@@ -313,10 +306,7 @@ pub fn run(
         ));
     }
     let model = &case.model;
-    let sample_rate = s.output.sample_rate_hz.unwrap_or(DEFAULT_SAMPLE_RATE_HZ);
-    let field_rate = s.output.field_rate_hz.unwrap_or(DEFAULT_FIELD_RATE_HZ);
-    let sample_every = ((1.0 / (sample_rate * plan.dt_s)).round() as u64).max(1);
-    let field_every = ((1.0 / (field_rate * plan.dt_s)).round() as u64).max(1);
+    let (sample_every, field_every) = (case.sample_every(None), case.field_every());
     let probes = &case.probes;
     let spec = case.run_spec(&RunSettings {
         duration_s: duration,

@@ -209,19 +209,19 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         harmonics: HARMONICS,
     })?;
     let ph = |st: &SteadyState, r: Response| st.phasors(r).map_err(|e| e.to_string());
-    let sx = Functional::stress_at(&model, x).ok_or("probe")?;
-    let ub = Functional::displacement_at(&model, l).ok_or("probe")?;
+    let sx = Functional::stress_at(model, x).ok_or("probe")?;
+    let ub = Functional::displacement_at(model, l).ok_or("probe")?;
     // The warped FE steady state is the exact steady state of the average acceleration method.
     let aa = plan.method.beta == 0.25 && plan.method.gamma == 0.5 && plan.method.alpha_m == 0.0;
     let warp = aa.then_some(plan.dt_s);
     let stress_ref: Vec<Phasors> = vec![
-        fe_steady_phasors(&model, &modes, zeta, &series, &sx, None),
+        fe_steady_phasors(model, &modes, zeta, &series, &sx, None),
         ph(&ma, Response::StressPa { x_m: x })?,
         ph(&hy, Response::StressPa { x_m: x })?,
         ph(&tr, Response::StressPa { x_m: x })?,
     ];
     let disp_ref: Vec<Phasors> = vec![
-        fe_steady_phasors(&model, &modes, zeta, &series, &ub, None),
+        fe_steady_phasors(model, &modes, zeta, &series, &ub, None),
         ph(&ma, Response::DisplacementM { x_m: l })?,
         ph(&hy, Response::DisplacementM { x_m: l })?,
         ph(&tr, Response::DisplacementM { x_m: l })?,
@@ -246,8 +246,8 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
     // The discrete scheme's own steady state, at the same sample times as the run.
     let (scheme_stress_pp, scheme_disp_pp) = match warp {
         Some(_) => {
-            let ps = fe_steady_phasors(&model, &modes, zeta, &series, &sx, warp);
-            let pd = fe_steady_phasors(&model, &modes, zeta, &series, &ub, warp);
+            let ps = fe_steady_phasors(model, &modes, zeta, &series, &sx, warp);
+            let pd = fe_steady_phasors(model, &modes, zeta, &series, &ub, warp);
             let at = |p: &Phasors| {
                 peak_to_peak(&last.iter().map(|&i| p.at(obs.t[i])).collect::<Vec<_>>())
             };
