@@ -261,6 +261,18 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             })?;
             out!("{report}");
             outln!("report written to {}", path.display());
+            let failed: Vec<String> = dthsim::validation::accuracy_checks(&results, quick)
+                .into_iter()
+                .filter(|c| c.status == dthsim::validation::CheckStatus::Fail)
+                .map(|c| format!("{} (measured {})", c.name, c.measured))
+                .collect();
+            if !failed.is_empty() {
+                return Err(CommandError::Validation(format!(
+                    "{} accuracy check(s) failed: {}",
+                    failed.len(),
+                    failed.join("; ")
+                )));
+            }
         }
         Command::Run {
             scenario,

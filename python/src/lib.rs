@@ -63,7 +63,10 @@ fn run<'py>(
     d.set_item("elements", r.elements)?;
     d.set_item("steps", r.stats.steps)?;
     d.set_item("interrupted", r.stats.interrupted)?;
-    d.set_item("max_relative_energy_residual", r.stats.max_relative_residual)?;
+    d.set_item(
+        "max_relative_energy_residual",
+        r.stats.max_relative_residual,
+    )?;
     Ok(d)
 }
 
@@ -119,7 +122,10 @@ fn load_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>
         let v: serde_json::Value = serde_json::from_slice(&m.data)
             .map_err(|e| bad(format!("{} message: {e}", m.channel.topic)))?;
         let serde_json::Value::Object(o) = v else {
-            return Err(bad(format!("{} message is not a JSON object", m.channel.topic)));
+            return Err(bad(format!(
+                "{} message is not a JSON object",
+                m.channel.topic
+            )));
         };
         let t = topics.entry(m.channel.topic.clone()).or_default();
         for (k, x) in o {

@@ -116,6 +116,81 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b
 }
 
+/// Outcome of one accuracy check of the validation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CheckStatus {
+    /// Measured within the tolerance.
+    Pass,
+    /// Measured outside the tolerance: the installation or a change is wrong.
+    Fail,
+    /// Not evaluated in this mode (e.g. `--quick` does not reach the steady state).
+    NotChecked,
+}
+
+impl std::fmt::Display for CheckStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            CheckStatus::Pass => "pass",
+            CheckStatus::Fail => "**FAIL**",
+            CheckStatus::NotChecked => "not checked (--quick: not steady)",
+        })
+    }
+}
+
+/// One accuracy check: what is compared, the worst measured value, and the outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Check {
+    /// What is compared, with its tolerance.
+    pub name: String,
+    /// The worst case over the paper's lengths.
+    pub measured: String,
+    /// Pass, fail, or not evaluated.
+    pub status: CheckStatus,
+}
+
+/// The accuracy checks of a validation (tolerances from the issue that set them; each is a
+/// statement about the solver's correctness, so a failure is an error, not a goal missed).
+/// The steady-state checks need the full run (`quick = false`).
+pub fn accuracy_checks(results: &[CaseResult], quick: bool) -> Vec<Check> {
+    let worst =
+        |f: &dyn Fn(&CaseResult) -> f64| results.iter().map(f).fold(0.0f64, |a, b| a.max(b.abs()));
+    let t1 = worst(&|c| rel(c.stress_pp[0], c.stress_pp[2]));
+    let t2 = worst(&|c| c.transient_rms_stress.max(c.transient_rms_disp));
+    let t3b = worst(&|c| c.scheme_pp[0].map_or(f64::INFINITY, |p| rel(c.stress_pp[0], p)));
+    let t4 = worst(&|c| rel(c.stress_pp[3], c.stress_pp[2]));
+    let status = |ok: bool, steady: bool| {
+        if steady && quick {
+            CheckStatus::NotChecked
+        } else if ok {
+            CheckStatus::Pass
+        } else {
+            CheckStatus::Fail
+        }
+    };
+    vec![
+        Check {
+            name: "steady p2p stress, TD vs analytic, within 1 %".into(),
+            measured: pct(t1),
+            status: status(t1 <= 0.01, true),
+        },
+        Check {
+            name: "whole transient within 2 % RMS of steady p2p".into(),
+            measured: format!("{t2:.3e}"),
+            status: status(t2 <= 0.02, false),
+        },
+        Check {
+            name: "TD vs the scheme's own FE steady state (same mesh and step) within 0.2 %".into(),
+            measured: pct(t3b),
+            status: status(t3b <= 0.002, true),
+        },
+        Check {
+            name: "closed form vs mode acceleration within 0.1 %".into(),
+            measured: pct(t4),
+            status: status(t4 <= 0.001, false),
+        },
+    ]
+}
+
 /// Runs one validation case. `duration_override`: simulate this long instead of until steady
 /// (the `--quick` mode).
 pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResult, String> {
@@ -745,57 +820,43 @@ pub fn write_report(
             }
         }
     }
-    // Targets.
-    let _ = writeln!(w, "\n## Targets (measured, met or not)\n");
+    // Accuracy checks (pass/fail) and performance goals (reported).
+    let _ = writeln!(
+        w,
+        "\n## Accuracy checks (pass or fail; `validate` exits 1 on a failure)\n"
+    );
+    let _ = writeln!(
+        w,
+        "| check | measured (worst case) | result |\n|---|---|---|"
+    );
+    for c in accuracy_checks(results, quick) {
+        let _ = writeln!(w, "| {} | {} | {} |", c.name, c.measured, c.status);
+    }
+    let _ = writeln!(w, "\n## Reported, not checked\n");
+    let _ = writeln!(w, "| figure | measured | note |\n|---|---|---|");
     let worst =
         |f: &dyn Fn(&CaseResult) -> f64| results.iter().map(f).fold(0.0f64, |a, b| a.max(b.abs()));
-    let t1 = worst(&|c| rel(c.stress_pp[0], c.stress_pp[2]));
-    let t2 = worst(&|c| c.transient_rms_stress.max(c.transient_rms_disp));
     let t3 = worst(&|c| rel(c.stress_pp[0], c.stress_pp[1]));
-    let t3b = worst(&|c| c.scheme_pp[0].map_or(f64::INFINITY, |p| rel(c.stress_pp[0], p)));
-    let t4 = worst(&|c| rel(c.stress_pp[3], c.stress_pp[2]));
     let t5 = worst(&|c| rel(c.stress_pp[4], c.stress_pp[2]));
-    let met = |ok: bool| if ok { "met" } else { "**NOT met**" };
-    let _ = writeln!(w, "| target | measured (worst case) | |\n|---|---|---|");
     let _ = writeln!(
         w,
-        "| steady p2p stress, TD vs analytic, within 1 % | {} | {} |",
-        pct(t1),
-        met(t1 <= 0.01 && !quick)
+        "| TD vs FE frequency domain (same mesh, exact in time) | {} | the default scheme's accuracy comes from the cancellation of the mesh's and the step's errors (docs/physics.md §6); the same mesh exact in time keeps the mesh's error alone |",
+        pct(t3)
     );
     let _ = writeln!(
         w,
-        "| whole transient within 2 % RMS of steady p2p | {t2:.3e} | {} |",
-        met(t2 <= 0.02)
-    );
-    let _ = writeln!(
-        w,
-        "| TD vs FE frequency domain (same mesh, exact in time) within 0.2 % | {} | {} |",
-        pct(t3),
-        met(t3 <= 0.002 && !quick)
-    );
-    let _ = writeln!(
-        w,
-        "| TD vs the scheme's own FE steady state (same mesh and step) within 0.2 % | {} | {} |",
-        pct(t3b),
-        met(t3b <= 0.002 && !quick)
-    );
-    let _ = writeln!(
-        w,
-        "| closed form vs mode acceleration within 0.1 % | {} | {} |",
-        pct(t4),
-        met(t4 <= 0.001)
-    );
-    let _ = writeln!(
-        w,
-        "| the paper's 50-mode truncation | off by up to {} | (reported) |",
+        "| the paper's 50-mode truncation vs mode acceleration | off by up to {} | why the paper's figures are low |",
         pct(t5)
     );
     let _ = writeln!(
         w,
-        "| full validate under 2 min, --quick under 15 s | {wall_s:.1} s ({}) | {} |",
-        if quick { "quick" } else { "full" },
-        met(if quick { wall_s < 15.0 } else { wall_s < 120.0 })
+        "| wall time of this validate ({}) | {wall_s:.1} s | performance goal: full under 2 min, --quick under 15 s ({}); see BENCHMARKS.md |",
+        if quick { "--quick" } else { "full" },
+        if (quick && wall_s < 15.0) || (!quick && wall_s < 120.0) {
+            "reached"
+        } else {
+            "not reached on this machine"
+        }
     );
 
     // Figures.
