@@ -32,6 +32,7 @@
 //!   modal Duhamel integration with a static correction for the truncated modes.
 //! - [`resonant_lengths`]: the resonance condition of Eq. 27, `l = i a / (2 n f0)`.
 
+pub mod energy;
 mod steady;
 mod transient;
 
