@@ -10,6 +10,7 @@ pub mod commands;
 pub mod contact;
 pub mod discretisation;
 pub mod excitation;
+pub mod fatigue;
 pub mod modal;
 pub mod model;
 pub mod output;
