@@ -169,7 +169,7 @@ impl SnCurve {
                 range_pa / (1.0 - sm / ultimate_strength_pa)
             }
         };
-        if !(range > 0.0) || range < self.endurance_limit_pa {
+        if range.is_nan() || range <= 0.0 || range < self.endurance_limit_pa {
             return f64::INFINITY;
         }
         let m = if range >= self.knee_range_pa {
