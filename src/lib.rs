@@ -14,6 +14,7 @@ pub mod fatigue;
 pub mod modal;
 pub mod model;
 pub mod output;
+pub mod plan;
 pub mod scenario;
 pub mod solver;
 pub mod sweep;

@@ -135,6 +135,15 @@ enum Command {
         #[arg(long, short = 'o')]
         output: Option<PathBuf>,
     },
+    /// Engineering answers for a hole drilled rod by rod: resonances, stresses, energy, fatigue
+    /// and the safe f0 window per rod count (CSV, SVG and a markdown summary).
+    Plan {
+        /// Plan file (TOML).
+        plan: PathBuf,
+        /// Output folder (default: output_dir of the plan, else out/plans/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Fit the rock and contact stiffnesses of the scenario's [contact] model so that the force
     /// on the string matches the target pulse (the scenario's excitation, default Eq. 22).
     Calibrate {
@@ -173,6 +182,9 @@ fn run(cli: Cli) -> Result<(), CommandError> {
         }
         Command::Sweep { spec, shard, part } => {
             out!("{}", commands::sweep::sweep(&spec, shard.as_deref(), part)?);
+        }
+        Command::Plan { plan, out } => {
+            out!("{}", commands::plan::plan(&plan, out)?);
         }
         Command::Merge {
             spec,

@@ -206,3 +206,162 @@ fn steady_work_equals_viscous_modal_dissipation() {
         assert!(rel <= zeta, "{l}: {h} vs {modal}");
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// dthsim plan
+
+use dthsim::plan::{run_plan, PlanSpec, Verdict};
+use dthsim::sweep::{run_sweep, SweepSpec};
+
+fn plans_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join("plans")
+}
+
+/// The example plan with fewer rod counts and a coarser f0 grid (test time), as a spec.
+fn example_plan(counts: &str, step: &str) -> PlanSpec {
+    let file = plans_dir().join("paper-pipe-6m-rods.toml");
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("counts = [1, 33]", &format!("counts = {counts}"))
+        .replace("f0_step_hz = 0.25", &format!("f0_step_hz = {step}"));
+    PlanSpec::from_toml(&text, &file).unwrap()
+}
+
+/// A sweep spec next to the plans (so `scenario` resolves the same way) over `lengths`.
+fn sweep_for(method: &str, scenario: &str, harmonics: usize, lengths: &[f64]) -> SweepSpec {
+    let text = format!(
+        "name = \"t\"\nscenario = \"{scenario}\"\nmethod = \"{method}\"\nharmonics = {harmonics}\ndepth_fraction = 0.3\nstring_points = 16\noutput = \"out/t.csv\"\n[lengths]\nvalues_m = [{}]\n[frequencies]\nvalues_hz = [20.0]\n",
+        lengths
+            .iter()
+            .map(|l| format!("{l:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    SweepSpec::from_toml(&text, &plans_dir().join("t.toml")).unwrap()
+}
+
+fn assert_rows_equal_sweep(plan: &dthsim::plan::PlanTable, sweep: &dthsim::sweep::SweepTable) {
+    for (col, get) in [
+        (
+            "ptp_stress_pa",
+            (|r: &dthsim::plan::PlanRow| r.steady.ptp_stress_pa) as fn(&_) -> f64,
+        ),
+        ("string_ptp_stress_pa", |r| r.steady.string_ptp_stress_pa),
+        ("string_peak_stress_pa", |r| r.steady.string_peak_stress_pa),
+        ("peak_stress_pa", |r| r.steady.peak_stress_pa),
+    ] {
+        let want = sweep.column(col).unwrap();
+        assert_eq!(want.len(), plan.rows.len());
+        for (r, w) in plan.rows.iter().zip(&want) {
+            let got = get(r);
+            // the same function on the same inputs; 1e-9 allows only the CSV round trip
+            assert!(
+                (got - w).abs() <= 1e-9 * w.abs(),
+                "{col} at {}: {got} vs {w}",
+                r.length_m
+            );
+        }
+    }
+}
+
+/// The example (pipe + hammer body: FE frequency map) equals `dthsim sweep` with
+/// `method = "fe_frequency"` at the same lengths.
+#[test]
+fn example_plan_steady_values_equal_the_fe_sweep() {
+    let spec = example_plan("[20, 23]", "3.0");
+    let table = run_plan(&spec).unwrap();
+    assert!(!table.closed_form);
+    let lengths: Vec<f64> = table.rows.iter().map(|r| r.length_m).collect();
+    assert_eq!(lengths, vec![120.91, 126.91, 132.91, 138.91]);
+    let sweep = run_sweep(
+        &sweep_for("fe_frequency", "../string-with-hammer.toml", 500, &lengths),
+        None,
+    )
+    .unwrap();
+    assert_rows_equal_sweep(&table, &sweep);
+    for r in &table.rows {
+        println!(
+            "{} rods {:.2} m: ({}, {}) detuning {:.2} zeta, steady p2p {:.2} MPa, continuum {:.2} MPa, work {:.1} J, reached {:.2} MPa, D/h {:.3e}, {}",
+            r.rod_count,
+            r.length_m,
+            r.n,
+            r.i,
+            r.detuning_zeta,
+            r.steady.string_ptp_stress_pa * 1e-6,
+            r.continuum_ptp_pa * 1e-6,
+            r.steady_work_per_blow_j,
+            r.reached_ptp_pa * 1e-6,
+            r.damage_per_hour,
+            r.verdict.as_str()
+        );
+    }
+}
+
+/// A uniform string (the paper's, explicit lengths through the first resonance): the closed
+/// form, equal to the analytic sweep; at 128.07 m the dominant resonance is (1, 1) within one
+/// zeta, the work per blow is `energy_report`'s and exceeds the 311 J blow (energy-limited).
+#[test]
+fn uniform_plan_equals_the_analytic_sweep_and_flags_the_resonance() {
+    let file = plans_dir().join("paper-pipe-6m-rods.toml");
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("../string-with-hammer.toml", "../paper-l1-128m.toml")
+        .replace(
+            "counts = [1, 33]",
+            "lengths_m = [110.0, 122.07, 128.07, 134.07]",
+        )
+        .replace("harmonics = 500", "harmonics = 2000")
+        .replace("f0_step_hz = 0.25", "f0_step_hz = 0.5");
+    let spec = PlanSpec::from_toml(&text, &file).unwrap();
+    let table = run_plan(&spec).unwrap();
+    assert!(table.closed_form);
+    let lengths: Vec<f64> = table.rows.iter().map(|r| r.length_m).collect();
+    let sweep = run_sweep(
+        &sweep_for("analytic", "../paper-l1-128m.toml", 2000, &lengths),
+        None,
+    )
+    .unwrap();
+    assert_rows_equal_sweep(&table, &sweep);
+    let r = &table.rows[2];
+    assert_eq!((r.n, r.i), (1, 1));
+    // 128.07 vs a / (2 f0) = 128.0675 m: detuning 2.0e-5 / zeta = 0.02
+    assert!(r.detuning_zeta.abs() < 0.1, "{}", r.detuning_zeta);
+    let w = energy_report(&paper_at(128.07, 0.05), None)
+        .unwrap()
+        .steady_work_per_blow_j;
+    assert!((r.steady_work_per_blow_j - w).abs() <= 1e-9 * w);
+    assert_eq!(r.verdict, Verdict::EnergyLimited);
+    assert!((r.energy_factor - (311.04 / w).sqrt()).abs() < 1e-12);
+    // at resonance the from-rest build-up is monotone: the envelope stays below 1
+    assert!(r.buildup_factor <= 1.0 && r.buildup_factor > 0.99);
+    assert!((r.tau_s - 1.0 / (0.001 * std::f64::consts::TAU * r.mode_frequency_hz)).abs() < 1e-12);
+    // the continuum history is the closed form (same model, same samples, same parabolic
+    // refinement of the extremes): equal to the rounding of 2000 harmonic terms, ~1e-12
+    let d = (r.continuum_ptp_pa - r.steady.string_ptp_stress_pa).abs();
+    println!(
+        "continuum p2p {} vs map {}: {d:e}",
+        r.continuum_ptp_pa, r.steady.string_ptp_stress_pa
+    );
+    assert!(d <= 1e-9 * r.continuum_ptp_pa);
+}
+
+#[test]
+fn bad_plans_are_one_line_errors() {
+    let file = plans_dir().join("paper-pipe-6m-rods.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let err = |t: String| PlanSpec::from_toml(&t, &file).unwrap_err().to_string();
+    let e = err(text.replace("counts = [1, 33]", "counts = [5, 2]"));
+    assert!(e.contains("rods.counts = [5, 2]"), "{e}");
+    let i = text.find("[sn]").unwrap();
+    let e = err(text[..i].to_string());
+    assert!(e.contains("sn"), "{e}");
+    let e = err(text.replace("f0_nominal_hz = 20.0", "f0_nominal_hz = 30.0"));
+    assert!(e.contains("hammer.f0_nominal_hz = 30"), "{e}");
+    let e = err(text.replace("f0_step_hz = 0.25", "f0_step_hz = 1e-9"));
+    assert!(e.contains("f0_step_hz"), "{e}");
+    let e = err(text.replace("counts = [1, 33]", "counts = [1, 100000000]"));
+    assert!(e.contains("at most 10000"), "{e}");
+    assert!(!e.contains('\n'));
+}

@@ -2,6 +2,7 @@
 
 pub mod calibrate;
 pub mod modes;
+pub mod plan;
 pub mod run;
 pub mod sweep;
 
