@@ -23,6 +23,7 @@
 mod error;
 mod fourier;
 mod history;
+pub mod jitter;
 mod piecewise;
 pub mod quadrature;
 pub mod report;
