@@ -365,3 +365,71 @@ fn bad_plans_are_one_line_errors() {
     assert!(e.contains("at most 10000"), "{e}");
     assert!(!e.contains('\n'));
 }
+
+/// The command: a small plan writes its CSV, SVG and summary; a bad plan is one line on
+/// standard error with exit code 2 and writes nothing.
+#[test]
+fn plan_command_writes_outputs_and_refuses_bad_input() {
+    let dir = std::env::temp_dir().join(format!("dthsim-plan-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(plans_dir().join("paper-pipe-6m-rods.toml"))
+        .unwrap()
+        .replace("counts = [1, 33]", "counts = [21, 22]")
+        .replace("f0_step_hz = 0.25", "f0_step_hz = 2.0")
+        .replace(
+            "\"../string-with-hammer.toml\"",
+            &format!(
+                "{:?}",
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("scenarios/string-with-hammer.toml")
+                    .display()
+                    .to_string()
+            ),
+        );
+    let plan = dir.join("p.toml");
+    std::fs::write(&plan, &text).unwrap();
+    let out = dir.join("out");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_dthsim"))
+        .args([
+            "plan",
+            plan.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(stdout.contains("unlimited energy source at resonance"));
+    let csv = std::fs::read_to_string(out.join("plan.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+    assert!(csv.starts_with("rod_count,length_m,f0_hz,n,i,"));
+    assert!(out.join("plan.svg").exists() && out.join("summary.md").exists());
+
+    std::fs::write(
+        &plan,
+        text.replace("rod_length_m = 6.0", "rod_length_m = -6.0"),
+    )
+    .unwrap();
+    let out2 = dir.join("out2");
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_dthsim"))
+        .args([
+            "plan",
+            plan.to_str().unwrap(),
+            "--out",
+            out2.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("rods.rod_length_m = -6"), "{err}");
+    assert!(!out2.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -173,7 +173,7 @@ pub fn summary(spec: &PlanSpec, t: &PlanTable, csv: &Path, svg: &Path) -> String
     }
     let _ = writeln!(
         o,
-        "\nf0 window: the widest interval of the {}-point grid over {}-{} Hz where the steady string peak-to-peak stays below {} MPa.\n\nFiles: `{}`, `{}`.",
+        "\nf0 window: the widest interval of the {}-point grid over {}-{} Hz where the steady string peak-to-peak stays below {} MPa at every grid point (grid points only: a resonance peak is 2 zeta n f0 wide in f0, 0.04 Hz for n = 1 at 20 Hz, and can lie between points coarser than that).\n\nFiles: `{}`, `{}`.",
         spec.f0_grid_hz.len(),
         spec.f0_range_hz.0,
         spec.f0_range_hz.1,
@@ -199,7 +199,16 @@ pub fn write_plot(spec: &PlanSpec, t: &PlanTable, path: &Path) -> Result<(), Pla
     }
     let x0 = t.rows[0].length_m - spec.rod_length_m;
     let x1 = t.rows[t.rows.len() - 1].length_m + spec.rod_length_m;
-    let floor = 1e-2;
+    // lower edge: half the smallest plotted stress (log axis), at least 1 kPa
+    let floor = t
+        .rows
+        .iter()
+        .map(|r| r.energy_limited_ptp_pa.min(r.steady.string_ptp_stress_pa) * 1e-6)
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold(f64::INFINITY, f64::min)
+        .min(spec.yield_strength_pa * 1e-6)
+        .max(1e-3)
+        * 0.5;
     let y_max = t
         .rows
         .iter()
