@@ -433,3 +433,71 @@ fn plan_command_writes_outputs_and_refuses_bad_input() {
     assert!(!out2.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Build-up estimate against the exact transient from rest (modal Duhamel, 400 modes with the
+/// static correction, constant viscous zeta) at the depth of the largest steady p2p: the largest
+/// p2p over one period reached up to `t_L` (= rod length / ROP, here set to a few time constants).
+/// Measured: +9.1 % (resonant, t_L = 3 s), +1.5 % (resonant, 12 s), +1.8 % (detuned by -6 zeta,
+/// 3 s, where both show the beat overshoot above the steady value). The estimate is not a proven
+/// bound (the non-resonant modes are taken as settled); the assertion guards the measured
+/// property that it errs on the safe side here: estimate >= exact within the 0.1 % by which the
+/// viscous (transient) and hysteretic (plan) damping models differ near resonance.
+#[test]
+fn buildup_estimate_against_the_exact_transient() {
+    use dthsim::analytic::Transient;
+    let file = plans_dir().join("paper-pipe-6m-rods.toml");
+    for (lengths, rop, label) in [
+        ("[128.07]", 6.0 / 3.0 * 3600.0, "resonant, t_L = 3 s"),
+        ("[128.07]", 6.0 / 12.0 * 3600.0, "resonant, t_L = 12 s"),
+        ("[127.3]", 6.0 / 3.0 * 3600.0, "detuned, t_L = 3 s"),
+    ] {
+        let text = std::fs::read_to_string(&file)
+            .unwrap()
+            .replace("../string-with-hammer.toml", "../paper-l1-128m.toml")
+            .replace("counts = [1, 33]", &format!("lengths_m = {lengths}"))
+            .replace("f0_step_hz = 0.25", "f0_step_hz = 6.0")
+            .replace(
+                "rate_of_penetration_m_h = 30.0",
+                &format!("rate_of_penetration_m_h = {rop}"),
+            );
+        let spec = PlanSpec::from_toml(&text, &file).unwrap();
+        let table = run_plan(&spec).unwrap();
+        let r = &table.rows[0];
+        let mut rod = spec.scenario.string.as_uniform().unwrap();
+        rod.length_m = r.length_m;
+        let pp = spec.scenario.excitation.as_piecewise_polynomial().unwrap();
+        let tr = Transient::new(&rod, pp, &ModalDamping::Constant(0.001), 400).unwrap();
+        let per = 512;
+        let t_l = r.time_at_length_s;
+        let periods = (t_l / 0.05).round() as usize;
+        let times: Vec<f64> = (0..periods * per)
+            .map(|j| j as f64 * 0.05 / per as f64)
+            .collect();
+        let s = tr.sample(r.steady.string_ptp_depth_m, &times).unwrap();
+        let best = s
+            .stress_pa
+            .chunks(per)
+            .map(|c| {
+                let (lo, hi) = c
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                        (a.min(v), b.max(v))
+                    });
+                hi - lo
+            })
+            .fold(0.0, f64::max);
+        println!(
+            "{label}: ({}, {}) detuning {:.2} zeta, tau {:.2} s, steady p2p {:.1} MPa, estimate {:.1} MPa, exact transient {:.1} MPa ({:+.1} %)",
+            r.n,
+            r.i,
+            r.detuning_zeta,
+            r.tau_s,
+            r.steady.string_ptp_stress_pa * 1e-6,
+            r.reached_ptp_pa * 1e-6,
+            best * 1e-6,
+            100.0 * (r.reached_ptp_pa / best - 1.0)
+        );
+        assert!(r.reached_ptp_pa >= best * (1.0 - 1e-3), "{label}");
+        assert!(best <= r.steady.string_ptp_stress_pa * 1.5);
+    }
+}
