@@ -143,6 +143,9 @@ enum Command {
         /// Output folder (default: output_dir of the plan, else out/plans/<name>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Compute only shard K of N (1-based) of the lengths into plan.part-K-of-N.csv.
+        #[arg(long)]
+        shard: Option<String>,
     },
     /// Fit the rock and contact stiffnesses of the scenario's [contact] model so that the force
     /// on the string matches the target pulse (the scenario's excitation, default Eq. 22).
@@ -183,8 +186,8 @@ fn run(cli: Cli) -> Result<(), CommandError> {
         Command::Sweep { spec, shard, part } => {
             out!("{}", commands::sweep::sweep(&spec, shard.as_deref(), part)?);
         }
-        Command::Plan { plan, out } => {
-            out!("{}", commands::plan::plan(&plan, out)?);
+        Command::Plan { plan, out, shard } => {
+            out!("{}", commands::plan::plan(&plan, out, shard.as_deref())?);
         }
         Command::Merge {
             spec,

@@ -501,3 +501,29 @@ fn buildup_estimate_against_the_exact_transient() {
         assert!(best <= r.steady.string_ptp_stress_pa * 1.5);
     }
 }
+
+/// Shards: the rows of `K/N` in `K` order are exactly the single run's (same CSV text).
+#[test]
+fn shards_join_to_the_single_run() {
+    let spec = example_plan("[1, 5]", "6.0");
+    let whole = dthsim::plan::output::to_csv(&spec, &run_plan(&spec).unwrap());
+    let mut joined = String::new();
+    for k in 1..=3 {
+        let shard = dthsim::sweep::Shard::parse(&format!("{k}/3")).unwrap();
+        let part = dthsim::plan::output::to_csv(
+            &spec,
+            &dthsim::plan::run_plan_shard(&spec, Some(shard)).unwrap(),
+        );
+        let mut lines = part.lines();
+        let header = lines.next().unwrap();
+        if k == 1 {
+            joined.push_str(header);
+            joined.push('\n');
+        }
+        for l in lines {
+            joined.push_str(l);
+            joined.push('\n');
+        }
+    }
+    assert_eq!(joined, whole);
+}

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use super::CommandError;
-use crate::plan::{output, run_plan, PlanError, PlanSpec};
+use crate::plan::{output, run_plan_shard, PlanError, PlanSpec};
 
 /// Maps a plan error to the command layer (bad input: exit code 2).
 pub fn command_error(e: PlanError) -> CommandError {
@@ -21,14 +21,44 @@ pub fn command_error(e: PlanError) -> CommandError {
     }
 }
 
-/// Runs the plan at `path`; `out_dir` overrides the plan's `output_dir`.
-pub fn plan(path: &Path, out_dir: Option<PathBuf>) -> Result<String, CommandError> {
+/// Runs the plan at `path`; `out_dir` overrides the plan's `output_dir`. With `shard` = `K/N`
+/// only that slice of the lengths is computed and written to `plan.part-K-of-N.csv` (the parts'
+/// rows in `K` order under one header are exactly the single run's `plan.csv`); the summary and
+/// the plot need the whole plan.
+pub fn plan(
+    path: &Path,
+    out_dir: Option<PathBuf>,
+    shard: Option<&str>,
+) -> Result<String, CommandError> {
     let spec = PlanSpec::load(path).map_err(command_error)?;
+    let shard = shard
+        .map(|text| {
+            crate::sweep::Shard::parse(text).map_err(|_| CommandError::Usage {
+                flag: "--shard".into(),
+                value: text.into(),
+                allowed: "K/N with integers 1 <= K <= N, e.g. 2/8".into(),
+            })
+        })
+        .transpose()?;
     let dir = out_dir.unwrap_or_else(|| spec.output_dir.clone());
     super::check_output_dir("--out", &dir)?;
-    let table = run_plan(&spec).map_err(command_error)?;
+    let table = run_plan_shard(&spec, shard).map_err(command_error)?;
     std::fs::create_dir_all(&dir)
         .map_err(|e| CommandError::Io(format!("cannot create {}: {e}", dir.display())))?;
+    if let Some(s) = shard {
+        let part = dir.join(format!("plan.part-{}-of-{}.csv", s.index, s.count));
+        std::fs::write(&part, output::to_csv(&spec, &table))
+            .map_err(|e| CommandError::Io(format!("cannot write {}: {e}", part.display())))?;
+        return Ok(format!(
+            "{}: shard {}/{}: {} of {} lengths written to {}\n",
+            spec.name,
+            s.index,
+            s.count,
+            table.rows.len(),
+            spec.lengths.len(),
+            part.display()
+        ));
+    }
     let csv = dir.join("plan.csv");
     let svg = dir.join("plan.svg");
     let md = dir.join("summary.md");

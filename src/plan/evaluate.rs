@@ -114,6 +114,17 @@ enum Engine {
 
 /// Runs the plan on the current rayon pool (rows in parallel, each sequential).
 pub fn run_plan(spec: &PlanSpec) -> Result<PlanTable, PlanError> {
+    run_plan_shard(spec, None)
+}
+
+/// Runs only the lengths of `shard` (`K/N`: the contiguous slice `[(K-1) M / N, K M / N)` of
+/// the `M` lengths, as `dthsim sweep --shard`), or all of them. Every row is computed by one
+/// task from the same inputs, so the shards' rows are exactly the single run's.
+pub fn run_plan_shard(
+    spec: &PlanSpec,
+    shard: Option<crate::sweep::Shard>,
+) -> Result<PlanTable, PlanError> {
+    let range = shard.map_or(0..spec.lengths.len(), |s| s.range(spec.lengths.len()));
     let settings = MapSettings {
         harmonics: spec.harmonics,
         depth_fraction: spec.depth_fraction,
@@ -138,8 +149,7 @@ pub fn run_plan(spec: &PlanSpec) -> Result<PlanTable, PlanError> {
         },
         None => Engine::Fe,
     };
-    let rows = spec
-        .lengths
+    let rows = spec.lengths[range]
         .par_iter()
         .map(|&(count, l)| row(spec, &settings, &engine, &freqs, &series, count, l))
         .collect::<Result<Vec<_>, _>>()?;

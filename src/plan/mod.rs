@@ -40,7 +40,7 @@ pub mod evaluate;
 pub mod output;
 pub mod spec;
 
-pub use evaluate::{run_plan, PlanRow, PlanTable, Verdict};
+pub use evaluate::{run_plan, run_plan_shard, PlanRow, PlanTable, Verdict};
 pub use spec::PlanSpec;
 
 /// Errors of the plan layer: bad input names the file, key, value and what is allowed.
