@@ -1,6 +1,6 @@
 //! Energy consistency of a prescribed periodic force: the steady work done on the string per
-//! blow (per period `T`) and the energy-limited amplitude bound (docs/energy-bound.md, to be
-//! folded into `docs/physics.md` §4 "Steady state"; paper Eqs. 19-25).
+//! blow (per period `T`) and the energy-limited amplitude bound (`docs/physics.md` §8; the
+//! steady state of paper Eqs. 19-25).
 //!
 //! # Work per period
 //!
@@ -218,7 +218,7 @@ impl EnergyReport {
             return None;
         }
         Some(format!(
-            "warning: the prescribed force does {:.1} J of work per blow in the steady state, {:.1} times the hammer's blow energy of {:.1} J: a prescribed force is an unlimited energy source at resonance; a hammer of that blow energy sustains at most {:.3} times the steady amplitude (energy-limited bound sqrt(E_blow / W_steady), dissipation quadratic in amplitude, docs/energy-bound.md)",
+            "warning: the prescribed force does {:.1} J of work per blow in the steady state, {:.1} times the hammer's blow energy of {:.1} J: a prescribed force is an unlimited energy source at resonance; a hammer of that blow energy sustains at most {:.3} times the steady amplitude (energy-limited bound sqrt(E_blow / W_steady), dissipation quadratic in amplitude, docs/physics.md §8)",
             self.steady_work_per_blow_j,
             self.steady_work_per_blow_j / e,
             e,

@@ -15,7 +15,7 @@
 //!   the FE frequency map otherwise ([`crate::sweep::fe_map::evaluate`]), the same functions
 //!   `dthsim sweep` calls;
 //! - the steady work per blow of the prescribed force and the energy-limited factor
-//!   `sqrt(E_blow / W_T)` ([`crate::analytic::energy`], docs/energy-bound.md);
+//!   `sqrt(E_blow / W_T)` ([`crate::analytic::energy`], docs/physics.md §8);
 //! - build-up: `tau = 1 / (zeta w_i)`; the time at the length is `t_L = L_rod / ROP`; starting
 //!   from rest, the resonant mode's envelope is `b(t) = |1 - e^{-(zeta w_i + i (n w - w_i)) t}|`
 //!   (detuned: it beats and can reach up to 2 before settling at 1); the stress reached is

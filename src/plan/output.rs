@@ -128,7 +128,7 @@ pub fn summary(spec: &PlanSpec, t: &PlanTable, csv: &Path, svg: &Path) -> String
     );
     let _ = writeln!(
         o,
-        "**Every stress, work and damage figure below rests on the prescribed force (paper Eq. 22 repeated at f0), an unlimited energy source at resonance.** The energy-limited figures scale the steady amplitude by sqrt(E_blow / W_steady) (docs/energy-bound.md); the reached stress is a build-up estimate from rest of the dominant mode (src/plan/mod.rs).\n"
+        "**Every stress, work and damage figure below rests on the prescribed force (paper Eq. 22 repeated at f0), an unlimited energy source at resonance.** The energy-limited figures scale the steady amplitude by sqrt(E_blow / W_steady) (docs/physics.md §8); the reached stress is a build-up estimate from rest of the dominant mode (src/plan/mod.rs).\n"
     );
     let count = |v: Verdict| t.rows.iter().filter(|r| r.verdict == v).count();
     let _ = writeln!(
