@@ -39,8 +39,31 @@ pub struct FeModes {
 
 impl FeModes {
     /// Computes all modes of `model` and keeps the lowest `count` (all if `count` exceeds the
-    /// number of equations).
+    /// number of equations), by the `O(n²)` tridiagonal path ([`super::pencil`]: Sturm
+    /// bisection and twisted factorisation); memory is the `n x count` matrix kept.
     pub fn compute(model: &FeModel, count: usize) -> Result<Self, ModalError> {
+        let n = model.dof_count();
+        let keep = count.min(n);
+        let mut y = Mat::<f64>::zeros(n, keep);
+        let (omega, rigid_body) = super::pencil::for_each_mode(model, |j, _, phi| {
+            if j < keep {
+                for (i, &p) in phi.iter().enumerate() {
+                    y[(i, j)] = p;
+                }
+            }
+        })?;
+        let mut omega = omega;
+        omega.truncate(keep);
+        Ok(Self {
+            omega_rad_s: omega,
+            shapes: y,
+            rigid_body: rigid_body.filter(|&r| r < keep),
+        })
+    }
+
+    /// The dense `O(n³)` reference path (faer's symmetric eigensolver after the Cholesky
+    /// reduction), kept for tests against [`FeModes::compute`].
+    pub fn compute_dense(model: &FeModel, count: usize) -> Result<Self, ModalError> {
         let n = model.dof_count();
         let (kd, md) = model.dense_matrices();
         let k = Mat::from_fn(n, n, |i, j| kd[i * n + j]);

@@ -2,11 +2,14 @@
 //!
 //! * [`fe`]: the generalised symmetric eigenproblem `K phi = omega² M phi` of the assembled FE
 //!   system (faer), with `phi^T M phi = I` and the rigid-body mode identified.
+//! * [`pencil`]: the same basis in `O(n²)` time by Sturm bisection and the twisted
+//!   factorisation of the tridiagonal pencil, keeping only chosen functionals of each mode.
 //! * [`exact`]: the continuous rod's frequencies for a uniform string (paper Eqs. 15 and 26:
 //!   free-free `f_i = i a / (2 l)`), and for the fixed and spring tops.
 
 pub mod exact;
 pub mod fe;
+pub mod pencil;
 pub mod sturm;
 
 pub use exact::exact_frequencies_hz;

@@ -6,8 +6,10 @@ use std::time::Instant;
 
 use thiserror::Error;
 
+use super::jump::Jumper;
 use super::stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
 use super::tridiag::Tri;
+use crate::modal::pencil::{ModalRows, SetupEstimate};
 use crate::modal::{FeModes, ModalError};
 use crate::model::{FeModel, TopBoundary};
 use crate::scenario::Damping;
@@ -273,11 +275,17 @@ pub struct RunStats {
 
 /// How to turn the state into physical output.
 enum Reconstruct {
-    Physical,
-    Modal {
-        /// `dofs x n_modes`, row-major by DOF.
-        phi: Vec<f64>,
-        n_modes: usize,
+    Physical {
+        /// `M 1` (free top only), for the rigid-body motion `U = w.u / m`.
+        rigid_w: Option<Vec<f64>>,
+    },
+    /// Modal coordinates: the functionals (rows of `Phi`) the output needs.
+    Rows {
+        rows: ModalRows,
+        /// Row of probe `k`'s displacement: `probe_base + 2 k` (its stress: `+ 1`).
+        probe_base: usize,
+        /// Row of field node `j`'s displacement: `field_base + 2 j` (its stress: `+ 1`).
+        field_base: usize,
     },
 }
 
@@ -428,131 +436,382 @@ pub fn simulate_with_modes(
     )
 }
 
+/// Which coordinates a run integrates in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FormulationChoice {
+    /// Modal damping: modal coordinates. Proportional damping (none, Rayleigh, viscous with a
+    /// consistent mass of uniform `rho S`) under a prescribed force and Newmark: modal
+    /// coordinates when the cost model ([`modal_setup_estimate`] and the loop's counts) says
+    /// they are cheaper than the physical step loop; otherwise physical.
+    #[default]
+    Auto,
+    /// Physical coordinates unless the damping is modal (which needs modal coordinates).
+    Physical,
+    /// Modal coordinates whenever the damping is proportional.
+    Modal,
+}
+
+/// Switches of the time-domain engine; the defaults are what [`simulate_driven`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EngineOptions {
+    /// Exact jumps over force-free intervals in modal coordinates (Newmark, prescribed force):
+    /// the same Newmark solution as stepping, to rounding.
+    pub jumps: bool,
+    /// Formulation.
+    pub formulation: FormulationChoice,
+}
+
+impl Default for EngineOptions {
+    fn default() -> Self {
+        Self {
+            jumps: true,
+            formulation: FormulationChoice::Auto,
+        }
+    }
+}
+
 /// The general entry point: [`simulate`] with precomputed modes (optional) and either a
 /// prescribed bottom force or a motion-dependent [`BottomLoad`].
 pub fn simulate_driven(
     model: &FeModel,
     spec: &RunSpec,
     modes: Option<&FeModes>,
+    forcing: Forcing<'_>,
+    observer: &mut dyn Observer,
+    stop: Option<&StopFlag>,
+) -> Result<RunStats, SolverError> {
+    simulate_engine(
+        model,
+        spec,
+        modes,
+        forcing,
+        observer,
+        stop,
+        &EngineOptions::default(),
+    )
+}
+
+/// Modal damping `c_j` of a mode, when the run's damping is diagonal in modal coordinates.
+#[derive(Debug, Clone, Copy)]
+enum ModalDamping {
+    /// `2 zeta omega_j` (the rigid-body mode: none).
+    Ratio(f64),
+    /// `alpha + beta omega_j²` (Rayleigh `C = alpha M + beta K`).
+    Rayleigh(f64, f64),
+    /// `c / (rho S)`: viscous `C = (c / (rho S)) M` (consistent mass, uniform `rho S`).
+    MassProportional(f64),
+}
+
+impl ModalDamping {
+    fn of(self, omega: f64, rigid: bool) -> f64 {
+        match self {
+            ModalDamping::Ratio(z) => {
+                if rigid {
+                    0.0
+                } else {
+                    2.0 * z * omega
+                }
+            }
+            ModalDamping::Rayleigh(a, b) => a + b * omega * omega,
+            ModalDamping::MassProportional(c) => c,
+        }
+    }
+}
+
+/// The run's damping as modal damping, if it is proportional for this model (`None`:
+/// non-proportional, e.g. a top dashpot, or viscous damping with a lumped mass).
+fn proportional_damping(model: &FeModel, damping: &Damping) -> Option<ModalDamping> {
+    if let Damping::Modal { ratio } = damping {
+        return Some(ModalDamping::Ratio(*ratio));
+    }
+    if let TopBoundary::Spring { damping_n_s_m, .. } = model.top() {
+        if damping_n_s_m != 0.0 {
+            return None;
+        }
+    }
+    match *damping {
+        Damping::None => Some(ModalDamping::Rayleigh(0.0, 0.0)),
+        Damping::Rayleigh {
+            alpha_per_s,
+            beta_s,
+        } => Some(ModalDamping::Rayleigh(alpha_per_s, beta_s)),
+        Damping::Viscous { c_n_s_m2 } => {
+            let els = model.mesh().elements();
+            let rho_s = els.first()?.mass_per_length_kg_m;
+            let uniform = els
+                .iter()
+                .all(|e| (e.mass_per_length_kg_m - rho_s).abs() <= 1e-12 * rho_s.abs());
+            (model.mass_kind() == crate::model::MassMatrix::Consistent && uniform && rho_s > 0.0)
+                .then_some(ModalDamping::MassProportional(c_n_s_m2 / rho_s))
+        }
+        Damping::Modal { .. } => None,
+    }
+}
+
+/// Number of modal functionals a run keeps: bottom, top, two per probe, two per field node.
+fn functional_count(model: &FeModel, spec: &RunSpec) -> usize {
+    let nf = if spec.field_every > 0 {
+        field_nodes(model.mesh().node_count(), spec.field_stride).len()
+    } else {
+        0
+    };
+    2 + 2 * spec.probes.len() + 2 * nf
+}
+
+/// Estimated setup (time, memory) of the modal formulation of `spec` on `model`: the `O(n²)`
+/// basis ([`crate::modal::pencil::estimate_setup`]) keeping the run's functionals, and the
+/// jump tables. For modal damping this is the run's setup; for proportional damping it is the
+/// cost the engine weighs against the physical loop.
+pub fn modal_setup_estimate(model: &FeModel, spec: &RunSpec) -> SetupEstimate {
+    let n = model.dof_count();
+    let mut e = crate::modal::pencil::estimate_setup(n, functional_count(model, spec));
+    e.memory_bytes += super::jump::Jumper::bytes(n, spec.sample_every.max(1)) as f64;
+    e
+}
+
+/// Whether the run integrates in modal coordinates.
+fn use_modal(
+    model: &FeModel,
+    spec: &RunSpec,
+    forcing: &Forcing<'_>,
+    opts: &EngineOptions,
+) -> Option<ModalDamping> {
+    let md = proportional_damping(model, &spec.damping)?;
+    if matches!(spec.damping, Damping::Modal { .. }) {
+        return Some(md);
+    }
+    let n = model.dof_count();
+    if n > MAX_MODAL_DOFS || opts.formulation == FormulationChoice::Physical {
+        return None;
+    }
+    if opts.formulation == FormulationChoice::Modal {
+        return Some(md);
+    }
+    let newmark = spec.method.alpha_m == 0.0 && spec.method.alpha_f == 0.0;
+    let Forcing::Prescribed(f) = forcing else {
+        return None;
+    };
+    if !(newmark && opts.jumps) {
+        return None;
+    }
+    // Cost model (ns, measured constants of the two loops, BENCHMARKS.md): physical ~6 ns per
+    // DOF-step; modal: the force's support (sampled at up to 4096 step times) stepped at
+    // ~3 ns per mode-step, one jump (~4 ns per mode) and ~1 ns per functional-mode per sample.
+    let dt = spec.dt_s;
+    let steps = (spec.duration_s / dt).round().max(1.0);
+    let probes_n = 4096.0f64.min(steps);
+    let on = (0..probes_n as u64)
+        .filter(|&i| f((i as f64 * steps / probes_n).floor() * dt) != 0.0)
+        .count() as f64
+        / probes_n;
+    let nf = n as f64;
+    let samples = steps / spec.sample_every.max(1) as f64;
+    let fields = if spec.field_every > 0 {
+        steps / spec.field_every as f64
+    } else {
+        0.0
+    };
+    let nfield = functional_count(model, spec) as f64 - 2.0 - 2.0 * spec.probes.len() as f64;
+    let physical = 6.0 * steps * nf;
+    let modal = modal_setup_estimate(model, spec).time_s * 1e9
+        + on * steps * 3.0 * nf
+        + samples * (4.0 + 1.5 * (1.0 + 3.0 * spec.probes.len() as f64)) * nf
+        + fields * 1.5 * nfield * nf
+        + 40.0 * steps;
+    (modal < 0.5 * physical).then_some(md)
+}
+
+/// [`simulate_driven`] with explicit engine switches (tests compare jumps with steps, and the
+/// modal with the physical formulation).
+pub fn simulate_engine(
+    model: &FeModel,
+    spec: &RunSpec,
+    modes: Option<&FeModes>,
     mut forcing: Forcing<'_>,
     observer: &mut dyn Observer,
     stop: Option<&StopFlag>,
+    opts: &EngineOptions,
 ) -> Result<RunStats, SolverError> {
     let t_setup = Instant::now();
     let probes = check_spec(model, spec)?;
     let dt = spec.dt_s;
     let mesh = model.mesh();
     let n = model.dof_count();
-    let m_phys = Tri::from_csr(model.mass());
-    let k_phys = Tri::from_csr(model.stiffness());
-    let mut c_phys = match spec.damping {
-        Damping::None | Damping::Modal { .. } => Tri::zeros(n),
-        Damping::Rayleigh {
-            alpha_per_s,
-            beta_s,
-        } => Tri::combine(alpha_per_s, &m_phys, beta_s, &k_phys),
-        Damping::Viscous { c_n_s_m2 } => {
-            // C = (c / (rho S)) M_consistent, element by element (rho S may vary).
-            let mut c = Tri::zeros(n);
-            for (e, el) in mesh.elements().iter().enumerate() {
-                let s = c_n_s_m2 * el.length_m / 6.0;
-                let (a, b) = (
-                    model.pattern().dof_of_node(e),
-                    model.pattern().dof_of_node(e + 1),
-                );
-                if let Some(a) = a {
-                    c.diag[a] += 2.0 * s;
-                }
-                if let Some(b) = b {
-                    c.diag[b] += 2.0 * s;
-                }
-                if let (Some(a), Some(_)) = (a, b) {
-                    c.off[a] += s;
-                }
-            }
-            c
-        }
+    let nn = mesh.node_count();
+    let ne = mesh.element_count();
+    let elements = mesh.elements();
+    let node_dof: Vec<Option<usize>> = (0..nn).map(|i| model.pattern().dof_of_node(i)).collect();
+    let fnodes = if spec.field_every > 0 {
+        field_nodes(nn, spec.field_stride)
+    } else {
+        Vec::new()
     };
-    if let TopBoundary::Spring { damping_n_s_m, .. } = model.top() {
-        if let Some(d) = model.pattern().dof_of_node(0) {
-            c_phys.diag[d] += damping_n_s_m;
-        }
-    }
-    let mut b_phys = vec![0.0; n];
-    b_phys[model.bottom_dof()] = 1.0;
-    let mut f_phys = vec![0.0; n];
-    if let Some(d) = model.pattern().dof_of_node(0) {
-        f_phys[d] += spec.feed_force_n;
-    }
     // Rigid-body weights w = M 1 (for U = w.u / m), free top only.
     let total_mass = model.total_mass_kg();
-    let rigid_w: Option<Vec<f64>> = model.has_rigid_body_mode().then(|| {
-        let ones = vec![1.0; n];
-        let mut w = vec![0.0; n];
-        m_phys.mul_into(&ones, &mut w);
-        w
-    });
+    let modal_damping = use_modal(model, spec, &forcing, opts);
 
-    let (sys, recon, formulation) = match spec.damping {
-        Damping::Modal { ratio } => {
-            let owned;
-            let modes = match modes {
-                Some(m) if m.count() == n => m,
-                _ => {
-                    owned = FeModes::compute(model, n)?;
-                    &owned
-                }
-            };
-            let nm = modes.count();
-            let phi_m = modes.shapes();
-            let mut phi = vec![0.0; n * nm];
-            for i in 0..n {
-                for j in 0..nm {
-                    phi[i * nm + j] = phi_m[(i, j)];
+    let (sys, recon, formulation) = if let Some(md) = modal_damping {
+        // Functionals: bottom node, top node, per probe (displacement, stress), per field node
+        // (displacement, stress).
+        let node = |i: usize, w: f64| -> Vec<(usize, f64)> {
+            node_dof[i].map(|d| vec![(d, w)]).unwrap_or_default()
+        };
+        let elem_stress = |e: usize, w: f64| -> Vec<(usize, f64)> {
+            let el = &elements[e];
+            let g = w * el.youngs_modulus_pa / el.length_m;
+            let mut v = node(e + 1, g);
+            v.extend(node(e, -g));
+            v
+        };
+        let mut funs: Vec<crate::modal::pencil::Functional> = vec![node(nn - 1, 1.0), node(0, 1.0)];
+        for p in &probes {
+            let mut u = node(p.n0, 1.0 - p.xi);
+            u.extend(node(p.n0 + 1, p.xi));
+            funs.push(u);
+            let mut s = Vec::new();
+            for &(e, w) in &p.stress {
+                if w != 0.0 {
+                    s.extend(elem_stress(e, w));
                 }
             }
-            let w = modes.omega_rad_s();
-            let mut c = Tri::zeros(nm);
-            let mut k = Tri::zeros(nm);
-            for (j, &wj) in w.iter().enumerate() {
-                k.diag[j] = wj * wj;
-                c.diag[j] = if Some(j) == modes.rigid_body() {
-                    0.0
-                } else {
-                    2.0 * ratio * wj
-                };
-            }
-            // Top dashpot is not diagonal in modal coordinates: not supported with modal damping.
-            let m = Tri {
-                diag: vec![1.0; nm],
-                off: vec![0.0; nm.saturating_sub(1)],
-            };
-            let proj = |v: &[f64]| -> Vec<f64> {
-                (0..nm)
-                    .map(|j| (0..n).map(|i| phi[i * nm + j] * v[i]).sum())
-                    .collect()
-            };
-            let sys = LinearSystem {
-                b: proj(&b_phys),
-                f_const: proj(&f_phys),
-                m,
-                c,
-                k,
-            };
-            (sys, Reconstruct::Modal { phi, n_modes: nm }, "modal")
+            funs.push(s);
         }
-        _ => (
+        for &i in &fnodes {
+            funs.push(node(i, 1.0));
+            funs.push(match i {
+                0 => elem_stress(0, 1.0),
+                i if i == ne => elem_stress(ne - 1, 1.0),
+                i => {
+                    let mut s = elem_stress(i - 1, 0.5);
+                    s.extend(elem_stress(i, 0.5));
+                    s
+                }
+            });
+        }
+        let rows = match modes {
+            Some(m) if m.count() == n => {
+                let phi = m.shapes();
+                let mut rows = vec![0.0; funs.len() * n];
+                for (f, fun) in funs.iter().enumerate() {
+                    for j in 0..n {
+                        rows[f * n + j] = fun.iter().map(|&(d, w)| w * phi[(d, j)]).sum();
+                    }
+                }
+                ModalRows::from_parts(m.omega_rad_s().to_vec(), m.rigid_body(), rows)
+            }
+            _ => crate::modal::pencil::modal_rows(model, &funs)?,
+        };
+        let nm = rows.count();
+        let w = rows.omega_rad_s();
+        let mut c = Tri::zeros(nm);
+        let mut k = Tri::zeros(nm);
+        for (j, &wj) in w.iter().enumerate() {
+            k.diag[j] = wj * wj;
+            c.diag[j] = md.of(wj, Some(j) == rows.rigid_body());
+        }
+        // A top dashpot is not diagonal in modal coordinates: with modal damping it is left out
+        // (as before); with other damping the physical formulation is used.
+        let m = Tri {
+            diag: vec![1.0; nm],
+            off: vec![0.0; nm.saturating_sub(1)],
+        };
+        let sys = LinearSystem {
+            b: rows.row(0).to_vec(),
+            f_const: rows.row(1).iter().map(|p| p * spec.feed_force_n).collect(),
+            m,
+            c,
+            k,
+        };
+        (
+            sys,
+            Reconstruct::Rows {
+                rows,
+                probe_base: 2,
+                field_base: 2 + 2 * probes.len(),
+            },
+            "modal",
+        )
+    } else {
+        let m_phys = Tri::from_csr(model.mass());
+        let k_phys = Tri::from_csr(model.stiffness());
+        let mut c_phys = match spec.damping {
+            Damping::None | Damping::Modal { .. } => Tri::zeros(n),
+            Damping::Rayleigh {
+                alpha_per_s,
+                beta_s,
+            } => Tri::combine(alpha_per_s, &m_phys, beta_s, &k_phys),
+            Damping::Viscous { c_n_s_m2 } => {
+                // C = (c / (rho S)) M_consistent, element by element (rho S may vary).
+                let mut c = Tri::zeros(n);
+                for (e, el) in mesh.elements().iter().enumerate() {
+                    let s = c_n_s_m2 * el.length_m / 6.0;
+                    let (a, b) = (
+                        model.pattern().dof_of_node(e),
+                        model.pattern().dof_of_node(e + 1),
+                    );
+                    if let Some(a) = a {
+                        c.diag[a] += 2.0 * s;
+                    }
+                    if let Some(b) = b {
+                        c.diag[b] += 2.0 * s;
+                    }
+                    if let (Some(a), Some(_)) = (a, b) {
+                        c.off[a] += s;
+                    }
+                }
+                c
+            }
+        };
+        if let TopBoundary::Spring { damping_n_s_m, .. } = model.top() {
+            if let Some(d) = model.pattern().dof_of_node(0) {
+                c_phys.diag[d] += damping_n_s_m;
+            }
+        }
+        let mut b_phys = vec![0.0; n];
+        b_phys[model.bottom_dof()] = 1.0;
+        let mut f_phys = vec![0.0; n];
+        if let Some(d) = model.pattern().dof_of_node(0) {
+            f_phys[d] += spec.feed_force_n;
+        }
+        let rigid_w = model.has_rigid_body_mode().then(|| {
+            let ones = vec![1.0; n];
+            let mut w = vec![0.0; n];
+            m_phys.mul_into(&ones, &mut w);
+            w
+        });
+        (
             LinearSystem {
-                m: m_phys.clone(),
+                m: m_phys,
                 c: c_phys,
-                k: k_phys.clone(),
+                k: k_phys,
                 b: b_phys,
                 f_const: f_phys,
             },
-            Reconstruct::Physical,
+            Reconstruct::Physical { rigid_w },
             "physical",
-        ),
+        )
     };
+    let has_rigid = model.has_rigid_body_mode();
+    let newmark = spec.method.alpha_m == 0.0 && spec.method.alpha_f == 0.0;
+    let steps_total = (spec.duration_s / dt).round() as u64;
+    let sample_every = spec.sample_every.max(1);
+    let jumper = (matches!(recon, Reconstruct::Rows { .. })
+        && opts.jumps
+        && newmark
+        && matches!(forcing, Forcing::Prescribed(_)))
+    .then(|| {
+        let max_jump = sample_every.min(steps_total.max(1));
+        Jumper::new(
+            &sys.k.diag,
+            &sys.c.diag,
+            &sys.f_const,
+            spec.method.beta,
+            spec.method.gamma,
+            dt,
+            max_jump,
+            sample_every,
+        )
+    });
     let mut stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
     // A prescribed force is sampled at the step times as the mean of its one-sided limits:
     // at a jump (the paper's pulse starts at F(0+) = -22 kN) the trapezoidal rule then keeps
@@ -578,15 +837,12 @@ pub fn simulate_driven(
     let setup_s = t_setup.elapsed().as_secs_f64();
 
     // Output buffers (allocated once).
-    let nn = mesh.node_count();
-    let ne = mesh.element_count();
     let mut sample = Sample {
         probe_u_m: vec![0.0; probes.len()],
         probe_v_m_s: vec![0.0; probes.len()],
         probe_stress_pa: vec![0.0; probes.len()],
         ..Default::default()
     };
-    let fnodes = field_nodes(nn, spec.field_stride);
     let nf = fnodes.len();
     let mut frame = FieldFrame {
         node_index: fnodes,
@@ -595,8 +851,6 @@ pub fn simulate_driven(
         stress_pa: vec![0.0; nf],
         ..Default::default()
     };
-    let node_dof: Vec<Option<usize>> = (0..nn).map(|i| model.pattern().dof_of_node(i)).collect();
-    let elements = mesh.elements();
     let mut stats = RunStats {
         dofs: n,
         formulation: formulation.into(),
@@ -607,7 +861,6 @@ pub fn simulate_driven(
     // The energy budget: the largest |work| put in so far (a passive system never holds more).
     let mut work_scale: f64 = 0.0;
 
-    let steps_total = (spec.duration_s / dt).round() as u64;
     let t_loop = Instant::now();
     let mut emit = |st: &State,
                     stepper: &Stepper,
@@ -621,8 +874,8 @@ pub fn simulate_driven(
             0.5 * sys.m.bilinear(&st.v, &st.v),
             0.5 * sys.k.bilinear(&st.u, &st.u),
         );
-        let (ur, vr, ar, p_mom) = match (&recon, &rigid_w) {
-            (Reconstruct::Physical, Some(w)) => {
+        let (ur, vr, ar, p_mom) = match &recon {
+            Reconstruct::Physical { rigid_w: Some(w) } => {
                 let dot = |x: &[f64]| dot4(w, x);
                 let p = dot(&st.v);
                 (
@@ -632,58 +885,69 @@ pub fn simulate_driven(
                     p,
                 )
             }
-            (Reconstruct::Modal { .. }, Some(_)) => {
-                // Rigid mode 0: phi_0 = 1/sqrt(m) at every DOF, so U = q_0 / sqrt(m) and the
-                // momentum is sqrt(m) q_0'.
-                let s = 1.0 / total_mass.sqrt();
-                (
-                    st.u[0] * s,
-                    st.v[0] * s,
-                    st.a[0] * s,
-                    st.v[0] * s * total_mass,
-                )
-            }
+            Reconstruct::Rows { rows, .. } => match rows.rigid_body() {
+                // Rigid mode r: phi_r = 1/sqrt(m) at every DOF, so U = q_r / sqrt(m) and the
+                // momentum is sqrt(m) q_r'.
+                Some(r) => {
+                    let s = 1.0 / total_mass.sqrt();
+                    (
+                        st.u[r] * s,
+                        st.v[r] * s,
+                        st.a[r] * s,
+                        st.v[r] * s * total_mass,
+                    )
+                }
+                None => (0.0, 0.0, 0.0, 0.0),
+            },
             _ => (0.0, 0.0, 0.0, 0.0),
         };
         // Probes.
-        let value_at = |node: usize, x: &[f64]| -> f64 {
-            match (&recon, node_dof[node]) {
-                (_, None) => 0.0,
-                (Reconstruct::Physical, Some(d)) => x[d],
-                (Reconstruct::Modal { phi, n_modes }, Some(d)) => {
-                    dot4(&phi[d * n_modes..(d + 1) * n_modes], x)
+        let ub = match &recon {
+            Reconstruct::Physical { .. } => {
+                let value_at =
+                    |node: usize, x: &[f64]| -> f64 { node_dof[node].map_or(0.0, |d| x[d]) };
+                for (k, p) in probes.iter().enumerate() {
+                    let (u0, u1) = (value_at(p.n0, &st.u), value_at(p.n0 + 1, &st.u));
+                    let (v0, v1) = (value_at(p.n0, &st.v), value_at(p.n0 + 1, &st.v));
+                    sample.probe_u_m[k] = (1.0 - p.xi) * u0 + p.xi * u1 - ur;
+                    sample.probe_v_m_s[k] = (1.0 - p.xi) * v0 + p.xi * v1 - vr;
+                    let mut sigma = 0.0;
+                    for &(e, w) in &p.stress {
+                        if w != 0.0 {
+                            let el = &elements[e];
+                            let du = if e == p.n0 {
+                                u1 - u0
+                            } else {
+                                value_at(e + 1, &st.u) - value_at(e, &st.u)
+                            };
+                            sigma += w * el.youngs_modulus_pa * du / el.length_m;
+                        }
+                    }
+                    sample.probe_stress_pa[k] = sigma;
                 }
+                value_at(nn - 1, &st.u)
+            }
+            Reconstruct::Rows {
+                rows, probe_base, ..
+            } => {
+                for k in 0..probes.len() {
+                    let (u, v) = dot4x2(rows.row(probe_base + 2 * k), &st.u, &st.v);
+                    sample.probe_u_m[k] = u - ur;
+                    sample.probe_v_m_s[k] = v - vr;
+                    sample.probe_stress_pa[k] = dot4(rows.row(probe_base + 2 * k + 1), &st.u);
+                }
+                dot4(rows.row(0), &st.u)
             }
         };
-        for (k, p) in probes.iter().enumerate() {
-            let (u0, u1) = (value_at(p.n0, &st.u), value_at(p.n0 + 1, &st.u));
-            let (v0, v1) = (value_at(p.n0, &st.v), value_at(p.n0 + 1, &st.v));
-            sample.probe_u_m[k] = (1.0 - p.xi) * u0 + p.xi * u1 - ur;
-            sample.probe_v_m_s[k] = (1.0 - p.xi) * v0 + p.xi * v1 - vr;
-            let mut sigma = 0.0;
-            for &(e, w) in &p.stress {
-                if w != 0.0 {
-                    let el = &elements[e];
-                    let du = if e == p.n0 {
-                        u1 - u0
-                    } else {
-                        value_at(e + 1, &st.u) - value_at(e, &st.u)
-                    };
-                    sigma += w * el.youngs_modulus_pa * du / el.length_m;
-                }
-            }
-            sample.probe_stress_pa[k] = sigma;
-            stats.peak_probe_stress_pa = stats
-                .peak_probe_stress_pa
-                .max(sample.probe_stress_pa[k].abs());
+        for s in &sample.probe_stress_pa {
+            stats.peak_probe_stress_pa = stats.peak_probe_stress_pa.max(s.abs());
         }
-        let ub = value_at(nn - 1, &st.u);
         let kin_rigid = 0.5 * total_mass * vr * vr;
         sample.t_s = st.t;
         sample.force_n = st.force;
         sample.bottom_u_rel_m = ub - ur;
         sample.rigid = [ur, vr, ar];
-        sample.kinetic_rigid_j = if rigid_w.is_some() { kin_rigid } else { 0.0 };
+        sample.kinetic_rigid_j = if has_rigid { kin_rigid } else { 0.0 };
         sample.kinetic_relative_j = kin_total - sample.kinetic_rigid_j;
         sample.strain_j = strain;
         sample.dissipated_j = st.dissipated;
@@ -705,25 +969,64 @@ pub fn simulate_driven(
         stats.samples += 1;
         if field {
             frame.t_s = st.t;
-            let elem_stress = |e: usize| -> f64 {
-                let el = &elements[e];
-                el.youngs_modulus_pa * (value_at(e + 1, &st.u) - value_at(e, &st.u)) / el.length_m
-            };
-            for (j, &i) in frame.node_index.iter().enumerate() {
-                frame.u_rel_m[j] = value_at(i, &st.u) - ur;
-                frame.v_rel_m_s[j] = value_at(i, &st.v) - vr;
-                frame.stress_pa[j] = match i {
-                    0 => elem_stress(0),
-                    i if i == ne => elem_stress(ne - 1),
-                    i => 0.5 * (elem_stress(i - 1) + elem_stress(i)),
-                };
-                stats.peak_field_stress_pa =
-                    stats.peak_field_stress_pa.max(frame.stress_pa[j].abs());
+            match &recon {
+                Reconstruct::Physical { .. } => {
+                    let value_at =
+                        |node: usize, x: &[f64]| -> f64 { node_dof[node].map_or(0.0, |d| x[d]) };
+                    let elem_stress = |e: usize| -> f64 {
+                        let el = &elements[e];
+                        el.youngs_modulus_pa * (value_at(e + 1, &st.u) - value_at(e, &st.u))
+                            / el.length_m
+                    };
+                    for (j, &i) in frame.node_index.iter().enumerate() {
+                        frame.u_rel_m[j] = value_at(i, &st.u) - ur;
+                        frame.v_rel_m_s[j] = value_at(i, &st.v) - vr;
+                        frame.stress_pa[j] = match i {
+                            0 => elem_stress(0),
+                            i if i == ne => elem_stress(ne - 1),
+                            i => 0.5 * (elem_stress(i - 1) + elem_stress(i)),
+                        };
+                    }
+                }
+                Reconstruct::Rows {
+                    rows, field_base, ..
+                } => {
+                    for j in 0..frame.node_index.len() {
+                        let (u, v) = dot4x2(rows.row(field_base + 2 * j), &st.u, &st.v);
+                        frame.u_rel_m[j] = u - ur;
+                        frame.v_rel_m_s[j] = v - vr;
+                        frame.stress_pa[j] = dot4(rows.row(field_base + 2 * j + 1), &st.u);
+                    }
+                }
+            }
+            for s in &frame.stress_pa {
+                stats.peak_field_stress_pa = stats.peak_field_stress_pa.max(s.abs());
             }
             observer.field(&frame).map_err(SolverError::Observer)?;
             stats.fields += 1;
         }
         Ok(())
+    };
+
+    // The next step at which output is due after step `s`.
+    let dense_step = if spec.dense_from_s.is_finite() {
+        let mut kd = (spec.dense_from_s / dt).floor().max(0.0) as u64;
+        while (kd as f64) * dt < spec.dense_from_s {
+            kd += 1;
+        }
+        while kd > 0 && ((kd - 1) as f64) * dt >= spec.dense_from_s {
+            kd -= 1;
+        }
+        kd
+    } else {
+        u64::MAX
+    };
+    let next_event = |s: u64| -> u64 {
+        let mut e = (s / sample_every + 1) * sample_every;
+        if spec.field_every > 0 {
+            e = e.min((s / spec.field_every + 1) * spec.field_every);
+        }
+        e.min(steps_total).min(dense_step.max(s + 1))
     };
 
     emit(&st, &stepper, observer, &mut stats, spec.field_every > 0)?;
@@ -735,10 +1038,38 @@ pub fn simulate_driven(
             }
         }
         match &mut forcing {
-            Forcing::Prescribed(f) => {
-                let t_next = (st.step + 1) as f64 * dt;
-                stepper.step(&mut st, sampled(*f, t_next))
-            }
+            Forcing::Prescribed(f) => match &jumper {
+                Some(jumper) if st.force == 0.0 => {
+                    // Force-free run up to the next output: the force is zero at every step
+                    // time up to z (the stepped run samples it exactly there).
+                    let e = next_event(st.step);
+                    let mut z = st.step;
+                    let mut f_next = None;
+                    while z < e {
+                        let fz = sampled(*f, (z + 1) as f64 * dt);
+                        if fz != 0.0 {
+                            f_next = Some(fz);
+                            break;
+                        }
+                        z += 1;
+                    }
+                    if z > st.step {
+                        let (w, d) = jumper.jump(&mut st.u, &mut st.v, &mut st.a, z - st.step);
+                        st.work += w;
+                        st.dissipated += d;
+                        st.step = z;
+                        st.t = z as f64 * dt;
+                        st.force = 0.0;
+                    }
+                    if let Some(fz) = f_next {
+                        stepper.step(&mut st, fz);
+                    }
+                }
+                _ => {
+                    let t_next = (st.step + 1) as f64 * dt;
+                    stepper.step(&mut st, sampled(*f, t_next))
+                }
+            },
             Forcing::Coupled(load) => {
                 stepper
                     .step_coupled(&mut st, *load)
@@ -749,7 +1080,7 @@ pub fn simulate_driven(
                     })?
             }
         }
-        let s_due = st.step.is_multiple_of(spec.sample_every) || st.t >= spec.dense_from_s;
+        let s_due = st.step.is_multiple_of(sample_every) || st.t >= spec.dense_from_s;
         let f_due = spec.field_every > 0 && st.step.is_multiple_of(spec.field_every);
         if s_due || f_due || st.step == steps_total {
             // Guard: a non-finite state stops the run with a clear message.
@@ -780,6 +1111,35 @@ pub fn simulate_driven(
         0.0
     };
     Ok(stats)
+}
+
+/// `(a . x, a . y)` in one pass over `a` (lanes as [`dot4`]).
+#[inline]
+fn dot4x2(a: &[f64], x: &[f64], y: &[f64]) -> (f64, f64) {
+    let n = a.len().min(x.len()).min(y.len());
+    let (a, x, y) = (&a[..n], &x[..n], &y[..n]);
+    let mut p = [0.0f64; 4];
+    let mut q = [0.0f64; 4];
+    let lanes = n / 4 * 4;
+    for ((r, s), t) in a[..lanes]
+        .chunks_exact(4)
+        .zip(x[..lanes].chunks_exact(4))
+        .zip(y[..lanes].chunks_exact(4))
+    {
+        for l in 0..4 {
+            p[l] += r[l] * s[l];
+            q[l] += r[l] * t[l];
+        }
+    }
+    let (mut tp, mut tq) = (0.0, 0.0);
+    for i in lanes..n {
+        tp += a[i] * x[i];
+        tq += a[i] * y[i];
+    }
+    (
+        (p[0] + p[1]) + (p[2] + p[3]) + tp,
+        (q[0] + q[1]) + (q[2] + q[3]) + tq,
+    )
 }
 
 /// `a . b` with four independent partial sums (lanes `i mod 4`), added pairwise at the end, so

@@ -23,13 +23,15 @@
 //! the kinetic energy splits exactly into `m V² / 2` and the relative part.
 
 mod driver;
+mod jump;
 mod kernels;
 pub mod stepper;
 pub mod tridiag;
 
 pub use driver::{
-    field_nodes, simulate, simulate_driven, simulate_with_modes, validate, FieldFrame, Forcing,
-    Observer, ProbeSpec, RunSpec, RunStats, Sample, SolverError, StopFlag, ENERGY_GUARD,
+    field_nodes, modal_setup_estimate, simulate, simulate_driven, simulate_engine,
+    simulate_with_modes, validate, EngineOptions, FieldFrame, Forcing, FormulationChoice, Observer,
+    ProbeSpec, RunSpec, RunStats, Sample, SolverError, StopFlag, ENERGY_GUARD, MAX_MODAL_DOFS,
 };
 pub use stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
 pub use tridiag::{Tri, TriLdl};

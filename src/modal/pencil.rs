@@ -1,0 +1,422 @@
+//! The complete modal basis of the tridiagonal pencil `(K, M)` in `O(n²)` time and
+//! `O(n x rows)` memory (`docs/physics.md`, "Modal analysis"; the modes of paper Eqs. 15-16 for
+//! the semi-discrete FE system `M u'' + K u = 0` of Eq. 1).
+//!
+//! * **Eigenvalues** `lambda_j = omega_j²` by Sturm bisection (see [`super::sturm`]): the number
+//!   of negative pivots of `L D L^T = K - sigma M` is the number of eigenvalues below `sigma`.
+//!   Eight shifts are bisected at once (independent recurrences, so the divisions overlap), each
+//!   to full relative precision; counts at one lane's midpoint also narrow the brackets of the
+//!   batch's other indices.
+//! * **Vectors** by the twisted factorisation at `lambda_j` (Dhillon 1997, "getvec" of MRRR):
+//!   with the top-down pivots `d+` and bottom-up pivots `d-` of `T = K - lambda_j M`, the twist
+//!   index `r` minimises `|gamma_r| = |d+_r + d-_r - T_rr|`, and `z_r = 1`,
+//!   `z_i = -(T_{i,i+1} / d+_i) z_{i+1}` above `r`, `z_i = -(T_{i-1,i} / d-_i) z_{i-1}` below,
+//!   solves `T z = gamma_r e_r`: one `O(n)` pass per mode.
+//! * **M-orthonormal**: `phi^T M phi = I`. The rigid-body mode of a free top is set exactly
+//!   (`phi_0 = 1 / sqrt(m)` at every DOF) and every elastic vector is M-orthogonalised against
+//!   it; vectors whose eigenvalues lie closer than [`CLUSTER_GAP`] `lambda_max` (the low modes of
+//!   a fine mesh, the top of a consistent-mass spectrum, nearly decoupled sections) are
+//!   re-orthogonalised (modified Gram-Schmidt in `M`, twice) against the earlier members of their
+//!   cluster, since a vector's error along a neighbour is about `eps lambda_max / gap`.
+//! * Signs: each mode is positive at the bottom DOF (as the dense path in [`super::fe`]).
+//!
+//! Only the requested linear functionals of each mode are kept (a probe's interpolated
+//! displacement, an element's stress, a node's value): `rows x n` numbers, never the `n x n`
+//! matrix. The dense reference path ([`super::fe::FeModes::compute_dense`]) is `O(n³)`.
+
+use super::sturm::Tridiagonal;
+use super::ModalError;
+use crate::model::FeModel;
+
+/// Eigenvalues closer than this fraction of `lambda_max` are one cluster for
+/// re-orthogonalisation (a vector's error along a neighbour at gap `g` is about
+/// `eps lambda_max / g`: `2e-16 / 1e-5 = 2e-11` outside a cluster).
+pub const CLUSTER_GAP: f64 = 1e-5;
+
+/// Longest cluster re-orthogonalised as one (bounds the work at `CLUSTER_MAX² n`); longer
+/// chains are split, the split point's neighbours then only meet the outside-cluster bound.
+pub const CLUSTER_MAX: usize = 512;
+
+/// Lanes of the batched bisection.
+const LANES: usize = 8;
+
+/// A linear functional of the DOF vector: `sum_k w_k x[dof_k]`.
+pub type Functional = Vec<(usize, f64)>;
+
+/// Frequencies and selected functionals of the complete modal basis.
+#[derive(Debug, Clone)]
+pub struct ModalRows {
+    omega_rad_s: Vec<f64>,
+    rigid_body: Option<usize>,
+    /// `rows[f * count + j]`: functional `f` of mode `j`.
+    rows: Vec<f64>,
+    n_rows: usize,
+}
+
+impl ModalRows {
+    /// Assembles from parts: `rows[f * omega.len() + j]` is functional `f` of mode `j`.
+    pub fn from_parts(omega_rad_s: Vec<f64>, rigid_body: Option<usize>, rows: Vec<f64>) -> Self {
+        let count = omega_rad_s.len().max(1);
+        let n_rows = rows.len() / count;
+        Self {
+            omega_rad_s,
+            rigid_body,
+            rows,
+            n_rows,
+        }
+    }
+    /// Circular frequencies, rad/s, ascending.
+    pub fn omega_rad_s(&self) -> &[f64] {
+        &self.omega_rad_s
+    }
+    /// Index of the rigid-body mode.
+    pub fn rigid_body(&self) -> Option<usize> {
+        self.rigid_body
+    }
+    /// Number of modes.
+    pub fn count(&self) -> usize {
+        self.omega_rad_s.len()
+    }
+    /// Number of functionals kept.
+    pub fn row_count(&self) -> usize {
+        self.n_rows
+    }
+    /// Functional `f` over all modes.
+    pub fn row(&self, f: usize) -> &[f64] {
+        let c = self.count();
+        &self.rows[f * c..(f + 1) * c]
+    }
+}
+
+/// The pencil of a model.
+fn pencil(model: &FeModel) -> (Tridiagonal, Tridiagonal) {
+    (
+        Tridiagonal::from_csr(model.stiffness()),
+        Tridiagonal::from_csr(model.mass()),
+    )
+}
+
+/// Sturm counts of eight shifts at once (the recurrence of [`super::sturm::count_below`]).
+#[inline]
+fn counts_below(k: &Tridiagonal, m: &Tridiagonal, sigma: &[f64; LANES]) -> [usize; LANES] {
+    let n = k.diag.len();
+    let mut neg = [0usize; LANES];
+    let mut d = [0.0f64; LANES];
+    for l in 0..LANES {
+        let a = k.diag[0] - sigma[l] * m.diag[0];
+        d[l] = if a == 0.0 {
+            -f64::EPSILON * f64::MIN_POSITIVE
+        } else {
+            a
+        };
+        neg[l] += usize::from(d[l] < 0.0);
+    }
+    let (kd, md, ko, mo) = (
+        &k.diag[1..n],
+        &m.diag[1..n],
+        &k.off[..n - 1],
+        &m.off[..n - 1],
+    );
+    for i in 0..n - 1 {
+        let (kdi, mdi, koi, moi) = (kd[i], md[i], ko[i], mo[i]);
+        for l in 0..LANES {
+            let a = kdi - sigma[l] * mdi;
+            let b = koi - sigma[l] * moi;
+            let x = a - b * b / d[l];
+            let x = if x == 0.0 {
+                -f64::EPSILON * (a.abs() + f64::MIN_POSITIVE)
+            } else {
+                x
+            };
+            d[l] = x;
+            neg[l] += usize::from(x < 0.0);
+        }
+    }
+    neg
+}
+
+/// Brackets `[lo, hi]` containing the whole spectrum.
+fn spectrum_bounds(k: &Tridiagonal, m: &Tridiagonal) -> (f64, f64) {
+    let n = k.diag.len();
+    let scale: f64 = (0..n).map(|i| k.diag[i] / m.diag[i]).fold(0.0, f64::max);
+    let mut hi = 4.0 * scale.max(1.0);
+    while super::sturm::count_below(k, m, hi) < n {
+        hi *= 2.0;
+    }
+    (-1e-6 * scale.max(1.0), hi)
+}
+
+/// All eigenvalues `omega²` (rad²/s²) of the pencil, ascending; a free top's rigid-body
+/// eigenvalue (index 0) is exactly 0.
+pub fn all_eigenvalues(model: &FeModel) -> Vec<f64> {
+    let (k, m) = pencil(model);
+    eigenvalues_of(&k, &m, model.has_rigid_body_mode())
+}
+
+fn eigenvalues_of(k: &Tridiagonal, m: &Tridiagonal, rigid: bool) -> Vec<f64> {
+    let n = k.diag.len();
+    let mut out = vec![0.0; n];
+    if n == 0 {
+        return out;
+    }
+    if n == 1 {
+        out[0] = if rigid { 0.0 } else { k.diag[0] / m.diag[0] };
+        return out;
+    }
+    let (lo_all, hi_all) = spectrum_bounds(k, m);
+    let first = usize::from(rigid);
+    let mut floor = lo_all;
+    let mut j0 = first;
+    while j0 < n {
+        let idx: [usize; LANES] = std::array::from_fn(|l| (j0 + l).min(n - 1));
+        let mut lo = [floor; LANES];
+        let mut hi = [hi_all; LANES];
+        loop {
+            let mut mid = [0.0; LANES];
+            let mut open = false;
+            for l in 0..LANES {
+                mid[l] = 0.5 * (lo[l] + hi[l]);
+                let tol = 2.0 * f64::EPSILON * lo[l].abs().max(hi[l].abs());
+                if hi[l] - lo[l] > tol && mid[l] > lo[l] && mid[l] < hi[l] {
+                    open = true;
+                }
+            }
+            if !open {
+                break;
+            }
+            let c = counts_below(k, m, &mid);
+            // Every count informs every lane of the batch.
+            for l in 0..LANES {
+                for q in 0..LANES {
+                    if c[l] > idx[q] {
+                        if mid[l] < hi[q] {
+                            hi[q] = mid[l];
+                        }
+                    } else if mid[l] > lo[q] {
+                        lo[q] = mid[l];
+                    }
+                }
+            }
+        }
+        for l in 0..LANES {
+            out[idx[l]] = 0.5 * (lo[l] + hi[l]);
+        }
+        floor = lo[LANES - 1].min(out[idx[LANES - 1]]);
+        j0 += LANES;
+    }
+    if rigid {
+        out[0] = 0.0;
+    }
+    out
+}
+
+/// Scratch of the twisted factorisation.
+struct Twist {
+    /// `max_i (|T_ii| + 2 |T_i,i+1|)` bounds of `K` and `M`.
+    k_norm: f64,
+    m_norm: f64,
+    lp: Vec<f64>,
+    um: Vec<f64>,
+    dp: Vec<f64>,
+    dm: Vec<f64>,
+}
+
+impl Twist {
+    fn new(k: &Tridiagonal, m: &Tridiagonal) -> Self {
+        let n = k.diag.len();
+        let norm = |a: &Tridiagonal| {
+            let d = a.diag.iter().fold(0.0f64, |x, v| x.max(v.abs()));
+            let o = a.off.iter().fold(0.0f64, |x, v| x.max(v.abs()));
+            d + 2.0 * o
+        };
+        Self {
+            k_norm: norm(k),
+            m_norm: norm(m),
+            lp: vec![0.0; n],
+            um: vec![0.0; n],
+            dp: vec![0.0; n],
+            dm: vec![0.0; n],
+        }
+    }
+
+    /// A null vector of `K - lambda M` into `z` (unnormalised, `z_r = 1`).
+    fn vector_into(&mut self, k: &Tridiagonal, m: &Tridiagonal, lambda: f64, z: &mut [f64]) {
+        let n = k.diag.len();
+        let t = |i: usize| k.diag[i] - lambda * m.diag[i];
+        let e = |i: usize| k.off[i] - lambda * m.off[i];
+        // Pivots below eps ||T|| are set to +-eps ||T|| (a backward perturbation of the size of
+        // the eigenvalue's own error): an exact zero (a diagonal that vanishes at lambda, e.g.
+        // the middle mode of a uniform mesh) would otherwise give 0 * inf in the vector.
+        let pivmin = f64::EPSILON * (self.k_norm + lambda.abs() * self.m_norm);
+        let nz = |x: f64, _a: f64| {
+            if x.abs() >= pivmin {
+                x
+            } else if x < 0.0 {
+                -pivmin
+            } else {
+                pivmin
+            }
+        };
+        // Top-down and bottom-up pivots, interleaved (independent chains).
+        self.dp[0] = nz(t(0), t(0));
+        self.dm[n - 1] = nz(t(n - 1), t(n - 1));
+        for s in 1..n {
+            let i = s;
+            let ei = e(i - 1);
+            self.lp[i - 1] = ei / self.dp[i - 1];
+            self.dp[i] = nz(t(i) - ei * self.lp[i - 1], t(i));
+            let j = n - 1 - s;
+            let ej = e(j);
+            self.um[j + 1] = ej / self.dm[j + 1];
+            self.dm[j] = nz(t(j) - ej * self.um[j + 1], t(j));
+        }
+        let mut r = 0;
+        let mut best = f64::INFINITY;
+        for i in 0..n {
+            let g = (self.dp[i] + self.dm[i] - t(i)).abs();
+            if g < best {
+                best = g;
+                r = i;
+            }
+        }
+        z[r] = 1.0;
+        for i in (0..r).rev() {
+            z[i] = -self.lp[i] * z[i + 1];
+        }
+        for i in r + 1..n {
+            z[i] = -self.um[i] * z[i - 1];
+        }
+    }
+}
+
+/// `x^T M y` for the tridiagonal `M`.
+fn m_dot(m: &Tridiagonal, x: &[f64], y: &[f64]) -> f64 {
+    let n = m.diag.len();
+    let mut s = 0.0;
+    for i in 0..n {
+        s += x[i] * m.diag[i] * y[i];
+    }
+    for i in 0..n.saturating_sub(1) {
+        s += m.off[i] * (x[i] * y[i + 1] + x[i + 1] * y[i]);
+    }
+    s
+}
+
+/// Calls `sink(j, omega_j, phi_j)` for every mode in ascending order with the M-normalised
+/// vector `phi_j` (length `n`, positive at the bottom DOF). Returns the frequencies and the
+/// rigid-body index.
+pub fn for_each_mode(
+    model: &FeModel,
+    mut sink: impl FnMut(usize, f64, &[f64]),
+) -> Result<(Vec<f64>, Option<usize>), ModalError> {
+    let (k, m) = pencil(model);
+    let n = k.diag.len();
+    if m.diag.iter().any(|&d| !(d > 0.0 && d.is_finite())) {
+        return Err(ModalError::MassNotPositiveDefinite);
+    }
+    let rigid = model.has_rigid_body_mode();
+    let lams = eigenvalues_of(&k, &m, rigid);
+    let lam_max = lams.last().copied().unwrap_or(0.0).max(f64::MIN_POSITIVE);
+    let bottom = model.bottom_dof();
+    let total_mass: f64 = m.diag.iter().sum::<f64>() + 2.0 * m.off.iter().sum::<f64>();
+    // M 1 (row sums of M), for the projection on the rigid-body mode.
+    let w: Vec<f64> = (0..n)
+        .map(|i| {
+            let mut s = m.diag[i];
+            if i > 0 {
+                s += m.off[i - 1];
+            }
+            if i + 1 < n {
+                s += m.off[i];
+            }
+            s
+        })
+        .collect();
+    let c_rigid = 1.0 / total_mass.sqrt();
+    let mut twist = Twist::new(&k, &m);
+    let mut z = vec![0.0; n];
+    // Earlier members of the current cluster (M-normalised).
+    let mut cluster: Vec<Vec<f64>> = Vec::new();
+    let mut spare: Vec<Vec<f64>> = Vec::new();
+    let mut omega = Vec::with_capacity(n);
+    for (j, &lam) in lams.iter().enumerate() {
+        if rigid && j == 0 {
+            z.iter_mut().for_each(|x| *x = c_rigid);
+            omega.push(0.0);
+            sink(0, 0.0, &z);
+            continue;
+        }
+        twist.vector_into(&k, &m, lam, &mut z);
+        let new_cluster = cluster.is_empty()
+            || lam - lams[j - 1] >= CLUSTER_GAP * lam_max
+            || cluster.len() >= CLUSTER_MAX;
+        if new_cluster {
+            spare.append(&mut cluster);
+        }
+        for _pass in 0..2 {
+            if rigid {
+                let p: f64 = c_rigid * w.iter().zip(&z).map(|(a, b)| a * b).sum::<f64>();
+                z.iter_mut().for_each(|x| *x -= p * c_rigid);
+            }
+            for q in &cluster {
+                let p = m_dot(&m, q, &z);
+                z.iter_mut().zip(q).for_each(|(x, y)| *x -= p * y);
+            }
+            let norm = m_dot(&m, &z, &z).sqrt();
+            if !(norm.is_finite() && norm > 0.0) {
+                return Err(ModalError::NoConvergence { dofs: n });
+            }
+            let s = if z[bottom] < 0.0 { -1.0 } else { 1.0 } / norm;
+            z.iter_mut().for_each(|x| *x *= s);
+        }
+        omega.push(lam.max(0.0).sqrt());
+        sink(j, omega[j], &z);
+        let mut keep = spare.pop().unwrap_or_else(|| vec![0.0; n]);
+        keep.copy_from_slice(&z);
+        cluster.push(keep);
+    }
+    Ok((omega, rigid.then_some(0)))
+}
+
+/// The complete basis with only the given functionals of each mode kept.
+pub fn modal_rows(model: &FeModel, functionals: &[Functional]) -> Result<ModalRows, ModalError> {
+    let n = model.dof_count();
+    let mut rows = vec![0.0; functionals.len() * n];
+    let (omega, rigid) = for_each_mode(model, |j, _, phi| {
+        for (f, fun) in functionals.iter().enumerate() {
+            rows[f * n + j] = fun.iter().map(|&(d, w)| w * phi[d]).sum();
+        }
+    })?;
+    Ok(ModalRows {
+        omega_rad_s: omega,
+        rigid_body: rigid,
+        rows,
+        n_rows: functionals.len(),
+    })
+}
+
+/// Estimated cost of the complete modal basis of an `n`-DOF model keeping `rows` functionals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SetupEstimate {
+    /// Equations.
+    pub dofs: usize,
+    /// Wall time, s (measured constants of this machine's release build; order of magnitude).
+    pub time_s: f64,
+    /// Memory of the basis kept (frequencies, rows, scratch), bytes.
+    pub memory_bytes: f64,
+}
+
+/// Bisection: about 60 Sturm counts of `n` pivots per eigenvalue, eight lanes at about
+/// 2.5 ns per lane-pivot; vectors: about 15 ns per entry (twist, orthogonalisation, functionals).
+/// Measured on the main job (3149 DOFs), see BENCHMARKS.md.
+const NS_PER_DOF2: f64 = 60.0 * 2.5 + 15.0;
+
+/// Estimates setup time and memory of the modal basis (`rows` functionals kept).
+pub fn estimate_setup(dofs: usize, rows: usize) -> SetupEstimate {
+    let n = dofs as f64;
+    SetupEstimate {
+        dofs,
+        time_s: NS_PER_DOF2 * 1e-9 * n * n,
+        memory_bytes: 8.0 * (n * rows as f64 + 16.0 * n + (CLUSTER_MAX.min(dofs) as f64) * n),
+    }
+}

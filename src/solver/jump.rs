@@ -1,0 +1,250 @@
+//! Exact jumps over force-free intervals in modal coordinates (`docs/physics.md`, "Time
+//! integration"; the modal form of Eq. 1 under the Newmark family).
+//!
+//! In modal coordinates (`M = I`, `C = diag(c_j)`, `K = diag(k_j)`) one Newmark step of mode `j`
+//! with the bottom force `F_n = F_{n+1} = 0` and the constant load `f_j` (the feed) is
+//!
+//! ```text
+//! a_n = f - k u_n - c v_n                       (equilibrium at t_n, F_n = 0)
+//! u* = u_n + dt v_n + dt² (1/2 - beta) a_n,  v* = v_n + dt (1 - gamma) a_n
+//! a_{n+1} = (f - k u* - c v*) / (1 + gamma dt c + beta dt² k)
+//! u_{n+1} = u* + beta dt² a_{n+1},           v_{n+1} = v* + gamma dt a_{n+1}
+//! ```
+//!
+//! an affine map `z_{n+1} = H z_n` of `z = (u, v, 1)` (3 x 3, last row `(0, 0, 1)`). `m` steps
+//! are `H^m`; the dissipation the stepper accumulates, `sum du c (v_n + v_{n+1}) / 2`, is a
+//! quadratic form `z_0^T Q_m z_0` with `Q_1 = c (p r^T + r p^T) / 4`, `p = e_u^T (H - I)`,
+//! `r = e_v^T (H + I)`, and `Q_{a+b} = Q_a + H_a^T Q_b H_a`; the work of the constant load
+//! telescopes to `f (u_m - u_0)`. Powers `2^l` (and the sample stride) are built by doubling
+//! once, so a jump of `m` steps costs one pass over the modes per set bit of `m` instead of `m`
+//! steps. The result is the stepped Newmark solution to rounding (the stepper's `a_n` satisfies
+//! the same equilibrium to rounding).
+
+/// One mode's `H` (2 x 3, the affine rows) and `Q` (symmetric 3 x 3).
+#[derive(Debug, Clone, Copy)]
+struct Map {
+    h: [[f64; 3]; 2],
+    q: [[f64; 3]; 3],
+}
+
+impl Map {
+    fn full_h(&self) -> [[f64; 3]; 3] {
+        [self.h[0], self.h[1], [0.0, 0.0, 1.0]]
+    }
+    /// `self` then `next`.
+    fn then(&self, next: &Map) -> Map {
+        let a = self.full_h();
+        let b = next.full_h();
+        let mut h = [[0.0; 3]; 2];
+        for (r, row) in h.iter_mut().enumerate() {
+            for (c, x) in row.iter_mut().enumerate() {
+                *x = (0..3).map(|k| b[r][k] * a[k][c]).sum();
+            }
+        }
+        // Q = Q_a + A^T Q_b A
+        let mut qb_a = [[0.0; 3]; 3];
+        for r in 0..3 {
+            for c in 0..3 {
+                qb_a[r][c] = (0..3).map(|k| next.q[r][k] * a[k][c]).sum();
+            }
+        }
+        let mut q = self.q;
+        for r in 0..3 {
+            for c in 0..3 {
+                q[r][c] += (0..3).map(|k| a[k][r] * qb_a[k][c]).sum::<f64>();
+            }
+        }
+        // Symmetrise against rounding.
+        for r in 0..3 {
+            for c in r + 1..3 {
+                let s = 0.5 * (q[r][c] + q[c][r]);
+                q[r][c] = s;
+                q[c][r] = s;
+            }
+        }
+        Map { h, q }
+    }
+}
+
+/// A jump of a fixed number of steps for every mode, stored by component (vectorised pass).
+#[derive(Debug, Clone)]
+struct Level {
+    steps: u64,
+    huu: Vec<f64>,
+    huv: Vec<f64>,
+    hu1: Vec<f64>,
+    hvu: Vec<f64>,
+    hvv: Vec<f64>,
+    hv1: Vec<f64>,
+    quu: Vec<f64>,
+    quv: Vec<f64>,
+    qu1: Vec<f64>,
+    qvv: Vec<f64>,
+    qv1: Vec<f64>,
+    q11: Vec<f64>,
+}
+
+impl Level {
+    fn from_maps(steps: u64, maps: &[Map]) -> Self {
+        let g = |f: &dyn Fn(&Map) -> f64| maps.iter().map(f).collect::<Vec<f64>>();
+        Self {
+            steps,
+            huu: g(&|m| m.h[0][0]),
+            huv: g(&|m| m.h[0][1]),
+            hu1: g(&|m| m.h[0][2]),
+            hvu: g(&|m| m.h[1][0]),
+            hvv: g(&|m| m.h[1][1]),
+            hv1: g(&|m| m.h[1][2]),
+            quu: g(&|m| m.q[0][0]),
+            quv: g(&|m| 2.0 * m.q[0][1]),
+            qu1: g(&|m| 2.0 * m.q[0][2]),
+            qvv: g(&|m| m.q[1][1]),
+            qv1: g(&|m| 2.0 * m.q[1][2]),
+            q11: g(&|m| m.q[2][2]),
+        }
+    }
+
+    /// Applies the jump to `(u, v)`; returns (work of the constant load, dissipation).
+    fn apply(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
+        let n = u.len();
+        let mut work = [0.0f64; 4];
+        let mut diss = [0.0f64; 4];
+        for i in 0..n {
+            let (x, y) = (u[i], v[i]);
+            let l = i & 3;
+            diss[l] += x * (self.quu[i] * x + self.quv[i] * y + self.qu1[i])
+                + y * (self.qvv[i] * y + self.qv1[i])
+                + self.q11[i];
+            let xn = self.huu[i] * x + self.huv[i] * y + self.hu1[i];
+            let yn = self.hvu[i] * x + self.hvv[i] * y + self.hv1[i];
+            work[l] += f[i] * (xn - x);
+            u[i] = xn;
+            v[i] = yn;
+        }
+        (
+            (work[0] + work[1]) + (work[2] + work[3]),
+            (diss[0] + diss[1]) + (diss[2] + diss[3]),
+        )
+    }
+}
+
+/// Precomputed jumps for a diagonal Newmark system.
+#[derive(Debug, Clone)]
+pub(crate) struct Jumper {
+    /// `2^l` steps, `l = 0, 1, ...` up to the longest jump needed.
+    powers: Vec<Level>,
+    /// The most frequent jump (the sample stride), if longer than one step.
+    stride: Option<Level>,
+    k: Vec<f64>,
+    c: Vec<f64>,
+    f: Vec<f64>,
+}
+
+impl Jumper {
+    /// For modes with stiffness `k_j`, damping `c_j`, constant load `f_j` (unit modal mass),
+    /// Newmark `beta`, `gamma`, step `dt`; jumps up to `max_steps` steps, `stride` the most
+    /// frequent one.
+    #[allow(clippy::too_many_arguments)] // the mode tables and the method's constants
+    pub(crate) fn new(
+        k: &[f64],
+        c: &[f64],
+        f: &[f64],
+        beta: f64,
+        gamma: f64,
+        dt: f64,
+        max_steps: u64,
+        stride: u64,
+    ) -> Self {
+        let (c_u, c_v) = (dt * dt * (0.5 - beta), dt * (1.0 - gamma));
+        let (bd, gd) = (beta * dt * dt, gamma * dt);
+        let one: Vec<Map> = (0..k.len())
+            .map(|j| {
+                let (kj, cj, fj) = (k[j], c[j], f[j]);
+                let inv_s = 1.0 / (1.0 + gd * cj + bd * kj);
+                let step = |u: f64, v: f64, s: f64| -> (f64, f64) {
+                    let a = s * fj - kj * u - cj * v;
+                    let us = u + dt * v + c_u * a;
+                    let vs = v + c_v * a;
+                    let an = (s * fj - kj * us - cj * vs) * inv_s;
+                    (us + bd * an, vs + gd * an)
+                };
+                let (uu, vu) = step(1.0, 0.0, 0.0);
+                let (uv, vv) = step(0.0, 1.0, 0.0);
+                let (u1, v1) = step(0.0, 0.0, 1.0);
+                let h = [[uu, uv, u1], [vu, vv, v1]];
+                let p = [uu - 1.0, uv, u1];
+                let r = [vu, vv + 1.0, v1];
+                let mut q = [[0.0; 3]; 3];
+                for a in 0..3 {
+                    for b in 0..3 {
+                        q[a][b] = 0.25 * cj * (p[a] * r[b] + r[a] * p[b]);
+                    }
+                }
+                Map { h, q }
+            })
+            .collect();
+        let mut powers = vec![Level::from_maps(1, &one)];
+        let mut maps = one;
+        let mut all_maps = vec![maps.clone()];
+        let mut steps = 1u64;
+        while steps.saturating_mul(2) <= max_steps.max(1) {
+            maps = maps.iter().map(|m| m.then(m)).collect();
+            steps *= 2;
+            powers.push(Level::from_maps(steps, &maps));
+            all_maps.push(maps.clone());
+        }
+        let stride = (stride > 1 && stride <= max_steps).then(|| {
+            let mut acc: Option<Vec<Map>> = None;
+            for (l, lm) in all_maps.iter().enumerate() {
+                if stride >> l & 1 == 1 {
+                    acc = Some(match acc {
+                        None => lm.clone(),
+                        Some(a) => a.iter().zip(lm).map(|(x, y)| x.then(y)).collect(),
+                    });
+                }
+            }
+            Level::from_maps(stride, &acc.unwrap_or_default())
+        });
+        Self {
+            powers,
+            stride,
+            k: k.to_vec(),
+            c: c.to_vec(),
+            f: f.to_vec(),
+        }
+    }
+
+    /// Memory of the tables, bytes.
+    pub(crate) fn bytes(k: usize, max_steps: u64) -> usize {
+        let levels = 2 + (64 - max_steps.max(1).leading_zeros()) as usize;
+        levels * 12 * 8 * k + 3 * 8 * k
+    }
+
+    /// Advances `(u, v)` by `m` force-free steps (`m <= max_steps()`), sets `a` by the
+    /// equilibrium, and returns (work of the constant load, dissipation).
+    pub(crate) fn jump(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64], m: u64) -> (f64, f64) {
+        let (mut work, mut diss) = (0.0, 0.0);
+        let mut rest = m;
+        if let Some(s) = &self.stride {
+            if rest == s.steps {
+                let (w, d) = s.apply(u, v, &self.f);
+                work += w;
+                diss += d;
+                rest = 0;
+            }
+        }
+        for l in (0..self.powers.len()).rev() {
+            let lv = &self.powers[l];
+            while rest >= lv.steps {
+                let (w, d) = lv.apply(u, v, &self.f);
+                work += w;
+                diss += d;
+                rest -= lv.steps;
+            }
+        }
+        for i in 0..u.len() {
+            a[i] = self.f[i] - self.k[i] * u[i] - self.c[i] * v[i];
+        }
+        (work, diss)
+    }
+}
