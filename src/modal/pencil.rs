@@ -33,9 +33,10 @@ use crate::model::FeModel;
 /// `eps lambda_max / g`: `2e-16 / 1e-5 = 2e-11` outside a cluster).
 pub const CLUSTER_GAP: f64 = 1e-5;
 
-/// Longest cluster re-orthogonalised as one (bounds the work at `CLUSTER_MAX² n`); longer
-/// chains are split, the split point's neighbours then only meet the outside-cluster bound.
-pub const CLUSTER_MAX: usize = 512;
+/// Longest cluster re-orthogonalised as one (bounds the work at `4 CLUSTER_MAX n` flops per
+/// mode); longer chains (the low modes of meshes above ~3000 DOFs) are split, and the pair
+/// across a split only meets the outside-cluster bound `eps lambda_max / gap`.
+pub const CLUSTER_MAX: usize = 64;
 
 /// Lanes of the batched bisection.
 const LANES: usize = 8;
@@ -407,9 +408,9 @@ pub struct SetupEstimate {
 }
 
 /// Bisection: about 60 Sturm counts of `n` pivots per eigenvalue, eight lanes at about
-/// 2.5 ns per lane-pivot; vectors: about 15 ns per entry (twist, orthogonalisation, functionals).
-/// Measured on the main job (3149 DOFs), see BENCHMARKS.md.
-const NS_PER_DOF2: f64 = 60.0 * 2.5 + 15.0;
+/// 2.5 ns per lane-pivot; vectors: about 20 ns per entry (twist, orthogonalisation, functionals).
+/// Measured on the main job (3149 DOFs: 1.6 to 1.8 s on the loaded machine), see BENCHMARKS.md.
+const NS_PER_DOF2: f64 = 60.0 * 2.5 + 20.0;
 
 /// Estimates setup time and memory of the modal basis (`rows` functionals kept).
 pub fn estimate_setup(dofs: usize, rows: usize) -> SetupEstimate {

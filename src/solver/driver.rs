@@ -44,7 +44,7 @@ pub enum SolverError {
         max: f64,
     },
     /// Constant modal damping on too large a mesh.
-    #[error("constant modal damping needs the complete dense modal basis: {dofs} equations exceed the limit of {max} (use Rayleigh or viscous damping, or a coarser mesh)")]
+    #[error("constant modal damping needs the complete modal basis: {dofs} equations exceed the limit of {max} (its O(n²) setup would take minutes; use Rayleigh or viscous damping, or a coarser mesh)")]
     ModalTooLarge {
         /// Equations.
         dofs: usize,
@@ -380,9 +380,15 @@ pub fn validate(model: &FeModel, spec: &RunSpec) -> Result<(), SolverError> {
 /// model take days).
 pub const MAX_STEPS: f64 = 1e11;
 
-/// Largest system for the modal formulation (dense `n x n` eigen-decomposition: about
-/// 10 n² bytes of memory and O(n³) time; 12,000 equations take ~1.2 GB and a few minutes).
-pub const MAX_MODAL_DOFS: usize = 12_000;
+/// Largest system for the modal formulation. The basis ([`crate::modal::pencil`]) costs
+/// `O(n²)` time, about 170 ns n² on this machine (0.5 to 1.8 s at 3149 DOFs depending on the
+/// load, BENCHMARKS.md), plus at most `CLUSTER_MAX` re-orthogonalisations per mode, and
+/// `8 n rows` bytes for the rows kept (2 per field node, at most 501 field nodes, 2 per probe:
+/// about 8 kB per DOF). At 20,000 equations: about 1 to 2 minutes and 170 MB, the same order as
+/// the old dense limit (12,000 equations: O(n³), a few minutes and 1.2 GB). Beyond it the low
+/// modes' gaps (~ lambda_max / n²) make their M-orthogonality degrade as n² (2e-11 at 1500
+/// DOFs) and the physical formulation with Rayleigh damping is the better tool.
+pub const MAX_MODAL_DOFS: usize = 20_000;
 
 /// |energy residual| / largest |work| so far above which a run stops as unstable (checked from step
 /// `ENERGY_GUARD_FROM_STEP` on). Not an accuracy threshold: the average acceleration method
@@ -869,11 +875,17 @@ pub fn simulate_engine(
                     field: bool|
      -> Result<(), SolverError> {
         let sys = stepper.system();
-        // Rigid-body motion and energies.
-        let (kin_total, strain) = (
-            0.5 * sys.m.bilinear(&st.v, &st.v),
-            0.5 * sys.k.bilinear(&st.u, &st.u),
-        );
+        // Rigid-body motion and energies (modal: M = I and K diagonal, one pass).
+        let (kin_total, strain) = match &recon {
+            Reconstruct::Rows { .. } => {
+                let (a, b) = diagonal_energies(&sys.k.diag, &st.u, &st.v);
+                (0.5 * a, 0.5 * b)
+            }
+            Reconstruct::Physical { .. } => (
+                0.5 * sys.m.bilinear(&st.v, &st.v),
+                0.5 * sys.k.bilinear(&st.u, &st.u),
+            ),
+        };
         let (ur, vr, ar, p_mom) = match &recon {
             Reconstruct::Physical { rigid_w: Some(w) } => {
                 let dot = |x: &[f64]| dot4(w, x);
@@ -1111,6 +1123,35 @@ pub fn simulate_engine(
         0.0
     };
     Ok(stats)
+}
+
+/// `(v . v, sum k u²)` in one pass (lanes as [`dot4`]).
+#[inline]
+fn diagonal_energies(k: &[f64], u: &[f64], v: &[f64]) -> (f64, f64) {
+    let n = k.len().min(u.len()).min(v.len());
+    let (k, u, v) = (&k[..n], &u[..n], &v[..n]);
+    let mut p = [0.0f64; 4];
+    let mut q = [0.0f64; 4];
+    let lanes = n / 4 * 4;
+    for ((a, b), c) in k[..lanes]
+        .chunks_exact(4)
+        .zip(u[..lanes].chunks_exact(4))
+        .zip(v[..lanes].chunks_exact(4))
+    {
+        for l in 0..4 {
+            p[l] += c[l] * c[l];
+            q[l] += a[l] * b[l] * b[l];
+        }
+    }
+    let (mut tp, mut tq) = (0.0, 0.0);
+    for i in lanes..n {
+        tp += v[i] * v[i];
+        tq += k[i] * u[i] * u[i];
+    }
+    (
+        (p[0] + p[1]) + (p[2] + p[3]) + tp,
+        (q[0] + q[1]) + (q[2] + q[3]) + tq,
+    )
 }
 
 /// `(a . x, a . y)` in one pass over `a` (lanes as [`dot4`]).

@@ -105,19 +105,49 @@ impl Level {
     }
 
     /// Applies the jump to `(u, v)`; returns (work of the constant load, dissipation).
+    /// Lanes of four with independent partial sums, so the pass vectorises.
     fn apply(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
         let n = u.len();
         let mut work = [0.0f64; 4];
         let mut diss = [0.0f64; 4];
-        for i in 0..n {
+        let lanes = n / 4 * 4;
+        {
+            let it = u[..lanes]
+                .chunks_exact_mut(4)
+                .zip(v[..lanes].chunks_exact_mut(4))
+                .zip(f[..lanes].chunks_exact(4))
+                .zip(self.huu[..lanes].chunks_exact(4))
+                .zip(self.huv[..lanes].chunks_exact(4))
+                .zip(self.hu1[..lanes].chunks_exact(4))
+                .zip(self.hvu[..lanes].chunks_exact(4))
+                .zip(self.hvv[..lanes].chunks_exact(4))
+                .zip(self.hv1[..lanes].chunks_exact(4))
+                .zip(self.quu[..lanes].chunks_exact(4))
+                .zip(self.quv[..lanes].chunks_exact(4))
+                .zip(self.qu1[..lanes].chunks_exact(4))
+                .zip(self.qvv[..lanes].chunks_exact(4))
+                .zip(self.qv1[..lanes].chunks_exact(4))
+                .zip(self.q11[..lanes].chunks_exact(4));
+            for ((((((((((((((u4, v4), f4), a), b), d), e), g), h), p), q), r), s), t), w) in it {
+                for l in 0..4 {
+                    let (x, y) = (u4[l], v4[l]);
+                    diss[l] += x * (p[l] * x + q[l] * y + r[l]) + y * (s[l] * y + t[l]) + w[l];
+                    let xn = a[l] * x + b[l] * y + d[l];
+                    let yn = e[l] * x + g[l] * y + h[l];
+                    work[l] += f4[l] * (xn - x);
+                    u4[l] = xn;
+                    v4[l] = yn;
+                }
+            }
+        }
+        for i in lanes..n {
             let (x, y) = (u[i], v[i]);
-            let l = i & 3;
-            diss[l] += x * (self.quu[i] * x + self.quv[i] * y + self.qu1[i])
+            diss[0] += x * (self.quu[i] * x + self.quv[i] * y + self.qu1[i])
                 + y * (self.qvv[i] * y + self.qv1[i])
                 + self.q11[i];
             let xn = self.huu[i] * x + self.huv[i] * y + self.hu1[i];
             let yn = self.hvu[i] * x + self.hvv[i] * y + self.hv1[i];
-            work[l] += f[i] * (xn - x);
+            work[0] += f[i] * (xn - x);
             u[i] = xn;
             v[i] = yn;
         }
