@@ -1,6 +1,8 @@
 //! The fast modal engine (issue 16): the `O(n²)` basis against the dense reference, and the
 //! exact jumps over force-free intervals against stepping every step.
 
+#![allow(clippy::needless_range_loop)] // small dense index arithmetic in the checks
+
 use dthsim::modal::sturm::lowest_eigenvalues;
 use dthsim::modal::FeModes;
 use dthsim::model::{DrillString, FeModel, MassMatrix, Mesh, MeshResolution, Section, TopBoundary};
@@ -253,6 +255,9 @@ fn run(
     (obs, stats)
 }
 
+type SampleChannel = Box<dyn Fn(&Sample) -> Vec<f64>>;
+type FieldChannel = Box<dyn Fn(&FieldFrame) -> Vec<f64>>;
+
 /// Largest difference of every output channel relative to that channel's largest magnitude.
 fn channel_differences(a: &Memory, b: &Memory) -> Vec<(&'static str, f64)> {
     assert_eq!(a.samples.len(), b.samples.len());
@@ -272,7 +277,7 @@ fn channel_differences(a: &Memory, b: &Memory) -> Vec<(&'static str, f64)> {
     let fr = |f: &dyn Fn(&FieldFrame) -> Vec<f64>, m: &Memory| -> Vec<f64> {
         m.fields.iter().flat_map(f).collect()
     };
-    let chans: Vec<(&'static str, Box<dyn Fn(&Sample) -> Vec<f64>>)> = vec![
+    let chans: Vec<(&'static str, SampleChannel)> = vec![
         ("time", Box::new(|x: &Sample| vec![x.t_s])),
         ("force", Box::new(|x: &Sample| vec![x.force_n])),
         ("probe u", Box::new(|x: &Sample| x.probe_u_m.clone())),
@@ -299,7 +304,7 @@ fn channel_differences(a: &Memory, b: &Memory) -> Vec<(&'static str, f64)> {
     for (name, f) in &chans {
         channel(name, s(f.as_ref(), a), s(f.as_ref(), b));
     }
-    let fchans: Vec<(&'static str, Box<dyn Fn(&FieldFrame) -> Vec<f64>>)> = vec![
+    let fchans: Vec<(&'static str, FieldChannel)> = vec![
         ("field t", Box::new(|x: &FieldFrame| vec![x.t_s])),
         ("field u", Box::new(|x: &FieldFrame| x.u_rel_m.clone())),
         ("field v", Box::new(|x: &FieldFrame| x.v_rel_m_s.clone())),
@@ -348,10 +353,10 @@ fn jumped_run_equals_the_stepped_run_on_every_channel() {
             if matches!(damping, Damping::Viscous { .. }) && name.contains("multi") {
                 continue; // not proportional (rho S varies): physical coordinates, no jumps
             }
-            let (a, sa) = run(&model, damping.clone(), *feed, opts);
+            let (a, sa) = run(&model, *damping, *feed, opts);
             let (b, sb) = run(
                 &model,
-                damping.clone(),
+                *damping,
                 *feed,
                 EngineOptions {
                     jumps: false,
@@ -407,12 +412,12 @@ fn modal_rayleigh_equals_the_physical_formulation() {
             if matches!(damping, Damping::Viscous { .. }) && name.contains("multi") {
                 // Non-uniform rho S: viscous damping is not proportional; the engine must
                 // fall back to physical coordinates.
-                let (_, s) = run(&model, damping.clone(), feed, modal);
+                let (_, s) = run(&model, damping, feed, modal);
                 assert_eq!(s.formulation, "physical");
                 continue;
             }
-            let (a, sa) = run(&model, damping.clone(), feed, modal);
-            let (b, sb) = run(&model, damping.clone(), feed, physical);
+            let (a, sa) = run(&model, damping, feed, modal);
+            let (b, sb) = run(&model, damping, feed, physical);
             assert_eq!(sa.formulation, "modal");
             assert_eq!(sb.formulation, "physical");
             let diffs = channel_differences(&a, &b);

@@ -1035,8 +1035,8 @@ pub fn simulate_engine(
     };
     let next_event = |s: u64| -> u64 {
         let mut e = (s / sample_every + 1) * sample_every;
-        if spec.field_every > 0 {
-            e = e.min((s / spec.field_every + 1) * spec.field_every);
+        if let Some(q) = s.checked_div(spec.field_every) {
+            e = e.min((q + 1) * spec.field_every);
         }
         e.min(steps_total).min(dense_step.max(s + 1))
     };

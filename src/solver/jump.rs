@@ -32,6 +32,7 @@ impl Map {
         [self.h[0], self.h[1], [0.0, 0.0, 1.0]]
     }
     /// `self` then `next`.
+    #[allow(clippy::needless_range_loop)] // small dense index arithmetic
     fn then(&self, next: &Map) -> Map {
         let a = self.full_h();
         let b = next.full_h();
