@@ -97,9 +97,12 @@ fn pencil(model: &FeModel) -> (Tridiagonal, Tridiagonal) {
     )
 }
 
-/// Sturm counts of eight shifts at once (the recurrence of [`super::sturm::count_below`]).
+/// Sturm counts of eight shifts at once by the pivot recurrence of
+/// [`super::sturm::count_below`] (`d_i = t_i - e_{i-1}² / d_{i-1}`): one division per pivot, and
+/// high relative accuracy for the low eigenvalues (the minors' recurrence is accurate only to
+/// about `eps lambda_max`, so it narrows brackets to 1e-6 relative and this one finishes).
 #[inline]
-fn counts_below(k: &Tridiagonal, m: &Tridiagonal, sigma: &[f64; LANES]) -> [usize; LANES] {
+fn counts_below_ldl(k: &Tridiagonal, m: &Tridiagonal, sigma: &[f64; LANES]) -> [usize; LANES] {
     let n = k.diag.len();
     let mut neg = [0usize; LANES];
     let mut d = [0.0f64; LANES];
@@ -136,6 +139,66 @@ fn counts_below(k: &Tridiagonal, m: &Tridiagonal, sigma: &[f64; LANES]) -> [usiz
     neg
 }
 
+/// Sturm counts of eight shifts at once, by the determinant recurrence of the leading minors
+/// of `T = (K - sigma M) / s`, `p_i = t_i p_{i-1} - e_{i-1}² p_{i-2}`: the count is the number
+/// of sign changes along `p` (the negative pivots `d_i = p_i / p_{i-1}` of
+/// [`super::sturm::count_below`], same rounding model), without a division per pivot. `s`
+/// bounds `|T|` so `|p|` grows at most 3x per row; every 32 rows both minors are rescaled by
+/// their largest magnitude. An exact zero minor is taken as `-eps p_{i-1}` (a pivot of
+/// `-eps`, as the pivot recurrence does).
+#[inline]
+fn counts_below_det(
+    k: &Tridiagonal,
+    m: &Tridiagonal,
+    (kn, mn): (f64, f64),
+    sigma: &[f64; LANES],
+) -> [usize; LANES] {
+    let n = k.diag.len();
+    let mut neg = [0usize; LANES];
+    let mut p1 = [1.0f64; LANES]; // p_{i-1}
+    let mut p2 = [0.0f64; LANES]; // p_{i-2}
+    let mut inv_s = [0.0f64; LANES];
+    for l in 0..LANES {
+        inv_s[l] = 1.0 / (kn + sigma[l].abs() * mn).max(f64::MIN_POSITIVE);
+    }
+    let mut i = 0;
+    while i < n {
+        let end = (i + 32).min(n);
+        for r in i..end {
+            let (kd, md) = (k.diag[r], m.diag[r]);
+            let (ko, mo) = if r > 0 {
+                (k.off[r - 1], m.off[r - 1])
+            } else {
+                (0.0, 0.0)
+            };
+            for l in 0..LANES {
+                let t = (kd - sigma[l] * md) * inv_s[l];
+                let e = (ko - sigma[l] * mo) * inv_s[l];
+                let p = t * p1[l] - e * e * p2[l];
+                let p = if p == 0.0 { -f64::EPSILON * p1[l] } else { p };
+                neg[l] += usize::from((p < 0.0) != (p1[l] < 0.0));
+                p2[l] = p1[l];
+                p1[l] = p;
+            }
+        }
+        for l in 0..LANES {
+            let big = p1[l].abs().max(p2[l].abs());
+            let sc = 1.0 / big;
+            p1[l] *= sc;
+            p2[l] *= sc;
+        }
+        i = end;
+    }
+    neg
+}
+
+/// `max_i (|A_ii| + 2 |A_i,i+1|)`, a bound of `|A|`.
+fn norm_bound(a: &Tridiagonal) -> f64 {
+    let d = a.diag.iter().fold(0.0f64, |x, v| x.max(v.abs()));
+    let o = a.off.iter().fold(0.0f64, |x, v| x.max(v.abs()));
+    d + 2.0 * o
+}
+
 /// Brackets `[lo, hi]` containing the whole spectrum.
 fn spectrum_bounds(k: &Tridiagonal, m: &Tridiagonal) -> (f64, f64) {
     let n = k.diag.len();
@@ -165,6 +228,30 @@ fn eigenvalues_of(k: &Tridiagonal, m: &Tridiagonal, rigid: bool) -> Vec<f64> {
         return out;
     }
     let (lo_all, hi_all) = spectrum_bounds(k, m);
+    let norms = (norm_bound(k), norm_bound(m));
+    // Spectrum slicing: counts on a grid uniform in omega (a rod's frequencies are roughly
+    // evenly spaced), about one shift per LANES eigenvalues, give every index a starting
+    // bracket a few eigenvalues wide instead of the whole spectrum (about 10 bisection steps
+    // fewer per eigenvalue, for n / LANES² extra passes).
+    let g_n = (n / LANES).max(LANES).div_ceil(LANES) * LANES;
+    let mut grid: Vec<(f64, usize)> = Vec::with_capacity(g_n + 2);
+    grid.push((lo_all, 0));
+    for g0 in (0..g_n).step_by(LANES) {
+        let sig: [f64; LANES] = std::array::from_fn(|l| {
+            let x = (g0 + l + 1) as f64 / (g_n + 1) as f64;
+            hi_all * x * x
+        });
+        let c = counts_below_det(k, m, norms, &sig);
+        for l in 0..LANES {
+            grid.push((sig[l], c[l]));
+        }
+    }
+    grid.push((hi_all, n));
+    let bracket = |j: usize| -> (f64, f64) {
+        // First grid point whose count exceeds j (counts are non-decreasing along the grid).
+        let b = grid.partition_point(|&(_, c)| c <= j).min(grid.len() - 1);
+        (grid[b.saturating_sub(1)].0, grid[b].0)
+    };
     let first = usize::from(rigid);
     let mut floor = lo_all;
     let mut j0 = first;
@@ -172,20 +259,51 @@ fn eigenvalues_of(k: &Tridiagonal, m: &Tridiagonal, rigid: bool) -> Vec<f64> {
         let idx: [usize; LANES] = std::array::from_fn(|l| (j0 + l).min(n - 1));
         let mut lo = [floor; LANES];
         let mut hi = [hi_all; LANES];
+        for l in 0..LANES {
+            let (a, b) = bracket(idx[l]);
+            lo[l] = lo[l].max(a);
+            hi[l] = b;
+        }
+        // Phase 1: minors' recurrence down to 1e-6 relative; phase 2: pivots to 2 eps.
+        let mut exact = false;
         loop {
             let mut mid = [0.0; LANES];
             let mut open = false;
+            let rel = if exact { 2.0 * f64::EPSILON } else { 1e-6 };
             for l in 0..LANES {
                 mid[l] = 0.5 * (lo[l] + hi[l]);
-                let tol = 2.0 * f64::EPSILON * lo[l].abs().max(hi[l].abs());
+                let tol = rel * lo[l].abs().max(hi[l].abs());
                 if hi[l] - lo[l] > tol && mid[l] > lo[l] && mid[l] < hi[l] {
                     open = true;
                 }
             }
             if !open {
-                break;
+                if exact {
+                    break;
+                }
+                // Widen by far more than the minors' error (~eps lambda_max), check the
+                // brackets with the pivot counts, and fall back to the whole spectrum if not.
+                for l in 0..LANES {
+                    let pad = 1e-7 * lo[l].abs().max(hi[l].abs()) + 1e3 * f64::EPSILON * hi_all;
+                    lo[l] = (lo[l] - pad).max(lo_all);
+                    hi[l] = (hi[l] + pad).min(hi_all);
+                }
+                let c_lo = counts_below_ldl(k, m, &lo);
+                let c_hi = counts_below_ldl(k, m, &hi);
+                for l in 0..LANES {
+                    if c_lo[l] > idx[l] || c_hi[l] <= idx[l] {
+                        lo[l] = lo_all;
+                        hi[l] = hi_all;
+                    }
+                }
+                exact = true;
+                continue;
             }
-            let c = counts_below(k, m, &mid);
+            let c = if exact {
+                counts_below_ldl(k, m, &mid)
+            } else {
+                counts_below_det(k, m, norms, &mid)
+            };
             // Every count informs every lane of the batch.
             for l in 0..LANES {
                 for q in 0..LANES {
