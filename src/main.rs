@@ -129,8 +129,11 @@ enum Command {
         /// Sweep spec file (TOML) the parts were computed from.
         spec: PathBuf,
         /// Part files (any order).
-        #[arg(required = true)]
+        #[arg(required_unless_present = "shards")]
         parts: Vec<PathBuf>,
+        /// Merge the N default part files <output>.part-K-of-N.csv (instead of listing them).
+        #[arg(long, value_name = "N", conflicts_with = "parts")]
+        shards: Option<usize>,
         /// Output CSV (default: the spec's output).
         #[arg(long, short = 'o')]
         output: Option<PathBuf>,
@@ -177,9 +180,13 @@ fn run(cli: Cli) -> Result<(), CommandError> {
         Command::Merge {
             spec,
             parts,
+            shards,
             output,
         } => {
-            out!("{}", commands::sweep::merge(&spec, &parts, output)?);
+            out!(
+                "{}",
+                commands::sweep::merge_shards(&spec, &parts, shards, output)?
+            );
         }
         Command::Modes { scenario, count } => {
             let s = Scenario::load(&scenario)?;

@@ -8,9 +8,7 @@ use std::time::Instant;
 use crate::analytic::resonant_lengths;
 use crate::scenario::Scenario;
 use crate::sweep::plot::{write_heatmap, write_length_plot};
-use crate::sweep::{
-    merge_parts, resonance_peaks, run_sweep, Method, Shard, SweepError, SweepSpec, SweepTable,
-};
+use crate::sweep::{resonance_peaks, run_sweep, Method, Shard, SweepError, SweepSpec, SweepTable};
 
 use super::CommandError;
 
@@ -240,6 +238,7 @@ pub fn sweep(
     match shard {
         Some(s) => {
             let path = part.unwrap_or_else(|| part_path(&spec.output, s));
+            refuse_input_as_output("--part", &path, &[spec_path, spec.scenario.file.as_path()])?;
             table.write(&path).map_err(command_error)?;
             let _ = writeln!(
                 out,
@@ -250,6 +249,11 @@ pub fn sweep(
             );
         }
         None => {
+            refuse_input_as_output(
+                "output",
+                &spec.output,
+                &[spec_path, spec.scenario.file.as_path()],
+            )?;
             table.write(&spec.output).map_err(command_error)?;
             let _ = writeln!(out, "results written to {}", spec.output.display());
             peaks_summary(&spec, &table, &mut out);
@@ -261,37 +265,106 @@ pub fn sweep(
 
 /// The default part file of a shard: `<output>.part-K-of-N.csv`.
 pub fn part_path(output: &Path, s: Shard) -> PathBuf {
-    let mut name = output.as_os_str().to_owned();
-    name.push(format!(".part-{}-of-{}.csv", s.index, s.count));
-    PathBuf::from(name)
+    crate::sweep::table::default_part_path(output, s)
+}
+
+/// Largest `N` of `--shards N` (Slurm's default `MaxArraySize` is 1001).
+pub const MAX_SHARDS: usize = 100_000;
+
+fn check_shards(shards: usize) -> Result<(), CommandError> {
+    if (1..=MAX_SHARDS).contains(&shards) {
+        Ok(())
+    } else {
+        Err(usage(
+            "--shards",
+            shards,
+            &format!("must be an integer in 1..={MAX_SHARDS}"),
+        ))
+    }
+}
+
+/// Refuses an output path that is one of the command's inputs (compared as canonical paths,
+/// through symlinks), so that `-o` can never overwrite the spec, its scenario or a part.
+fn refuse_input_as_output(flag: &str, output: &Path, inputs: &[&Path]) -> Result<(), CommandError> {
+    let Ok(out) = output.canonicalize() else {
+        return Ok(()); // does not exist yet: cannot be an input
+    };
+    for input in inputs {
+        if input.canonicalize().is_ok_and(|i| i == out) {
+            return Err(usage(
+                flag,
+                output.display(),
+                &format!(
+                    "is an input of this command ({}); give another output file",
+                    input.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// `dthsim merge SPEC PART...`: joins the part files into the spec's output CSV (or `output`)
-/// and draws the spec's plots.
+/// and draws the spec's plots. Every part is checked against the spec first
+/// ([`crate::sweep::merge_checked`]).
 pub fn merge(
     spec_path: &Path,
     parts: &[PathBuf],
     output: Option<PathBuf>,
 ) -> Result<String, CommandError> {
+    merge_shards(spec_path, parts, None, output)
+}
+
+/// `dthsim merge SPEC (PART... | --shards N)`: with `shards = Some(N)` the parts are the N
+/// default part files `<output>.part-K-of-N.csv`, and a missing one is refused by name.
+pub fn merge_shards(
+    spec_path: &Path,
+    parts: &[PathBuf],
+    shards: Option<usize>,
+    output: Option<PathBuf>,
+) -> Result<String, CommandError> {
     let spec = SweepSpec::load(spec_path).map_err(command_error)?;
-    let table = merge_parts(parts).map_err(command_error)?;
-    if table.fingerprint != spec.fingerprint {
-        return Err(command_error(SweepError::Part {
-            file: parts[0].clone(),
-            message: format!(
-                "was computed from another spec or scenario than {}",
-                spec_path.display()
-            ),
-        }));
-    }
+    let parts: Vec<PathBuf> = match shards {
+        Some(_) if !parts.is_empty() => {
+            return Err(usage(
+                "--shards",
+                "(given with part files)",
+                "give either the part files or --shards N, not both",
+            ))
+        }
+        Some(n) => {
+            check_shards(n)?;
+            let paths: Vec<PathBuf> = (1..=n)
+                .map(|k| part_path(&spec.output, Shard { index: k, count: n }))
+                .collect();
+            if let Some((k, p)) = paths.iter().enumerate().find(|(_, p)| !p.exists()) {
+                return Err(command_error(SweepError::Part {
+                    file: p.clone(),
+                    message: format!(
+                        "the part of shard {}/{n} is missing (failed or cancelled? recompute it with dthsim sweep {} --shard {}/{n})",
+                        k + 1,
+                        spec_path.display(),
+                        k + 1
+                    ),
+                }));
+            }
+            paths
+        }
+        None => parts.to_vec(),
+    };
     let path = output.unwrap_or_else(|| spec.output.clone());
+    let mut inputs: Vec<&Path> = vec![spec_path, spec.scenario.file.as_path()];
+    inputs.extend(parts.iter().map(PathBuf::as_path));
+    refuse_input_as_output("--output", &path, &inputs)?;
+    let table = crate::sweep::merge_checked(&spec, &parts).map_err(command_error)?;
     table.write(&path).map_err(command_error)?;
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "merged {} parts, {} cases, into {}",
+        "merged {} parts, {} cases, every row checked against {}, into {}",
         parts.len(),
         table.rows.len(),
+        spec_path.display(),
         path.display()
     );
     peaks_summary(&spec, &table, &mut out);

@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use super::engine::{HystereticMap, LengthResponse};
-use super::spec::{Method, SweepSpec};
+use super::spec::{Method, Parameter, SweepSpec};
 use super::table::SweepTable;
 use super::time_domain::{derived_scenario, run_case};
 use super::SweepError;
@@ -89,6 +89,61 @@ pub fn series_at(s: &Scenario, f0_hz: f64, harmonics: usize) -> Result<FourierSe
         .ok_or_else(|| SweepError::invalid("f0_hz", f0_hz, "a periodic excitation"))
 }
 
+/// Column names of the result rows of the time-domain method after the swept keys.
+pub const TIME_DOMAIN_COLUMNS: [&str; 9] = [
+    "length_m",
+    "f0_hz",
+    "depth_m",
+    "peak_stress_pa",
+    "ptp_stress_pa",
+    "bottom_ptp_displacement_m",
+    "steps",
+    "dt_s",
+    "elements",
+];
+
+/// The CSV header of the spec's sweep (the first column is `case`).
+pub fn columns(spec: &SweepSpec) -> Vec<String> {
+    let mut header: Vec<String> = Vec::new();
+    match &spec.method {
+        Method::Analytic { .. } => header.extend(ANALYTIC_COLUMNS.iter().map(|s| s.to_string())),
+        Method::FeFrequency { .. } => {
+            header.extend(ANALYTIC_COLUMNS.iter().map(|s| s.to_string()));
+            header.push("elements".into());
+        }
+        Method::TimeDomain { parameters, .. } => {
+            header.push("case".into());
+            header.extend(parameters.iter().map(|p| p.key.replace(',', ";")));
+            header.extend(TIME_DOMAIN_COLUMNS.iter().map(|s| s.to_string()));
+        }
+    }
+    header
+}
+
+/// The `(key, value)` overrides of time-domain case `case` (mixed radix, last parameter
+/// fastest).
+pub fn case_overrides(parameters: &[Parameter], case: usize) -> Vec<(&str, &toml::Value)> {
+    let mut rest = case;
+    let mut picks = vec![0usize; parameters.len()];
+    for (k, p) in parameters.iter().enumerate().rev() {
+        picks[k] = rest % p.values.len();
+        rest /= p.values.len();
+    }
+    parameters
+        .iter()
+        .zip(&picks)
+        .map(|(p, &j)| (p.key.as_str(), &p.values[j]))
+        .collect()
+}
+
+/// The CSV texts of a case's override values (commas replaced by `;`).
+pub fn override_texts(overrides: &[(&str, &toml::Value)]) -> Vec<String> {
+    overrides
+        .iter()
+        .map(|(_, v)| v.to_string().replace(',', ";"))
+        .collect()
+}
+
 fn format_analytic(r: &LengthResponse) -> String {
     format!(
         "{},{},{},{},{},{},{},{},{}",
@@ -154,10 +209,7 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
                     )
                     .collect::<Result<_, _>>()?,
             };
-            (
-                ANALYTIC_COLUMNS.iter().map(|s| s.to_string()).collect(),
-                rows,
-            )
+            (columns(spec), rows)
         }
         Method::FeFrequency {
             settings,
@@ -189,52 +241,20 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
                     .map(|(r, elements)| (case, format!("{},{elements}", format_analytic(&r))))
                 })
                 .collect::<Result<_, _>>()?;
-            let mut header: Vec<String> = ANALYTIC_COLUMNS.iter().map(|s| s.to_string()).collect();
-            header.push("elements".into());
-            (header, rows)
+            (columns(spec), rows)
         }
         Method::TimeDomain {
             parameters,
             duration_s,
             depth_fraction,
         } => {
-            let mut header = vec!["case".to_string()];
-            header.extend(parameters.iter().map(|p| p.key.replace(',', ";")));
-            header.extend(
-                [
-                    "length_m",
-                    "f0_hz",
-                    "depth_m",
-                    "peak_stress_pa",
-                    "ptp_stress_pa",
-                    "bottom_ptp_displacement_m",
-                    "steps",
-                    "dt_s",
-                    "elements",
-                ]
-                .iter()
-                .map(|s| s.to_string()),
-            );
+            let header = columns(spec);
             let rows: Vec<(usize, String)> = range
                 .clone()
                 .into_par_iter()
                 .map(|case| {
-                    // mixed radix, last parameter fastest
-                    let mut rest = case;
-                    let mut picks = vec![0usize; parameters.len()];
-                    for (k, p) in parameters.iter().enumerate().rev() {
-                        picks[k] = rest % p.values.len();
-                        rest /= p.values.len();
-                    }
-                    let overrides: Vec<(&str, &toml::Value)> = parameters
-                        .iter()
-                        .zip(&picks)
-                        .map(|(p, &j)| (p.key.as_str(), &p.values[j]))
-                        .collect();
-                    let values = overrides
-                        .iter()
-                        .map(|(_, v)| v.to_string().replace(',', ";"))
-                        .collect::<Vec<_>>();
+                    let overrides = case_overrides(parameters, case);
+                    let values = override_texts(&overrides);
                     let s = derived_scenario(&spec.scenario, &overrides)?;
                     let r = run_case(&s, *duration_s, *depth_fraction).map_err(|message| {
                         SweepError::Case {

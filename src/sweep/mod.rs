@@ -31,6 +31,8 @@
 //! - `cases`: case enumeration and evaluation (analytic and time domain), shards.
 //! - `time_domain`: the summary observer of a time-domain case.
 //! - `table`: CSV output, part files and merging.
+//! - `verify`: the checks of part files against the spec before merging (size, shard slice,
+//!   every row's parameters recomputed from the spec, finite values).
 //! - `plot`: SVG plots (amplitude against length, heat map over `(l, f0)` with the Eq. 27 lines).
 //! - `peaks`: resonance peaks of a length sweep.
 
@@ -43,6 +45,7 @@ pub mod plot;
 pub mod spec;
 pub mod table;
 pub mod time_domain;
+pub mod verify;
 
 use std::path::PathBuf;
 
@@ -50,7 +53,7 @@ pub use cases::{run_sweep, Shard};
 pub use engine::{HystereticMap, LengthResponse, MapSettings, Workspace};
 pub use peaks::{resonance_peaks, Peak};
 pub use spec::{Method, SweepSpec};
-pub use table::{merge_parts, SweepTable};
+pub use table::{merge_checked, merge_parts, SweepTable};
 
 /// Errors of the sweep layer. [`SweepError::is_input_error`] tells bad input (exit code 2) from
 /// failures at run time (exit code 1).

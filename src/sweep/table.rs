@@ -8,6 +8,9 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use super::cases::{columns, Shard};
+use super::spec::SweepSpec;
+use super::verify::{check_row, read_part};
 use super::SweepError;
 
 /// The rows of a sweep (or of one shard of it).
@@ -58,13 +61,29 @@ impl SweepTable {
         out
     }
 
-    /// Writes the CSV, creating the parent directory.
+    /// Writes the CSV, creating the parent directory: into a temporary file next to `path`,
+    /// renamed over `path` once complete, so that a task killed while writing never leaves a
+    /// truncated part file under the final name.
     pub fn write(&self, path: &Path) -> Result<(), SweepError> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Some(dir) = dir {
             std::fs::create_dir_all(dir)
                 .map_err(|e| SweepError::io("cannot create directory for", path, e))?;
         }
-        std::fs::write(path, self.to_csv()).map_err(|e| SweepError::io("cannot write", path, e))
+        let name = path
+            .file_name()
+            .ok_or_else(|| SweepError::io("cannot write", path, "no file name"))?;
+        let mut tmp_name = std::ffi::OsString::from(".");
+        tmp_name.push(name);
+        tmp_name.push(format!(".tmp-{}", std::process::id()));
+        let tmp = dir.map_or_else(|| PathBuf::from(&tmp_name), |d| d.join(&tmp_name));
+        let result = std::fs::write(&tmp, self.to_csv())
+            .and_then(|()| std::fs::rename(&tmp, path))
+            .map_err(|e| SweepError::io("cannot write", path, e));
+        if result.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        result
     }
 
     /// The values of a numeric column, in row order (`None` if there is no such column or a
@@ -166,14 +185,108 @@ impl SweepTable {
     }
 }
 
+/// The default part file of shard `s`: `<output>.part-K-of-N.csv`.
+pub fn default_part_path(output: &Path, s: Shard) -> PathBuf {
+    let mut name = output.as_os_str().to_owned();
+    name.push(format!(".part-{}-of-{}.csv", s.index, s.count));
+    PathBuf::from(name)
+}
+
+/// `(K, N)` of a part file's first line `# dthsim sweep part K/N: ...` (`None` otherwise).
+pub fn shard_of_first_line(first: &str) -> Option<(usize, usize)> {
+    let (kn, _) = first
+        .strip_prefix("# dthsim sweep part ")?
+        .split_once(": ")?;
+    let (k, n) = kn.split_once('/')?;
+    Some((k.parse().ok()?, n.parse().ok()?))
+}
+
 /// Joins part files into the whole sweep's table: same fingerprint, header, case count and
-/// shard count; every case exactly once. The parts may be given in any order.
+/// shard count; every case exactly once. The parts may be given in any order. The rows are not
+/// checked against a spec: [`merge_checked`] does that.
 pub fn merge_parts(paths: &[PathBuf]) -> Result<SweepTable, SweepError> {
     let mut parts = Vec::with_capacity(paths.len());
     for p in paths {
         let text = std::fs::read_to_string(p).map_err(|e| SweepError::io("cannot read", p, e))?;
         parts.push((p.clone(), SweepTable::parse(&text, p)?));
     }
+    join(parts, None)
+}
+
+/// Joins the part files of `spec` after checking each against it ([`super::verify`]): a
+/// regular file within the size limit, computed from this spec and scenario (fingerprint), the
+/// spec's header and case count, exactly the cases of its shard in order, and every row's
+/// parameters recomputed from the spec and its case index, every value finite. Refuses on the
+/// first mismatch naming the file, its line and the case; a missing shard is named with its
+/// default part file.
+pub fn merge_checked(spec: &SweepSpec, paths: &[PathBuf]) -> Result<SweepTable, SweepError> {
+    let header = columns(spec);
+    let total = spec.case_count();
+    let mut parts = Vec::with_capacity(paths.len());
+    for p in paths {
+        let bad = |message: String| SweepError::Part {
+            file: p.clone(),
+            message,
+        };
+        let text = read_part(spec, p)?;
+        let t = SweepTable::parse(&text, p)?;
+        if t.fingerprint != spec.fingerprint {
+            return Err(bad(format!(
+                "was computed from another spec or scenario than {} (fingerprint {:016x}, the spec's is {:016x})",
+                spec.file.display(),
+                t.fingerprint,
+                spec.fingerprint
+            )));
+        }
+        if t.total_cases != total || t.header != header {
+            return Err(bad(format!(
+                "its case count ({}) or columns differ from the spec's ({total} cases, {})",
+                t.total_cases,
+                header.join(",")
+            )));
+        }
+        let Some((k, n)) = t.shard else {
+            return Err(bad(
+                "not a part file (no `part K/N` on the first line)".into()
+            ));
+        };
+        if k == 0 || k > n {
+            return Err(bad(format!("shard index {k} is outside 1..={n}")));
+        }
+        let range = Shard { index: k, count: n }.range(total);
+        for (i, (case, row)) in t.rows.iter().enumerate() {
+            let line = i + 3;
+            let expected = range.start + i;
+            if *case != expected || expected >= range.end {
+                return Err(bad(format!(
+                    "line {line}: case {case}, but shard {k}/{n} holds the cases {}..{} in order (case {expected} expected here)",
+                    range.start, range.end
+                )));
+            }
+            let fields: Vec<&str> = row.split(',').collect();
+            check_row(spec, *case, &fields)
+                .map_err(|m| bad(format!("line {line} (row of case {case}): {m}")))?;
+        }
+        if t.rows.len() != range.len() {
+            return Err(bad(format!(
+                "holds {} rows; shard {k}/{n} of {total} cases has {} (cases {}..{}): truncated?",
+                t.rows.len(),
+                range.len(),
+                range.start,
+                range.end
+            )));
+        }
+        parts.push((p.clone(), t));
+    }
+    join(parts, Some(&spec.output))
+}
+
+/// Joins parsed parts (see [`merge_parts`]); `output` names the default part file of a
+/// missing shard.
+fn join(
+    parts: Vec<(PathBuf, SweepTable)>,
+    output: Option<&Path>,
+) -> Result<SweepTable, SweepError> {
     let Some((first_path, first)) = parts.first() else {
         return Err(SweepError::invalid(
             "part files",
@@ -183,8 +296,10 @@ pub fn merge_parts(paths: &[PathBuf]) -> Result<SweepTable, SweepError> {
     };
     let first_path = first_path.clone();
     let n = first.shard.map(|s| s.1);
-    let mut seen = vec![false; n.unwrap_or(0)];
-    let mut rows: Vec<(usize, String)> = Vec::with_capacity(first.total_cases);
+    // shard indices given (no allocation sized by a count read from a file)
+    let mut given: Vec<usize> = Vec::with_capacity(parts.len());
+    let mut rows: Vec<(usize, String)> =
+        Vec::with_capacity(parts.iter().map(|p| p.1.rows.len()).sum());
     for (path, t) in &parts {
         let bad = |message: String| SweepError::Part {
             file: path.clone(),
@@ -210,16 +325,46 @@ pub fn merge_parts(paths: &[PathBuf]) -> Result<SweepTable, SweepError> {
         if k == 0 || k > nk {
             return Err(bad(format!("shard index {k} is outside 1..={nk}")));
         }
-        if seen[k - 1] {
-            return Err(bad(format!("shard {k}/{nk} is given twice")));
-        }
-        seen[k - 1] = true;
+        given.push(k);
         rows.extend(t.rows.iter().cloned());
     }
-    if let Some(missing) = seen.iter().position(|s| !s) {
+    given.sort_unstable();
+    if let Some(w) = given.windows(2).find(|w| w[0] == w[1]) {
+        let k = w[0];
+        let file = parts
+            .iter()
+            .filter(|(_, t)| t.shard.map(|s| s.0) == Some(k))
+            .nth(1)
+            .map_or_else(|| first_path.clone(), |(p, _)| p.clone());
+        return Err(SweepError::Part {
+            file,
+            message: format!("shard {k}/{} is given twice", n.unwrap_or(0)),
+        });
+    }
+    let count = n.unwrap_or(0);
+    // the first index 1..=count not given (the given ones are distinct and in 1..=count)
+    let missing = given
+        .iter()
+        .enumerate()
+        .find(|&(i, &k)| k != i + 1)
+        .map(|(i, _)| i)
+        .or((given.len() < count).then_some(given.len()));
+    if let Some(missing) = missing {
+        let shard = Shard {
+            index: missing + 1,
+            count,
+        };
         return Err(SweepError::Part {
             file: first_path,
-            message: format!("shard {}/{} is missing", missing + 1, n.unwrap_or(0)),
+            message: match output {
+                Some(o) => format!(
+                    "shard {}/{count} is missing: its part {} was not given (failed or cancelled? recompute it with --shard {}/{count})",
+                    missing + 1,
+                    default_part_path(o, shard).display(),
+                    missing + 1
+                ),
+                None => format!("shard {}/{count} is missing", missing + 1),
+            },
         });
     }
     rows.sort_by_key(|r| r.0);
