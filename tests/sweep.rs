@@ -536,3 +536,142 @@ fn fe_frequency_map_with_a_fixed_top_matches_the_closed_form() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// `(min, max)` of the raw samples of `mean + sum Re(g_n e^{i n theta})` on `2^bits` phases
+/// (brute force: a dense FFT, no refinement).
+fn dense_extremes(mean: f64, g: &[nalgebra::Complex<f64>], bits: u32) -> (f64, f64) {
+    use nalgebra::Complex;
+    let s = 1usize << bits;
+    let fft = dthsim::sweep::fft::Fft::new(s).unwrap();
+    let mut z = vec![Complex::new(0.0, 0.0); s];
+    z[0] = Complex::new(mean, 0.0);
+    for (k, gn) in g.iter().enumerate() {
+        z[k + 1] += 0.5 * gn;
+        z[s - k - 1] += 0.5 * gn.conj();
+    }
+    fft.inverse_in_place(&mut z);
+    z.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v.re), b.max(v.re))
+        })
+}
+
+/// The exact extremum (issue 17 item 3) against brute force: a dense sampling `D` of a trig
+/// polynomial of degree `N` on `2^bits` phases (`h_d = 2 pi / 2^bits`) lies below the exact
+/// extremum `E` by at most `||x''|| h_d^2 / 8 <= N^2 ||x - mean|| h_d^2 / 8` (Taylor about the
+/// extremum, Bernstein's inequality), with `||x - mean|| <= ptp`; and `E` can never be below a
+/// sample (up to the FFT's rounding, `~log2(S) eps sum |g_n|`, far below 1e-10 ptp). So
+/// `-1e-10 ptp <= E - D <= N^2 ptp h_d^2 / 8 + 1e-10 ptp`; with the sizes below the bound is
+/// <= 4.5e-6 ptp, inside the issue's 1e-5 target. (The parabola through the default samples,
+/// replaced by the exact extremum, missed by up to 8e-4 on the length map.)
+fn check_exact(what: &str, (lo, hi): (f64, f64), (dlo, dhi): (f64, f64), n: usize, bits: u32) {
+    let ptp = dhi - dlo;
+    let hd = std::f64::consts::TAU / (1u64 << bits) as f64;
+    let bound = (n * n) as f64 * ptp * hd * hd / 8.0 + 1e-10 * ptp;
+    assert!(
+        bound <= 1e-5 * ptp,
+        "{what}: the brute force is not dense enough"
+    );
+    for (e, d, sign) in [(hi, dhi, 1.0), (lo, dlo, -1.0)] {
+        let over = sign * (e - d);
+        assert!(
+            over >= -1e-10 * ptp && over <= bound,
+            "{what}: exact {e} vs dense {d}: {over:e} outside [-1e-10, {bound:e}] x ptp"
+        );
+    }
+    let rel = ((hi - lo) - ptp).abs() / ptp;
+    assert!(
+        rel <= 1e-5,
+        "{what}: ptp {} vs dense {ptp}: {rel:e}",
+        hi - lo
+    );
+    println!(
+        "{what}: ptp exact {:.6} MPa, dense {:.6} MPa, rel {rel:.1e}",
+        (hi - lo) * 1e-6,
+        ptp * 1e-6
+    );
+}
+
+/// Analytic map at the paper's four lengths, probe at 0.3 l, 2000 harmonics: `evaluate`
+/// (default 4096 samples, exact extrema) against `stress_period_into` on 2^21 samples.
+#[test]
+fn analytic_extrema_are_exact() {
+    let n = 2000;
+    let coarse = map(n);
+    let s = paper_scenario();
+    let rod = s.string.as_uniform().unwrap();
+    let series = s.excitation.fourier(n).unwrap();
+    let bits = 21;
+    let settings = MapSettings {
+        samples_per_period: Some(1 << bits),
+        ..MapSettings::with_harmonics(n)
+    };
+    let dense = HystereticMap::new(&rod, &series, ZETA, &settings).unwrap();
+    let mut ws = coarse.workspace();
+    let mut wd = dense.workspace();
+    let mut out = vec![0.0; 1 << bits];
+    for l in [128.07, 85.38, 64.03, 60.0] {
+        let r = coarse.evaluate(l, &mut ws).unwrap();
+        dense
+            .stress_period_into(l, r.depth_m, &mut wd, &mut out)
+            .unwrap();
+        let (dlo, dhi) = out
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        // peak = max(hi, -lo), ptp = hi - lo: recover (lo, hi) with the dense signs
+        let (lo, hi) = if dhi >= -dlo {
+            (r.peak_stress_pa - r.ptp_stress_pa, r.peak_stress_pa)
+        } else {
+            (-r.peak_stress_pa, r.ptp_stress_pa - r.peak_stress_pa)
+        };
+        check_exact(&format!("analytic {l} m"), (lo, hi), (dlo, dhi), n, bits);
+    }
+}
+
+/// `fe_frequency` on the paper's string (default mesh, 500 harmonics) at 128.07 m and 60 m:
+/// every extreme `evaluate` reports (probe, bottom, string points) against the dense sampling
+/// of the same series ([`dthsim::sweep::fe_map::steady_series`]).
+#[test]
+fn fe_frequency_extrema_are_exact() {
+    use dthsim::sweep::fe_map::{evaluate, steady_series};
+    let n = 500;
+    let s = paper_scenario();
+    let series = s.excitation.fourier(n).unwrap();
+    let settings = MapSettings {
+        string_points: 4,
+        ..MapSettings::with_harmonics(n)
+    };
+    let bits = 20;
+    for l in [128.07, 60.0] {
+        let (r, _) = evaluate(&s, l, 20.0, &series, &settings).unwrap();
+        let st = steady_series(&s, l, &series, &settings).unwrap();
+        let (dlo, dhi) = dense_extremes(st.probe_stress.mean, &st.probe_stress.g, bits);
+        let (lo, hi) = if dhi >= -dlo {
+            (r.peak_stress_pa - r.ptp_stress_pa, r.peak_stress_pa)
+        } else {
+            (-r.peak_stress_pa, r.ptp_stress_pa - r.peak_stress_pa)
+        };
+        check_exact(&format!("fe probe {l} m"), (lo, hi), (dlo, dhi), n, bits);
+        // the string's largest peak-to-peak stress over its points
+        let best = st
+            .points
+            .iter()
+            .map(|(_, p)| {
+                let (a, b) = dense_extremes(p.mean, &p.g, bits);
+                b - a
+            })
+            .fold(0.0, f64::max);
+        let rel = (r.string_ptp_stress_pa - best).abs() / best;
+        assert!(
+            rel <= 1e-5,
+            "fe string ptp {l} m: {} vs {best}: {rel:e}",
+            r.string_ptp_stress_pa
+        );
+        let (ulo, uhi) =
+            dense_extremes(st.bottom_displacement.mean, &st.bottom_displacement.g, bits);
+        let rel = (r.bottom_ptp_displacement_m - (uhi - ulo)).abs() / (uhi - ulo);
+        assert!(rel <= 1e-5, "fe bottom ptp {l} m: {rel:e}");
+    }
+}

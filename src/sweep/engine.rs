@@ -17,11 +17,13 @@
 //! constant-zeta mode-acceleration sum to about 1e-4 (test `map_agrees_with_mode_acceleration`).
 //!
 //! Each response is synthesised on `S` equally spaced times over one period with the FFT of
-//! [`super::fft`] (two real series per transform) and its extremes are refined by a parabola
-//! through the largest sample and its two neighbours.
+//! [`super::fft`] (two real series per transform), and its extremes are the exact extrema of
+//! the series: the roots of its derivative found by safeguarded Newton iteration from every
+//! sample that a curvature bound admits ([`super::extremum`], issue 17 item 3).
 
 use nalgebra::Complex;
 
+use super::extremum::exact_extremes;
 use super::fft::Fft;
 use super::SweepError;
 use crate::excitation::FourierSeries;
@@ -117,6 +119,8 @@ pub struct Workspace {
     g: Vec<C64>,
     bottom: Vec<C64>,
     z: Vec<C64>,
+    p1: Vec<C64>,
+    p2: Vec<C64>,
 }
 
 /// Precomputed hysteretic steady state for one rod material, force series and damping.
@@ -232,6 +236,8 @@ impl HystereticMap {
             g: vec![C64::new(0.0, 0.0); self.c.len()],
             bottom: vec![C64::new(0.0, 0.0); self.c.len()],
             z: vec![C64::new(0.0, 0.0); self.fft.size()],
+            p1: vec![C64::new(0.0, 0.0); self.c.len()],
+            p2: vec![C64::new(0.0, 0.0); self.c.len()],
         }
     }
 
@@ -341,7 +347,8 @@ impl HystereticMap {
         Ok(())
     }
 
-    /// The steady-state response at one length.
+    /// The steady-state response at one length. Every extreme is the exact extremum of the
+    /// series ([`super::extremum::exact_extremes`]), not a sampled one.
     pub fn evaluate(
         &self,
         length_m: f64,
@@ -353,29 +360,40 @@ impl HystereticMap {
         let depth_m = self.depth_fraction * length_m;
         let stress_mean = |x: f64| self.a0_n * x / (self.area_m2 * length_m);
         let bottom_mean = self.a0_n * length_m / (3.0 * self.e_star.re * self.area_m2);
+        let Workspace {
+            g,
+            bottom,
+            z,
+            p1,
+            p2,
+        } = ws;
+        // stress phasors g_n (a_x^n - b_x^n) at depth x into `p`
+        let fill = |p: &mut [C64], x: f64| {
+            let (a, b) = self.depth_factors(length_m, x);
+            let (mut an, mut bn) = (C64::new(1.0, 0.0), C64::new(1.0, 0.0));
+            for (pn, gn) in p.iter_mut().zip(g.iter()) {
+                an *= a;
+                bn *= b;
+                *pn = gn * (an - bn);
+            }
+        };
 
         // probe stress and bottom displacement together
-        let (a, b) = self.depth_factors(length_m, depth_m);
-        let (mut an, mut bn) = (C64::new(1.0, 0.0), C64::new(1.0, 0.0));
-        let (g, bottom) = (&ws.g, &ws.bottom);
-        let mut probe = |n: usize| {
-            an *= a;
-            bn *= b;
-            g[n - 1] * (an - bn)
-        };
-        let mut disp = |n: usize| bottom[n - 1];
+        fill(p1, depth_m);
+        let m1 = stress_mean(depth_m);
         self.synthesise(
-            &mut ws.z,
-            (stress_mean(depth_m), &mut probe),
-            (bottom_mean, &mut disp),
+            z,
+            (m1, &mut |n| p1[n - 1]),
+            (bottom_mean, &mut |n| bottom[n - 1]),
             harmonics,
         );
+        let s = z.len();
         let mut out = LengthResponse::at_probe(
             length_m,
             self.f0_hz(),
             depth_m,
-            extremes(&ws.z, |z| z.re),
-            extremes(&ws.z, |z| z.im),
+            exact_extremes(m1, p1, s, |j| z[j].re),
+            exact_extremes(bottom_mean, bottom, s, |j| z[j].im),
         );
 
         // string points two at a time
@@ -385,99 +403,24 @@ impl HystereticMap {
         while j <= p {
             let x1 = x_of(j);
             let x2 = if j < p { Some(x_of(j + 1)) } else { None };
-            let (a1, b1) = self.depth_factors(length_m, x1);
-            let (a2, b2) = self.depth_factors(length_m, x2.unwrap_or(x1));
-            let (mut a1n, mut b1n) = (C64::new(1.0, 0.0), C64::new(1.0, 0.0));
-            let (mut a2n, mut b2n) = (C64::new(1.0, 0.0), C64::new(1.0, 0.0));
-            let mut s1 = |n: usize| {
-                a1n *= a1;
-                b1n *= b1;
-                g[n - 1] * (a1n - b1n)
-            };
-            let has_second = x2.is_some();
-            let mut s2 = |n: usize| {
-                if has_second {
-                    a2n *= a2;
-                    b2n *= b2;
-                    g[n - 1] * (a2n - b2n)
-                } else {
-                    C64::new(0.0, 0.0)
-                }
-            };
+            fill(p1, x1);
+            match x2 {
+                Some(x) => fill(p2, x),
+                None => p2.fill(C64::new(0.0, 0.0)),
+            }
+            let (m1, m2) = (stress_mean(x1), x2.map_or(0.0, stress_mean));
             self.synthesise(
-                &mut ws.z,
-                (stress_mean(x1), &mut s1),
-                (x2.map_or(0.0, stress_mean), &mut s2),
+                z,
+                (m1, &mut |n| p1[n - 1]),
+                (m2, &mut |n| p2[n - 1]),
                 harmonics,
             );
-            out.take_point(x1, extremes(&ws.z, |z| z.re));
+            out.take_point(x1, exact_extremes(m1, p1, s, |j| z[j].re));
             if let Some(x2) = x2 {
-                out.take_point(x2, extremes(&ws.z, |z| z.im));
+                out.take_point(x2, exact_extremes(m2, p2, s, |j| z[j].im));
             }
             j += 2;
         }
         Ok(out)
-    }
-}
-
-/// [`extremes`] of the real parts (for the FE map).
-pub(crate) fn extremes_re(z: &[C64]) -> (f64, f64) {
-    extremes(z, |z| z.re)
-}
-
-/// `(min, max)` of a periodic sampled signal, each refined by the parabola through the extreme
-/// sample and its two neighbours (the vertex, when the parabola opens the right way).
-fn extremes(z: &[C64], part: impl Fn(&C64) -> f64) -> (f64, f64) {
-    let s = z.len();
-    let (mut jmin, mut jmax) = (0, 0);
-    let (mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY);
-    for (j, zj) in z.iter().enumerate() {
-        let v = part(zj);
-        if v > vmax {
-            vmax = v;
-            jmax = j;
-        }
-        if v < vmin {
-            vmin = v;
-            jmin = j;
-        }
-    }
-    let refine = |j: usize, sign: f64| {
-        let y0 = sign * part(&z[(j + s - 1) % s]);
-        let y1 = sign * part(&z[j]);
-        let y2 = sign * part(&z[(j + 1) % s]);
-        let curv = 2.0 * y1 - y0 - y2;
-        let v = if curv > 0.0 {
-            y1 + (y2 - y0) * (y2 - y0) / (8.0 * curv)
-        } else {
-            y1
-        };
-        sign * v
-    };
-    if s < 3 {
-        return (vmin, vmax);
-    }
-    (refine(jmin, -1.0), refine(jmax, 1.0))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A pure cosine sampled off its peak: the parabola recovers the peak to O(dphi^4).
-    #[test]
-    fn extremes_refine_a_cosine() {
-        let s = 64;
-        let z: Vec<C64> = (0..s)
-            .map(|j| {
-                let ph = std::f64::consts::TAU * (j as f64 + 0.37) / s as f64;
-                C64::new(ph.cos(), 0.0)
-            })
-            .collect();
-        let (lo, hi) = extremes(&z, |z| z.re);
-        let dphi = std::f64::consts::TAU / s as f64;
-        // parabola vs cosine near the vertex: error <= dphi^4 / 24 (Taylor remainder)
-        assert!((hi - 1.0).abs() <= dphi.powi(4) / 24.0, "{hi}");
-        assert!((lo + 1.0).abs() <= dphi.powi(4) / 24.0, "{lo}");
     }
 }

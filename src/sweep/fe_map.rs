@@ -133,7 +133,8 @@ fn apply(f: &Functional, u: &[C64]) -> C64 {
 }
 
 /// `(min, max)` of the real series with mean `mean` and phasors `g` (`x(t) = mean +
-/// sum Re(g_n e^{i n w t})`) on the transform's grid, each refined by a parabola.
+/// sum Re(g_n e^{i n w t})`): sampled on the transform's grid, then the exact extrema by
+/// [`super::extremum::exact_extremes`] (issue 17 item 3).
 fn extremes_of(fft: &Fft, z: &mut [C64], mean: f64, g: &[C64]) -> (f64, f64) {
     let s = z.len();
     z.fill(C64::new(0.0, 0.0));
@@ -144,11 +145,36 @@ fn extremes_of(fft: &Fft, z: &mut [C64], mean: f64, g: &[C64]) -> (f64, f64) {
         z[s - n] += 0.5 * gn.conj();
     }
     fft.inverse_in_place(z);
-    super::engine::extremes_re(z)
+    super::extremum::exact_extremes(mean, g, s, |j| z[j].re)
+}
+
+/// A real periodic response `x(t) = mean + sum_n Re(g_n e^{i n w t})`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodicSeries {
+    /// The mean.
+    pub mean: f64,
+    /// Phasors `g_n`, `n = 1..=N`.
+    pub g: Vec<C64>,
+}
+
+/// The steady-state series of one case of the FE map, before their extremes are taken.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SteadySeries {
+    /// Stress at the probe depth, Pa.
+    pub probe_stress: PeriodicSeries,
+    /// Bottom displacement (relative to the rigid-body motion for a free top), m.
+    pub bottom_displacement: PeriodicSeries,
+    /// Stress at the string points `(depth in m, series in Pa)`.
+    pub points: Vec<(f64, PeriodicSeries)>,
+    /// Probe depth, m.
+    pub depth_m: f64,
+    /// Elements of the mesh.
+    pub elements: usize,
 }
 
 /// The steady state of the scenario's FE model at total length `length_m` for the force
-/// series `series` (impact frequency `f0_hz` reported as given).
+/// series `series` (impact frequency `f0_hz` reported as given); every extreme is the exact
+/// extremum of its series ([`super::extremum`]).
 pub fn evaluate(
     base: &Scenario,
     length_m: f64,
@@ -156,6 +182,42 @@ pub fn evaluate(
     series: &FourierSeries,
     settings: &MapSettings,
 ) -> Result<(LengthResponse, usize), SweepError> {
+    let st = steady_series(base, length_m, series, settings)?;
+    let h = st.probe_stress.g.len();
+    let samples = match settings.samples_per_period {
+        Some(s) => s,
+        None => (2 * h + 1).next_power_of_two().max(4),
+    };
+    let fft = Fft::new(samples).ok_or_else(|| {
+        SweepError::invalid(
+            "samples_per_period",
+            samples,
+            "a power of two > 2 x harmonics",
+        )
+    })?;
+    let mut z = vec![C64::new(0.0, 0.0); samples];
+    let ext = |z: &mut [C64], p: &PeriodicSeries| extremes_of(&fft, z, p.mean, &p.g);
+    let mut r = LengthResponse::at_probe(
+        length_m,
+        f0_hz,
+        st.depth_m,
+        ext(&mut z, &st.probe_stress),
+        ext(&mut z, &st.bottom_displacement),
+    );
+    for (x, p) in &st.points {
+        r.take_point(*x, ext(&mut z, p));
+    }
+    Ok((r, st.elements))
+}
+
+/// The steady-state series of the scenario's FE model at total length `length_m` for the
+/// force series `series` (see the module docs).
+pub fn steady_series(
+    base: &Scenario,
+    length_m: f64,
+    series: &FourierSeries,
+    settings: &MapSettings,
+) -> Result<SteadySeries, SweepError> {
     let s = scenario_at_length(base, length_m)?;
     let mut plan = scenario_plan(&s);
     if s.mesh.mass.is_none() {
@@ -296,29 +358,31 @@ pub fn evaluate(
         }
     }
 
-    let samples = match settings.samples_per_period {
-        Some(s) => s,
-        None => (2 * h + 1).next_power_of_two().max(4),
-    };
-    let fft = Fft::new(samples).ok_or_else(|| {
-        SweepError::invalid(
-            "samples_per_period",
-            samples,
-            "a power of two > 2 x harmonics",
-        )
-    })?;
-    let mut z = vec![C64::new(0.0, 0.0); samples];
-    let mut r = LengthResponse::at_probe(
-        length_m,
-        f0_hz,
+    Ok(SteadySeries {
+        probe_stress: PeriodicSeries {
+            mean: real_of(&out.probe),
+            g: g_probe,
+        },
+        bottom_displacement: PeriodicSeries {
+            mean: mean_u[out.bottom],
+            g: g_bottom,
+        },
+        points: g_points
+            .into_iter()
+            .zip(&out.points)
+            .map(|(g, (x, f))| {
+                (
+                    *x,
+                    PeriodicSeries {
+                        mean: real_of(f),
+                        g,
+                    },
+                )
+            })
+            .collect(),
         depth_m,
-        extremes_of(&fft, &mut z, real_of(&out.probe), &g_probe),
-        extremes_of(&fft, &mut z, mean_u[out.bottom], &g_bottom),
-    );
-    for (g, (x, f)) in g_points.iter().zip(&out.points) {
-        r.take_point(*x, extremes_of(&fft, &mut z, real_of(f), g));
-    }
-    Ok((r, model.mesh().element_count()))
+        elements: model.mesh().element_count(),
+    })
 }
 
 #[cfg(test)]

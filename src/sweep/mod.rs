@@ -27,6 +27,7 @@
 //!
 //! - `fft`: radix-2 FFT used to synthesise one period from the harmonics.
 //! - `engine`: the hysteretic length map.
+//! - `extremum`: the exact extremes of a periodic series (root of its derivative).
 //! - `spec`: the sweep spec file (TOML) and its validation.
 //! - `cases`: case enumeration and evaluation (analytic and time domain), shards.
 //! - `time_domain`: the summary observer of a time-domain case.
@@ -38,6 +39,7 @@
 
 pub mod cases;
 pub mod engine;
+pub mod extremum;
 pub mod fe_map;
 pub mod fft;
 pub mod peaks;
