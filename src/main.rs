@@ -121,8 +121,20 @@ enum Command {
         #[arg(long)]
         shard: Option<String>,
         /// Part file of the shard (default: <output>.part-K-of-N.csv).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "estimate")]
         part: Option<PathBuf>,
+        /// Print per shard the cases, estimated wall time and memory (measured per-case
+        /// costs), and exit without computing the sweep.
+        #[arg(long)]
+        estimate: bool,
+        /// With --estimate: estimate every shard of N.
+        #[arg(
+            long,
+            value_name = "N",
+            requires = "estimate",
+            conflicts_with = "shard"
+        )]
+        shards: Option<usize>,
     },
     /// Join the part files of a sharded sweep into its CSV and plots.
     Merge {
@@ -174,8 +186,21 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 commands::sweep::resonance_report(&s, max_length, harmonics)?
             );
         }
-        Command::Sweep { spec, shard, part } => {
-            out!("{}", commands::sweep::sweep(&spec, shard.as_deref(), part)?);
+        Command::Sweep {
+            spec,
+            shard,
+            part,
+            estimate,
+            shards,
+        } => {
+            if estimate {
+                out!(
+                    "{}",
+                    commands::sweep::sweep_estimate(&spec, shard.as_deref(), shards)?
+                );
+            } else {
+                out!("{}", commands::sweep::sweep(&spec, shard.as_deref(), part)?);
+            }
         }
         Command::Merge {
             spec,

@@ -675,3 +675,37 @@ fn fe_frequency_extrema_are_exact() {
         assert!(rel <= 1e-5, "fe bottom ptp {l} m: {rel:e}");
     }
 }
+
+/// `--estimate` computes nothing it writes: per shard the cases partition the sweep exactly as
+/// `--shard` would, and the measured costs are positive and finite.
+#[test]
+fn estimate_covers_the_shards_and_writes_nothing() {
+    use dthsim::sweep::estimate::estimate;
+    for (tag, body) in [("est-a", SMALL_ANALYTIC), ("est-t", SMALL_TIME_DOMAIN)] {
+        let (_, spec) = spec_in_tmp(tag, body);
+        let _ = std::fs::remove_file(&spec.output);
+        let e = estimate(&spec, 3, None, 2).unwrap();
+        assert_eq!(e.shards.len(), 3);
+        let mut next = 0;
+        for s in &e.shards {
+            let r = Shard {
+                index: s.index,
+                count: 3,
+            }
+            .range(spec.case_count());
+            assert_eq!((r.start, r.len()), (next, s.cases), "{tag}");
+            next = r.end;
+            assert!(s.cpu_s.is_finite() && s.wall_s.is_finite() && s.memory_bytes > 0.0);
+            assert!(s.wall_s <= s.cpu_s + 1e-12 || s.cases <= 1, "{tag}: {s:?}");
+        }
+        assert_eq!(next, spec.case_count());
+        assert!(
+            !spec.output.exists(),
+            "{tag}: --estimate wrote {:?}",
+            spec.output
+        );
+        let only = estimate(&spec, 3, Some(2), 2).unwrap();
+        assert_eq!(only.shards.len(), 1);
+        assert_eq!(only.shards[0].cases, e.shards[1].cases);
+    }
+}

@@ -263,6 +263,34 @@ pub fn sweep(
     Ok(out)
 }
 
+/// `dthsim sweep SPEC --estimate [--shard K/N | --shards N]`: per shard, the cases, the
+/// estimated CPU and wall time and the memory ([`crate::sweep::estimate`]); computes a few
+/// cases to measure their cost and writes nothing.
+pub fn sweep_estimate(
+    spec_path: &Path,
+    shard: Option<&str>,
+    shards: Option<usize>,
+) -> Result<String, CommandError> {
+    let shard = shard.map(Shard::parse).transpose().map_err(command_error)?;
+    let (count, only) = match (shard, shards) {
+        (Some(_), Some(_)) => {
+            return Err(usage(
+                "--shards",
+                "(given with --shard)",
+                "give --shard K/N (one shard) or --shards N (all), not both",
+            ))
+        }
+        (Some(s), None) => (s.count, Some(s.index)),
+        (None, Some(n)) => (n, None),
+        (None, None) => (1, None),
+    };
+    check_shards(count)?;
+    let spec = SweepSpec::load(spec_path).map_err(command_error)?;
+    let e = crate::sweep::estimate::estimate(&spec, count, only, rayon::current_num_threads())
+        .map_err(command_error)?;
+    Ok(e.report(&spec))
+}
+
 /// The default part file of a shard: `<output>.part-K-of-N.csv`.
 pub fn part_path(output: &Path, s: Shard) -> PathBuf {
     crate::sweep::table::default_part_path(output, s)

@@ -3,21 +3,24 @@
 //!
 //! The series `x(theta) = mean + sum_{n=1}^{N} Re(g_n e^{i n theta})`, `theta = w t`, is known
 //! on the `S` equally spaced phases `theta_j = 2 pi j / S` (from the FFT, [`super::fft`]).
-//! Its second derivative is bounded by `M2 = sum n^2 |g_n|`, so at the global maximum
-//! `theta*` (where `x' = 0`) the nearest sample, at most `h / 2 = pi / S` away, satisfies
-//! `x_j >= x(theta*) - M2 h^2 / 8` (Taylor about `theta*`). Hence `theta*` lies in the interval
-//! `[theta_j - h/2, theta_j + h/2]` of a sample with `x_j >= max_k x_k - M2 h^2 / 8`: every such
-//! sample is a candidate, and on its interval the maximum is found as the root of
-//! `x'(theta) = -sum n Im(g_n e^{i n theta})` by Newton's method on `x'` with
-//! `x'' = -sum n^2 Re(g_n e^{i n theta})`, safeguarded by bisection inside the bracket where
-//! `x'` changes sign from `+` to `-` (or the larger end value when it does not). The largest
-//! of the candidates' maxima is the series' maximum; the minimum is the maximum of `-x`.
+//! Every sampled local maximum `x_{j-1} <= x_j >= x_{j+1}` brackets a local maximum of the
+//! series in `(theta_{j-1}, theta_{j+1})`. The parabola through the three samples rises
+//! `curv / 8` above `x_j` (`curv = 2 x_j - x_{j-1} - x_{j+1}`); a sampled local maximum is
+//! refined if `x_j + curv / 2` (four times that rise) reaches the largest sample, at most
+//! [`MAX_CANDIDATES`] of them (the highest reaches). On its bracket the maximum is the root of
+//! `x'(theta) = -sum n Im(g_n e^{i n theta})`, found by Newton's method with
+//! `x'' = -sum n^2 Re(g_n e^{i n theta})` from the parabola's vertex (converged when the step
+//! is below 1e-7 of the bracket, where the value is exact to ~1e-15 of the series' scale),
+//! falling back to Newton safeguarded by bisection where `x'` changes sign from `+` to `-`.
+//! The largest value found is the maximum; the minimum is the maximum of `-x`.
 //!
 //! Each evaluation costs `O(N)` (powers of `e^{i theta}` by repeated multiplication, relative
-//! rounding `<= N eps`); a candidate takes about five. At most [`MAX_CANDIDATES`] candidates
-//! are refined (the largest samples): only a series flat to within the bound over more
-//! samples than that (e.g. a stress node, where every sample is zero) reaches the cap, and its
-//! result is then still within `M2 h^2 / 8` of the exact extremum.
+//! rounding `<= N eps`); a candidate typically takes three. Not a proof: a maximum of the
+//! series between two samples neither of which is a sampled local maximum near the top (a
+//! feature narrower than the sample spacing, which at `S > 2 N` needs the highest harmonics to
+//! dominate) is not searched. Tests `analytic_extrema_are_exact` and
+//! `fe_frequency_extrema_are_exact` (`tests/sweep.rs`) check the result against brute-force
+//! dense sampling with a derived bound (agreement 1e-12..4e-9 at the paper's lengths).
 //!
 //! Replaces the parabola through the largest sample and its two neighbours, which overstated
 //! the `fe_frequency` peak-to-peak stress by 0.03-0.40 % (issue 17 item 3).
@@ -43,14 +46,6 @@ pub fn evaluate_series(mean: f64, g: &[C64], theta: f64) -> (f64, f64, f64) {
         d2 -= n * n * v.re;
     }
     (x, d1, d2)
-}
-
-/// `M2 = sum n^2 |g_n|`, a bound on `|d2x/dtheta2|`.
-pub fn curvature_bound(g: &[C64]) -> f64 {
-    g.iter()
-        .enumerate()
-        .map(|(k, gn)| ((k + 1) as f64).powi(2) * gn.norm())
-        .sum()
 }
 
 /// The maximum of `sign * x` on `[a, b]` (with `sign * x` evaluated there), started from

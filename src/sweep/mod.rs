@@ -27,6 +27,7 @@
 //!
 //! - `fft`: radix-2 FFT used to synthesise one period from the harmonics.
 //! - `engine`: the hysteretic length map.
+//! - `estimate`: per-shard cases, time and memory from measured per-case costs (`--estimate`).
 //! - `extremum`: the exact extremes of a periodic series (root of its derivative).
 //! - `spec`: the sweep spec file (TOML) and its validation.
 //! - `cases`: case enumeration and evaluation (analytic and time domain), shards.
@@ -39,6 +40,7 @@
 
 pub mod cases;
 pub mod engine;
+pub mod estimate;
 pub mod extremum;
 pub mod fe_map;
 pub mod fft;

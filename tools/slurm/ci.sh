@@ -78,10 +78,14 @@ RAYON_NUM_THREADS=1 "$DTHSIM" sweep "$td" | head -n 1
 mv "$td_csv" "$work/time-domain.ref.csv"
 rm -f out/sweeps/*.part-*-of-*.csv
 
-echo "== the README's job array (8 shards) and a sharded time-domain sweep (2), merged after afterok"
+echo "== estimate (one thread per task), then the README's job array (8 shards) and a sharded time-domain sweep (2), merged after afterok"
+RAYON_NUM_THREADS=1 "$DTHSIM" sweep "$map" --estimate --shards 8
+RAYON_NUM_THREADS=1 "$DTHSIM" sweep "$td" --estimate --shards 2
 read -r map_array map_merge < <(submit "$map" 8 --cpus-per-task 1)
 read -r td_array td_merge < <(submit "$td" 2 --cpus-per-task 1)
 for j in "$map_array" "$map_merge" "$td_array" "$td_merge"; do wait_job "$j"; expect_completed "$j"; done
+echo "measured by the array tasks:"
+grep -h '^sweep ' out/slurm/dthsim-sweep-"$map_array"_*.out out/slurm/dthsim-sweep-"$td_array"_*.out
 cat out/slurm/dthsim-merge-"$map_merge".out out/slurm/dthsim-merge-"$td_merge".out
 cmp "$map_csv" "$work/length-map.ref.csv"
 cmp "$td_csv" "$work/time-domain.ref.csv"
