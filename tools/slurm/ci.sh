@@ -14,8 +14,9 @@
 #    job anyway (afterany) and checks it fails naming the missing part 3, resubmits index 3
 #    alone (submit.sh --array 3) and checks its merge job gives the identical CSV.
 #
-# The references run with one thread, like the array tasks (--cpus-per-task=1): time-domain
-# cases are bit-identical at equal thread counts only (issue 15 item 10).
+# The time-domain reference runs with one thread, like the array tasks (--cpus-per-task=1):
+# time-domain cases are bit-identical at equal thread counts only (issue 15 item 10); the
+# analytic map is bit-identical for any thread count, so its reference uses them all.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=tools/slurm
@@ -71,8 +72,8 @@ td=scenarios/sweeps/time-domain.toml
 map_csv=out/sweeps/length-map.csv
 td_csv=out/sweeps/time-domain.csv
 
-echo "== unsharded references (one thread)"
-RAYON_NUM_THREADS=1 "$DTHSIM" sweep "$map" | head -n 1
+echo "== unsharded references (the analytic map on every thread: bit-identical for any count; time domain on one)"
+"$DTHSIM" sweep "$map" | head -n 1
 mv "$map_csv" "$work/length-map.ref.csv"
 RAYON_NUM_THREADS=1 "$DTHSIM" sweep "$td" | head -n 1
 mv "$td_csv" "$work/time-domain.ref.csv"

@@ -56,7 +56,8 @@ else
 fi
 munge -n | unmunge >/dev/null || die "munge credential round trip failed"
 
-# 4. slurm.conf for this machine: its CPUs, and its memory less 10 % for the system.
+# 4. slurm.conf for this machine: its CPUs, and its memory less 10 % for the system; a job
+#    without --mem gets its CPUs' share of it (DefMemPerCPU), so one-CPU tasks run side by side.
 host=$(hostname -s)
 cpus=$(nproc --all)
 mem_mib=$(( $(awk '/^MemTotal:/ {print $2}' /proc/meminfo) / 1024 ))
@@ -74,6 +75,7 @@ ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core_Memory
+DefMemPerCPU=$(( real_mem / cpus ))
 SlurmUser=root
 StateSaveLocation=/var/spool/slurmctld
 SlurmdSpoolDir=/var/spool/slurmd
