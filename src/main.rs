@@ -121,16 +121,31 @@ enum Command {
         #[arg(long)]
         shard: Option<String>,
         /// Part file of the shard (default: <output>.part-K-of-N.csv).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "estimate")]
         part: Option<PathBuf>,
+        /// Print per shard the cases, estimated wall time and memory (measured per-case
+        /// costs), and exit without computing the sweep.
+        #[arg(long)]
+        estimate: bool,
+        /// With --estimate: estimate every shard of N.
+        #[arg(
+            long,
+            value_name = "N",
+            requires = "estimate",
+            conflicts_with = "shard"
+        )]
+        shards: Option<usize>,
     },
     /// Join the part files of a sharded sweep into its CSV and plots.
     Merge {
         /// Sweep spec file (TOML) the parts were computed from.
         spec: PathBuf,
         /// Part files (any order).
-        #[arg(required = true)]
+        #[arg(required_unless_present = "shards")]
         parts: Vec<PathBuf>,
+        /// Merge the N default part files <output>.part-K-of-N.csv (instead of listing them).
+        #[arg(long, value_name = "N", conflicts_with = "parts")]
+        shards: Option<usize>,
         /// Output CSV (default: the spec's output).
         #[arg(long, short = 'o')]
         output: Option<PathBuf>,
@@ -183,8 +198,21 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 commands::sweep::resonance_report(&s, max_length, harmonics)?
             );
         }
-        Command::Sweep { spec, shard, part } => {
-            out!("{}", commands::sweep::sweep(&spec, shard.as_deref(), part)?);
+        Command::Sweep {
+            spec,
+            shard,
+            part,
+            estimate,
+            shards,
+        } => {
+            if estimate {
+                out!(
+                    "{}",
+                    commands::sweep::sweep_estimate(&spec, shard.as_deref(), shards)?
+                );
+            } else {
+                out!("{}", commands::sweep::sweep(&spec, shard.as_deref(), part)?);
+            }
         }
         Command::Plan { plan, out, shard } => {
             out!("{}", commands::plan::plan(&plan, out, shard.as_deref())?);
@@ -192,9 +220,13 @@ fn run(cli: Cli) -> Result<(), CommandError> {
         Command::Merge {
             spec,
             parts,
+            shards,
             output,
         } => {
-            out!("{}", commands::sweep::merge(&spec, &parts, output)?);
+            out!(
+                "{}",
+                commands::sweep::merge_shards(&spec, &parts, shards, output)?
+            );
         }
         Command::Modes { scenario, count } => {
             let s = Scenario::load(&scenario)?;
