@@ -81,6 +81,8 @@ pub fn natural_frequencies_hz(sections: &[Section], f_max_hz: f64, max_modes: us
 /// Steady stress in pascals at depth `x_m` over one period, at the `fft.size()` equal times
 /// `t_j = j T / S`, into `out`: harmonics `1..=harmonics` of `series` on the stack with loss
 /// `2 zeta`, plus the mean `a0 m_above(x) / (m S(x))` (inertia relief of the free string).
+/// `phasors` receives the series `mean + sum_n Re(g_n e^{i n w t})`: `phasors[0]` is the mean
+/// (real), `phasors[n]` is `g_n` (for the exact extremes, `crate::sweep::extremum`).
 /// Returns `false` if a value is not finite (an overflowing stack: not for any realistic one).
 #[allow(clippy::too_many_arguments)]
 pub fn stress_period_into(
@@ -92,6 +94,7 @@ pub fn stress_period_into(
     fft: &Fft,
     z: &mut [C64],
     out: &mut [f64],
+    phasors: &mut Vec<C64>,
 ) -> bool {
     let s_len = fft.size();
     if z.len() != s_len || out.len() != s_len || 2 * harmonics >= s_len {
@@ -111,6 +114,8 @@ pub fn stress_period_into(
     }
     z.fill(C64::new(0.0, 0.0));
     z[0] = C64::new(series.a0 * mass_above / (total_mass * area), 0.0);
+    phasors.clear();
+    phasors.push(z[0]);
     for n in 1..=harmonics {
         let big_w = n as f64 * series.omega_rad_s;
         let (mut u, mut f) = (C64::new(1.0, 0.0), C64::new(0.0, 0.0));
@@ -137,6 +142,7 @@ pub fn stress_period_into(
         }
         z[n] += 0.5 * g;
         z[s_len - n] += 0.5 * g.conj();
+        phasors.push(g);
     }
     fft.inverse_in_place(z);
     for (o, v) in out.iter_mut().zip(z.iter()) {
@@ -209,7 +215,8 @@ mod tests {
                 x,
                 &fft,
                 &mut z,
-                &mut got
+                &mut got,
+                &mut Vec::new()
             ));
             let amp = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let err = want

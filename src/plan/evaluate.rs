@@ -273,6 +273,7 @@ fn row(
     })?;
     let mut z = vec![C64::new(0.0, 0.0); samples];
     let mut hist = vec![0.0; samples];
+    let mut phasors = Vec::with_capacity(spec.harmonics + 1);
     let ok = stress_period_into(
         &sections,
         &series[0],
@@ -282,10 +283,16 @@ fn row(
         &fft,
         &mut z,
         &mut hist,
+        &mut phasors,
     );
     let (continuum_ptp_pa, d_period) = if ok {
-        // extremes refined by the parabola through the extreme sample, as the sweep engine
-        let (lo, hi) = crate::sweep::engine::extremes_re(&z);
+        // the exact extremes of the series, as the sweep engine (`crate::sweep::extremum`)
+        let (lo, hi) = crate::sweep::extremum::exact_extremes(
+            phasors[0].re,
+            &phasors[1..],
+            samples,
+            |j| hist[j],
+        );
         // a periodic record: start and end at the largest value, so every cycle closes
         let jmax = hist
             .iter()
