@@ -187,3 +187,55 @@ fn contact_preset_calibration_table() {
         assert_readme_says(&phrase);
     }
 }
+
+/// The "Planning a hole" example (`dthsim plan scenarios/plans/paper-pipe-6m-rods.toml`): every
+/// table row the README shows and its counts line are lines of the plan's summary.
+#[test]
+fn planning_a_hole_example() {
+    let spec =
+        dthsim::plan::PlanSpec::load(&root().join("scenarios/plans/paper-pipe-6m-rods.toml"))
+            .unwrap();
+    let t = dthsim::plan::run_plan(&spec).unwrap();
+    let summary = dthsim::plan::output::summary(
+        &spec,
+        &t,
+        std::path::Path::new("plan.csv"),
+        std::path::Path::new("plan.svg"),
+    );
+    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let section = text
+        .split("## Planning a hole")
+        .nth(1)
+        .expect("README has the section");
+    let rows: Vec<&str> = section
+        .lines()
+        .skip_while(|l| !l.starts_with("| rods |"))
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert!(rows.len() >= 4, "README shows the worst rows");
+    for row in rows {
+        assert!(
+            summary.lines().any(|l| l == row),
+            "README row not in the plan's summary:\n{row}\nsummary:\n{summary}"
+        );
+    }
+    let counts = summary
+        .lines()
+        .find(|l| l.starts_with(&format!("{} lengths:", t.rows.len())))
+        .expect("summary counts line");
+    assert_readme_says(counts);
+}
+
+/// "At 128.07 m with the paper's pulse the steady work is ... kJ per blow against a 311 J blow
+/// (bound factor ...)": the energy report of the paper scenario with the 12 kg piston at 7.2 m/s.
+#[test]
+fn steady_work_per_blow_at_the_first_resonance() {
+    let s = dthsim::scenario::Scenario::load(&root().join("scenarios/paper-l1-128m.toml")).unwrap();
+    let blow = dthsim::analytic::energy::piston_blow_energy_j(12.0, 7.2);
+    let r = dthsim::analytic::energy::energy_report(&s, Some(blow)).unwrap();
+    assert_readme_says(&format!(
+        "the steady work is {:.3} kJ per blow against a {blow:.0} J blow (bound factor {:.3};",
+        r.steady_work_per_blow_j / 1e3,
+        r.amplitude_factor()
+    ));
+}

@@ -287,12 +287,10 @@ fn row(
     );
     let (continuum_ptp_pa, d_period) = if ok {
         // the exact extremes of the series, as the sweep engine (`crate::sweep::extremum`)
-        let (lo, hi) = crate::sweep::extremum::exact_extremes(
-            phasors[0].re,
-            &phasors[1..],
-            samples,
-            |j| hist[j],
-        );
+        let (lo, hi) =
+            crate::sweep::extremum::exact_extremes(phasors[0].re, &phasors[1..], samples, |j| {
+                hist[j]
+            });
         // a periodic record: start and end at the largest value, so every cycle closes
         let jmax = hist
             .iter()
