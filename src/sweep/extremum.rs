@@ -10,12 +10,13 @@
 //! [`MAX_CANDIDATES`] of them (the highest reaches). On its bracket the maximum is the root of
 //! `x'(theta) = -sum n Im(g_n e^{i n theta})`, found by Newton's method with
 //! `x'' = -sum n^2 Re(g_n e^{i n theta})` from the parabola's vertex (converged when the step
-//! is below 1e-7 of the bracket, where the value is exact to ~1e-15 of the series' scale),
+//! is below 1e-4 of the bracket; the value is then the vertex of Newton's quadratic model,
+//! exact to < 1e-10 of the series' scale),
 //! falling back to Newton safeguarded by bisection where `x'` changes sign from `+` to `-`.
 //! The largest value found is the maximum; the minimum is the maximum of `-x`.
 //!
 //! Each evaluation costs `O(N)` (powers of `e^{i theta}` by repeated multiplication, relative
-//! rounding `<= N eps`); a candidate typically takes three. Not a proof: a maximum of the
+//! rounding `<= N eps`); a candidate typically takes two. Not a proof: a maximum of the
 //! series between two samples neither of which is a sampled local maximum near the top (a
 //! feature narrower than the sample spacing, which at `S > 2 N` needs the highest harmonics to
 //! dominate) is not searched. Tests `analytic_extrema_are_exact` and
@@ -56,8 +57,9 @@ fn max_on(mean: f64, g: &[C64], sign: f64, a: f64, b: f64, theta0: f64) -> f64 {
         (sign * x, sign * d1, sign * d2)
     };
     // plain Newton from the start (the parabola's vertex, close to the root): converged when
-    // the step is below 1e-7 of the interval, where the value is off by at most
-    // |x''| step^2 / 2, ~1e-15 of the series' scale
+    // the step is below 1e-4 of the interval; the value is then the Newton model's vertex
+    // `v - x'^2 / (2 x'')`, off by at most |x'''| step^3 / 6, which for a series of degree N
+    // on an interval of 2 h = 4 pi / S is ~(N 2e-4 h)^3 ||x|| / 6 < 1e-10 ||x|| for S > 2 N
     let mut best = f64::NEG_INFINITY;
     let mut t = theta0;
     for _ in 0..8 {
@@ -70,8 +72,8 @@ fn max_on(mean: f64, g: &[C64], sign: f64, a: f64, b: f64, theta0: f64) -> f64 {
         if !(t + step > a && t + step < b) {
             break;
         }
-        if step.abs() <= 1e-7 * (b - a) {
-            return best.max(f(t + step).0);
+        if step.abs() <= 1e-4 * (b - a) {
+            return best.max(v + 0.5 * d * step);
         }
         t += step;
     }
