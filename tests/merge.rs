@@ -194,3 +194,22 @@ fn merge_refuses_missing_foreign_and_special_parts() {
         .unwrap()
         .starts_with("name = \"m\""));
 }
+
+/// A special file as the spec is refused before reading (issue 15 item 6), by sweep and merge.
+#[test]
+fn special_file_as_spec_is_refused() {
+    let dir = std::env::temp_dir();
+    for args in [
+        &["sweep", "/dev/zero"][..],
+        &["sweep", "/dev/zero", "--estimate"][..],
+        &["merge", "/dev/zero", "--shards", "2"][..],
+    ] {
+        let o = dthsim(&dir, args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("/dev/zero") && err.contains("regular file"),
+            "{err}"
+        );
+    }
+}

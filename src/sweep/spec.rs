@@ -14,6 +14,9 @@ use crate::scenario::{Damping, Scenario};
 /// Largest number of cases a spec may describe.
 pub const MAX_CASES: usize = 50_000_000;
 
+/// Largest sweep spec file in bytes (16 MiB: a `values` list of a million numbers fits).
+pub const MAX_SPEC_BYTES: u64 = 16 * 1024 * 1024;
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SweepFile {
@@ -235,10 +238,39 @@ fn range(
 }
 
 impl SweepSpec {
-    /// Reads, parses and validates a sweep spec file (and its base scenario).
+    /// Reads, parses and validates a sweep spec file (and its base scenario). Refuses anything
+    /// but a regular file (e.g. `/dev/zero`) and files over [`MAX_SPEC_BYTES`] before reading.
     pub fn load(path: &Path) -> Result<Self, SweepError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| SweepError::io("cannot read", path, e))?;
+        use std::io::Read;
+        let meta = std::fs::metadata(path).map_err(|e| SweepError::io("cannot read", path, e))?;
+        let refuse = |value: String, allowed: &str| SweepError::Spec {
+            file: path.to_path_buf(),
+            key: "(file)".into(),
+            value,
+            allowed: allowed.into(),
+        };
+        if !meta.is_file() {
+            return Err(refuse(
+                "(not a regular file)".into(),
+                "give a sweep spec file (TOML), not a device, FIFO or folder",
+            ));
+        }
+        if meta.len() > MAX_SPEC_BYTES {
+            return Err(refuse(
+                format!("{} bytes", meta.len()),
+                &format!("a sweep spec holds at most {MAX_SPEC_BYTES} bytes"),
+            ));
+        }
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_SPEC_BYTES + 1).read_to_string(&mut text))
+            .map_err(|e| SweepError::io("cannot read", path, e))?;
+        if text.len() as u64 > MAX_SPEC_BYTES {
+            return Err(refuse(
+                "(grew while read)".into(),
+                &format!("a sweep spec holds at most {MAX_SPEC_BYTES} bytes"),
+            ));
+        }
         Self::from_toml(&text, path)
     }
 
