@@ -2,8 +2,10 @@
 //! standard symmetric problem `(L^-1 K L^-T) y = omega² y`, `phi = L^-T y`, so that the modes
 //! come out mass-normalised (`phi_i^T M phi_j = delta_ij`).
 //!
-//! Dense `O(n³)`: meant for meshes of up to a few thousand elements (modal tables, checks, the
-//! modal damping of the time-domain solver). The rigid-body mode of a free string (`omega = 0`,
+//! [`FeModes::compute`] uses the `O(n²)` tridiagonal path of [`super::pencil`] and stores the
+//! `n x count` matrix; [`FeModes::compute_dense`] is the dense `O(n³)` reference (Cholesky
+//! reduction and faer's symmetric eigensolver), kept for tests: its eigenpairs have residuals
+//! of 1e-8 to 1e-6 of `lambda_max |M phi|` on 300-element meshes, the pencil path's 1e-14. The rigid-body mode of a free string (`omega = 0`,
 //! `phi = 1 / sqrt(m_total)`) is identified by `omega_i² < 1e-9 omega_max²`-style tolerance (the
 //! eigenvalue of a singular `K` is zero up to rounding `~ eps * omega_max²`).
 

@@ -942,11 +942,18 @@ pub fn simulate_engine(
             Reconstruct::Rows {
                 rows, probe_base, ..
             } => {
+                pair_dots_into(
+                    rows,
+                    *probe_base,
+                    &st.u,
+                    &st.v,
+                    &mut sample.probe_u_m,
+                    &mut sample.probe_v_m_s,
+                    &mut sample.probe_stress_pa,
+                );
                 for k in 0..probes.len() {
-                    let (u, v) = dot4x2(rows.row(probe_base + 2 * k), &st.u, &st.v);
-                    sample.probe_u_m[k] = u - ur;
-                    sample.probe_v_m_s[k] = v - vr;
-                    sample.probe_stress_pa[k] = dot4(rows.row(probe_base + 2 * k + 1), &st.u);
+                    sample.probe_u_m[k] -= ur;
+                    sample.probe_v_m_s[k] -= vr;
                 }
                 dot4(rows.row(0), &st.u)
             }
@@ -1003,11 +1010,18 @@ pub fn simulate_engine(
                 Reconstruct::Rows {
                     rows, field_base, ..
                 } => {
+                    pair_dots_into(
+                        rows,
+                        *field_base,
+                        &st.u,
+                        &st.v,
+                        &mut frame.u_rel_m,
+                        &mut frame.v_rel_m_s,
+                        &mut frame.stress_pa,
+                    );
                     for j in 0..frame.node_index.len() {
-                        let (u, v) = dot4x2(rows.row(field_base + 2 * j), &st.u, &st.v);
-                        frame.u_rel_m[j] = u - ur;
-                        frame.v_rel_m_s[j] = v - vr;
-                        frame.stress_pa[j] = dot4(rows.row(field_base + 2 * j + 1), &st.u);
+                        frame.u_rel_m[j] -= ur;
+                        frame.v_rel_m_s[j] -= vr;
                     }
                 }
             }
@@ -1041,6 +1055,11 @@ pub fn simulate_engine(
         e.min(steps_total).min(dense_step.max(s + 1))
     };
 
+    let rigid_mode = match &recon {
+        Reconstruct::Rows { rows, .. } => rows.rigid_body(),
+        Reconstruct::Physical { .. } => None,
+    };
+    let mut a_stale = false;
     emit(&st, &stepper, observer, &mut stats, spec.field_every > 0)?;
     while st.step < steps_total {
         if let Some(flag) = stop {
@@ -1066,14 +1085,24 @@ pub fn simulate_engine(
                         z += 1;
                     }
                     if z > st.step {
-                        let (w, d) = jumper.jump(&mut st.u, &mut st.v, &mut st.a, z - st.step);
+                        let (w, d) = jumper.jump(&mut st.u, &mut st.v, z - st.step);
                         st.work += w;
                         st.dissipated += d;
                         st.step = z;
                         st.t = z as f64 * dt;
                         st.force = 0.0;
+                        // Accelerations by the equilibrium only when a step needs them (the
+                        // output needs the rigid-body mode's alone).
+                        if let Some(r) = rigid_mode {
+                            st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
+                        }
+                        a_stale = true;
                     }
                     if let Some(fz) = f_next {
+                        if a_stale {
+                            jumper.accel_into(&st.u, &st.v, &mut st.a);
+                            a_stale = false;
+                        }
                         stepper.step(&mut st, fz);
                     }
                 }
@@ -1123,6 +1152,40 @@ pub fn simulate_engine(
         0.0
     };
     Ok(stats)
+}
+
+/// Modes per block of [`pair_dots_into`]: `u` and `v` of a block (8 kB) stay in L1 while
+/// every row's block streams past once.
+const DOT_BLOCK: usize = 512;
+
+/// For the row pairs `(first + 2 k, first + 2 k + 1)`, `k < pu.len()`: `pu[k] = row_a . u`,
+/// `pv[k] = row_a . v`, `ps[k] = row_b . u`, blocked over the modes so that `u` and `v` are
+/// read from L1 (each row is read once).
+fn pair_dots_into(
+    rows: &ModalRows,
+    first: usize,
+    u: &[f64],
+    v: &[f64],
+    pu: &mut [f64],
+    pv: &mut [f64],
+    ps: &mut [f64],
+) {
+    let nm = rows.count();
+    pu.iter_mut().for_each(|x| *x = 0.0);
+    pv.iter_mut().for_each(|x| *x = 0.0);
+    ps.iter_mut().for_each(|x| *x = 0.0);
+    let mut b0 = 0;
+    while b0 < nm {
+        let b1 = (b0 + DOT_BLOCK).min(nm);
+        let (ub, vb) = (&u[b0..b1], &v[b0..b1]);
+        for k in 0..pu.len() {
+            let (x, y) = dot4x2(&rows.row(first + 2 * k)[b0..b1], ub, vb);
+            pu[k] += x;
+            pv[k] += y;
+            ps[k] += dot4(&rows.row(first + 2 * k + 1)[b0..b1], ub);
+        }
+        b0 = b1;
+    }
 }
 
 /// `(v . v, sum k u²)` in one pass (lanes as [`dot4`]).

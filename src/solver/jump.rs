@@ -251,9 +251,23 @@ impl Jumper {
         levels * 12 * 8 * k + 3 * 8 * k
     }
 
-    /// Advances `(u, v)` by `m` force-free steps (`m <= max_steps()`), sets `a` by the
-    /// equilibrium, and returns (work of the constant load, dissipation).
-    pub(crate) fn jump(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64], m: u64) -> (f64, f64) {
+    /// The acceleration of mode `i` at a force-free state, by the equilibrium
+    /// `a = f - k u - c v` (what the stepper's state satisfies to rounding).
+    pub(crate) fn accel(&self, i: usize, u: f64, v: f64) -> f64 {
+        self.f[i] - self.k[i] * u - self.c[i] * v
+    }
+
+    /// [`Jumper::accel`] for every mode.
+    pub(crate) fn accel_into(&self, u: &[f64], v: &[f64], a: &mut [f64]) {
+        for i in 0..u.len() {
+            a[i] = self.f[i] - self.k[i] * u[i] - self.c[i] * v[i];
+        }
+    }
+
+    /// Advances `(u, v)` by `m` force-free steps (any `m`; each set bit of `m` above the
+    /// prepared powers costs one more pass) and returns (work of the constant load,
+    /// dissipation). The accelerations are left to [`Jumper::accel_into`].
+    pub(crate) fn jump(&self, u: &mut [f64], v: &mut [f64], m: u64) -> (f64, f64) {
         let (mut work, mut diss) = (0.0, 0.0);
         let mut rest = m;
         if let Some(s) = &self.stride {
@@ -272,9 +286,6 @@ impl Jumper {
                 diss += d;
                 rest -= lv.steps;
             }
-        }
-        for i in 0..u.len() {
-            a[i] = self.f[i] - self.k[i] * u[i] - self.c[i] * v[i];
         }
         (work, diss)
     }

@@ -13,9 +13,19 @@
 //!   (`u = Phi q`, `Phi^T M Phi = I`): `q'' + diag(2 zeta omega) q' + diag(omega²) q = Phi^T b F`.
 //!   The same integrator then runs on a diagonal system, exactly equivalent to integrating the
 //!   full physical system with that dense `C`. Every FE mode gets the ratio `zeta` (no
-//!   truncation, so there are no modes "above" it); the rigid-body mode gets none. A step costs
-//!   `O(n)`; output samples cost `O(n)` per probe (rows of `Phi`) and `O(n²)` per field snapshot.
-//!
+//!   truncation, so there are no modes "above" it); the rigid-body mode gets none. The basis
+//!   comes from [`crate::modal::pencil`] in `O(n²)` time, keeping only the rows the output needs
+//!   (probes, bottom, top, field nodes: `O(n)` per row per sample). Proportional damping
+//!   (Rayleigh: mode `j` gets `alpha + beta omega_j²`; viscous with a consistent mass of uniform
+//!   `rho S`: `c / (rho S)`; none) runs in modal coordinates too when the cost model of
+//!   [`EngineOptions`] says it is cheaper; a top dashpot keeps the physical formulation.
+//! * **Exact jumps** (`jump`, `docs/physics.md` "Time integration"): in modal coordinates under
+//!   Newmark, while the prescribed force is zero at every step time, each mode follows a fixed
+//!   affine 2x2 recurrence; the engine jumps from output to output with precomputed powers
+//!   (energy ledger included) and steps only while the force acts. The prescribed history is
+//!   scanned at the step times, which is exactly what the stepped run samples, so no support
+//!   information is needed from the caller. Contact (`Forcing::Coupled`) steps every step.
+
 //! # Relative motion
 //!
 //! With a free top the string moves as a whole under the mean force. The rigid-body
