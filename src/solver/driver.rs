@@ -1154,13 +1154,9 @@ pub fn simulate_engine(
     Ok(stats)
 }
 
-/// Modes per block of [`pair_dots_into`]: `u` and `v` of a block (8 kB) stay in L1 while
-/// every row's block streams past once.
-const DOT_BLOCK: usize = 512;
-
 /// For the row pairs `(first + 2 k, first + 2 k + 1)`, `k < pu.len()`: `pu[k] = row_a . u`,
-/// `pv[k] = row_a . v`, `ps[k] = row_b . u`, blocked over the modes so that `u` and `v` are
-/// read from L1 (each row is read once).
+/// `pv[k] = row_a . v`, `ps[k] = row_b . u` (a blocked variant that keeps `u`, `v` in L1 was
+/// measured no faster on this machine).
 fn pair_dots_into(
     rows: &ModalRows,
     first: usize,
@@ -1170,21 +1166,11 @@ fn pair_dots_into(
     pv: &mut [f64],
     ps: &mut [f64],
 ) {
-    let nm = rows.count();
-    pu.iter_mut().for_each(|x| *x = 0.0);
-    pv.iter_mut().for_each(|x| *x = 0.0);
-    ps.iter_mut().for_each(|x| *x = 0.0);
-    let mut b0 = 0;
-    while b0 < nm {
-        let b1 = (b0 + DOT_BLOCK).min(nm);
-        let (ub, vb) = (&u[b0..b1], &v[b0..b1]);
-        for k in 0..pu.len() {
-            let (x, y) = dot4x2(&rows.row(first + 2 * k)[b0..b1], ub, vb);
-            pu[k] += x;
-            pv[k] += y;
-            ps[k] += dot4(&rows.row(first + 2 * k + 1)[b0..b1], ub);
-        }
-        b0 = b1;
+    for k in 0..pu.len() {
+        let (x, y) = dot4x2(rows.row(first + 2 * k), u, v);
+        pu[k] = x;
+        pv[k] = y;
+        ps[k] = dot4(rows.row(first + 2 * k + 1), u);
     }
 }
 
