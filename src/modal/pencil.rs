@@ -519,16 +519,16 @@ pub fn modal_rows(model: &FeModel, functionals: &[Functional]) -> Result<ModalRo
 pub struct SetupEstimate {
     /// Equations.
     pub dofs: usize,
-    /// Wall time, s (measured constants of this machine's release build; order of magnitude).
+    /// CPU time, s (measured constant of this machine's release build; order of magnitude).
     pub time_s: f64,
     /// Memory of the basis kept (frequencies, rows, scratch), bytes.
     pub memory_bytes: f64,
 }
 
-/// Bisection: about 60 Sturm counts of `n` pivots per eigenvalue, eight lanes at about
-/// 2.5 ns per lane-pivot; vectors: about 20 ns per entry (twist, orthogonalisation, functionals).
-/// Measured on the main job (3149 DOFs: 1.6 to 1.8 s on the loaded machine), see BENCHMARKS.md.
-const NS_PER_DOF2: f64 = 60.0 * 2.5 + 20.0;
+/// CPU time per n² of the whole basis, measured with `dthsim run ... --duration 0.001` on this
+/// machine (`/usr/bin/time` user time): 0.66 s at 3149 DOFs, 1.69 s at 4917 DOFs (BENCHMARKS.md,
+/// issue 16); wall time on a loaded machine is 2x to 3x more.
+const NS_PER_DOF2: f64 = 70.0;
 
 /// Estimates setup time and memory of the modal basis (`rows` functionals kept).
 pub fn estimate_setup(dofs: usize, rows: usize) -> SetupEstimate {

@@ -381,13 +381,14 @@ pub fn validate(model: &FeModel, spec: &RunSpec) -> Result<(), SolverError> {
 pub const MAX_STEPS: f64 = 1e11;
 
 /// Largest system for the modal formulation. The basis ([`crate::modal::pencil`]) costs
-/// `O(n²)` time, about 170 ns n² on this machine (0.5 to 1.8 s at 3149 DOFs depending on the
-/// load, BENCHMARKS.md), plus at most `CLUSTER_MAX` re-orthogonalisations per mode, and
-/// `8 n rows` bytes for the rows kept (2 per field node, at most 501 field nodes, 2 per probe:
-/// about 8 kB per DOF). At 20,000 equations: about 1 to 2 minutes and 170 MB, the same order as
-/// the old dense limit (12,000 equations: O(n³), a few minutes and 1.2 GB). Beyond it the low
-/// modes' gaps (~ lambda_max / n²) make their M-orthogonality degrade as n² (2e-11 at 1500
-/// DOFs) and the physical formulation with Rayleigh damping is the better tool.
+/// `O(n²)` time, about 70 ns n² of CPU on this machine (0.66 s at 3149 DOFs, 1.7 s at 4917;
+/// 2x to 3x that in wall time when the machine is loaded, BENCHMARKS.md), plus at most
+/// `CLUSTER_MAX` re-orthogonalisations per mode, and `8 n rows` bytes for the rows kept (2 per
+/// field node, at most 501 field nodes, 2 per probe: about 8 kB per DOF). At 20,000 equations:
+/// about half a minute to a minute and 170 MB, well inside the old dense limit's cost (12,000
+/// equations: O(n³), a few minutes and 1.2 GB). Beyond it the low modes' gaps
+/// (~ lambda_max / n²) make their M-orthogonality degrade as n² (2.4e-11 at 1500 DOFs, so
+/// ~4e-9 at 20,000) and the physical formulation with Rayleigh damping is the better tool.
 pub const MAX_MODAL_DOFS: usize = 20_000;
 
 /// |energy residual| / largest |work| so far above which a run stops as unstable (checked from step
