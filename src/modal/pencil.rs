@@ -1,6 +1,6 @@
 //! The complete modal basis of the tridiagonal pencil `(K, M)` in `O(n²)` time and
-//! `O(n x rows)` memory (`docs/physics.md`, "Modal analysis"; the modes of paper Eqs. 15-16 for
-//! the semi-discrete FE system `M u'' + K u = 0` of Eq. 1).
+//! `O(n x rows)` memory (`docs/physics.md` §2 "Modes" and §6 "Finite elements and time
+//! integration"; paper Eqs. 15-16 for the semi-discrete FE system `M u'' + K u = 0` of Eq. 1).
 //!
 //! * **Eigenvalues** `lambda_j = omega_j²` by Sturm bisection (see [`super::sturm`]): the number
 //!   of negative pivots of `L D L^T = K - sigma M` is the number of eigenvalues below `sigma`.

@@ -1,5 +1,5 @@
-//! Exact jumps over force-free intervals in modal coordinates (`docs/physics.md`, "Time
-//! integration"; the modal form of Eq. 1 under the Newmark family).
+//! Exact jumps over force-free intervals in modal coordinates (`docs/physics.md` §6 "Finite
+//! elements and time integration"; the modal form of Eq. 1 under the Newmark family).
 //!
 //! In modal coordinates (`M = I`, `C = diag(c_j)`, `K = diag(k_j)`) one Newmark step of mode `j`
 //! with the bottom force `F_n = F_{n+1} = 0` and the constant load `f_j` (the feed) is
