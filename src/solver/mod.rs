@@ -22,9 +22,9 @@
 //! * **Exact jumps** (`jump`, `docs/physics.md` §6 "Finite elements and time integration"): in
 //!   modal coordinates under Newmark, while the prescribed force is zero at every step time,
 //!   each mode follows a fixed affine 2x2 recurrence; the engine jumps from output to output
-//!   with precomputed powers (energy ledger included) and steps only while the force acts. The prescribed history is
-//!   scanned at the step times, which is exactly what the stepped run samples, so no support
-//!   information is needed from the caller. Contact (`Forcing::Coupled`) steps every step.
+//!   with precomputed powers (energy ledger included) and steps only while the force acts.
+//!   The prescribed history is scanned at the step times, which is exactly what the stepped
+//!   run samples, so no support information is needed from the caller. Contact (`Forcing::Coupled`) steps every step.
 
 //! # Relative motion
 //!
