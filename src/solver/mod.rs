@@ -24,7 +24,8 @@
 //!   each mode follows a fixed affine 2x2 recurrence; the engine jumps from output to output
 //!   with precomputed powers (energy ledger included) and steps only while the force acts.
 //!   The prescribed history is scanned at the step times, which is exactly what the stepped
-//!   run samples, so no support information is needed from the caller. Contact (`Forcing::Coupled`) steps every step.
+//!   run samples, so no support information is needed from the caller. Contact
+//!   (`Forcing::Coupled`) steps every step.
 
 //! # Relative motion
 //!
