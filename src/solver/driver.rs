@@ -381,13 +381,14 @@ pub fn validate(model: &FeModel, spec: &RunSpec) -> Result<(), SolverError> {
 pub const MAX_STEPS: f64 = 1e11;
 
 /// Largest system for the modal formulation. The basis ([`crate::modal::pencil`]) costs
-/// `O(n²)` time, about 170 ns n² on this machine (0.5 to 1.8 s at 3149 DOFs depending on the
-/// load, BENCHMARKS.md), plus at most `CLUSTER_MAX` re-orthogonalisations per mode, and
-/// `8 n rows` bytes for the rows kept (2 per field node, at most 501 field nodes, 2 per probe:
-/// about 8 kB per DOF). At 20,000 equations: about 1 to 2 minutes and 170 MB, the same order as
-/// the old dense limit (12,000 equations: O(n³), a few minutes and 1.2 GB). Beyond it the low
-/// modes' gaps (~ lambda_max / n²) make their M-orthogonality degrade as n² (2e-11 at 1500
-/// DOFs) and the physical formulation with Rayleigh damping is the better tool.
+/// `O(n²)` time, about 70 ns n² of CPU on this machine (0.66 s at 3149 DOFs, 1.7 s at 4917;
+/// 2x to 3x that in wall time when the machine is loaded, BENCHMARKS.md), plus at most
+/// `CLUSTER_MAX` re-orthogonalisations per mode, and `8 n rows` bytes for the rows kept (2 per
+/// field node, at most 501 field nodes, 2 per probe: about 8 kB per DOF). At 20,000 equations:
+/// about half a minute to a minute and 170 MB, well inside the old dense limit's cost (12,000
+/// equations: O(n³), a few minutes and 1.2 GB). Beyond it the low modes' gaps
+/// (~ lambda_max / n²) make their M-orthogonality degrade as n² (2.4e-11 at 1500 DOFs, so
+/// ~4e-9 at 20,000) and the physical formulation with Rayleigh damping is the better tool.
 pub const MAX_MODAL_DOFS: usize = 20_000;
 
 /// |energy residual| / largest |work| so far above which a run stops as unstable (checked from step
@@ -942,11 +943,18 @@ pub fn simulate_engine(
             Reconstruct::Rows {
                 rows, probe_base, ..
             } => {
+                pair_dots_into(
+                    rows,
+                    *probe_base,
+                    &st.u,
+                    &st.v,
+                    &mut sample.probe_u_m,
+                    &mut sample.probe_v_m_s,
+                    &mut sample.probe_stress_pa,
+                );
                 for k in 0..probes.len() {
-                    let (u, v) = dot4x2(rows.row(probe_base + 2 * k), &st.u, &st.v);
-                    sample.probe_u_m[k] = u - ur;
-                    sample.probe_v_m_s[k] = v - vr;
-                    sample.probe_stress_pa[k] = dot4(rows.row(probe_base + 2 * k + 1), &st.u);
+                    sample.probe_u_m[k] -= ur;
+                    sample.probe_v_m_s[k] -= vr;
                 }
                 dot4(rows.row(0), &st.u)
             }
@@ -1003,11 +1011,18 @@ pub fn simulate_engine(
                 Reconstruct::Rows {
                     rows, field_base, ..
                 } => {
+                    pair_dots_into(
+                        rows,
+                        *field_base,
+                        &st.u,
+                        &st.v,
+                        &mut frame.u_rel_m,
+                        &mut frame.v_rel_m_s,
+                        &mut frame.stress_pa,
+                    );
                     for j in 0..frame.node_index.len() {
-                        let (u, v) = dot4x2(rows.row(field_base + 2 * j), &st.u, &st.v);
-                        frame.u_rel_m[j] = u - ur;
-                        frame.v_rel_m_s[j] = v - vr;
-                        frame.stress_pa[j] = dot4(rows.row(field_base + 2 * j + 1), &st.u);
+                        frame.u_rel_m[j] -= ur;
+                        frame.v_rel_m_s[j] -= vr;
                     }
                 }
             }
@@ -1041,6 +1056,11 @@ pub fn simulate_engine(
         e.min(steps_total).min(dense_step.max(s + 1))
     };
 
+    let rigid_mode = match &recon {
+        Reconstruct::Rows { rows, .. } => rows.rigid_body(),
+        Reconstruct::Physical { .. } => None,
+    };
+    let mut a_stale = false;
     emit(&st, &stepper, observer, &mut stats, spec.field_every > 0)?;
     while st.step < steps_total {
         if let Some(flag) = stop {
@@ -1066,14 +1086,24 @@ pub fn simulate_engine(
                         z += 1;
                     }
                     if z > st.step {
-                        let (w, d) = jumper.jump(&mut st.u, &mut st.v, &mut st.a, z - st.step);
+                        let (w, d) = jumper.jump(&mut st.u, &mut st.v, z - st.step);
                         st.work += w;
                         st.dissipated += d;
                         st.step = z;
                         st.t = z as f64 * dt;
                         st.force = 0.0;
+                        // Accelerations by the equilibrium only when a step needs them (the
+                        // output needs the rigid-body mode's alone).
+                        if let Some(r) = rigid_mode {
+                            st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
+                        }
+                        a_stale = true;
                     }
                     if let Some(fz) = f_next {
+                        if a_stale {
+                            jumper.accel_into(&st.u, &st.v, &mut st.a);
+                            a_stale = false;
+                        }
                         stepper.step(&mut st, fz);
                     }
                 }
@@ -1123,6 +1153,26 @@ pub fn simulate_engine(
         0.0
     };
     Ok(stats)
+}
+
+/// For the row pairs `(first + 2 k, first + 2 k + 1)`, `k < pu.len()`: `pu[k] = row_a . u`,
+/// `pv[k] = row_a . v`, `ps[k] = row_b . u` (a blocked variant that keeps `u`, `v` in L1 was
+/// measured no faster on this machine).
+fn pair_dots_into(
+    rows: &ModalRows,
+    first: usize,
+    u: &[f64],
+    v: &[f64],
+    pu: &mut [f64],
+    pv: &mut [f64],
+    ps: &mut [f64],
+) {
+    for k in 0..pu.len() {
+        let (x, y) = dot4x2(rows.row(first + 2 * k), u, v);
+        pu[k] = x;
+        pv[k] = y;
+        ps[k] = dot4(rows.row(first + 2 * k + 1), u);
+    }
 }
 
 /// `(v . v, sum k u²)` in one pass (lanes as [`dot4`]).
