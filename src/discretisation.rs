@@ -19,6 +19,24 @@
 //! `f_max` defaults to the frequency above which the excitation's harmonics carry at most
 //! 0.25 % of `sum |c_n| / n`, the sum that bounds a resonant stress response (stress terms of
 //! resonant harmonic `n` scale as `|c_n| / n`).
+//!
+//! # Several sections, one step (issue 17 item 2)
+//!
+//! The error of a section depends on its own `theta_s = omega_max h_s / a_s` and Courant number
+//! `nu_s = a_s dt / h_s`, and with consistent mass and average acceleration the second-order
+//! terms cancel only at `nu_s = 1/sqrt(2)`: a section off that Courant number keeps an error
+//! `~ theta_s² (1 - 2 nu_s²) / 24`. One element size for all sections (and `dt` from the
+//! smallest element) leaves the longer sections off it (100 m over 1 m of body: `nu = 0.695`
+//! in the pipe, `+2.47e-4`). For an implicit method with automatic mesh and step the plan is
+//! per section: each section starts from the count `n_s = ceil(L_s / h_s)` with
+//! `h_s = theta a_s / omega_max`; the candidate steps are `dt = nu L_k / (n a_k)` for each
+//! section `k` (the fewest-element sections first, whose rounding matters most) and
+//! `n = n_k, n_k + 1, ...`; for a candidate every section takes the count whose Courant number
+//! is nearest `nu` (`MeshResolution::CourantMatched`), and the candidate is accepted when every
+//! section's worst error up to `f_max` is within the target. The largest accepted `dt` (the
+//! cheapest run) wins. A uniform string's plan is the single-section one unchanged (its first
+//! candidate is the old plan). Every plan reports each section's element size, Courant number
+//! and estimated error, and `estimated_error` is the worst of them.
 
 use crate::excitation::FourierSeries;
 use crate::model::{DrillString, MassMatrix, MeshResolution};
@@ -57,7 +75,32 @@ pub struct Plan {
     pub automatic_dt: bool,
     /// Warnings (explicit settings too coarse for the target).
     pub warnings: Vec<String>,
+    /// Each section's discretisation (top first).
+    pub sections: Vec<SectionPlan>,
 }
+
+/// The discretisation of one section under a plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SectionPlan {
+    /// Element count.
+    pub elements: usize,
+    /// Element size `h_s = L_s / n_s`, m.
+    pub element_size_m: f64,
+    /// Courant number `a_s dt / h_s`.
+    pub courant: f64,
+    /// Estimated worst relative frequency error up to `f_max` (signed; infinite when the
+    /// section does not resolve `f_max` or the step is unstable for it).
+    pub estimated_error: f64,
+}
+
+/// Most elements an automatic per-section plan may use (candidates above it are skipped).
+pub const MAX_AUTOMATIC_ELEMENTS: usize = 20_000_000;
+
+/// Refinements of the key section's count tried per key section in the per-section search.
+pub const PER_SECTION_REFINEMENTS: usize = 64;
+
+/// Sections (fewest elements first) tried as the key section in the per-section search.
+pub const PER_SECTION_KEYS: usize = 16;
 
 /// Default relative frequency error target for a damping model.
 pub fn default_target(damping: &Damping) -> f64 {
@@ -221,29 +264,56 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
         // Exact scheme: resolve f_max with the same element density as the implicit default.
         theta = theta.min(0.5);
     }
-    let (resolution, automatic_mesh) = match s.mesh.resolution {
-        Some(r) => (r, false),
-        None => (
-            MeshResolution::ElementSize(theta.max(1e-3) * a_min / omega_max),
-            true,
-        ),
+    let h_uniform = theta.max(1e-3) * a_min / omega_max;
+    let per_section = (s.mesh.resolution.is_none()
+        && s.integration.dt_s.is_none()
+        && !explicit
+        && s.string.sections().len() > 1)
+        .then(|| {
+            per_section_plan(
+                s,
+                mass,
+                &method,
+                nu_default,
+                theta.max(1e-3),
+                omega_max,
+                target,
+            )
+        })
+        .flatten();
+    let (resolution, automatic_mesh) = match (s.mesh.resolution, per_section) {
+        (Some(r), _) => (r, false),
+        (None, Some((r, _))) => (r, true),
+        (None, None) => (MeshResolution::ElementSize(h_uniform), true),
     };
-    let mesh = crate::model::Mesh::build(&s.string, resolution);
-    let h_min = mesh.min_element_length_m();
-    let h_max = mesh.max_element_length_m();
-    let (dt_s, automatic_dt) = match s.integration.dt_s {
-        Some(dt) => (dt, false),
-        None => (nu_default * h_min / a_max, true),
+    let counts = crate::model::Mesh::section_counts(&s.string, resolution);
+    let h_min = s
+        .string
+        .sections()
+        .iter()
+        .zip(&counts)
+        .map(|(sec, &n)| sec.length_m / n as f64)
+        .fold(f64::INFINITY, f64::min);
+    let (dt_s, automatic_dt) = match (s.integration.dt_s, per_section) {
+        (Some(dt), _) => (dt, false),
+        (None, Some((_, dt))) => (dt, true),
+        (None, None) => (nu_default * h_min / a_max, true),
     };
-    // Estimate: the coarsest element at the slowest wave speed sets theta_max; the Courant
-    // number is evaluated there.
-    let theta_max = omega_max * h_max / a_min;
-    let nu = a_min * dt_s / h_max;
-    let estimated_error = if theta_max <= std::f64::consts::PI {
-        worst_error(mass, &method, nu, theta_max)
-    } else {
-        f64::INFINITY
-    };
+    let sections = section_plans(s, &counts, mass, &method, dt_s, omega_max);
+    let estimated_error = sections
+        .iter()
+        .map(|p| p.estimated_error)
+        .fold(0.0, |w: f64, e| {
+            if e.is_nan() || e.abs() > w.abs() {
+                e
+            } else {
+                w
+            }
+        });
+    let h_max = sections
+        .iter()
+        .map(|p| p.element_size_m)
+        .fold(0.0, f64::max);
     let mut warnings = Vec::new();
     if estimated_error.is_nan() || estimated_error.abs() > target {
         warnings.push(format!(
@@ -264,7 +334,119 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
         automatic_mesh,
         automatic_dt,
         warnings,
+        sections,
     }
+}
+
+/// Each section's element size, Courant number and estimated error for `counts` elements per
+/// section and the step `dt_s` (the error from `theta_s = omega_max h_s / a_s` and
+/// `nu_s = a_s dt / h_s`, module doc).
+fn section_plans(
+    s: &Scenario,
+    counts: &[usize],
+    mass: MassMatrix,
+    method: &AlphaParams,
+    dt_s: f64,
+    omega_max: f64,
+) -> Vec<SectionPlan> {
+    s.string
+        .sections()
+        .iter()
+        .zip(counts)
+        .map(|(sec, &n)| {
+            let h = sec.length_m / n as f64;
+            let a = sec.wave_speed_m_s();
+            let courant = a * dt_s / h;
+            let theta = omega_max * h / a;
+            let estimated_error = if theta <= std::f64::consts::PI {
+                worst_error(mass, method, courant, theta)
+            } else {
+                f64::INFINITY
+            };
+            SectionPlan {
+                elements: n,
+                element_size_m: h,
+                courant,
+                estimated_error,
+            }
+        })
+        .collect()
+}
+
+/// The per-section search of the module doc: the mesh and the largest common step with which
+/// every section meets `target`, or `None` when no candidate does (then the uniform element
+/// size applies and the plan warns).
+fn per_section_plan(
+    s: &Scenario,
+    mass: MassMatrix,
+    method: &AlphaParams,
+    nu: f64,
+    theta: f64,
+    omega_max: f64,
+    target: f64,
+) -> Option<(MeshResolution, f64)> {
+    let sections = s.string.sections();
+    let start: Vec<usize> = sections
+        .iter()
+        .map(|sec| {
+            let h = theta * sec.wave_speed_m_s() / omega_max;
+            let n = (sec.length_m / h).ceil();
+            if n.is_finite() && n <= MAX_AUTOMATIC_ELEMENTS as f64 {
+                (n as usize).max(1)
+            } else {
+                usize::MAX
+            }
+        })
+        .collect();
+    if start.contains(&usize::MAX) {
+        return None;
+    }
+    let mut keys: Vec<usize> = (0..sections.len()).collect();
+    keys.sort_by_key(|&k| (start[k], k));
+    keys.truncate(PER_SECTION_KEYS);
+    let mut best: Option<f64> = None;
+    for &k in &keys {
+        let (l_k, a_k) = (sections[k].length_m, sections[k].wave_speed_m_s());
+        for n in start[k]..=start[k] + PER_SECTION_REFINEMENTS {
+            let dt = nu * (l_k / n as f64) / a_k;
+            if best.is_some_and(|b| dt <= b) {
+                break;
+            }
+            let res = MeshResolution::CourantMatched {
+                dt_s: dt,
+                courant: nu,
+            };
+            // Bound the counts before anything allocates for them.
+            let total: f64 = sections
+                .iter()
+                .map(|sec| {
+                    (sec.length_m * nu / (sec.wave_speed_m_s() * dt))
+                        .round()
+                        .max(1.0)
+                })
+                .sum();
+            if total.is_nan() || total > MAX_AUTOMATIC_ELEMENTS as f64 {
+                break;
+            }
+            let counts = crate::model::Mesh::section_counts(&s.string, res);
+            let ok = section_plans(s, &counts, mass, method, dt, omega_max)
+                .iter()
+                .all(|p| p.estimated_error.abs() <= target);
+            if ok {
+                best = Some(dt);
+                break;
+            }
+        }
+    }
+    best.map(|dt| {
+        (
+            MeshResolution::CourantMatched {
+                dt_s: dt,
+                courant: nu,
+            },
+            dt,
+        )
+    })
 }
 
 /// Harmonics used to find the automatic `f_max` of a periodic excitation.

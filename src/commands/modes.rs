@@ -168,7 +168,7 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
     );
     let _ = writeln!(
         w,
-        "time step: {:.4e} s ({}), {}; Courant number a dt / h = {:.4}",
+        "time step: {:.4e} s ({}), {}; Courant number a dt / h = {}",
         plan.dt_s,
         if plan.automatic_dt {
             "automatic"
@@ -176,7 +176,11 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             "from the scenario"
         },
         plan.method_name,
-        s.string.sections()[0].wave_speed_m_s() * plan.dt_s / mesh.max_element_length_m()
+        plan.sections
+            .iter()
+            .map(|p| format!("{:.4}", p.courant))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     let _ = writeln!(
         w,
@@ -186,6 +190,19 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
         plan.target,
         if plan.estimated_error.abs() <= plan.target { "met" } else { "NOT met" }
     );
+    if plan.sections.len() > 1 {
+        for (i, p) in plan.sections.iter().enumerate() {
+            let _ = writeln!(
+                w,
+                "  section {i}: {} elements, h = {:.5} m, Courant number {:.4}, estimated error {:+.2e} ({})",
+                p.elements,
+                p.element_size_m,
+                p.courant,
+                p.estimated_error,
+                if p.estimated_error.abs() <= plan.target { "met" } else { "NOT met" }
+            );
+        }
+    }
     for warning in &plan.warnings {
         let _ = writeln!(w, "warning: {warning}");
     }

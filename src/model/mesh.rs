@@ -14,6 +14,16 @@ pub enum MeshResolution {
     Elements(usize),
     /// A target element size in metres: each section gets `ceil(L_s / h)` equal elements.
     ElementSize(f64),
+    /// Element counts matched to a common time step `dt_s` (src/discretisation.rs, per-section
+    /// discretisation): section `s` gets the count whose Courant number `a_s dt / h_s` is
+    /// nearest `courant`, `n_s = max(1, round(L_s courant / (a_s dt)))`, with `a_s` its bar
+    /// wave speed. The caller bounds the counts (see `Mesh::section_counts`).
+    CourantMatched {
+        /// The common time step in seconds.
+        dt_s: f64,
+        /// The Courant number every section should sit at.
+        courant: f64,
+    },
 }
 
 /// One linear bar element.
@@ -43,16 +53,7 @@ impl Mesh {
     /// the scenario layer checks this and reports user errors.
     pub fn build(string: &DrillString, resolution: MeshResolution) -> Self {
         let sections = string.sections();
-        let counts: Vec<usize> = match resolution {
-            MeshResolution::Elements(total) => split_count(
-                total.max(sections.len()),
-                &sections.iter().map(|s| s.length_m).collect::<Vec<_>>(),
-            ),
-            MeshResolution::ElementSize(h) => sections
-                .iter()
-                .map(|s| ((s.length_m / h).ceil() as usize).max(1))
-                .collect(),
-        };
+        let counts = Self::section_counts(string, resolution);
         let total: usize = counts.iter().sum();
         let mut nodes_m = Vec::with_capacity(total + 1);
         let mut elements = Vec::with_capacity(total);
@@ -79,6 +80,29 @@ impl Mesh {
             x0 += s.length_m;
         }
         Self { nodes_m, elements }
+    }
+
+    /// The element count of each section (top first) that [`Mesh::build`] uses for
+    /// `resolution`, without building the mesh (so callers can bound it first). Counts that
+    /// overflow `usize` saturate.
+    pub fn section_counts(string: &DrillString, resolution: MeshResolution) -> Vec<usize> {
+        let sections = string.sections();
+        match resolution {
+            MeshResolution::Elements(total) => split_count(
+                total.max(sections.len()),
+                &sections.iter().map(|s| s.length_m).collect::<Vec<_>>(),
+            ),
+            MeshResolution::ElementSize(h) => sections
+                .iter()
+                .map(|s| ((s.length_m / h).ceil() as usize).max(1))
+                .collect(),
+            MeshResolution::CourantMatched { dt_s, courant } => sections
+                .iter()
+                .map(|s| {
+                    ((s.length_m * courant / (s.wave_speed_m_s() * dt_s)).round() as usize).max(1)
+                })
+                .collect(),
+        }
     }
 
     /// Node depths `x` in metres, top to bottom.
@@ -202,6 +226,32 @@ mod tests {
         for b in s.section_boundaries_m() {
             assert!(m.nodes_m().iter().any(|&x| (x - b).abs() < 1e-9), "{b}");
         }
+    }
+
+    #[test]
+    fn courant_matched_counts_put_each_section_at_the_courant_number() {
+        // Same steel (a = 5122.70 m/s), 100 m and 1 m: dt = nu h / a with h = 0.04 m gives
+        // 2500 and 25 elements, each at exactly nu.
+        let steel = |l: f64, area: f64| Section {
+            length_m: l,
+            area_m2: area,
+            density_kg_m3: 7850.0,
+            youngs_modulus_pa: 2.06e11,
+        };
+        let s = DrillString::new(vec![steel(100.0, 0.0057), steel(1.0, 0.02)]).unwrap();
+        let a = s.sections()[0].wave_speed_m_s();
+        let nu = std::f64::consts::FRAC_1_SQRT_2;
+        let res = MeshResolution::CourantMatched {
+            dt_s: nu * 0.04 / a,
+            courant: nu,
+        };
+        assert_eq!(Mesh::section_counts(&s, res), vec![2500, 25]);
+        let m = Mesh::build(&s, res);
+        assert_eq!(m.element_count(), 2525);
+        assert!((m.length_m() - 101.0).abs() < 1e-12);
+        // A section shorter than one element still gets one.
+        let short = DrillString::new(vec![steel(10.0, 0.0057), steel(0.001, 0.02)]).unwrap();
+        assert_eq!(Mesh::section_counts(&short, res)[1], 1);
     }
 
     #[test]
