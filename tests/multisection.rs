@@ -200,3 +200,62 @@ fn uniform_of(s: &Scenario) -> Scenario {
     });
     u
 }
+
+/// A uniform string keeps the single-section plan: one element size `ceil(L / h)` and the
+/// step `nu h / a` from it, exactly (existing tests and the validation figures rely on it;
+/// `dthsim check scenarios/paper-l1-128m.toml` prints 3148 elements, dt = 5.6156e-6 s).
+#[test]
+fn uniform_string_plan_is_the_single_section_one() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper-l1-128m.toml");
+    let s = Scenario::load(&path).unwrap();
+    let plan = scenario_plan(&s);
+    let h0 = match plan.resolution {
+        MeshResolution::ElementSize(h) => h,
+        r => panic!("uniform plan {r:?}"),
+    };
+    let sec = s.string.sections()[0];
+    let n = (sec.length_m / h0).ceil() as usize;
+    assert_eq!(plan.sections[0].elements, n);
+    let dt = std::f64::consts::FRAC_1_SQRT_2 * (sec.length_m / n as f64) / sec.wave_speed_m_s();
+    assert_eq!(plan.dt_s, dt);
+    println!("uniform 128.07 m: {n} elements, dt = {:.4e} s", plan.dt_s);
+}
+
+/// Sections of different materials and lengths (steel pipe, a titanium-like middle section, a
+/// short stiff body): the search still finds a common step at which every section is within
+/// the target, each near the optimal Courant number.
+#[test]
+fn mixed_materials_meet_the_target_in_every_section() {
+    let text = r#"
+name = "mixed"
+[[string.sections]]
+length_m = 57.3
+area_m2 = 0.0057
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.06e11
+[[string.sections]]
+length_m = 13.1
+area_m2 = 0.008
+density_kg_m3 = 4430.0
+youngs_modulus_pa = 1.14e11
+[[string.sections]]
+length_m = 0.73
+area_m2 = 0.02
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.10e11
+[damping]
+kind = "modal"
+ratio = 0.001
+[excitation]
+kind = "paper"
+period_s = 0.05
+"#;
+    let s = Scenario::from_toml(text, std::path::Path::new("mixed.toml")).unwrap();
+    let plan = scenario_plan(&s);
+    for p in &plan.sections {
+        println!("{p:?}");
+        assert!(p.estimated_error.abs() <= plan.target, "{plan:?}");
+    }
+    assert!(plan.warnings.is_empty(), "{:?}", plan.warnings);
+}
