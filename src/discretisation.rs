@@ -28,11 +28,12 @@
 //! `~ theta_s² (1 - 2 nu_s²) / 24`. One element size for all sections (and `dt` from the
 //! smallest element) leaves the longer sections off it (100 m over 1 m of body: `nu = 0.695`
 //! in the pipe, `+2.47e-4`). For an implicit method with automatic mesh and step the plan is
-//! per section: each section starts from the count `n_s = ceil(L_s / h_s)` with
+//! per section (explicit methods too): each section starts from the count `n_s = ceil(L_s / h_s)` with
 //! `h_s = theta a_s / omega_max`; the candidate steps are `dt = nu L_k / (n a_k)` for each
 //! section `k` (the fewest-element sections first, whose rounding matters most) and
 //! `n = n_k, n_k + 1, ...`; for a candidate every section takes the count whose Courant number
-//! is nearest `nu` (`MeshResolution::CourantMatched`), and the candidate is accepted when every
+//! is nearest `nu` (`MeshResolution::CourantMatched`; explicit methods: the nearest not above
+//! `nu`, their stability limit), and the candidate is accepted when every
 //! section's worst error up to `f_max` is within the target. The largest accepted `dt` (the
 //! cheapest run) wins. A uniform string's plan is the single-section one unchanged (its first
 //! candidate is the old plan). Every plan reports each section's element size, Courant number
@@ -267,7 +268,6 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
     let h_uniform = theta.max(1e-3) * a_min / omega_max;
     let per_section = (s.mesh.resolution.is_none()
         && s.integration.dt_s.is_none()
-        && !explicit
         && s.string.sections().len() > 1)
         .then(|| {
             per_section_plan(
@@ -404,6 +404,8 @@ fn per_section_plan(
     let mut keys: Vec<usize> = (0..sections.len()).collect();
     keys.sort_by_key(|&k| (start[k], k));
     keys.truncate(PER_SECTION_KEYS);
+    // Explicit methods: no section above `nu`, their stability limit.
+    let at_most = method.beta == 0.0;
     let mut best: Option<f64> = None;
     for &k in &keys {
         let (l_k, a_k) = (sections[k].length_m, sections[k].wave_speed_m_s());
@@ -415,13 +417,14 @@ fn per_section_plan(
             let res = MeshResolution::CourantMatched {
                 dt_s: dt,
                 courant: nu,
+                at_most,
             };
             // Bound the counts before anything allocates for them.
             let total: f64 = sections
                 .iter()
                 .map(|sec| {
                     (sec.length_m * nu / (sec.wave_speed_m_s() * dt))
-                        .round()
+                        .ceil()
                         .max(1.0)
                 })
                 .sum();
@@ -443,6 +446,7 @@ fn per_section_plan(
             MeshResolution::CourantMatched {
                 dt_s: dt,
                 courant: nu,
+                at_most,
             },
             dt,
         )

@@ -259,3 +259,24 @@ period_s = 0.05
     }
     assert!(plan.warnings.is_empty(), "{:?}", plan.warnings);
 }
+
+/// Central difference (lumped mass, exact at Courant number 1): the per-section counts are
+/// rounded down, so no section exceeds the stability limit, and every section meets the target
+/// (before: the pipe at 0.985, -3.14e-4).
+#[test]
+fn central_difference_sections_stay_at_or_below_courant_one() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/two-section-body.toml");
+    let text = std::fs::read_to_string(path).unwrap().replace(
+        "[damping]",
+        "[integration]\nmethod = \"central_difference\"\n\n[damping]",
+    );
+    let s = Scenario::from_toml(&text, std::path::Path::new("two-cd.toml")).unwrap();
+    let plan = scenario_plan(&s);
+    for p in &plan.sections {
+        // 1 + 1e-12: the rounding of a dt / h itself
+        assert!(p.courant <= 1.0 + 1e-12, "{plan:?}");
+        assert!(p.estimated_error.abs() <= plan.target, "{plan:?}");
+    }
+    assert!(plan.warnings.is_empty(), "{:?}", plan.warnings);
+}

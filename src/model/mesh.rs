@@ -17,12 +17,16 @@ pub enum MeshResolution {
     /// Element counts matched to a common time step `dt_s` (src/discretisation.rs, per-section
     /// discretisation): section `s` gets the count whose Courant number `a_s dt / h_s` is
     /// nearest `courant`, `n_s = max(1, round(L_s courant / (a_s dt)))`, with `a_s` its bar
-    /// wave speed. The caller bounds the counts (see `Mesh::section_counts`).
+    /// wave speed; with `at_most` the largest count whose Courant number does not exceed
+    /// `courant` (`floor`, for explicit methods, whose stability needs it), at least one. The
+    /// caller bounds the counts (see `Mesh::section_counts`).
     CourantMatched {
         /// The common time step in seconds.
         dt_s: f64,
         /// The Courant number every section should sit at.
         courant: f64,
+        /// Round the counts down (no section above `courant`) instead of to the nearest.
+        at_most: bool,
     },
 }
 
@@ -96,10 +100,22 @@ impl Mesh {
                 .iter()
                 .map(|s| ((s.length_m / h).ceil() as usize).max(1))
                 .collect(),
-            MeshResolution::CourantMatched { dt_s, courant } => sections
+            MeshResolution::CourantMatched {
+                dt_s,
+                courant,
+                at_most,
+            } => sections
                 .iter()
                 .map(|s| {
-                    ((s.length_m * courant / (s.wave_speed_m_s() * dt_s)).round() as usize).max(1)
+                    let ideal = s.length_m * courant / (s.wave_speed_m_s() * dt_s);
+                    // floor with a relative allowance for the rounding of `ideal` itself, so
+                    // a section whose ideal count is an integer gets it
+                    let n = if at_most {
+                        (ideal * (1.0 + 1e-12)).floor()
+                    } else {
+                        ideal.round()
+                    };
+                    (n as usize).max(1)
                 })
                 .collect(),
         }
@@ -244,6 +260,7 @@ mod tests {
         let res = MeshResolution::CourantMatched {
             dt_s: nu * 0.04 / a,
             courant: nu,
+            at_most: false,
         };
         assert_eq!(Mesh::section_counts(&s, res), vec![2500, 25]);
         let m = Mesh::build(&s, res);
@@ -252,6 +269,14 @@ mod tests {
         // A section shorter than one element still gets one.
         let short = DrillString::new(vec![steel(10.0, 0.0057), steel(0.001, 0.02)]).unwrap();
         assert_eq!(Mesh::section_counts(&short, res)[1], 1);
+        // Rounded down: 100 m at dt = h / a with h = 1 / 24.6 m gives floor(2460) = 2460 and
+        // the 1 m body floor(24.6) = 24 (Courant number 0.984, not above 1).
+        let down = MeshResolution::CourantMatched {
+            dt_s: 1.0 / (24.6 * a),
+            courant: 1.0,
+            at_most: true,
+        };
+        assert_eq!(Mesh::section_counts(&s, down), vec![2460, 24]);
     }
 
     #[test]
