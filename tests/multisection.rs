@@ -11,7 +11,7 @@
 //! crate), stress `N(x) / S(x)` for a unit force at the bottom of a free-top string.
 
 use dthsim::analytic::{peak_to_peak, Phasors};
-use dthsim::commands::modes::model_for;
+use dthsim::case::model_for;
 use dthsim::discretisation::{scenario_plan, Plan};
 use dthsim::modal::FeModes;
 use dthsim::model::{FeModel, Mesh, MeshResolution, Section};
