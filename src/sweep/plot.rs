@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::table::SweepTable;
 use super::SweepError;
+use crate::validation::plot::{draw_colour_bar, log_ticks, sequential, tick_label};
 
 /// Lowest-order pairs `(n, i)` of Eq. 27 drawn on the heat map: `n <= MAX_LINE_HARMONIC`.
 pub const MAX_LINE_HARMONIC: usize = 3;
@@ -63,6 +64,11 @@ pub fn write_length_plot(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
             (a.min(p.1), b.max(p.1))
         });
+    // Log axis: labelled decades (1-2-5 when under two decades) and light lines at 2 and 5
+    // times each decade only, not plotters' default light lines (a grey band near each decade).
+    let (y_lo, y_hi) = (y0 * 0.8, y1 * 1.25);
+    let (bold, light) = log_ticks(y_lo, y_hi);
+    let fmt = |v: &f64| tick_label(*v);
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| plot_err(path, e))?;
     }
@@ -79,11 +85,20 @@ pub fn write_length_plot(
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(80)
-            .build_cartesian_2d(x0..x1.max(x0 + 1e-9), (y0 * 0.8..y1 * 1.25).log_scale())?;
+            .build_cartesian_2d(
+                x0..x1.max(x0 + 1e-9),
+                (y_lo..y_hi)
+                    .log_scale()
+                    .with_key_points(bold)
+                    .with_light_points(light),
+            )?;
         chart
             .configure_mesh()
             .x_desc("string length l (m)")
             .y_desc("peak-to-peak stress (MPa)")
+            .x_label_formatter(&fmt)
+            .y_label_formatter(&fmt)
+            .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         chart
             .draw_series(LineSeries::new(string, RED.stroke_width(1)))?
@@ -136,17 +151,20 @@ pub fn write_heatmap(t: &SweepTable, wave_speed_m_s: f64, path: &Path) -> Result
     }
     let (lx0, lx1) = (ls[0] - dl / 2.0, ls[ls.len() - 1] + dl / 2.0);
     let (fy0, fy1) = (fs[0] - df / 2.0, fs[fs.len() - 1] + df / 2.0);
+    // colour: log10 of the stress, from vmin (dark) to vmax (yellow); the bar is in MPa
+    let colour_of = |v: f64| sequential((v - vmin) / span);
+    let fmt = |v: &f64| tick_label(*v);
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
         let root = SVGBackend::new(path, (1400, 800)).into_drawing_area();
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!(
-                    "log10 peak-to-peak stress (Pa) over (l, f0): {:.2} .. {:.2}; lines: Eq. 27, n <= {MAX_LINE_HARMONIC}",
-                    vmin, vmax
-                ),
-                ("sans-serif", 20),
-            )
+        let root = root.titled(
+            &format!(
+                "Peak-to-peak stress at the probe over (l, f0); lines: Eq. 27 resonances, n = 1 white, 2 red, 3 magenta"
+            ),
+            ("sans-serif", 20),
+        )?;
+        let (main, bar) = root.split_horizontally(1240);
+        let mut chart = ChartBuilder::on(&main)
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(70)
@@ -156,14 +174,23 @@ pub fn write_heatmap(t: &SweepTable, wave_speed_m_s: f64, path: &Path) -> Result
             .disable_mesh()
             .x_desc("string length l (m)")
             .y_desc("impact frequency f0 (Hz)")
+            .x_label_formatter(&fmt)
+            .y_label_formatter(&fmt)
             .draw()?;
         chart.draw_series(l.iter().zip(&f0).zip(&logs).map(|((&x, &y), &v)| {
-            let c = HSLColor(0.7 * (1.0 - (v - vmin) / span), 0.9, 0.5);
             Rectangle::new(
                 [(x - dl / 2.0, y - df / 2.0), (x + dl / 2.0, y + df / 2.0)],
-                c.filled(),
+                colour_of(v).filled(),
             )
         }))?;
+        draw_colour_bar(
+            &bar,
+            10f64.powf(vmin) * 1e-6,
+            10f64.powf(vmin + span) * 1e-6,
+            true,
+            &sequential,
+            "peak-to-peak stress (MPa, log scale)",
+        )?;
         for n in 1..=MAX_LINE_HARMONIC {
             let i_max = (lx1 * 2.0 * n as f64 * fy1 / wave_speed_m_s).ceil() as usize;
             for i in 1..=i_max {

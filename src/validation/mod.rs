@@ -28,7 +28,7 @@ use crate::modal::FeModes;
 use crate::scenario::{Damping, Scenario};
 use crate::solver::{simulate_with_modes, FieldFrame, Observer, ProbeSpec, RunSpec, Sample};
 use frequency::{fe_steady_phasors, Functional};
-use plot::{line_plot, Curve};
+use plot::{line_plot, line_plot_with, stem_panels, Curve, Legend, Panel, PlotOptions};
 
 /// Harmonics of the references (the paper's 1000).
 pub const HARMONICS: usize = 1000;
@@ -820,27 +820,32 @@ pub fn write_report(
                 })
                 .filter(|p| p.1 <= 200.0)
                 .collect(),
-            colour: i - 1,
+            // eight distinct colours, none of them the harmonics' grey (palette index 5)
+            colour: [0, 1, 2, 3, 4, 6, 7, 8][i - 1],
             dashed: false,
         });
     }
-    let hl: Vec<String> = (1..=10).map(|n| format!("{} Hz", 20 * n)).collect();
+    // the harmonics: thin grey lines, each labelled at its right end (first point)
+    let hl: Vec<String> = (1..=10).map(|n| format!("{n} f0")).collect();
     for n in 1..=10usize {
         curves.push(Curve {
-            label: if n == 1 { "harmonics n f0" } else { &hl[n - 1] },
-            points: vec![(10.0, 20.0 * n as f64), (200.0, 20.0 * n as f64)],
+            label: &hl[n - 1],
+            points: vec![(200.0, 20.0 * n as f64), (10.0, 20.0 * n as f64)],
             colour: 5,
             dashed: false,
         });
     }
     let f7 = fig.join("fig7_modes_vs_length.svg");
-    line_plot(
+    line_plot_with(
         &f7,
-        "Modal frequencies f_i = i a / (2 l) against length, with the harmonics n f0 (f0 = 20 Hz)",
+        "Modal frequencies f_i = i a / (2 l) (colours) and harmonics n f0 (grey, f0 = 20 Hz)",
         "string length l (m)",
         "frequency (Hz)",
         &curves,
-        false,
+        PlotOptions {
+            y_log: false,
+            legend: Legend::Direct,
+        },
     )?;
     let _ = writeln!(
         w,
@@ -914,22 +919,31 @@ pub fn write_report(
         let _ = writeln!(w, "### {} (l = {} m)\n", c.name, c.length_m);
         let _ = writeln!(w, "![stress](figures/stress_last_period_{n}.svg)\n![displacement](figures/displacement_last_period_{n}.svg)\n![build-up](figures/buildup_{n}.svg)\n", n = c.name);
     }
-    let spec_curves: Vec<Curve> = results
+    // Figure 9: one panel per length, the harmonic amplitudes as stems (a line through them
+    // would suggest values between the harmonics), in MPa on one shared log axis.
+    let spec_names: Vec<String> = results
         .iter()
-        .enumerate()
-        .map(|(k, c)| Curve {
-            label: &c.name,
-            points: c.spectrum.iter().copied().take(250).collect(),
-            colour: k,
-            dashed: false,
+        .map(|c| format!("{} (l = {} m)", c.name, c.length_m))
+        .collect();
+    let panels: Vec<Panel> = results
+        .iter()
+        .zip(&spec_names)
+        .map(|(c, name)| Panel {
+            name,
+            points: c
+                .spectrum
+                .iter()
+                .take(250)
+                .map(|&(f, a)| (f, a * 1e-6))
+                .collect(),
         })
         .collect();
-    line_plot(
+    stem_panels(
         &fig.join("fig9_stress_spectrum.svg"),
         "Frequency-domain response: stress harmonic amplitude at 0.3 l (analytic)",
         "frequency (Hz)",
-        "amplitude (Pa)",
-        &spec_curves,
+        "amplitude (MPa)",
+        &panels,
         true,
     )?;
     let _ = writeln!(
