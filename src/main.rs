@@ -113,6 +113,21 @@ enum Command {
         #[arg(long, short = 'n', default_value_t = commands::sweep::DEFAULT_RESONANCE_HARMONICS)]
         harmonics: usize,
     },
+    /// x-t diagram: stress over depth and time for a window of a run's MCAP file (SVG). Needs
+    /// dense snapshots: set `[output] field_rate_hz` high (e.g. 20000 for a 10 ms window).
+    Xt {
+        /// MCAP file written by `dthsim run`.
+        file: PathBuf,
+        /// Window start, s.
+        #[arg(long, default_value_t = 0.0)]
+        from: f64,
+        /// Window end, s.
+        #[arg(long)]
+        to: f64,
+        /// Output SVG.
+        #[arg(long, short = 'o', default_value = "out/xt.svg")]
+        output: PathBuf,
+    },
     /// Steady-state or time-domain sweep from a sweep spec (TOML); CSV and SVG plots out.
     Sweep {
         /// Sweep spec file (TOML).
@@ -294,6 +309,27 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 eprintln!("interrupted by a signal: the file is finished and marked incomplete");
                 return Err(CommandError::Interrupted);
             }
+        }
+        Command::Xt {
+            file,
+            from,
+            to,
+            output,
+        } => {
+            commands::check_output_path("--output", &output)?;
+            let w = dthsim::output::xt::read_window(&file, from, to).map_err(CommandError::Io)?;
+            let title = format!(
+                "Stress over depth and time, {}, {from} .. {to} s",
+                file.display()
+            );
+            dthsim::output::xt::write_svg(&w, &output, &title).map_err(CommandError::Io)?;
+            outln!(
+                "x-t diagram written to {} ({} snapshots x {} nodes, max |stress| {:.6} MPa)",
+                output.display(),
+                w.t_s.len(),
+                w.depth_m.len(),
+                w.max_abs_pa * 1e-6
+            );
         }
         Command::Calibrate {
             scenario,

@@ -45,6 +45,7 @@ mod live;
 pub use live::LiveServer;
 mod mcap_sink;
 mod scene;
+pub mod xt;
 
 use std::collections::BTreeMap;
 
