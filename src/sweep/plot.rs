@@ -158,9 +158,7 @@ pub fn write_heatmap(t: &SweepTable, wave_speed_m_s: f64, path: &Path) -> Result
         let root = SVGBackend::new(path, (1400, 800)).into_drawing_area();
         root.fill(&WHITE)?;
         let root = root.titled(
-            &format!(
-                "Peak-to-peak stress at the probe over (l, f0); lines: Eq. 27 resonances, n = 1 white, 2 red, 3 magenta"
-            ),
+            "Peak-to-peak stress at the probe over (l, f0); lines: Eq. 27 resonances, n = 1 white, 2 red, 3 magenta",
             ("sans-serif", 20),
         )?;
         let (main, bar) = root.split_horizontally(1240);
