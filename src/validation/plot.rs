@@ -96,8 +96,8 @@ pub fn tick_label(v: f64) -> String {
 }
 
 /// Tick values of a log axis over `[lo, hi]` (both > 0): `(labelled, light)`. The labelled
-/// ticks are the decades inside the range; when fewer than two decades fall inside, 2 and 5
-/// times each decade are labelled as well. The light (unlabelled grid) ticks are 2 and 5 times
+/// ticks are the decades inside the range; when fewer than three decades fall inside, 2 and 5
+/// times each decade are labelled as well (and there are no light ticks). The light (unlabelled grid) ticks are 2 and 5 times
 /// each decade, or none when the range spans more than six decades (no grey band). At most
 /// 2 x 61 values whatever the range (the exponents are clamped to -300..=300).
 pub fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
@@ -118,7 +118,7 @@ pub fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
         .flat_map(|e| [2.0, 5.0].map(|m| m * 10f64.powi(e)))
         .filter(|&v| inside(v))
         .collect();
-    if decades.len() < 2 {
+    if decades.len() < 3 {
         let mut all: Vec<f64> = decades.into_iter().chain(mids).collect();
         all.sort_by(f64::total_cmp);
         (all, Vec::new())
@@ -555,10 +555,14 @@ mod tests {
 
     #[test]
     fn log_ticks_are_decades_without_a_band() {
+        // three decades inside: decades labelled, 2 and 5 times them light
+        let (bold, light) = log_ticks(0.5, 2e3);
+        assert_eq!(bold, vec![1.0, 10.0, 100.0, 1000.0]);
+        assert_eq!(light, vec![0.5, 2.0, 5.0, 20.0, 50.0, 200.0, 500.0, 2000.0]);
+        // under three decades inside: 1-2-5 labelled, nothing light
         let (bold, light) = log_ticks(90.0, 2200.0);
-        assert_eq!(bold, vec![100.0, 1000.0]);
-        assert_eq!(light, vec![200.0, 500.0, 2000.0]);
-        // under two decades inside: 1-2-5 labelled
+        assert_eq!(bold, vec![100.0, 200.0, 500.0, 1000.0, 2000.0]);
+        assert!(light.is_empty());
         let (bold, light) = log_ticks(150.0, 900.0);
         assert_eq!(bold, vec![200.0, 500.0]);
         assert!(light.is_empty());
