@@ -81,8 +81,14 @@ pub fn read_window(path: &Path, from_s: f64, to_s: f64) -> Result<XtWindow, Stri
         max_abs_pa: 0.0,
     };
     let mut field_seen = 0usize;
-    for m in stream {
-        let m = m.map_err(|e| format!("{p}: bad MCAP record: {e}"))?;
+    for (k, m) in stream.enumerate() {
+        let m = m.map_err(|e| {
+            if k == 0 {
+                format!("{p}: not an MCAP file written by dthsim run: {e}")
+            } else {
+                format!("{p}: bad MCAP record after {k} messages: {e}")
+            }
+        })?;
         if m.channel.topic != "/field" {
             continue;
         }
