@@ -37,6 +37,10 @@ macro_rules! outln {
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Write an output through a symbolic link at its path (replacing the file it points to);
+    /// without it such an output is refused.
+    #[arg(long, global = true)]
+    follow_symlinks: bool,
 }
 
 #[derive(Subcommand)]
@@ -159,6 +163,7 @@ enum Command {
 }
 
 fn run(cli: Cli) -> Result<(), CommandError> {
+    let follow = cli.follow_symlinks;
     match cli.command {
         Command::Resonance {
             scenario,
@@ -202,21 +207,21 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                     allowed: "must be an integer in 1..=1000000".into(),
                 });
             }
-            for (flag, p) in [("--csv", &csv), ("--plot", &plot)] {
-                if let Some(p) = p {
-                    commands::check_output_path(flag, p)?;
-                }
-            }
             let s = Scenario::load(&scenario)?;
+            let (csv, plot) = claim_pair(&s, &csv, &plot, follow)?;
             let report = dthsim::excitation::impulse_report(&s.excitation, harmonics)?;
             out!("{report}");
             if let Some(p) = csv {
-                dthsim::excitation::write_spectrum_csv(&report.series, &p)?;
-                outln!("spectrum written to {}", p.display());
+                dthsim::excitation::write_spectrum_csv(&report.series, p.write_path())?;
+                let shown = p.path().to_path_buf();
+                p.commit("the spectrum CSV")?;
+                outln!("spectrum written to {}", shown.display());
             }
             if let Some(p) = plot {
-                dthsim::excitation::write_pulse_plot(&s.excitation, harmonics, &p)?;
-                outln!("plot written to {}", p.display());
+                dthsim::excitation::write_pulse_plot(&s.excitation, harmonics, p.write_path())?;
+                let shown = p.path().to_path_buf();
+                p.commit("the pulse plot")?;
+                outln!("plot written to {}", shown.display());
             }
         }
         Command::Validate { quick, out } => {
@@ -256,9 +261,8 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             )
             .map_err(CommandError::Validation)?;
             let path = dir.join("report.md");
-            std::fs::write(&path, &report).map_err(|e| {
-                CommandError::Validation(format!("{}: cannot write: {e}", path.display()))
-            })?;
+            commands::outputs::claim_output("--out", &path, &mut Vec::new(), follow)?
+                .write_all_and_commit(report.as_bytes(), "the validation report")?;
             out!("{report}");
             outln!("report written to {}", path.display());
         }
@@ -275,11 +279,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 .map(|a| commands::run::LiveOptions::parse(&a, live_wait))
                 .transpose()?;
             let s = Scenario::load(&scenario)?;
-            let stop: dthsim::solver::StopFlag = Default::default();
-            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-                // Registration only fails for forbidden signals; these two are allowed.
-                let _ = signal_hook::flag::register(sig, stop.clone());
-            }
+            let (stop, which) = stop_on_signals();
             let opts = commands::run::RunOptions {
                 output,
                 duration_s: duration,
@@ -287,12 +287,17 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 progress: true,
                 counts_json,
                 live,
+                follow_symlinks: follow,
             };
             let report = commands::run::run(&s, &opts, Some(&stop))?;
             out!("{}", commands::run::summary(&report));
             if report.stats.interrupted {
-                eprintln!("interrupted by a signal: the file is finished and marked incomplete");
-                return Err(CommandError::Interrupted);
+                let sig = which.load(std::sync::atomic::Ordering::SeqCst) as i32;
+                eprintln!(
+                    "interrupted by {}: the file is finished and marked incomplete",
+                    signal_name(sig)
+                );
+                return Err(CommandError::InterruptedBy(sig));
             }
         }
         Command::Calibrate {
@@ -310,12 +315,8 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                     allowed: "must be an integer in 10..=100000".into(),
                 });
             }
-            for (flag, p) in [("--csv", &csv), ("--plot", &plot)] {
-                if let Some(p) = p {
-                    commands::check_output_path(flag, p)?;
-                }
-            }
             let s = Scenario::load(&scenario)?;
+            let (csv, plot) = claim_pair(&s, &csv, &plot, follow)?;
             let c = commands::calibrate::calibrate(
                 &s,
                 evaluations,
@@ -329,16 +330,74 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             )?;
             out!("{}", commands::calibrate::report(&c));
             if let Some(p) = csv {
-                commands::calibrate::write_csv(&c, &p)?;
-                outln!("fitted blow written to {}", p.display());
+                let shown = p.path().to_path_buf();
+                commands::calibrate::write_csv_to(&c, p)?;
+                outln!("fitted blow written to {}", shown.display());
             }
             if let Some(p) = plot {
-                commands::calibrate::write_plot(&c, &p)?;
-                outln!("plot written to {}", p.display());
+                commands::calibrate::write_plot(&c, p.write_path())?;
+                let shown = p.path().to_path_buf();
+                p.commit("the calibration plot")?;
+                outln!("plot written to {}", shown.display());
             }
         }
     }
     Ok(())
+}
+
+/// The signals that end a run cleanly (the file is finished and marked interrupted): SIGINT,
+/// SIGTERM, SIGHUP and SIGQUIT. The first sets the stop flag and records which signal it was
+/// (the exit code is 128 + its number); a second one of them ends the process at once (exit 1)
+/// if the run has not stopped yet, so a setup stage that does not poll can still be left.
+fn stop_on_signals() -> (
+    dthsim::solver::StopFlag,
+    std::sync::Arc<std::sync::atomic::AtomicUsize>,
+) {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+    let stop: dthsim::solver::StopFlag = Default::default();
+    let which = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM, SIGHUP, SIGQUIT] {
+        // Registration only fails for forbidden signals (SIGKILL, ...); these are allowed.
+        // The order matters: the conditional shutdown sees the flag before this signal sets it.
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone());
+        let _ = signal_hook::flag::register(sig, stop.clone());
+        let _ = signal_hook::flag::register_usize(sig, which.clone(), sig as usize);
+    }
+    (stop, which)
+}
+
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        signal_hook::consts::SIGINT => "SIGINT",
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        signal_hook::consts::SIGHUP => "SIGHUP",
+        signal_hook::consts::SIGQUIT => "SIGQUIT",
+        _ => "a signal",
+    }
+}
+
+/// The `--csv` and `--plot` outputs of `impulse` and `calibrate`, checked against the scenario's
+/// inputs and each other before any work.
+type OutputPair = (
+    Option<dthsim::output::safe::PendingFile>,
+    Option<dthsim::output::safe::PendingFile>,
+);
+
+fn claim_pair(
+    s: &Scenario,
+    csv: &Option<PathBuf>,
+    plot: &Option<PathBuf>,
+    follow: bool,
+) -> Result<OutputPair, CommandError> {
+    let mut claimed = commands::outputs::scenario_inputs(s);
+    let mut claim = |flag: &str, p: &Option<PathBuf>| {
+        p.as_ref()
+            .map(|p| commands::outputs::claim_output(flag, p, &mut claimed, follow))
+            .transpose()
+    };
+    let csv = claim("--csv", csv)?;
+    let plot = claim("--plot", plot)?;
+    Ok((csv, plot))
 }
 
 fn main() -> ExitCode {

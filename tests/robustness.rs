@@ -217,7 +217,7 @@ fn cases(dir: &Path) -> Vec<Case> {
         c("run-duration-nan", s(BASE.into()), vec!["run", "{S}", "-o", "{O}", "--duration", "nan"], 2, vec!["--duration", "NaN", "finite"]),
         c("run-duration-inf", s(BASE.into()), vec!["run", "{S}", "-o", "{O}", "--duration", "inf"], 2, vec!["--duration", "inf", "finite"]),
         c("run-dt-nan", s(BASE.into()), vec!["run", "{S}", "-o", "{O}", "--dt", "nan"], 2, vec!["--dt", "NaN", "finite"]),
-        Case { output_allowed: true, ..c("counts-json-no-folder", s(BASE.into()), vec!["run", "{S}", "-o", "{O}", "--duration", "0.01", "--counts-json", "/nonexistent-dthsim/c.json"], 2, vec!["--counts-json", "/nonexistent-dthsim/c.json", "writable"]) },
+        Case { output_allowed: true, ..c("counts-json-no-folder", s(BASE.into()), vec!["run", "{S}", "-o", "{O}", "--duration", "0.01", "--counts-json", "/nonexistent-dthsim/c.json"], 2, vec!["--counts-json", "/nonexistent-dthsim/c.json", "folder /nonexistent-dthsim does not exist"]) },
         Case { output_allowed: true, ..c("counts-json-full-disk", s(BASE.into()), vec!["run", "{S}", "-o", "{O}", "--duration", "0.01", "--counts-json", "/dev/full"], 2, vec!["--counts-json", "/dev/full", "No space left"]) },
         // clap's own usage errors: exit 2, first line names the problem (multi-line: see report).
         Case { one_line: false, ..c("no-subcommand-arg", None, vec!["check"], 2, vec!["error:", "required arguments were not provided"]) },
@@ -569,9 +569,10 @@ fn sigterm_leaves_a_finished_file_marked_interrupted() {
     let o = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    // 128 + 15: the shell convention for a process ended by SIGTERM (issue 19, item 10).
+    assert_eq!(o.status.code(), Some(143), "{stderr}");
     assert!(
-        stderr.contains("interrupted") && !stderr.contains("panicked"),
+        stderr.contains("interrupted by SIGTERM") && !stderr.contains("panicked"),
         "{stderr}"
     );
     assert!(stdout.contains("INTERRUPTED"), "{stdout}");

@@ -188,8 +188,9 @@ fn sigint_leaves_a_finished_file_marked_interrupted() {
     assert!(st.success());
     let o = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("interrupted"), "{stderr}");
+    // 128 + 2: the shell convention for a process ended by SIGINT (issue 19, item 10).
+    assert_eq!(o.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted by SIGINT"), "{stderr}");
     let (counts, meta) = read_mcap(&out);
     assert!(counts["/probes"] > 10);
     let status = meta.iter().find(|(n, _)| n == "run_status").unwrap();

@@ -455,9 +455,8 @@ fn trace_energy(f: &[f64], dt: f64, z: f64) -> f64 {
     dt * (inner + 0.5 * (f[0] * f[0] + f[n - 1] * f[n - 1])) / z
 }
 
-/// Writes the fitted blow as CSV (`t_s,target_n,fitted_n,piston_bit_n,rock_n`); the file
-/// appears complete or not at all (written beside it, then renamed).
-pub fn write_csv(c: &Calibration, path: &std::path::Path) -> Result<(), CommandError> {
+/// The fitted blow as CSV text (`t_s,target_n,fitted_n,piston_bit_n,rock_n`).
+fn csv_text(c: &Calibration) -> String {
     use std::fmt::Write;
     let mut text = String::from("t_s,target_n,fitted_n,piston_bit_n,rock_n\n");
     for r in &c.trace {
@@ -467,16 +466,23 @@ pub fn write_csv(c: &Calibration, path: &std::path::Path) -> Result<(), CommandE
             r[0], r[1], r[2], r[3], r[4]
         );
     }
-    let tmp = path.with_extension("csv.partial");
-    std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            CommandError::Io(format!(
-                "{}: cannot write calibration CSV: {e}",
-                path.display()
-            ))
-        })
+    text
+}
+
+/// Writes the fitted blow as CSV (`t_s,target_n,fitted_n,piston_bit_n,rock_n`); the file
+/// appears complete or not at all (written beside it, then renamed: [`crate::output::safe`]).
+pub fn write_csv(c: &Calibration, path: &std::path::Path) -> Result<(), CommandError> {
+    let p = crate::output::safe::PendingFile::unchecked(path)?;
+    write_csv_to(c, p)
+}
+
+/// Like [`write_csv`] into an output already checked by the command.
+pub fn write_csv_to(
+    c: &Calibration,
+    p: crate::output::safe::PendingFile,
+) -> Result<(), CommandError> {
+    p.write_all_and_commit(csv_text(c).as_bytes(), "calibration CSV")
+        .map_err(CommandError::from)
 }
 
 /// Draws the target and fitted pulses with `F_a` and `F_b` (SVG).

@@ -2,6 +2,7 @@
 
 pub mod calibrate;
 pub mod modes;
+pub mod outputs;
 pub mod run;
 pub mod sweep;
 
@@ -53,6 +54,10 @@ pub enum CommandError {
     /// The run was stopped by a signal (the output file is finished and marked incomplete).
     #[error("interrupted")]
     Interrupted,
+    /// The run was stopped by signal number `.0` (the output file is finished and marked
+    /// incomplete); exit code 128 + the number (130 for SIGINT, 143 for SIGTERM).
+    #[error("interrupted by signal {0}")]
+    InterruptedBy(i32),
 }
 
 impl CommandError {
@@ -74,6 +79,7 @@ impl CommandError {
             },
             CommandError::Output(_) | CommandError::Interrupted | CommandError::Validation(_) => 1,
             CommandError::Modal(_) => 1,
+            CommandError::InterruptedBy(sig) => 128 + sig,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! `dthsim run`: integrate a scenario in time and stream the result to an MCAP file.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::discretisation::{scenario_plan, Plan};
@@ -44,6 +44,8 @@ pub struct RunOptions {
     pub counts_json: Option<PathBuf>,
     /// Stream the run live to Foxglove (`--live`).
     pub live: Option<LiveOptions>,
+    /// Write outputs through symbolic links (`--follow-symlinks`).
+    pub follow_symlinks: bool,
 }
 
 /// `dthsim run --live HOST:PORT [--live-wait S]`.
@@ -347,22 +349,8 @@ pub fn run(
         file: s.file.clone(),
         source,
     })?;
-    if let Some(p) = &opts.counts_json {
-        // Refuse an unwritable counts file before the run (it is rewritten at the end).
-        std::fs::write(p, "{}\n").map_err(|e| {
-            usage(
-                "--counts-json",
-                p.display(),
-                &format!("must be a writable file ({e})"),
-            )
-        })?;
-    }
-    let path = opts
-        .output
-        .clone()
-        .or_else(|| s.output.path.clone())
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}.mcap", s.name)));
-    prepare_output_dir(&path, opts.output.is_none() && s.output.path.is_none())?;
+    let (pending, counts_pending) = super::outputs::prepare_run_outputs(&s, opts)?;
+    let path = pending.path().to_path_buf();
 
     // --- the output file ---
     let nodes = model.mesh().nodes_m();
@@ -426,7 +414,8 @@ pub fn run(
             "this dthsim was built without the `live` feature",
         ));
     }
-    let mut sink = McapSink::create(&path, &info, &layout).map_err(CommandError::Output)?;
+    let mut sink =
+        McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;
     #[cfg(feature = "live")]
     if let (Some(server), Some(l)) = (live, &opts.live) {
         eprintln!(
@@ -636,10 +625,8 @@ pub fn run(
     let counts = sink
         .finish(&status, &stat_pairs)
         .map_err(CommandError::Output)?;
-    if let Some(p) = &opts.counts_json {
-        std::fs::write(p, counts_json(&counts)).map_err(|e| {
-            CommandError::Io(format!("{}: cannot write the counts: {e}", p.display()))
-        })?;
+    if let Some(p) = counts_pending {
+        p.write_all_and_commit(counts_json(&counts).as_bytes(), "the counts")?;
     }
     if let Some(e) = failure {
         return Err(CommandError::Solver(e));
@@ -665,36 +652,6 @@ fn default_probes(l: f64) -> Vec<Probe> {
             depth_m: f * l,
         })
         .collect()
-}
-
-/// The default `out/` folder is created; a folder the user names must exist.
-fn prepare_output_dir(path: &Path, default_dir: bool) -> Result<(), CommandError> {
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(dir) = parent {
-        if default_dir {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                usage(
-                    "-o",
-                    path.display(),
-                    &format!("cannot create folder {}: {e}", dir.display()),
-                )
-            })?;
-        } else if !dir.is_dir() {
-            return Err(usage(
-                "-o",
-                path.display(),
-                &format!("the folder {} does not exist", dir.display()),
-            ));
-        }
-    }
-    if path.is_dir() {
-        return Err(usage(
-            "-o",
-            path.display(),
-            "is a folder; give a file name such as run.mcap",
-        ));
-    }
-    Ok(())
 }
 
 /// The summary printed at the end of a run.

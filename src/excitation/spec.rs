@@ -268,6 +268,21 @@ fn period_text(period_s: Option<f64>) -> String {
 }
 
 impl ExcitationSpec {
+    /// The files this excitation reads (CSV tables, relative to `scenario`'s folder), so that
+    /// commands never write an output over them.
+    pub fn input_files(&self, scenario: &Path) -> Vec<PathBuf> {
+        match self {
+            ExcitationSpec::Csv { path, .. } => {
+                vec![scenario
+                    .parent()
+                    .unwrap_or_else(|| Path::new(""))
+                    .join(path)]
+            }
+            ExcitationSpec::Fourier { of, .. } => of.input_files(scenario),
+            _ => Vec::new(),
+        }
+    }
+
     /// Validates the spec into an [`Excitation`]. Errors name the file, key and value.
     pub fn build(&self, ctx: &SpecContext) -> Result<Excitation, ExcitationError> {
         match self {

@@ -49,6 +49,8 @@ type McapWriter = Writer<BufWriter<File>>;
 struct Output {
     path: String,
     writer: Option<McapWriter>,
+    /// The temporary file renamed onto the target when the file is closed.
+    pending: Option<super::safe::PendingFile>,
     /// The live server mirroring every message (`dthsim run --live`).
     #[cfg(feature = "live")]
     live: Option<super::live::LiveServer>,
@@ -376,6 +378,7 @@ fn close(
     path: &str,
     status: Metadata,
     stats: &[(String, String)],
+    pending: Option<super::safe::PendingFile>,
 ) -> Result<(), OutputError> {
     let write_err = |during, source| OutputError::Write {
         path: path.to_string(),
@@ -404,17 +407,48 @@ fn close(
             source,
         })?;
     }
+    drop(file);
+    if let Some(p) = pending {
+        p.commit("the MCAP file").map_err(|e| OutputError::Flush {
+            path: path.to_string(),
+            source: match e {
+                super::safe::SafeError::Io { source, .. } => source,
+                other => std::io::Error::other(other.to_string()),
+            },
+        })?;
+    }
     Ok(())
 }
 
 impl McapSink {
-    /// Creates `path` and writes schemas, channels, metadata and the scenario attachment. On
-    /// error nothing is left behind: a regular file at `path` is removed (one that existed was
-    /// already truncated by the create); a device such as `/dev/full` is left alone.
+    /// Creates `path` and writes schemas, channels, metadata and the scenario attachment. The
+    /// file is written beside `path` under a temporary name and renamed onto `path` when it is
+    /// finished ([`super::safe::PendingFile`]): on error nothing is left behind and a file that
+    /// existed at `path` is untouched; a device such as `/dev/full` is written directly.
     pub fn create(path: &Path, info: &RunInfo, layout: &Layout) -> Result<Self, OutputError> {
-        let path_str = path.display().to_string();
+        let pending = super::safe::PendingFile::unchecked(path).map_err(|e| match e {
+            super::safe::SafeError::Io { source, .. } => OutputError::Create {
+                path: path.display().to_string(),
+                source,
+            },
+            super::safe::SafeError::Refused { why, .. } => OutputError::Create {
+                path: path.display().to_string(),
+                source: std::io::Error::other(why),
+            },
+        })?;
+        Self::create_pending(pending, info, layout)
+    }
+
+    /// Like [`McapSink::create`] for an output already checked by the command
+    /// ([`super::safe::PendingFile::create`]: not an input, not through a symbolic link).
+    pub fn create_pending(
+        mut pending: super::safe::PendingFile,
+        info: &RunInfo,
+        layout: &Layout,
+    ) -> Result<Self, OutputError> {
+        let path_str = pending.path().display().to_string();
         validate_layout(&path_str, layout)?;
-        let file = File::create(path).map_err(|source| OutputError::Create {
+        let file = pending.file().map_err(|source| OutputError::Create {
             path: path_str.clone(),
             source,
         })?;
@@ -434,18 +468,9 @@ impl McapSink {
             .and_then(|mut w| write_preamble(&mut w, &path_str, info, layout).map(|ids| (w, ids)));
         let (writer, channel_ids) = match preamble {
             Ok(ok) => ok,
-            Err(err) => {
-                // The failed writer was dropped inside the chain; remove the partial file, but
-                // never a device such as /dev/full.
-                let is_file = path
-                    .symlink_metadata()
-                    .map(|m| m.is_file())
-                    .unwrap_or(false);
-                if is_file {
-                    let _ = std::fs::remove_file(path);
-                }
-                return Err(err);
-            }
+            // The failed writer was dropped inside the chain; dropping `pending` removes the
+            // temporary file (never a device such as /dev/full).
+            Err(err) => return Err(err),
         };
         let counts = ChannelCounts(
             TOPICS
@@ -462,6 +487,7 @@ impl McapSink {
             out: Output {
                 path: path_str,
                 writer: Some(writer),
+                pending: Some(pending),
                 #[cfg(feature = "live")]
                 live: None,
                 channel_ids,
@@ -664,6 +690,7 @@ impl McapSink {
             &self.out.path,
             status_record(status, &counts, self.out.last_ns),
             stats,
+            self.out.pending.take(),
         )?;
         Ok(counts)
     }
@@ -682,7 +709,7 @@ impl Drop for McapSink {
             status
                 .metadata
                 .insert("complete".to_string(), "false".to_string());
-            let _ = close(writer, &self.out.path, status, &[]);
+            let _ = close(writer, &self.out.path, status, &[], self.out.pending.take());
         }
     }
 }

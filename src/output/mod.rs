@@ -44,6 +44,7 @@ mod live;
 #[cfg(feature = "live")]
 pub use live::LiveServer;
 mod mcap_sink;
+pub mod safe;
 mod scene;
 
 use std::collections::BTreeMap;

@@ -138,6 +138,9 @@ pub struct Scenario {
     /// The piston-bit-rock model driving the bottom (`bottom.kind = "contact"`); when present,
     /// `excitation` is not used by `run`.
     pub contact: Option<crate::contact::ContactSpec>,
+    /// Every file the scenario was read from: the scenario file itself and the CSV tables it
+    /// names (outputs must never replace one: `crate::output::safe`).
+    pub input_files: Vec<PathBuf>,
 }
 
 impl Scenario {
@@ -780,6 +783,8 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         probes,
     };
 
+    let mut input_files = vec![file.to_path_buf()];
+    input_files.extend(raw.excitation.input_files(file));
     let excitation = raw.excitation.build(&SpecContext {
         file,
         key_prefix: "excitation",
@@ -802,6 +807,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         integration,
         output,
         contact,
+        input_files,
     })
 }
 
