@@ -1,0 +1,240 @@
+//! Robustness II (issue 15): one table row per defect: the reproduction, the exit code, the
+//! message, and that no file was created or overwritten (the case's folder is compared byte
+//! for byte before and after, symbolic links included). Runs the real binary in a fresh folder
+//! per case.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A small, fast scenario (20 m, 40 elements, physical formulation).
+const BASE: &str = r#"name = "robust2"
+[[string.sections]]
+length_m = 20.0
+area_m2 = 0.0057
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.06e11
+[mesh]
+elements = 40
+[damping]
+kind = "rayleigh"
+alpha_per_s = 1.0
+beta_s = 1e-6
+[integration]
+dt_s = 2e-5
+[output]
+sample_rate_hz = 1000.0
+field_rate_hz = 10.0
+"#;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dthsim"))
+}
+
+fn case_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir()
+        .join(format!("dthsim-robustness2-{}", std::process::id()))
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Every entry under `dir` (recursively): regular files by content, links by target.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let m = p.symlink_metadata().unwrap();
+            let key = p.strip_prefix(dir).unwrap().to_path_buf();
+            if m.file_type().is_symlink() {
+                let t = std::fs::read_link(&p).unwrap();
+                out.insert(key, format!("-> {}", t.display()).into_bytes());
+            } else if m.is_dir() {
+                out.insert(key, b"(dir)".to_vec());
+                stack.push(p);
+            } else {
+                out.insert(key, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// One reproduction of issue 15.
+struct Row {
+    name: &'static str,
+    /// Files to create first: `(name, content)`; content `"->TARGET"` makes a symbolic link.
+    files: Vec<(&'static str, String)>,
+    args: Vec<&'static str>,
+    code: i32,
+    /// Fragments of the one-line error.
+    want: Vec<&'static str>,
+}
+
+fn row(
+    name: &'static str,
+    files: Vec<(&'static str, String)>,
+    args: Vec<&'static str>,
+    code: i32,
+    want: Vec<&'static str>,
+) -> Row {
+    Row {
+        name,
+        files,
+        args,
+        code,
+        want,
+    }
+}
+
+fn sc() -> (&'static str, String) {
+    ("sc.toml", BASE.to_string())
+}
+
+fn named(name: &str) -> (&'static str, String) {
+    (
+        "sc.toml",
+        BASE.replace("name = \"robust2\"", &format!("name = {name}")),
+    )
+}
+
+fn run_row(r: &Row) {
+    let dir = case_dir(r.name);
+    for (f, content) in &r.files {
+        let p = dir.join(f);
+        if let Some(parent) = p.parent() {
+            std::fs::create_dir_all(parent).unwrap();
+        }
+        match content.strip_prefix("->") {
+            Some(target) => std::os::unix::fs::symlink(target, &p).unwrap(),
+            None => std::fs::write(&p, content).unwrap(),
+        }
+    }
+    let before = snapshot(&dir);
+    let out = bin().args(&r.args).current_dir(&dir).output().unwrap();
+    let code = out.status.code().unwrap_or(-1);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(code, r.code, "{}: exit code; stderr: {err}", r.name);
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{}: not one line: {err}",
+        r.name
+    );
+    for w in &r.want {
+        assert!(err.contains(w), "{}: `{w}` missing: {err}", r.name);
+    }
+    assert!(!err.contains("panicked"), "{}: {err}", r.name);
+    let after = snapshot(&dir);
+    assert_eq!(
+        before.keys().collect::<Vec<_>>(),
+        after.keys().collect::<Vec<_>>(),
+        "{}: files created or removed",
+        r.name
+    );
+    assert!(before == after, "{}: a file was overwritten", r.name);
+}
+
+/// Issue 15, item 1: inputs and other files are never overwritten; names stay inside `out/`.
+#[test]
+fn outputs_never_replace_inputs_table() {
+    let run = |o: &'static str| vec!["run", "sc.toml", "-o", o, "--duration", "0.01"];
+    let rows = vec![
+        row("run-o-is-the-scenario", vec![sc()], run("sc.toml"), 2, vec!["-o", "sc.toml", "is the scenario file"]),
+        row("run-o-is-the-scenario-via-dotdot", vec![sc(), ("d/x", "x".into())], run("d/../sc.toml"), 2, vec!["-o", "is the scenario file"]),
+        row("run-o-equals-counts-json", vec![sc()], vec!["run", "sc.toml", "-o", "out.mcap", "--counts-json", "out.mcap", "--duration", "0.01"], 2, vec!["--counts-json", "out.mcap", "is the -o output"]),
+        row("run-o-symlink-to-a-file", vec![sc(), ("victim.txt", "precious".into()), ("link.mcap", "->victim.txt".into())], run("link.mcap"), 2, vec!["-o", "link.mcap", "symbolic link", "--follow-symlinks"]),
+        row("run-o-symlink-to-the-scenario-followed", vec![sc(), ("link.mcap", "->sc.toml".into())], vec!["--follow-symlinks", "run", "sc.toml", "-o", "link.mcap", "--duration", "0.01"], 2, vec!["-o", "link.mcap", "is the scenario file"]),
+        row("run-o-hard-link-to-the-scenario", vec![sc()], vec!["run", "sc.toml", "-o", "hard.mcap", "--duration", "0.01"], 2, vec!["-o", "hard.mcap", "is the scenario file"]),
+        row("run-o-is-the-csv-input", vec![("sc.toml", format!("{BASE}[excitation]\nkind = \"csv\"\npath = \"f.csv\"\n")), ("f.csv", "0,0\n1e-3,5\n".into())], run("f.csv"), 2, vec!["-o", "f.csv", "an input file of the scenario"]),
+        row("impulse-csv-is-the-scenario", vec![sc()], vec!["impulse", "sc.toml", "--csv", "sc.toml"], 2, vec!["--csv", "is the scenario file"]),
+        row("impulse-plot-is-the-csv", vec![sc()], vec!["impulse", "sc.toml", "--csv", "a.csv", "--plot", "a.csv"], 2, vec!["--plot", "a.csv", "is the --csv output"]),
+        row("impulse-csv-symlink", vec![sc(), ("victim.txt", "precious".into()), ("l.csv", "->victim.txt".into())], vec!["impulse", "sc.toml", "--csv", "l.csv"], 2, vec!["--csv", "l.csv", "symbolic link"]),
+        row("output-path-in-scenario-is-the-scenario", vec![("sc.toml", format!("{BASE}path = \"sc.toml\"\n"))], vec!["run", "sc.toml", "--duration", "0.01"], 2, vec!["output.path", "is the scenario file"]),
+        row("run-o-fifo-refused", vec![sc()], run("fifo.mcap"), 2, vec!["-o", "fifo.mcap", "FIFO"]),
+        // names with separators never leave out/ (the refusal here is the FIFO at the name
+        // the sanitised default would use: proves where it points without running)
+        row("default-name-escape", vec![named("\"../../ESCAPED\""), ("out/_.._ESCAPED.mcap", "->victim".into()), ("victim", "precious".into())], vec!["run", "sc.toml", "--duration", "0.01"], 2, vec!["out/_.._ESCAPED.mcap", "symbolic link"]),
+        row("default-name-empty", vec![named("\"\""), ("out/run.mcap", "->victim".into()), ("victim", "precious".into())], vec!["run", "sc.toml", "--duration", "0.01"], 2, vec!["out/run.mcap", "symbolic link"]),
+        row("default-name-newline", vec![named("\"a\\nb\""), ("out/a_b.mcap", "->victim".into()), ("victim", "precious".into())], vec!["run", "sc.toml", "--duration", "0.01"], 2, vec!["out/a_b.mcap", "symbolic link"]),
+    ];
+    for r in &rows {
+        if r.name == "run-o-hard-link-to-the-scenario" {
+            let dir = case_dir(r.name);
+            std::fs::write(dir.join("sc.toml"), BASE).unwrap();
+            std::fs::hard_link(dir.join("sc.toml"), dir.join("hard.mcap")).unwrap();
+            let before = snapshot(&dir);
+            let out = bin().args(&r.args).current_dir(&dir).output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(r.code), "{err}");
+            for w in &r.want {
+                assert!(err.contains(w), "{}: `{w}` missing: {err}", r.name);
+            }
+            assert!(before == snapshot(&dir), "{}: changed", r.name);
+            continue;
+        }
+        if r.name == "run-o-fifo-refused" {
+            let dir = case_dir(r.name);
+            std::fs::write(dir.join("sc.toml"), BASE).unwrap();
+            let st = Command::new("mkfifo")
+                .arg(dir.join("fifo.mcap"))
+                .status()
+                .unwrap();
+            assert!(st.success());
+            let out = bin().args(&r.args).current_dir(&dir).output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(r.code), "{err}");
+            for w in &r.want {
+                assert!(err.contains(w), "{}: `{w}` missing: {err}", r.name);
+            }
+            continue;
+        }
+        run_row(r);
+    }
+}
+
+/// A good run leaves exactly its outputs (no temporary file) and a sanitised default name.
+#[test]
+fn successful_outputs_leave_no_temporary_files() {
+    let dir = case_dir("success");
+    std::fs::write(
+        dir.join("sc.toml"),
+        BASE.replace("name = \"robust2\"", "name = \"../.hidden/x\""),
+    )
+    .unwrap();
+    let out = bin()
+        .args([
+            "run",
+            "sc.toml",
+            "--duration",
+            "0.01",
+            "--counts-json",
+            "c.json",
+        ])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let files: Vec<_> = snapshot(&dir).into_keys().collect();
+    assert_eq!(
+        files,
+        vec![
+            PathBuf::from("c.json"),
+            PathBuf::from("out"),
+            PathBuf::from("out/_.hidden_x.mcap"),
+            PathBuf::from("sc.toml"),
+        ]
+    );
+    // an existing output is replaced whole (rename), never partly
+    let out = bin()
+        .args(["impulse", "sc.toml", "--csv", "s.csv", "--plot", "p.svg"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let n = snapshot(&dir).len();
+    assert_eq!(n, 6, "{:?}", snapshot(&dir).keys().collect::<Vec<_>>());
+}
