@@ -105,6 +105,10 @@ enum Command {
         /// With --live: wait up to this many seconds for a viewer to subscribe before starting.
         #[arg(long, default_value_t = 30.0, requires = "live")]
         live_wait: f64,
+        /// Run even when the up-front estimate is above the limits (1 h wall time, 8 GB
+        /// memory, 20 GB output).
+        #[arg(long)]
+        yes: bool,
     },
     /// Resonant lengths of Eq. 27 for the scenario's hammer frequency, ranked by harmonic amplitude.
     Resonance {
@@ -171,6 +175,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             harmonics,
         } => {
             let s = Scenario::load(&scenario)?;
+            commands::estimate::check_resonance(&s, max_length, harmonics)?;
             out!(
                 "{}",
                 commands::sweep::resonance_report(&s, max_length, harmonics)?
@@ -274,6 +279,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             counts_json,
             live,
             live_wait,
+            yes,
         } => {
             let live = live
                 .map(|a| commands::run::LiveOptions::parse(&a, live_wait))
@@ -288,8 +294,20 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 counts_json,
                 live,
                 follow_symlinks: follow,
+                yes,
             };
-            let report = commands::run::run(&s, &opts, Some(&stop))?;
+            let report = match commands::run::run(&s, &opts, Some(&stop)) {
+                // stopped during setup: no file, the signal's exit code
+                Err(CommandError::Interrupted) => {
+                    let sig = which.load(std::sync::atomic::Ordering::SeqCst) as i32;
+                    eprintln!(
+                        "interrupted by {} during setup: no file written",
+                        signal_name(sig)
+                    );
+                    return Err(CommandError::InterruptedBy(sig));
+                }
+                r => r?,
+            };
             out!("{}", commands::run::summary(&report));
             if report.stats.interrupted {
                 let sig = which.load(std::sync::atomic::Ordering::SeqCst) as i32;

@@ -143,23 +143,156 @@ fn run_row(r: &Row) {
 fn outputs_never_replace_inputs_table() {
     let run = |o: &'static str| vec!["run", "sc.toml", "-o", o, "--duration", "0.01"];
     let rows = vec![
-        row("run-o-is-the-scenario", vec![sc()], run("sc.toml"), 2, vec!["-o", "sc.toml", "is the scenario file"]),
-        row("run-o-is-the-scenario-via-dotdot", vec![sc(), ("d/x", "x".into())], run("d/../sc.toml"), 2, vec!["-o", "is the scenario file"]),
-        row("run-o-equals-counts-json", vec![sc()], vec!["run", "sc.toml", "-o", "out.mcap", "--counts-json", "out.mcap", "--duration", "0.01"], 2, vec!["--counts-json", "out.mcap", "is the -o output"]),
-        row("run-o-symlink-to-a-file", vec![sc(), ("victim.txt", "precious".into()), ("link.mcap", "->victim.txt".into())], run("link.mcap"), 2, vec!["-o", "link.mcap", "symbolic link", "--follow-symlinks"]),
-        row("run-o-symlink-to-the-scenario-followed", vec![sc(), ("link.mcap", "->sc.toml".into())], vec!["--follow-symlinks", "run", "sc.toml", "-o", "link.mcap", "--duration", "0.01"], 2, vec!["-o", "link.mcap", "is the scenario file"]),
-        row("run-o-hard-link-to-the-scenario", vec![sc()], vec!["run", "sc.toml", "-o", "hard.mcap", "--duration", "0.01"], 2, vec!["-o", "hard.mcap", "is the scenario file"]),
-        row("run-o-is-the-csv-input", vec![("sc.toml", format!("{BASE}[excitation]\nkind = \"csv\"\npath = \"f.csv\"\n")), ("f.csv", "0,0\n1e-3,5\n".into())], run("f.csv"), 2, vec!["-o", "f.csv", "an input file of the scenario"]),
-        row("impulse-csv-is-the-scenario", vec![sc()], vec!["impulse", "sc.toml", "--csv", "sc.toml"], 2, vec!["--csv", "is the scenario file"]),
-        row("impulse-plot-is-the-csv", vec![sc()], vec!["impulse", "sc.toml", "--csv", "a.csv", "--plot", "a.csv"], 2, vec!["--plot", "a.csv", "is the --csv output"]),
-        row("impulse-csv-symlink", vec![sc(), ("victim.txt", "precious".into()), ("l.csv", "->victim.txt".into())], vec!["impulse", "sc.toml", "--csv", "l.csv"], 2, vec!["--csv", "l.csv", "symbolic link"]),
-        row("output-path-in-scenario-is-the-scenario", vec![("sc.toml", format!("{BASE}path = \"sc.toml\"\n"))], vec!["run", "sc.toml", "--duration", "0.01"], 2, vec!["output.path", "is the scenario file"]),
-        row("run-o-fifo-refused", vec![sc()], run("fifo.mcap"), 2, vec!["-o", "fifo.mcap", "FIFO"]),
+        row(
+            "run-o-is-the-scenario",
+            vec![sc()],
+            run("sc.toml"),
+            2,
+            vec!["-o", "sc.toml", "is the scenario file"],
+        ),
+        row(
+            "run-o-is-the-scenario-via-dotdot",
+            vec![sc(), ("d/x", "x".into())],
+            run("d/../sc.toml"),
+            2,
+            vec!["-o", "is the scenario file"],
+        ),
+        row(
+            "run-o-equals-counts-json",
+            vec![sc()],
+            vec![
+                "run",
+                "sc.toml",
+                "-o",
+                "out.mcap",
+                "--counts-json",
+                "out.mcap",
+                "--duration",
+                "0.01",
+            ],
+            2,
+            vec!["--counts-json", "out.mcap", "is the -o output"],
+        ),
+        row(
+            "run-o-symlink-to-a-file",
+            vec![
+                sc(),
+                ("victim.txt", "precious".into()),
+                ("link.mcap", "->victim.txt".into()),
+            ],
+            run("link.mcap"),
+            2,
+            vec!["-o", "link.mcap", "symbolic link", "--follow-symlinks"],
+        ),
+        row(
+            "run-o-symlink-to-the-scenario-followed",
+            vec![sc(), ("link.mcap", "->sc.toml".into())],
+            vec![
+                "--follow-symlinks",
+                "run",
+                "sc.toml",
+                "-o",
+                "link.mcap",
+                "--duration",
+                "0.01",
+            ],
+            2,
+            vec!["-o", "link.mcap", "is the scenario file"],
+        ),
+        row(
+            "run-o-hard-link-to-the-scenario",
+            vec![sc()],
+            vec!["run", "sc.toml", "-o", "hard.mcap", "--duration", "0.01"],
+            2,
+            vec!["-o", "hard.mcap", "is the scenario file"],
+        ),
+        row(
+            "run-o-is-the-csv-input",
+            vec![
+                (
+                    "sc.toml",
+                    format!("{BASE}[excitation]\nkind = \"csv\"\npath = \"f.csv\"\n"),
+                ),
+                ("f.csv", "0,0\n1e-3,5\n".into()),
+            ],
+            run("f.csv"),
+            2,
+            vec!["-o", "f.csv", "an input file of the scenario"],
+        ),
+        row(
+            "impulse-csv-is-the-scenario",
+            vec![sc()],
+            vec!["impulse", "sc.toml", "--csv", "sc.toml"],
+            2,
+            vec!["--csv", "is the scenario file"],
+        ),
+        row(
+            "impulse-plot-is-the-csv",
+            vec![sc()],
+            vec!["impulse", "sc.toml", "--csv", "a.csv", "--plot", "a.csv"],
+            2,
+            vec!["--plot", "a.csv", "is the --csv output"],
+        ),
+        row(
+            "impulse-csv-symlink",
+            vec![
+                sc(),
+                ("victim.txt", "precious".into()),
+                ("l.csv", "->victim.txt".into()),
+            ],
+            vec!["impulse", "sc.toml", "--csv", "l.csv"],
+            2,
+            vec!["--csv", "l.csv", "symbolic link"],
+        ),
+        row(
+            "output-path-in-scenario-is-the-scenario",
+            vec![("sc.toml", format!("{BASE}path = \"sc.toml\"\n"))],
+            vec!["run", "sc.toml", "--duration", "0.01"],
+            2,
+            vec!["output.path", "is the scenario file"],
+        ),
+        row(
+            "run-o-fifo-refused",
+            vec![sc()],
+            run("fifo.mcap"),
+            2,
+            vec!["-o", "fifo.mcap", "FIFO"],
+        ),
         // names with separators never leave out/ (the refusal here is the FIFO at the name
         // the sanitised default would use: proves where it points without running)
-        row("default-name-escape", vec![named("\"../../ESCAPED\""), ("out/_.._ESCAPED.mcap", "->victim".into()), ("victim", "precious".into())], vec!["run", "sc.toml", "--duration", "0.01"], 2, vec!["out/_.._ESCAPED.mcap", "symbolic link"]),
-        row("default-name-empty", vec![named("\"\""), ("out/run.mcap", "->victim".into()), ("victim", "precious".into())], vec!["run", "sc.toml", "--duration", "0.01"], 2, vec!["out/run.mcap", "symbolic link"]),
-        row("default-name-newline", vec![named("\"a\\nb\""), ("out/a_b.mcap", "->victim".into()), ("victim", "precious".into())], vec!["run", "sc.toml", "--duration", "0.01"], 2, vec!["out/a_b.mcap", "symbolic link"]),
+        row(
+            "default-name-escape",
+            vec![
+                named("\"../../ESCAPED\""),
+                ("out/_.._ESCAPED.mcap", "->victim".into()),
+                ("victim", "precious".into()),
+            ],
+            vec!["run", "sc.toml", "--duration", "0.01"],
+            2,
+            vec!["out/_.._ESCAPED.mcap", "symbolic link"],
+        ),
+        row(
+            "default-name-empty",
+            vec![
+                named("\"\""),
+                ("out/run.mcap", "->victim".into()),
+                ("victim", "precious".into()),
+            ],
+            vec!["run", "sc.toml", "--duration", "0.01"],
+            2,
+            vec!["out/run.mcap", "symbolic link"],
+        ),
+        row(
+            "default-name-newline",
+            vec![
+                named("\"a\\nb\""),
+                ("out/a_b.mcap", "->victim".into()),
+                ("victim", "precious".into()),
+            ],
+            vec!["run", "sc.toml", "--duration", "0.01"],
+            2,
+            vec!["out/a_b.mcap", "symbolic link"],
+        ),
     ];
     for r in &rows {
         if r.name == "run-o-hard-link-to-the-scenario" {
@@ -217,7 +350,11 @@ fn successful_outputs_leave_no_temporary_files() {
         .current_dir(&dir)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let files: Vec<_> = snapshot(&dir).into_keys().collect();
     assert_eq!(
         files,
@@ -237,4 +374,26 @@ fn successful_outputs_leave_no_temporary_files() {
     assert!(out.status.success());
     let n = snapshot(&dir).len();
     assert_eq!(n, 6, "{:?}", snapshot(&dir).keys().collect::<Vec<_>>());
+}
+
+/// The automatic-mesh estimate that bounds the mesh before it is built is exactly the count of
+/// the mesh `discretisation::plan` builds (every shipped scenario with its mesh made automatic).
+#[test]
+fn automatic_mesh_estimate_is_the_built_mesh() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let mut s = dthsim::scenario::Scenario::load(&p).unwrap();
+        s.mesh.resolution = None;
+        let plan = dthsim::discretisation::scenario_plan(&s);
+        let built = dthsim::model::Mesh::build(&s.string, plan.resolution).element_count();
+        let est = dthsim::scenario::bounds::automatic_mesh_elements(&s);
+        assert_eq!(est, built as f64, "{}", p.display());
+        n += 1;
+    }
+    assert!(n >= 8, "{n} scenarios");
 }

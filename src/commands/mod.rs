@@ -1,6 +1,7 @@
 //! The text the CLI commands print, as library functions (so tests can call them).
 
 pub mod calibrate;
+pub mod estimate;
 pub mod modes;
 pub mod outputs;
 pub mod run;

@@ -46,6 +46,17 @@ pub struct RunOptions {
     pub live: Option<LiveOptions>,
     /// Write outputs through symbolic links (`--follow-symlinks`).
     pub follow_symlinks: bool,
+    /// Run even above the soft limits of the estimate (`--yes`).
+    pub yes: bool,
+}
+
+/// A stop requested during setup (before the loop, which checks the flag itself) ends the
+/// command before the next stage, with no file.
+fn stopped(stop: Option<&StopFlag>) -> Result<(), CommandError> {
+    match stop {
+        Some(f) if f.load(std::sync::atomic::Ordering::Relaxed) => Err(CommandError::Interrupted),
+        _ => Ok(()),
+    }
 }
 
 /// `dthsim run --live HOST:PORT [--live-wait S]`.
@@ -316,7 +327,19 @@ pub fn run(
             &format!("must be >= the time step dt = {:e} s", plan.dt_s),
         ));
     }
+    // --- the estimate (issue 15): hard limits always, soft limits unless --yes ---
+    let est = super::estimate::estimate(&s, &plan, duration);
+    if opts.progress {
+        // what `check` says, repeated where the user looks (stderr, not only /log)
+        for w in &plan.warnings {
+            eprintln!("warning: {w}");
+        }
+        eprintln!("{}", est.line(duration));
+    }
+    est.check(duration, opts.yes)?;
+    stopped(stop)?;
     let model = model_for(&s, &plan);
+    stopped(stop)?;
     let sample_rate = s.output.sample_rate_hz.unwrap_or(DEFAULT_SAMPLE_RATE_HZ);
     let field_rate = s.output.field_rate_hz.unwrap_or(DEFAULT_FIELD_RATE_HZ);
     let sample_every = ((1.0 / (sample_rate * plan.dt_s)).round() as u64).max(1);

@@ -215,7 +215,7 @@ impl ContactSpec {
 
 fn positive(key: &str, v: f64, unit: &str) -> Result<(), ContactError> {
     if v.is_finite() && v > 0.0 {
-        Ok(())
+        magnitude(key, v, "> 0", unit)
     } else {
         Err(ContactError::invalid(
             key,
@@ -225,9 +225,21 @@ fn positive(key: &str, v: f64, unit: &str) -> Result<(), ContactError> {
     }
 }
 
+/// The magnitude window of [`crate::scenario::bounds`] (subnormal and absurd values refused).
+fn magnitude(key: &str, v: f64, sign: &str, unit: &str) -> Result<(), ContactError> {
+    match crate::scenario::bounds::magnitude_problem(v) {
+        None => Ok(()),
+        Some(why) => Err(ContactError::invalid(
+            key,
+            format!("{v:e}"),
+            format!("must be a finite number {sign} {why} ({unit})"),
+        )),
+    }
+}
+
 fn non_negative(key: &str, v: f64, unit: &str) -> Result<(), ContactError> {
     if v.is_finite() && v >= 0.0 {
-        Ok(())
+        magnitude(key, v, ">= 0", unit)
     } else {
         Err(ContactError::invalid(
             key,

@@ -198,9 +198,21 @@ impl SpecContext<'_> {
         }
     }
 
+    /// The magnitude window of [`crate::scenario::bounds`] (subnormal and absurd refused).
+    fn magnitude(&self, name: &str, v: f64, sign: &str) -> Result<f64, ExcitationError> {
+        match crate::scenario::bounds::magnitude_problem(v) {
+            None => Ok(v),
+            Some(why) => Err(self.invalid(
+                self.key(name),
+                format!("{v:e}"),
+                &format!("must be finite and {sign} {why}"),
+            )),
+        }
+    }
+
     fn positive(&self, name: &str, v: f64) -> Result<f64, ExcitationError> {
         if v.is_finite() && v > 0.0 {
-            Ok(v)
+            self.magnitude(name, v, "> 0")
         } else {
             Err(self.invalid(self.key(name), v, "must be finite and > 0"))
         }
@@ -208,7 +220,7 @@ impl SpecContext<'_> {
 
     fn non_negative(&self, name: &str, v: f64) -> Result<f64, ExcitationError> {
         if v.is_finite() && v >= 0.0 {
-            Ok(v)
+            self.magnitude(name, v, ">= 0")
         } else {
             Err(self.invalid(self.key(name), v, "must be finite and >= 0"))
         }
@@ -216,7 +228,7 @@ impl SpecContext<'_> {
 
     fn finite(&self, name: &str, v: f64) -> Result<f64, ExcitationError> {
         if v.is_finite() {
-            Ok(v)
+            self.magnitude(name, v, "(0 allowed)")
         } else {
             Err(self.invalid(self.key(name), v, "must be finite"))
         }

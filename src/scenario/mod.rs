@@ -10,6 +10,8 @@ pub mod file;
 
 use std::path::{Path, PathBuf};
 
+pub mod bounds;
+
 pub use error::ScenarioError;
 use file::{ScenarioFile, SectionFile};
 
@@ -297,24 +299,35 @@ impl Check<'_> {
         self.err(key, format!("\"{value}\""), allowed)
     }
     fn positive(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
+        if !(v.is_finite() && v > 0.0) {
             Err(self.err(key, v, &format!("must be a finite number > 0 ({unit})")))
+        } else {
+            self.magnitude(key, v, "> 0", unit)
         }
     }
     fn non_negative(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
+        if !(v.is_finite() && v >= 0.0) {
             Err(self.err(key, v, &format!("must be a finite number >= 0 ({unit})")))
+        } else {
+            self.magnitude(key, v, ">= 0", unit)
         }
     }
     fn finite(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
+        if !v.is_finite() {
             Err(self.err(key, v, &format!("must be a finite number ({unit})")))
+        } else {
+            self.magnitude(key, v, "(0 allowed)", unit)
+        }
+    }
+    /// The magnitude window of [`bounds`] (subnormal and absurd values refused).
+    fn magnitude(&self, key: &str, v: f64, sign: &str, unit: &str) -> Result<f64, ScenarioError> {
+        match bounds::magnitude_problem(v) {
+            None => Ok(v),
+            Some(why) => Err(self.err(
+                key,
+                format!("{v:e}"),
+                &format!("must be a finite number {sign} {why} ({unit})"),
+            )),
         }
     }
     fn unused(&self, key: &str, v: Option<f64>, why: &str) -> Result<(), ScenarioError> {
@@ -794,7 +807,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scenario".into())
     });
-    Ok(Scenario {
+    let scenario = Scenario {
         name,
         file: file.to_path_buf(),
         text: text.to_string(),
@@ -808,7 +821,24 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         output,
         contact,
         input_files,
-    })
+    };
+    if scenario.mesh.resolution.is_none() {
+        // The automatic mesh gets the limit of explicit meshes, checked before it is built.
+        let n = bounds::automatic_mesh_elements(&scenario);
+        if !(n <= MAX_ELEMENTS as f64) {
+            return Err(ScenarioError::invalid(
+                file,
+                "mesh",
+                "(automatic)",
+                &format!(
+                    "the automatic mesh would have {n:.3e} elements (string {:.4e} m, highest frequency of interest {:.4e} Hz), more than {MAX_ELEMENTS}; set mesh.elements or mesh.element_size_m, or a lower integration.max_frequency_hz",
+                    scenario.string.length_m(),
+                    crate::discretisation::scenario_max_frequency_hz(&scenario)
+                ),
+            ));
+        }
+    }
+    Ok(scenario)
 }
 
 // --- contact model (issue 6) ---

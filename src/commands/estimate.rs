@@ -1,0 +1,270 @@
+//! The up-front estimate of a run (issue 15 items 2 and 7, issue 19 item 2): steps, blows, wall
+//! time, memory and output size, printed by `check` and `run` before any work; hard limits
+//! (counts that would loop or allocate without end) refuse always, soft limits (an hour of
+//! wall time, memory, file size) refuse unless `--yes`.
+//!
+//! Implements no equation of the paper. The counts are exact (`steps = ceil(duration / dt)`,
+//! `blows = duration / T`, the mesh of the plan); the costs are models fitted to this
+//! machine's measurements (BENCHMARKS.md, issue 15), good to a factor of about 2-3:
+//!
+//! * loop: `steps x DOF x` [`NS_PER_DOF_STEP_MODAL`] (measured 6.8-9.5 ns at 1476-3150 DOF) or
+//!   [`NS_PER_DOF_STEP_PHYSICAL`];
+//! * setup of the modal formulation (dense eigendecomposition): `4 s x (DOF / 1476)^2.5`
+//!   (measured 3.2 s at 1476 DOF, 26 s at 3150, 480 s at 12,000);
+//! * memory: `30 MB + 81 DOF^2` bytes (modal; measured 198 MB at 1476 DOF, 806 MB at 3150,
+//!   10.9 GB at 12,000), `30 MB + 2 kB x DOF` (physical);
+//! * output: the uncompressed JSON of every message (the file is zstd-compressed, typically
+//!   3-10x smaller; this is the bound).
+
+use crate::discretisation::Plan;
+use crate::model::MeshResolution;
+use crate::scenario::{Damping, Scenario};
+
+use super::CommandError;
+
+/// Loop cost per DOF and step, modal formulation, ns (largest measured value, 2 cores).
+pub const NS_PER_DOF_STEP_MODAL: f64 = 10.0;
+/// Loop cost per DOF and step, physical formulation (banded solves), ns.
+pub const NS_PER_DOF_STEP_PHYSICAL: f64 = 30.0;
+/// Most blows (impacts) in one run: 20 Hz for 5.8 days. Above it the per-blow bookkeeping
+/// alone would fill the log.
+pub const MAX_BLOWS: f64 = 1e7;
+/// Above this estimated wall time `run` refuses without `--yes`, s.
+pub const YES_WALL_S: f64 = 3600.0;
+/// Above this estimated peak memory `run` refuses without `--yes`, bytes.
+pub const YES_MEMORY_BYTES: f64 = 8e9;
+/// Above this estimated output size (uncompressed bound) `run` refuses without `--yes`, bytes.
+pub const YES_OUTPUT_BYTES: f64 = 20e9;
+
+/// What a run will cost, before it starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Time steps.
+    pub steps: f64,
+    /// Degrees of freedom of the string (nodes).
+    pub dofs: f64,
+    /// Elements of the mesh.
+    pub elements: f64,
+    /// Blows (impact periods) in the run; 0 for a one-shot excitation.
+    pub blows: f64,
+    /// Whether the modal formulation is used (constant modal damping).
+    pub modal: bool,
+    /// Setup wall time, s.
+    pub setup_s: f64,
+    /// Loop wall time, s.
+    pub loop_s: f64,
+    /// Peak memory, bytes.
+    pub memory_bytes: f64,
+    /// Output size bound (uncompressed message bytes), bytes.
+    pub output_bytes: f64,
+}
+
+/// Elements of the plan's mesh, without building it.
+pub fn plan_elements(s: &Scenario, plan: &Plan) -> f64 {
+    match plan.resolution {
+        MeshResolution::Elements(n) => n.max(s.string.sections().len()) as f64,
+        MeshResolution::ElementSize(h) => s
+            .string
+            .sections()
+            .iter()
+            .map(|sec| (sec.length_m / h).ceil().max(1.0))
+            .sum(),
+    }
+}
+
+/// The estimate of `run` for a scenario, its plan and the duration.
+pub fn estimate(s: &Scenario, plan: &Plan, duration_s: f64) -> Estimate {
+    let elements = plan_elements(s, plan);
+    let dofs = elements + 1.0;
+    let steps = (duration_s / plan.dt_s).ceil();
+    let period = match &s.contact {
+        Some(c) => Some(c.period_s),
+        None => s.excitation.period_s(),
+    };
+    let blows = period.map_or(0.0, |t| (duration_s / t).ceil());
+    let modal = matches!(s.damping, Damping::Modal { .. });
+    let (setup_s, loop_ns, memory_bytes) = if modal {
+        (
+            4.0 * (dofs / 1476.0).powf(2.5),
+            NS_PER_DOF_STEP_MODAL,
+            30e6 + 81.0 * dofs * dofs,
+        )
+    } else {
+        (
+            0.1 + 1e-6 * dofs,
+            NS_PER_DOF_STEP_PHYSICAL,
+            30e6 + 2e3 * dofs,
+        )
+    };
+    let loop_s = steps * dofs * loop_ns * 1e-9;
+    let sample_rate = s
+        .output
+        .sample_rate_hz
+        .unwrap_or(super::run::DEFAULT_SAMPLE_RATE_HZ);
+    let field_rate = s
+        .output
+        .field_rate_hz
+        .unwrap_or(super::run::DEFAULT_FIELD_RATE_HZ);
+    let samples = (duration_s * sample_rate).min(steps) + 1.0;
+    let fields = (duration_s * field_rate).min(steps) + 1.0;
+    let probes = if s.output.probes.is_empty() {
+        4.0
+    } else {
+        s.output.probes.len() as f64
+    };
+    let points = dofs.min(super::run::MAX_FIELD_POINTS as f64);
+    // about 25 characters per number in the JSON; /energy, /force, /rigid and the /probes
+    // keys about 600 bytes per sample; /scene about 60 bytes per point; /contact 400 bytes.
+    let per_sample = 600.0 + 4.0 * 25.0 * probes + if s.contact.is_some() { 400.0 } else { 0.0 };
+    let per_field = 200.0 + 4.0 * 25.0 * points + 60.0 * points;
+    let per_blow = 120.0;
+    let output_bytes = samples * per_sample + fields * per_field + blows * per_blow;
+    Estimate {
+        steps,
+        dofs,
+        elements,
+        blows,
+        modal,
+        setup_s,
+        loop_s,
+        memory_bytes,
+        output_bytes,
+    }
+}
+
+fn human_bytes(b: f64) -> String {
+    if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.0} kB", (b / 1e3).max(1.0))
+    }
+}
+
+fn human_seconds(t: f64) -> String {
+    if t >= 86_400.0 {
+        format!("{:.1} days", t / 86_400.0)
+    } else if t >= 3600.0 {
+        format!("{:.1} h", t / 3600.0)
+    } else if t >= 60.0 {
+        format!("{:.1} min", t / 60.0)
+    } else {
+        format!("{t:.1} s")
+    }
+}
+
+impl Estimate {
+    /// One line: `estimate: 1.8e6 steps x 3150 DOF (modal), 200 blows; wall ~ 45 s (setup
+    /// 26 s, loop 19 s); memory ~ 830 MB; output <= 40 MB`.
+    pub fn line(&self, duration_s: f64) -> String {
+        format!(
+            "estimate for {duration_s} s simulated: {:.3e} steps x {:.0} DOF ({} formulation), {:.0} blows; wall time ~ {} (setup {}, loop {}); peak memory ~ {}; output <= {} (uncompressed bound)",
+            self.steps,
+            self.dofs,
+            if self.modal { "modal" } else { "physical" },
+            self.blows,
+            human_seconds(self.setup_s + self.loop_s),
+            human_seconds(self.setup_s),
+            human_seconds(self.loop_s),
+            human_bytes(self.memory_bytes),
+            human_bytes(self.output_bytes)
+        )
+    }
+
+    /// Hard limits (always) and soft limits (unless `yes`): the refusal names the estimate.
+    pub fn check(&self, duration_s: f64, yes: bool) -> Result<(), CommandError> {
+        let usage = |flag: &str, value: String, allowed: String| CommandError::Usage {
+            flag: flag.into(),
+            value,
+            allowed,
+        };
+        if self.blows > MAX_BLOWS {
+            return Err(usage(
+                "--duration",
+                format!("{duration_s}"),
+                format!(
+                    "gives {:.3e} blows (impact periods), more than {MAX_BLOWS:e}; shorten the run or check the period",
+                    self.blows
+                ),
+            ));
+        }
+        if self.blows > self.steps {
+            return Err(usage(
+                "--duration",
+                format!("{duration_s}"),
+                format!(
+                    "gives {:.3e} blows in {:.3e} steps: the impact period is shorter than the time step, the blows cannot be resolved",
+                    self.blows, self.steps
+                ),
+            ));
+        }
+        if yes {
+            return Ok(());
+        }
+        let wall = self.setup_s + self.loop_s;
+        let over = if wall > YES_WALL_S {
+            Some(format!(
+                "the estimated wall time {} is above {}",
+                human_seconds(wall),
+                human_seconds(YES_WALL_S)
+            ))
+        } else if self.memory_bytes > YES_MEMORY_BYTES {
+            Some(format!(
+                "the estimated peak memory {} is above {}",
+                human_bytes(self.memory_bytes),
+                human_bytes(YES_MEMORY_BYTES)
+            ))
+        } else if self.output_bytes > YES_OUTPUT_BYTES {
+            Some(format!(
+                "the estimated output {} is above {}",
+                human_bytes(self.output_bytes),
+                human_bytes(YES_OUTPUT_BYTES)
+            ))
+        } else {
+            None
+        };
+        match over {
+            Some(why) => Err(usage(
+                "--yes",
+                "(not given)".into(),
+                format!("{why} ({}); add --yes to run anyway", self.line(duration_s)),
+            )),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Most candidate lengths `resonance` may enumerate (before removing the non-coprime pairs;
+/// about 61 % of them are kept, so this allows the listed maximum of 100,000 rows).
+pub const MAX_RESONANCE_CANDIDATES: f64 = 2e6;
+
+/// Checks `resonance --max-length` before the enumeration: the candidates
+/// `sum_{n <= N} floor(2 l_max n f0 / a)` of Eq. 27 (`l = i a / (2 n f0)`) must stay below
+/// [`MAX_RESONANCE_CANDIDATES`]. Other problems are left to the command.
+pub fn check_resonance(
+    s: &Scenario,
+    max_length_m: Option<f64>,
+    harmonics: usize,
+) -> Result<(), CommandError> {
+    let (Some(rod), Some(period)) = (s.string.as_uniform(), s.excitation.period_s()) else {
+        return Ok(());
+    };
+    let max_l = max_length_m.unwrap_or(s.string.length_m());
+    if !(max_l.is_finite() && max_l > 0.0) || !(1..=100_000).contains(&harmonics) {
+        return Ok(());
+    }
+    let x = 2.0 * max_l / (period * rod.wave_speed_m_s());
+    let n = harmonics as f64;
+    let candidates = x * n * (n + 1.0) / 2.0;
+    if candidates > MAX_RESONANCE_CANDIDATES {
+        return Err(CommandError::Usage {
+            flag: "--max-length".into(),
+            value: format!("{max_l}"),
+            allowed: format!(
+                "gives about {candidates:.3e} candidate lengths with n <= {harmonics}, more than {MAX_RESONANCE_CANDIDATES:e}; lower --max-length or --harmonics"
+            ),
+        });
+    }
+    Ok(())
+}
