@@ -109,6 +109,10 @@ enum Command {
         /// memory, 20 GB output).
         #[arg(long)]
         yes: bool,
+        /// Run a contact model although the step does not resolve its stiffest contact (the
+        /// summary reports the energy the blows created).
+        #[arg(long)]
+        allow_unresolved: bool,
     },
     /// Resonant lengths of Eq. 27 for the scenario's hammer frequency, ranked by harmonic amplitude.
     Resonance {
@@ -280,6 +284,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             live,
             live_wait,
             yes,
+            allow_unresolved,
         } => {
             let live = live
                 .map(|a| commands::run::LiveOptions::parse(&a, live_wait))
@@ -295,6 +300,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 live,
                 follow_symlinks: follow,
                 yes,
+                allow_unresolved,
             };
             let report = match commands::run::run(&s, &opts, Some(&stop)) {
                 // stopped during setup: no file, the signal's exit code

@@ -268,3 +268,44 @@ pub fn check_resonance(
     }
     Ok(())
 }
+
+/// Fewest steps per half period of the stiffest contact (as `check` reports it).
+pub const CONTACT_STEPS_PER_HALF_PERIOD: f64 = 50.0;
+
+/// The contact model's step check (issue 15, item 3): a step that resolves the stiffest
+/// contact with fewer than [`CONTACT_STEPS_PER_HALF_PERIOD`] steps per half period is refused
+/// unless `allow` (`--allow-unresolved`); then the warning text is returned for stderr. An
+/// unresolved stiff contact creates energy (1e15 N/m at the default step gave 630 J to the
+/// string from a 192 J piston).
+pub fn check_contact(
+    s: &Scenario,
+    plan: &Plan,
+    allow: bool,
+) -> Result<Option<String>, CommandError> {
+    let Some(c) = &s.contact else {
+        return Ok(None);
+    };
+    let Ok(m) = crate::contact::ContactModel::new(c, plan.dt_s) else {
+        return Ok(None); // reported by the run with its own message
+    };
+    let Some(dt_max) = m.suggested_max_dt_s() else {
+        return Ok(None);
+    };
+    if plan.dt_s <= dt_max {
+        return Ok(None);
+    }
+    let steps = CONTACT_STEPS_PER_HALF_PERIOD * dt_max / plan.dt_s;
+    let text = format!(
+        "dt = {:e} s resolves the stiffest contact with {steps:.3} steps per half period (at least {CONTACT_STEPS_PER_HALF_PERIOD} needed: dt <= {dt_max:e} s); an unresolved contact creates or destroys energy",
+        plan.dt_s
+    );
+    if allow {
+        Ok(Some(text))
+    } else {
+        Err(CommandError::Usage {
+            flag: "integration.dt_s".into(),
+            value: format!("{:e}", plan.dt_s),
+            allowed: format!("{text}; set integration.dt_s <= {dt_max:e} or --dt, or --allow-unresolved to run anyway"),
+        })
+    }
+}

@@ -26,6 +26,11 @@ pub const DEFAULT_SAMPLE_RATE_HZ: f64 = 10_000.0;
 /// Default full-field snapshot rate, Hz (not a multiple of 20 Hz, so successive snapshots see
 /// different phases of the impact cycle).
 pub const DEFAULT_FIELD_RATE_HZ: f64 = 50.0;
+/// Energy a blow may create, relative to the piston's, before the run warns that it is not
+/// energy-consistent: the bit keeps a little kinetic and contact energy at the end of a
+/// blow, so the ledger of a resolved contact is not exactly zero, but never positive by more
+/// than this (issue 15, item 3).
+pub const CONTACT_LEDGER_TOLERANCE: f64 = 0.05;
 /// Field snapshots carry at most this many points along the string (evenly strided nodes).
 pub const MAX_FIELD_POINTS: usize = 501;
 
@@ -48,6 +53,9 @@ pub struct RunOptions {
     pub follow_symlinks: bool,
     /// Run even above the soft limits of the estimate (`--yes`).
     pub yes: bool,
+    /// Run a contact model whose stiffest contact the step does not resolve
+    /// (`--allow-unresolved`); the summary then reports the energy the blows created.
+    pub allow_unresolved: bool,
 }
 
 /// A stop requested during setup (before the loop, which checks the flag itself) ends the
@@ -337,6 +345,11 @@ pub fn run(
         eprintln!("{}", est.line(duration));
     }
     est.check(duration, opts.yes)?;
+    if let Some(w) = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)? {
+        if opts.progress {
+            eprintln!("warning: {w}");
+        }
+    }
     stopped(stop)?;
     let model = model_for(&s, &plan);
     stopped(stop)?;
@@ -628,6 +641,32 @@ pub fn run(
             last.string_impulse_n_s,
             last.depth_m
         ));
+        // The blow's ledger: what the piston brought against what went to the string, the
+        // rock and the rebound. A resolved contact closes it to the few per cent the bit
+        // keeps; an unresolved one creates energy, and says so here.
+        let created = last.string_energy_j + last.rock_energy_j + last.rebound_energy_j
+            - last.piston_energy_j;
+        let rel = created / last.piston_energy_j.abs().max(f64::MIN_POSITIVE);
+        let ledger = format!(
+            "contact energy ledger (last blow): string + rock + rebound - piston = {created:.2} J ({:+.2} % of the piston's {:.2} J)",
+            100.0 * rel,
+            last.piston_energy_j
+        );
+        if let Some(c) = contact_summary.as_mut() {
+            c.push('\n');
+            c.push_str(&ledger);
+        }
+        if rel > CONTACT_LEDGER_TOLERANCE && last.index > 0 {
+            let w = format!("the contact model created {created:.2} J in the last blow ({:+.1} % of the piston's energy): the run is not energy-consistent", 100.0 * rel);
+            if opts.progress {
+                eprintln!("warning: {w}");
+            }
+            let _ = sink.log(last.end_s, LogLevel::Warning, &w);
+        }
+        stat_pairs.push((
+            "contact_last_blow_energy_created_j".into(),
+            format!("{created:e}"),
+        ));
         let names = ["piston_bit", "bit_string", "bit_rock"];
         for (name, n) in names.iter().zip(st.transitions) {
             stat_pairs.push((format!("contact_transitions_{name}"), n.to_string()));
@@ -710,7 +749,12 @@ pub fn summary(r: &RunReport) -> String {
     );
     let _ = writeln!(
         o,
-        "energy balance: max |residual| / energy = {:.2e}",
+        "energy balance{}: max |residual| / energy = {:.2e}",
+        if r.contact_summary.is_some() {
+            " of the string (the contact ledger is below)"
+        } else {
+            ""
+        },
         st.max_relative_residual
     );
     let counts: Vec<String> = r.counts.0.iter().map(|(k, v)| format!("{k} {v}")).collect();

@@ -127,19 +127,34 @@ fn unit_moments_into(theta: f64, out: &mut [Complex<f64>]) {
     // theta < k_max: an m-point Gauss rule integrates u^k e^{i theta u} with error of order
     // (theta/2)^(2m) / (2m)!, far below rounding for m = k_max + 2 theta + 16 (theta < k_max).
     let points = k_max + 2 * (theta.ceil() as usize) + 16;
-    let rule = GaussLegendre::new(points);
     for m in out.iter_mut() {
         *m = Complex::new(0.0, 0.0);
     }
-    for (&x, &w) in rule.nodes().iter().zip(rule.weights()) {
-        let u = 0.5 * (x + 1.0);
-        let (s, c) = (theta * u).sin_cos();
-        let mut term = Complex::new(0.5 * w * c, 0.5 * w * s);
-        for m in out.iter_mut() {
-            *m += term;
-            term *= u;
+    // The rules are memoised per point count (at most 3 k_max + 16 points here): building one
+    // costs O(points^2) Newton steps, and a table of many short pieces asks for the same
+    // few rules once per piece and harmonic (issue 15: a 2000-row periodic CSV took minutes).
+    GAUSS_RULES.with(|cell| {
+        let mut rules = cell.borrow_mut();
+        if rules.len() <= points {
+            rules.resize(points + 1, None);
         }
-    }
+        let rule = rules[points].get_or_insert_with(|| GaussLegendre::new(points));
+        for (&x, &w) in rule.nodes().iter().zip(rule.weights()) {
+            let u = 0.5 * (x + 1.0);
+            let (s, c) = (theta * u).sin_cos();
+            let mut term = Complex::new(0.5 * w * c, 0.5 * w * s);
+            for m in out.iter_mut() {
+                *m += term;
+                term *= u;
+            }
+        }
+    });
+}
+
+thread_local! {
+    /// Gauss-Legendre rules by point count (see `unit_moments_into`).
+    static GAUSS_RULES: std::cell::RefCell<Vec<Option<GaussLegendre>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
 }
 
 impl PolyPiece {

@@ -495,14 +495,28 @@ impl ExcitationSpec {
             } => {
                 let base = ctx.file.parent().unwrap_or_else(|| Path::new(""));
                 let csv = base.join(path);
-                let text =
-                    std::fs::read_to_string(&csv).map_err(|source| ExcitationError::CsvRead {
-                        file: ctx.file.to_path_buf(),
-                        key: ctx.key("path"),
-                        csv: csv.clone(),
-                        source,
-                    })?;
+                let text = crate::scenario::bounds::read_text_capped(
+                    &csv,
+                    crate::scenario::bounds::MAX_CSV_BYTES,
+                )
+                .map_err(|source| ExcitationError::CsvRead {
+                    file: ctx.file.to_path_buf(),
+                    key: ctx.key("path"),
+                    csv: csv.clone(),
+                    source,
+                })?;
                 let rows = parse_force_table(&text, &csv)?;
+                if *periodic && rows.len() > crate::scenario::bounds::MAX_PERIODIC_CSV_ROWS {
+                    return Err(ctx.invalid(
+                        ctx.key("path"),
+                        csv.display(),
+                        &format!(
+                            "has {} data rows; a periodic table may have at most {} (its Fourier series is computed), resample it",
+                            rows.len(),
+                            crate::scenario::bounds::MAX_PERIODIC_CSV_ROWS
+                        ),
+                    ));
+                }
                 let last = rows.last().map_or(0.0, |r| r.0);
                 let period = match (periodic, period_s) {
                     (false, None) => None,

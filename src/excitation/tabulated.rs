@@ -63,6 +63,23 @@ pub fn parse_force_table(text: &str, csv: &Path) -> Result<Vec<(f64, f64)>, Exci
             };
         }
         let [t, f] = values;
+        for (column, (v, name)) in [(t, "time_s"), (f, "force_n")].into_iter().enumerate() {
+            if let Some(why) = crate::scenario::bounds::magnitude_problem(v) {
+                return Err(row_error(
+                    row,
+                    format!("column {} ({name}) = {v:e}: must be 0 or {why}", column + 1),
+                ));
+            }
+        }
+        if rows.len() >= crate::scenario::bounds::MAX_CSV_ROWS {
+            return Err(row_error(
+                row,
+                format!(
+                    "more than {} data rows; resample the table",
+                    crate::scenario::bounds::MAX_CSV_ROWS
+                ),
+            ));
+        }
         if t < 0.0 {
             return Err(row_error(row, format!("time_s = {t}: must be >= 0")));
         }

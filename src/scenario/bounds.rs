@@ -75,3 +75,60 @@ pub fn automatic_mesh_elements(s: &super::Scenario) -> f64 {
         .map(|sec| (sec.length_m / h).ceil().max(1.0))
         .sum()
 }
+
+/// Largest scenario file read, bytes (the shipped ones are 2-5 kB).
+pub const MAX_SCENARIO_BYTES: u64 = 4 * 1024 * 1024;
+/// Largest CSV force table read, bytes (1,000,000 rows of two numbers fit).
+pub const MAX_CSV_BYTES: u64 = 64 * 1024 * 1024;
+/// Most data rows of a CSV force table.
+pub const MAX_CSV_ROWS: usize = 1_000_000;
+/// Most data rows of a periodic CSV force table: its Fourier series (the automatic highest
+/// frequency uses 20,000 harmonics) costs rows x harmonics evaluations: 500 rows take about
+/// 2 s per series here, and `check` / `run` compute it twice.
+pub const MAX_PERIODIC_CSV_ROWS: usize = 500;
+
+/// Reads a text file of at most `limit` bytes. Only regular files are read (checked before
+/// opening: a FIFO would block the open, `/dev/zero` never ends); a larger file is refused
+/// after reading `limit + 1` bytes at most. Errors are `std::io::Error`s whose text says what
+/// is wrong and what is allowed.
+pub fn read_text_capped(path: &std::path::Path, limit: u64) -> std::io::Result<String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path)?;
+    let ft = meta.file_type();
+    if !ft.is_file() {
+        use std::os::unix::fs::FileTypeExt;
+        let what = if ft.is_dir() {
+            "a folder"
+        } else if ft.is_fifo() {
+            "a FIFO"
+        } else if ft.is_char_device() || ft.is_block_device() {
+            "a device"
+        } else {
+            "not a regular file"
+        };
+        return Err(std::io::Error::other(format!(
+            "is {what}; give a regular file"
+        )));
+    }
+    if meta.len() > limit {
+        return Err(std::io::Error::other(format!(
+            "is {} bytes, larger than the limit of {limit} bytes",
+            meta.len()
+        )));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::other(format!(
+            "is larger than the limit of {limit} bytes"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|_| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        )
+    })
+}

@@ -148,10 +148,13 @@ pub struct Scenario {
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            bounds::read_text_capped(path, bounds::MAX_SCENARIO_BYTES).map_err(|source| {
+                ScenarioError::Io {
+                    file: path.to_path_buf(),
+                    source,
+                }
+            })?;
         Self::from_toml(&text, path)
     }
 
