@@ -113,6 +113,10 @@ enum Command {
         /// summary reports the energy the blows created).
         #[arg(long)]
         allow_unresolved: bool,
+        /// With --live: allow an address other than loopback (prints a warning; the stream is
+        /// not authenticated).
+        #[arg(long, requires = "live")]
+        live_public: bool,
     },
     /// Resonant lengths of Eq. 27 for the scenario's hammer frequency, ranked by harmonic amplitude.
     Resonance {
@@ -285,10 +289,16 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             live_wait,
             yes,
             allow_unresolved,
+            live_public,
         } => {
             let live = live
                 .map(|a| commands::run::LiveOptions::parse(&a, live_wait))
-                .transpose()?;
+                .transpose()?
+                .map(|mut l| {
+                    l.public = live_public;
+                    l
+                });
+
             let s = Scenario::load(&scenario)?;
             let (stop, which) = stop_on_signals();
             let opts = commands::run::RunOptions {

@@ -378,9 +378,18 @@ fn time_and_step(stderr: &str) -> (f64, u64) {
 /// file whose `run_status` says failed at that time, holding the run up to that point.
 fn assert_failed_run(code: i32, stderr: &str, out: &Path, dt: f64) -> (f64, u64, Meta) {
     assert_eq!(code, 1, "{stderr}");
-    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    // one error line; `run` also repeats `check`'s warnings and its estimate before the run
+    // (issue 15), each on its own `warning:` / `estimate` line
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{stderr}");
+    assert!(
+        stderr.lines().all(|l| l.starts_with("error:")
+            || l.starts_with("warning:")
+            || l.starts_with("estimate ")),
+        "{stderr}"
+    );
     assert!(stderr.contains("likely cause"), "{stderr}");
-    let (t_fail, step) = time_and_step(stderr);
+    let (t_fail, step) = time_and_step(errors[0]);
     // The named time is the named step's time (t = n dt, to the rounding of n additions).
     assert!(
         (t_fail - step as f64 * dt).abs() <= 1e-9 * t_fail.max(dt),
@@ -391,7 +400,7 @@ fn assert_failed_run(code: i32, stderr: &str, out: &Path, dt: f64) -> (f64, u64,
     assert_eq!(status["status"], "failed", "{status:?}");
     assert_eq!(
         status["reason"],
-        stderr.trim().trim_start_matches("error: ")
+        errors[0].trim().trim_start_matches("error: ")
     );
     let at: f64 = status["at_time_s"].parse().unwrap();
     assert_eq!(at, t_fail);
@@ -471,13 +480,17 @@ fn unstable_explicit_step_ends_with_a_finished_file_marked_failed() {
 }
 
 /// A force that overflows the state: the non-finite guard stops the run with a finished file.
+/// A force of 1e300 N used to run into the non-finite guard; since issue 15 it is refused when
+/// the scenario is read (magnitudes above 1e30 in SI units), before any file. (The guard
+/// itself is exercised by the unstable explicit step above.)
 #[test]
-fn overflowing_force_ends_with_a_finished_file_marked_failed() {
+fn overflowing_force_is_refused_before_the_run() {
     let sc = write(
         "overflow.toml",
         &append("[excitation]\nkind = \"rectangular\"\namplitude_n = 1e300\nduration_s = 1e-3\nperiod_s = 0.05"),
     );
     let out = tmp_dir().join("overflow.mcap");
+    let _ = std::fs::remove_file(&out);
     let (code, _, err) = run(&[
         "run",
         sc.to_str().unwrap(),
@@ -486,9 +499,12 @@ fn overflowing_force_ends_with_a_finished_file_marked_failed() {
         "--duration",
         "0.5",
     ]);
-    println!("{err}");
-    assert!(err.contains("non-finite"), "{err}");
-    assert_failed_run(code, &err, &out, 2e-5);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("excitation.amplitude_n = 1e300") && err.contains("between 1e-30 and 1e30"),
+        "{err}"
+    );
+    assert!(!out.exists());
 }
 
 /// Centred damping keeps the undamped limit: with stiffness-proportional Rayleigh damping
@@ -555,6 +571,7 @@ fn sigterm_leaves_a_finished_file_marked_interrupted() {
             out.to_str().unwrap(),
             "--duration",
             "100000",
+            "--yes",
         ])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())

@@ -397,3 +397,121 @@ fn automatic_mesh_estimate_is_the_built_mesh() {
     }
     assert!(n >= 8, "{n} scenarios");
 }
+
+/// Issue 15, item 4: `--live` on anything but loopback needs `--live-public`.
+#[test]
+fn live_public_address_needs_the_flag() {
+    let rows = vec![row(
+        "live-all-interfaces",
+        vec![sc()],
+        vec![
+            "run",
+            "sc.toml",
+            "-o",
+            "o.mcap",
+            "--duration",
+            "0.01",
+            "--live",
+            "0.0.0.0:0",
+            "--live-wait",
+            "0",
+        ],
+        2,
+        vec!["--live", "0.0.0.0:0", "--live-public"],
+    )];
+    for r in &rows {
+        run_row(r);
+    }
+    // with the flag: a warning on stderr, and the run goes ahead
+    let dir = case_dir("live-public-ok");
+    std::fs::write(dir.join("sc.toml"), BASE).unwrap();
+    let out = bin()
+        .args([
+            "run",
+            "sc.toml",
+            "-o",
+            "o.mcap",
+            "--duration",
+            "0.01",
+            "--live",
+            "0.0.0.0:0",
+            "--live-wait",
+            "0",
+            "--live-public",
+        ])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("warning: live: listening on 0.0.0.0"), "{err}");
+}
+
+/// Issue 15, item 4: an idle TCP connection to the live server (no WebSocket handshake, never
+/// reads) does not keep the process alive: it exits within 2 s of the end of the run (the
+/// run's own wall time is printed on stdout; the process's lifetime is measured here).
+#[test]
+fn live_with_an_idle_connection_exits_within_two_seconds() {
+    use std::io::BufRead;
+    let dir = case_dir("live-idle");
+    std::fs::write(dir.join("sc.toml"), BASE).unwrap();
+    let t0 = std::time::Instant::now();
+    let mut child = bin()
+        .args([
+            "run",
+            "sc.toml",
+            "-o",
+            "o.mcap",
+            "--duration",
+            "40",
+            "--live",
+            "127.0.0.1:0",
+            "--live-wait",
+            "0",
+        ])
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if let Some(rest) = line.strip_prefix("live: ws://127.0.0.1:") {
+                let port: String = rest.chars().take_while(char::is_ascii_digit).collect();
+                let _ = tx.send(port.parse::<u16>().unwrap());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let port = rx
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("no live address printed");
+    // idle: connected, nothing sent, nothing read
+    let idle = std::net::TcpStream::connect(("127.0.0.1", port)).expect("connect");
+    let out = child.wait_with_output().unwrap();
+    let lifetime = t0.elapsed().as_secs_f64();
+    let err = reader.join().unwrap();
+    drop(idle);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{err}");
+    let wall: f64 = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("wall time "))
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no wall time: {stdout}"));
+    // process start-up before the run's clock starts is a few ms; 2 s is the requirement
+    assert!(
+        lifetime <= wall + 2.0,
+        "exited {:.2} s after the run's end (lifetime {lifetime:.2} s, run {wall:.2} s)",
+        lifetime - wall
+    );
+}

@@ -189,16 +189,6 @@ impl Estimate {
                 ),
             ));
         }
-        if self.blows > self.steps {
-            return Err(usage(
-                "--duration",
-                format!("{duration_s}"),
-                format!(
-                    "gives {:.3e} blows in {:.3e} steps: the impact period is shorter than the time step, the blows cannot be resolved",
-                    self.blows, self.steps
-                ),
-            ));
-        }
         if yes {
             return Ok(());
         }

@@ -76,6 +76,8 @@ pub struct LiveOptions {
     pub port: u16,
     /// How long to wait for a viewer to subscribe before the run starts, s (0: do not wait).
     pub wait_s: f64,
+    /// Binding an address other than loopback was asked for explicitly (`--live-public`).
+    pub public: bool,
 }
 
 impl LiveOptions {
@@ -102,7 +104,32 @@ impl LiveOptions {
             host: host.to_string(),
             port,
             wait_s,
+            public: false,
         })
+    }
+
+    /// Refuses an address other than loopback unless `public` (`--live-public`); with it, the
+    /// returned text is the warning to print.
+    pub fn exposure(&self) -> Result<Option<String>, CommandError> {
+        let host = self.host.trim_start_matches('[').trim_end_matches(']');
+        let loopback = host.eq_ignore_ascii_case("localhost")
+            || host
+                .parse::<std::net::IpAddr>()
+                .is_ok_and(|ip| ip.is_loopback());
+        if loopback {
+            return Ok(None);
+        }
+        if !self.public {
+            return Err(usage(
+                "--live",
+                format!("{}:{}", self.host, self.port),
+                "binds an address other than this machine's loopback (127.0.0.1, ::1, localhost); anyone who can reach it sees the run: add --live-public to allow it",
+            ));
+        }
+        Ok(Some(format!(
+            "live: listening on {}:{}, reachable from other machines (--live-public); the stream is not authenticated",
+            self.host, self.port
+        )))
     }
 }
 
@@ -302,6 +329,15 @@ pub fn run(
     stop: Option<&StopFlag>,
 ) -> Result<RunReport, CommandError> {
     let t0 = Instant::now();
+    // The outputs first (never an input, never through a link: issue 15), before any work.
+    let (pending, counts_pending) = super::outputs::prepare_run_outputs(s, opts)?;
+    // --live on anything but loopback needs --live-public (issue 15)
+    let live_warning = opts
+        .live
+        .as_ref()
+        .map(|l| l.exposure())
+        .transpose()?
+        .flatten();
     // --- validate every input before any file is created ---
     if let Some(dt) = opts.dt_s {
         if !(dt.is_finite() && dt > 0.0) {
@@ -337,19 +373,8 @@ pub fn run(
     }
     // --- the estimate (issue 15): hard limits always, soft limits unless --yes ---
     let est = super::estimate::estimate(&s, &plan, duration);
-    if opts.progress {
-        // what `check` says, repeated where the user looks (stderr, not only /log)
-        for w in &plan.warnings {
-            eprintln!("warning: {w}");
-        }
-        eprintln!("{}", est.line(duration));
-    }
     est.check(duration, opts.yes)?;
-    if let Some(w) = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)? {
-        if opts.progress {
-            eprintln!("warning: {w}");
-        }
-    }
+    let contact_warning = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)?;
     stopped(stop)?;
     let model = model_for(&s, &plan);
     stopped(stop)?;
@@ -385,7 +410,19 @@ pub fn run(
         file: s.file.clone(),
         source,
     })?;
-    let (pending, counts_pending) = super::outputs::prepare_run_outputs(&s, opts)?;
+    if opts.progress {
+        // what `check` says, repeated where the user looks (stderr, not only /log), and the
+        // estimate, before the long part of the setup
+        for w in plan
+            .warnings
+            .iter()
+            .chain(&contact_warning)
+            .chain(&live_warning)
+        {
+            eprintln!("warning: {w}");
+        }
+        eprintln!("{}", est.line(duration));
+    }
     let path = pending.path().to_path_buf();
 
     // --- the output file ---
@@ -464,7 +501,13 @@ pub fn run(
                 "live: waiting up to {} s for a viewer to subscribe",
                 l.wait_s
             );
-            let seen = server.wait_for_subscriber(std::time::Duration::from_secs_f64(l.wait_s));
+            // in slices, so that a signal ends the wait too
+            let t_wait = Instant::now();
+            let mut seen = false;
+            while !seen && t_wait.elapsed().as_secs_f64() < l.wait_s && stopped(stop).is_ok() {
+                let left = (l.wait_s - t_wait.elapsed().as_secs_f64()).clamp(0.0, 0.1);
+                seen = server.wait_for_subscriber(std::time::Duration::from_secs_f64(left));
+            }
             eprintln!(
                 "live: {}",
                 if seen {

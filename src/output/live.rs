@@ -106,12 +106,28 @@ impl LiveServer {
     }
 }
 
+/// Longest wait for the server to close its connections at the end of a run: a client that
+/// never reads (or an idle TCP connection that never completed a handshake) must not keep the
+/// process alive (issue 15, item 4).
+pub const SHUTDOWN_TIMEOUT: Duration = Duration::from_millis(800);
+
 impl Drop for LiveServer {
     fn drop(&mut self) {
         if let Some(h) = self.handle.take() {
             // let the queued messages go out, then close the connections
             std::thread::sleep(Duration::from_millis(200));
-            h.stop().wait_blocking();
+            // The server's own shutdown waits for every connection; it runs on a helper
+            // thread that is abandoned after SHUTDOWN_TIMEOUT (the process exits anyway).
+            let (tx, rx) = std::sync::mpsc::channel();
+            let spawned = std::thread::Builder::new()
+                .name("dthsim-live-stop".into())
+                .spawn(move || {
+                    h.stop().wait_blocking();
+                    let _ = tx.send(());
+                });
+            if spawned.is_ok() {
+                let _ = rx.recv_timeout(SHUTDOWN_TIMEOUT);
+            }
         }
     }
 }
