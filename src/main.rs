@@ -151,6 +151,16 @@ enum Command {
         #[arg(long, short = 'o')]
         output: Option<PathBuf>,
     },
+    /// Rewrite an MCAP file left unfinished by a crash (SIGKILL, power loss; also the
+    /// `.NAME.dthsim-PID-K.partial` file a killed run leaves beside its output) into a valid
+    /// indexed file with every complete chunk (at most 0.1 s of simulated time is lost).
+    Recover {
+        /// The unfinished MCAP file.
+        file: PathBuf,
+        /// Output MCAP file.
+        #[arg(long, short = 'o')]
+        output: PathBuf,
+    },
     /// Fit the rock and contact stiffnesses of the scenario's [contact] model so that the force
     /// on the string matches the target pulse (the scenario's excitation, default Eq. 22).
     Calibrate {
@@ -198,6 +208,23 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             output,
         } => {
             out!("{}", commands::sweep::merge(&spec, &parts, output)?);
+        }
+        Command::Recover { file, output } => {
+            let mut claimed = vec![dthsim::output::safe::Claimed::new("the input file", &file)];
+            let pending = commands::outputs::claim_output("-o", &output, &mut claimed, follow)?;
+            let r = dthsim::output::recover::recover(&file, pending).map_err(CommandError::Io)?;
+            let counts: Vec<String> = r.counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            outln!(
+                "recovered {} into {}: messages up to t = {:.6} s ({}); {}",
+                file.display(),
+                output.display(),
+                r.last_ns as f64 * 1e-9,
+                counts.join(", "),
+                match &r.stopped {
+                    Some(why) => format!("reading stopped at the first incomplete record ({why})"),
+                    None => "the input was complete".to_string(),
+                }
+            );
         }
         Command::Modes { scenario, count } => {
             let s = Scenario::load(&scenario)?;

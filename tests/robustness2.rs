@@ -515,3 +515,114 @@ fn live_with_an_idle_connection_exits_within_two_seconds() {
         lifetime - wall
     );
 }
+
+/// Issue 15, item 9: a run killed with SIGKILL leaves its temporary file (no output at the
+/// target); `dthsim recover` rewrites it into a valid indexed file that the official Python
+/// reader (`mcap`, indexed `iter_messages`) reads, holding every complete chunk: every message
+/// a stream reader finds in the killed file, from t = 0 without a gap. What a crash can lose
+/// is the open chunk, which is closed once it spans `CHUNK_SPAN_NS` (0.1 s simulated): checked
+/// on every complete chunk of the killed file.
+#[test]
+fn sigkilled_run_is_recovered_with_every_complete_chunk() {
+    let dir = case_dir("sigkill");
+    std::fs::write(dir.join("sc.toml"), BASE).unwrap();
+    let mut child = bin()
+        .args([
+            "run",
+            "sc.toml",
+            "-o",
+            "o.mcap",
+            "--duration",
+            "100000",
+            "--yes",
+        ])
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(3000));
+    child.kill().unwrap(); // SIGKILL
+    let _ = child.wait();
+    assert!(
+        !dir.join("o.mcap").exists(),
+        "a killed run left a file at the target"
+    );
+    let partial: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with(".partial"))
+        .collect();
+    assert_eq!(partial.len(), 1, "{partial:?}");
+    let bytes = std::fs::read(&partial[0]).unwrap();
+    // complete chunks of the killed file: each spans at most CHUNK_SPAN_NS
+    let mut chunks = 0;
+    for rec in mcap::read::LinearReader::new_with_options(
+        &bytes,
+        mcap::read::Options::IgnoreEndMagic.into(),
+    )
+    .unwrap()
+    {
+        match rec {
+            Ok(mcap::records::Record::Chunk { header, .. }) => {
+                chunks += 1;
+                assert!(
+                    header.message_end_time - header.message_start_time
+                        <= dthsim::output::CHUNK_SPAN_NS,
+                    "chunk spans {} ns",
+                    header.message_end_time - header.message_start_time
+                );
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    assert!(chunks >= 2, "only {chunks} complete chunks");
+    // what a stream reader gets out of the killed file
+    let mut streamed = 0u64;
+    let mut last_ns = 0u64;
+    for m in
+        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .unwrap()
+    {
+        match m {
+            Ok(m) => {
+                streamed += 1;
+                last_ns = last_ns.max(m.log_time);
+            }
+            Err(_) => break,
+        }
+    }
+    let out = bin()
+        .args(["recover", partial[0].to_str().unwrap(), "-o", "rec.mcap"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("recovered"), "{stdout}");
+    // the official Python reader, indexed: count and last time
+    let py = "import sys\nfrom mcap.reader import make_reader\nr = make_reader(open(sys.argv[1], 'rb'))\nn = 0\nlast = 0\nprobes = 0\nfor s, c, m in r.iter_messages():\n    n += 1\n    last = max(last, m.log_time)\n    probes += c.topic == '/probes'\nst = [m for m in r.iter_metadata() if m.name == 'run_status'][0].metadata\nprint(n, last, probes, st['status'])\n";
+    let out = Command::new("python3")
+        .args(["-c", py, dir.join("rec.mcap").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "python: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let f: Vec<&str> = text.split_whitespace().collect();
+    assert_eq!(f[0].parse::<u64>().unwrap(), streamed, "{text}");
+    assert_eq!(f[1].parse::<u64>().unwrap(), last_ns, "{text}");
+    assert_eq!(f[3], "recovered", "{text}");
+    // no gap: one /probes sample per 1 ms (sample_rate_hz = 1000) from t = 0
+    let probes: u64 = f[2].parse().unwrap();
+    assert_eq!(probes, last_ns / 1_000_000 + 1, "{text}");
+    assert!(last_ns > 2 * dthsim::output::CHUNK_SPAN_NS, "{text}");
+}

@@ -36,6 +36,12 @@ use super::{
 /// that the chunk buffer and its message index stay a few MiB at most.
 pub const CHUNK_SIZE_BYTES: u64 = 4 * 1024 * 1024;
 
+/// Longest span of simulated time in one chunk, ns: a chunk is closed (and written to disk)
+/// once its messages span this much, so that a crash (`SIGKILL`) loses at most this much
+/// simulated time (`dthsim recover` keeps every complete chunk), or the last
+/// [`CHUNK_SIZE_BYTES`] of messages if those come first.
+pub const CHUNK_SPAN_NS: u64 = 100_000_000;
+
 /// Buffer between the MCAP writer and the file.
 const FILE_BUFFER_BYTES: usize = 256 * 1024;
 
@@ -58,6 +64,8 @@ struct Output {
     sequences: [u32; TOPIC_COUNT],
     counts: ChannelCounts,
     last_ns: u64,
+    /// Log time of the first message of the open chunk.
+    chunk_start_ns: Option<u64>,
 }
 
 impl Output {
@@ -128,10 +136,21 @@ impl Output {
             log_time: t_ns,
             publish_time: t_ns,
         };
+        // Close the chunk once it spans CHUNK_SPAN_NS of simulated time (bounded loss on a
+        // crash); the message then starts the next chunk.
+        let flush_first = self
+            .chunk_start_ns
+            .is_some_and(|t0| t_ns.saturating_sub(t0) >= CHUNK_SPAN_NS);
         let result = match self.writer.as_mut() {
-            Some(w) => w.write_to_known_channel(&header, data),
+            Some(w) => {
+                let flushed = if flush_first { w.flush() } else { Ok(()) };
+                flushed.and_then(|_| w.write_to_known_channel(&header, data))
+            }
             None => Err(McapError::AttemptedWriteAfterFailure),
         };
+        if flush_first || self.chunk_start_ns.is_none() {
+            self.chunk_start_ns = Some(t_ns);
+        }
         result.map_err(|e| self.mcap_error("writing a message", e))?;
         #[cfg(feature = "live")]
         if let Some(live) = &self.live {
@@ -494,6 +513,7 @@ impl McapSink {
                 sequences: [0; TOPIC_COUNT],
                 counts,
                 last_ns: 0,
+                chunk_start_ns: None,
             },
             n_nodes,
             n_probes: layout.probe_depth_m.len(),

@@ -44,12 +44,13 @@ mod live;
 #[cfg(feature = "live")]
 pub use live::LiveServer;
 mod mcap_sink;
+pub mod recover;
 pub mod safe;
 mod scene;
 
 use std::collections::BTreeMap;
 
-pub use mcap_sink::{McapSink, CHUNK_SIZE_BYTES};
+pub use mcap_sink::{McapSink, CHUNK_SIZE_BYTES, CHUNK_SPAN_NS};
 
 /// `error: cause: cause ...` on one line (the mcap crate's I/O errors hide the OS reason in
 /// their source).

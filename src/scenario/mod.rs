@@ -631,6 +631,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
                     "must be a finite number in [0, 1) (fraction of critical)",
                 ));
             }
+            c.magnitude("damping.ratio", r, "in [0, 1)", "fraction of critical")?;
             Damping::Modal { ratio: r }
         }
         "rayleigh" => {
@@ -698,6 +699,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
                     if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
                         return Err(c.err("integration.rho_infinity", r, "must be in [0, 1]"));
                     }
+                    c.magnitude("integration.rho_infinity", r, "in [0, 1]", "dimensionless")?;
                     MethodChoice::GeneralizedAlpha { rho_infinity: r }
                 }
             }
@@ -712,6 +714,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             if !(beta.is_finite() && beta > 0.0 && beta <= 1.0) {
                 return Err(c.err("integration.beta", beta, "must be in (0, 1] (beta = 0 is method = \"central_difference\")"));
             }
+            c.magnitude("integration.beta", beta, "in (0, 1]", "dimensionless")?;
             MethodChoice::Newmark { beta, gamma }
         }
         other => {
