@@ -241,7 +241,7 @@ pub fn check_resonance(
         return Ok(());
     };
     let max_l = max_length_m.unwrap_or(s.string.length_m());
-    if !(max_l.is_finite() && max_l > 0.0) || !(1..=100_000).contains(&harmonics) {
+    if !(max_l.is_finite() && max_l > 0.0 && (1..=100_000).contains(&harmonics)) {
         return Ok(());
     }
     let x = 2.0 * max_l / (period * rod.wave_speed_m_s());

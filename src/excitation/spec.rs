@@ -205,7 +205,7 @@ impl SpecContext<'_> {
             Some(why) => Err(self.invalid(
                 self.key(name),
                 format!("{v:e}"),
-                &format!("must be finite and {sign} {why}"),
+                format!("must be finite and {sign} {why}"),
             )),
         }
     }
@@ -510,7 +510,7 @@ impl ExcitationSpec {
                     return Err(ctx.invalid(
                         ctx.key("path"),
                         csv.display(),
-                        &format!(
+                        format!(
                             "has {} data rows; a periodic table may have at most {} (its Fourier series is computed), resample it",
                             rows.len(),
                             crate::scenario::bounds::MAX_PERIODIC_CSV_ROWS

@@ -485,12 +485,9 @@ impl McapSink {
                 source,
             })
             .and_then(|mut w| write_preamble(&mut w, &path_str, info, layout).map(|ids| (w, ids)));
-        let (writer, channel_ids) = match preamble {
-            Ok(ok) => ok,
-            // The failed writer was dropped inside the chain; dropping `pending` removes the
-            // temporary file (never a device such as /dev/full).
-            Err(err) => return Err(err),
-        };
+        // On error the failed writer was dropped inside the chain; dropping `pending` removes
+        // the temporary file (never a device such as /dev/full).
+        let (writer, channel_ids) = preamble?;
         let counts = ChannelCounts(
             TOPICS
                 .iter()

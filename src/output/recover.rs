@@ -81,12 +81,12 @@ pub fn recover(input: &Path, mut output: PendingFile) -> Result<Recovered, Strin
                 }
             }
             Ok(Record::Channel(c)) => {
-                if !channels.contains_key(&c.id) {
+                if let std::collections::btree_map::Entry::Vacant(e) = channels.entry(c.id) {
                     let schema = schemas.get(&c.schema_id).copied().unwrap_or(0);
                     let id = w
                         .add_channel(schema, &c.topic, &c.message_encoding, &c.metadata)
                         .map_err(werr)?;
-                    channels.insert(c.id, (id, c.topic.clone()));
+                    e.insert((id, c.topic.clone()));
                     counts.entry(c.topic.clone()).or_default();
                 }
             }

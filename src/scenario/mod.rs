@@ -831,12 +831,12 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
     if scenario.mesh.resolution.is_none() {
         // The automatic mesh gets the limit of explicit meshes, checked before it is built.
         let n = bounds::automatic_mesh_elements(&scenario);
-        if !(n <= MAX_ELEMENTS as f64) {
+        if n.is_nan() || n > MAX_ELEMENTS as f64 {
             return Err(ScenarioError::invalid(
                 file,
                 "mesh",
                 "(automatic)",
-                &format!(
+                format!(
                     "the automatic mesh would have {n:.3e} elements (string {:.4e} m, highest frequency of interest {:.4e} Hz), more than {MAX_ELEMENTS}; set mesh.elements or mesh.element_size_m, or a lower integration.max_frequency_hz",
                     scenario.string.length_m(),
                     crate::discretisation::scenario_max_frequency_hz(&scenario)
