@@ -174,6 +174,7 @@ fn sigint_leaves_a_finished_file_marked_interrupted() {
             out.to_str().unwrap(),
             "--duration",
             "100000",
+            "--yes",
         ])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())

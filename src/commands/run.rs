@@ -410,19 +410,6 @@ pub fn run(
         file: s.file.clone(),
         source,
     })?;
-    if opts.progress {
-        // what `check` says, repeated where the user looks (stderr, not only /log), and the
-        // estimate, before the long part of the setup
-        for w in plan
-            .warnings
-            .iter()
-            .chain(&contact_warning)
-            .chain(&live_warning)
-        {
-            eprintln!("warning: {w}");
-        }
-        eprintln!("{}", est.line(duration));
-    }
     let path = pending.path().to_path_buf();
 
     // --- the output file ---
@@ -486,6 +473,19 @@ pub fn run(
             "(given)",
             "this dthsim was built without the `live` feature",
         ));
+    }
+    if opts.progress {
+        // what `check` says, repeated where the user looks (stderr, not only /log), and the
+        // estimate, before the long part of the setup
+        for w in plan
+            .warnings
+            .iter()
+            .chain(&contact_warning)
+            .chain(&live_warning)
+        {
+            eprintln!("warning: {w}");
+        }
+        eprintln!("{}", est.line(duration));
     }
     let mut sink =
         McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;

@@ -452,7 +452,8 @@ mod tests {
         assert!(!out.exists());
         drop(p);
         let left: Vec<_> = std::fs::read_dir(&base).unwrap().collect();
-        assert_eq!(left.len(), 5, "{left:?}");
+        // sc.toml, d, link.mcap, hard.toml: no temporary file left
+        assert_eq!(left.len(), 4, "{left:?}");
         let p = PendingFile::create("--csv", &out, &policy).unwrap();
         p.write_all_and_commit(b"a,b\n", "CSV").unwrap();
         assert_eq!(std::fs::read_to_string(&out).unwrap(), "a,b\n");
