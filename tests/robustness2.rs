@@ -626,3 +626,170 @@ fn sigkilled_run_is_recovered_with_every_complete_chunk() {
     assert_eq!(probes, last_ns / 1_000_000 + 1, "{text}");
     assert!(last_ns > 2 * dthsim::output::CHUNK_SPAN_NS, "{text}");
 }
+
+fn shipped(name: &str) -> String {
+    std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(name),
+    )
+    .unwrap()
+}
+
+/// Replaces the value of the first `key = ...` line after `after` in `text`.
+fn set_after(text: &str, after: &str, key: &str, value: &str) -> String {
+    let i = text.find(after).unwrap();
+    let j = i + text[i..].find(&format!("\n{key} =")).unwrap() + 1;
+    let k = j + text[j..].find('\n').unwrap();
+    format!("{}{key} = {value}{}", &text[..j], &text[k..])
+}
+
+/// Issue 15, items 2, 3, 5, 6 and 7: every count derived from input is bounded before it is
+/// allocated or looped, with the estimate in the message; absurd magnitudes are refused with
+/// the key; special files are refused; an unresolved contact is refused. No file is created.
+#[test]
+fn bounds_table() {
+    let contact = shipped("contact-granite-4in.toml");
+    let paper = shipped("paper-l4-60m.toml");
+    let csv_scenario = |periodic: bool| {
+        format!("{BASE}[excitation]\nkind = \"csv\"\npath = \"f.csv\"\nperiodic = {periodic}\n")
+    };
+    let many_rows: String = (0..=600)
+        .map(|i| format!("{:e},{}\n", i as f64 * 1e-6, i % 3))
+        .collect();
+    let rows = vec![
+        row(
+            "contact-period-subnormal",
+            vec![(
+                "sc.toml",
+                set_after(&contact, "[contact]", "period_s", "1e-320"),
+            )],
+            vec!["check", "sc.toml"],
+            2,
+            vec!["contact.period_s = 1e-320", "magnitude"],
+        ),
+        row(
+            "length-1e-300",
+            vec![(
+                "sc.toml",
+                BASE.replace("length_m = 20.0", "length_m = 1e-300"),
+            )],
+            vec!["modes", "sc.toml"],
+            2,
+            vec!["string.sections[0].length_m = 1e-300", "magnitude"],
+        ),
+        row(
+            "area-subnormal",
+            vec![(
+                "sc.toml",
+                BASE.replace("area_m2 = 0.0057", "area_m2 = 1e-320"),
+            )],
+            vec!["check", "sc.toml"],
+            2,
+            vec!["area_m2 = 1e-320", "magnitude"],
+        ),
+        row(
+            "automatic-mesh-1e6-m",
+            vec![(
+                "sc.toml",
+                paper.replace("length_m = 60.0", "length_m = 1e6"),
+            )],
+            vec!["check", "sc.toml"],
+            2,
+            vec!["mesh = (automatic)", "elements", "more than 200000"],
+        ),
+        row(
+            "scenario-dev-zero",
+            vec![],
+            vec!["check", "/dev/zero"],
+            2,
+            vec!["/dev/zero", "is a device"],
+        ),
+        row(
+            "csv-dev-zero",
+            vec![("sc.toml", csv_scenario(false).replace("f.csv", "/dev/zero"))],
+            vec!["check", "sc.toml"],
+            2,
+            vec!["/dev/zero", "is a device"],
+        ),
+        row(
+            "csv-time-subnormal",
+            vec![
+                ("sc.toml", csv_scenario(true)),
+                ("f.csv", "0,0\n1e-320,5\n2e-320,0\n".into()),
+            ],
+            vec!["check", "sc.toml"],
+            2,
+            vec!["f.csv: row 2", "1e-320", "magnitude"],
+        ),
+        row(
+            "periodic-csv-too-many-rows",
+            vec![("sc.toml", csv_scenario(true)), ("f.csv", many_rows)],
+            vec!["check", "sc.toml"],
+            2,
+            vec!["601 data rows", "at most 500"],
+        ),
+        row(
+            "dt-1e-10-needs-yes",
+            vec![sc()],
+            vec![
+                "run",
+                "sc.toml",
+                "-o",
+                "o.mcap",
+                "--dt",
+                "1e-10",
+                "--duration",
+                "1",
+            ],
+            2,
+            vec!["--yes", "estimated wall time", "1.000e10 steps"],
+        ),
+        row(
+            "duration-5e5-needs-yes",
+            vec![sc()],
+            vec!["run", "sc.toml", "-o", "o.mcap", "--duration", "5e5"],
+            2,
+            vec!["--yes", "estimate for 500000 s"],
+        ),
+        row(
+            "blows-bounded-even-with-yes",
+            vec![sc()],
+            vec![
+                "run",
+                "sc.toml",
+                "-o",
+                "o.mcap",
+                "--duration",
+                "1e6",
+                "--yes",
+            ],
+            2,
+            vec!["--duration", "2.000e7 blows", "more than 1e7"],
+        ),
+        row(
+            "resonance-max-length",
+            vec![("sc.toml", paper.clone())],
+            vec!["resonance", "sc.toml", "--max-length", "1e12"],
+            2,
+            vec!["--max-length", "candidate lengths"],
+        ),
+        row(
+            "contact-1e15-unresolved",
+            vec![(
+                "sc.toml",
+                set_after(&contact, "[contact.piston_bit]", "stiffness_n_m", "1e15"),
+            )],
+            vec!["run", "sc.toml", "-o", "o.mcap", "--duration", "0.01"],
+            2,
+            vec![
+                "integration.dt_s",
+                "steps per half period",
+                "--allow-unresolved",
+            ],
+        ),
+    ];
+    for r in &rows {
+        run_row(r);
+    }
+}
