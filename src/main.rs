@@ -37,6 +37,10 @@ macro_rules! outln {
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Write an output through a symbolic link at its path (replacing the file it points to);
+    /// without it such an output is refused.
+    #[arg(long, global = true)]
+    follow_symlinks: bool,
 }
 
 #[derive(Subcommand)]
@@ -101,6 +105,18 @@ enum Command {
         /// With --live: wait up to this many seconds for a viewer to subscribe before starting.
         #[arg(long, default_value_t = 30.0, requires = "live")]
         live_wait: f64,
+        /// Run even when the up-front estimate is above the limits (1 h wall time, 8 GB
+        /// memory, 20 GB output).
+        #[arg(long)]
+        yes: bool,
+        /// Run a contact model although the step does not resolve its stiffest contact (the
+        /// summary reports the energy the blows created).
+        #[arg(long)]
+        allow_unresolved: bool,
+        /// With --live: allow an address other than loopback (prints a warning; the stream is
+        /// not authenticated).
+        #[arg(long, requires = "live")]
+        live_public: bool,
     },
     /// Resonant lengths of Eq. 27 for the scenario's hammer frequency, ranked by harmonic amplitude.
     Resonance {
@@ -177,6 +193,16 @@ enum Command {
         #[arg(long)]
         shard: Option<String>,
     },
+    /// Rewrite an MCAP file left unfinished by a crash (SIGKILL, power loss; also the
+    /// `.NAME.dthsim-PID-K.partial` file a killed run leaves beside its output) into a valid
+    /// indexed file with every complete chunk (at most 0.1 s of simulated time is lost).
+    Recover {
+        /// The unfinished MCAP file.
+        file: PathBuf,
+        /// Output MCAP file.
+        #[arg(long, short = 'o')]
+        output: PathBuf,
+    },
     /// Fit the rock and contact stiffnesses of the scenario's [contact] model so that the force
     /// on the string matches the target pulse (the scenario's excitation, default Eq. 22).
     Calibrate {
@@ -201,6 +227,7 @@ enum Command {
 }
 
 fn run(cli: Cli) -> Result<(), CommandError> {
+    let follow = cli.follow_symlinks;
     match cli.command {
         Command::Resonance {
             scenario,
@@ -208,6 +235,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             harmonics,
         } => {
             let s = Scenario::load(&scenario)?;
+            commands::estimate::check_resonance(&s, max_length, harmonics)?;
             out!(
                 "{}",
                 commands::sweep::resonance_report(&s, max_length, harmonics)?
@@ -243,6 +271,23 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 commands::sweep::merge_shards(&spec, &parts, shards, output)?
             );
         }
+        Command::Recover { file, output } => {
+            let mut claimed = vec![dthsim::output::safe::Claimed::new("the input file", &file)];
+            let pending = commands::outputs::claim_output("-o", &output, &mut claimed, follow)?;
+            let r = dthsim::output::recover::recover(&file, pending).map_err(CommandError::Io)?;
+            let counts: Vec<String> = r.counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            outln!(
+                "recovered {} into {}: messages up to t = {:.6} s ({}); {}",
+                file.display(),
+                output.display(),
+                r.last_ns as f64 * 1e-9,
+                counts.join(", "),
+                match &r.stopped {
+                    Some(why) => format!("reading stopped at the first incomplete record ({why})"),
+                    None => "the input was complete".to_string(),
+                }
+            );
+        }
         Command::Modes { scenario, count } => {
             let s = Scenario::load(&scenario)?;
             out!("{}", commands::modes::modes_report(&s, count)?);
@@ -264,21 +309,21 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                     allowed: "must be an integer in 1..=1000000".into(),
                 });
             }
-            for (flag, p) in [("--csv", &csv), ("--plot", &plot)] {
-                if let Some(p) = p {
-                    commands::check_output_path(flag, p)?;
-                }
-            }
             let s = Scenario::load(&scenario)?;
+            let (csv, plot) = claim_pair(&s, &csv, &plot, follow)?;
             let report = dthsim::excitation::impulse_report(&s.excitation, harmonics)?;
             out!("{report}");
             if let Some(p) = csv {
-                dthsim::excitation::write_spectrum_csv(&report.series, &p)?;
-                outln!("spectrum written to {}", p.display());
+                dthsim::excitation::write_spectrum_csv(&report.series, p.write_path())?;
+                let shown = p.path().to_path_buf();
+                p.commit("the spectrum CSV")?;
+                outln!("spectrum written to {}", shown.display());
             }
             if let Some(p) = plot {
-                dthsim::excitation::write_pulse_plot(&s.excitation, harmonics, &p)?;
-                outln!("plot written to {}", p.display());
+                dthsim::excitation::write_pulse_plot(&s.excitation, harmonics, p.write_path())?;
+                let shown = p.path().to_path_buf();
+                p.commit("the pulse plot")?;
+                outln!("plot written to {}", shown.display());
             }
         }
         Command::Validate { quick, out } => {
@@ -318,9 +363,8 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             )
             .map_err(CommandError::Validation)?;
             let path = dir.join("report.md");
-            std::fs::write(&path, &report).map_err(|e| {
-                CommandError::Validation(format!("{}: cannot write: {e}", path.display()))
-            })?;
+            commands::outputs::claim_output("--out", &path, &mut Vec::new(), follow)?
+                .write_all_and_commit(report.as_bytes(), "the validation report")?;
             out!("{report}");
             outln!("report written to {}", path.display());
             let failed: Vec<String> = dthsim::validation::accuracy_checks(&results, quick)
@@ -344,16 +388,20 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             counts_json,
             live,
             live_wait,
+            yes,
+            allow_unresolved,
+            live_public,
         } => {
             let live = live
                 .map(|a| commands::run::LiveOptions::parse(&a, live_wait))
-                .transpose()?;
+                .transpose()?
+                .map(|mut l| {
+                    l.public = live_public;
+                    l
+                });
+
             let s = Scenario::load(&scenario)?;
-            let stop: dthsim::solver::StopFlag = Default::default();
-            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-                // Registration only fails for forbidden signals; these two are allowed.
-                let _ = signal_hook::flag::register(sig, stop.clone());
-            }
+            let (stop, which) = stop_on_signals();
             let opts = commands::run::RunOptions {
                 output,
                 duration_s: duration,
@@ -361,12 +409,30 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 progress: true,
                 counts_json,
                 live,
+                follow_symlinks: follow,
+                yes,
+                allow_unresolved,
             };
-            let report = commands::run::run(&s, &opts, Some(&stop))?;
+            let report = match commands::run::run(&s, &opts, Some(&stop)) {
+                // stopped during setup: no file, the signal's exit code
+                Err(CommandError::Interrupted) => {
+                    let sig = which.load(std::sync::atomic::Ordering::SeqCst) as i32;
+                    eprintln!(
+                        "interrupted by {} during setup: no file written",
+                        signal_name(sig)
+                    );
+                    return Err(CommandError::InterruptedBy(sig));
+                }
+                r => r?,
+            };
             out!("{}", commands::run::summary(&report));
             if report.stats.interrupted {
-                eprintln!("interrupted by a signal: the file is finished and marked incomplete");
-                return Err(CommandError::Interrupted);
+                let sig = which.load(std::sync::atomic::Ordering::SeqCst) as i32;
+                eprintln!(
+                    "interrupted by {}: the file is finished and marked incomplete",
+                    signal_name(sig)
+                );
+                return Err(CommandError::InterruptedBy(sig));
             }
         }
         Command::Xt {
@@ -405,12 +471,8 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                     allowed: "must be an integer in 10..=100000".into(),
                 });
             }
-            for (flag, p) in [("--csv", &csv), ("--plot", &plot)] {
-                if let Some(p) = p {
-                    commands::check_output_path(flag, p)?;
-                }
-            }
             let s = Scenario::load(&scenario)?;
+            let (csv, plot) = claim_pair(&s, &csv, &plot, follow)?;
             let c = commands::calibrate::calibrate(
                 &s,
                 evaluations,
@@ -424,16 +486,74 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             )?;
             out!("{}", commands::calibrate::report(&c));
             if let Some(p) = csv {
-                commands::calibrate::write_csv(&c, &p)?;
-                outln!("fitted blow written to {}", p.display());
+                let shown = p.path().to_path_buf();
+                commands::calibrate::write_csv_to(&c, p)?;
+                outln!("fitted blow written to {}", shown.display());
             }
             if let Some(p) = plot {
-                commands::calibrate::write_plot(&c, &p)?;
-                outln!("plot written to {}", p.display());
+                commands::calibrate::write_plot(&c, p.write_path())?;
+                let shown = p.path().to_path_buf();
+                p.commit("the calibration plot")?;
+                outln!("plot written to {}", shown.display());
             }
         }
     }
     Ok(())
+}
+
+/// The signals that end a run cleanly (the file is finished and marked interrupted): SIGINT,
+/// SIGTERM, SIGHUP and SIGQUIT. The first sets the stop flag and records which signal it was
+/// (the exit code is 128 + its number); a second one of them ends the process at once (exit 1)
+/// if the run has not stopped yet, so a setup stage that does not poll can still be left.
+fn stop_on_signals() -> (
+    dthsim::solver::StopFlag,
+    std::sync::Arc<std::sync::atomic::AtomicUsize>,
+) {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+    let stop: dthsim::solver::StopFlag = Default::default();
+    let which = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM, SIGHUP, SIGQUIT] {
+        // Registration only fails for forbidden signals (SIGKILL, ...); these are allowed.
+        // The order matters: the conditional shutdown sees the flag before this signal sets it.
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone());
+        let _ = signal_hook::flag::register(sig, stop.clone());
+        let _ = signal_hook::flag::register_usize(sig, which.clone(), sig as usize);
+    }
+    (stop, which)
+}
+
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        signal_hook::consts::SIGINT => "SIGINT",
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        signal_hook::consts::SIGHUP => "SIGHUP",
+        signal_hook::consts::SIGQUIT => "SIGQUIT",
+        _ => "a signal",
+    }
+}
+
+/// The `--csv` and `--plot` outputs of `impulse` and `calibrate`, checked against the scenario's
+/// inputs and each other before any work.
+type OutputPair = (
+    Option<dthsim::output::safe::PendingFile>,
+    Option<dthsim::output::safe::PendingFile>,
+);
+
+fn claim_pair(
+    s: &Scenario,
+    csv: &Option<PathBuf>,
+    plot: &Option<PathBuf>,
+    follow: bool,
+) -> Result<OutputPair, CommandError> {
+    let mut claimed = commands::outputs::scenario_inputs(s);
+    let mut claim = |flag: &str, p: &Option<PathBuf>| {
+        p.as_ref()
+            .map(|p| commands::outputs::claim_output(flag, p, &mut claimed, follow))
+            .transpose()
+    };
+    let csv = claim("--csv", csv)?;
+    let plot = claim("--plot", plot)?;
+    Ok((csv, plot))
 }
 
 fn main() -> ExitCode {

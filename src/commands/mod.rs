@@ -1,8 +1,10 @@
 //! The text the CLI commands print, as library functions (so tests can call them).
 
 pub mod calibrate;
+pub mod estimate;
 pub mod modes;
 pub mod plan;
+pub mod outputs;
 pub mod run;
 pub mod sweep;
 
@@ -57,6 +59,10 @@ pub enum CommandError {
     /// The run was stopped by a signal (the output file is finished and marked incomplete).
     #[error("interrupted")]
     Interrupted,
+    /// The run was stopped by signal number `.0` (the output file is finished and marked
+    /// incomplete); exit code 128 + the number (130 for SIGINT, 143 for SIGTERM).
+    #[error("interrupted by signal {0}")]
+    InterruptedBy(i32),
 }
 
 impl CommandError {
@@ -76,6 +82,7 @@ impl CommandError {
             CommandError::Case(crate::case::CaseError::Solver { source, .. }) => {
                 solver_exit_code(source)
             }
+            CommandError::InterruptedBy(sig) => 128 + sig,
         }
     }
 }

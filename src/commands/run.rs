@@ -1,7 +1,7 @@
 //! `dthsim run`: integrate a scenario in time and stream the result to an MCAP file.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::discretisation::Plan;
@@ -16,6 +16,11 @@ use super::CommandError;
 use crate::case::{Case, CaseForcing, RunSettings};
 
 pub use crate::case::{DEFAULT_DURATION_S, DEFAULT_FIELD_RATE_HZ, DEFAULT_SAMPLE_RATE_HZ};
+/// Energy a blow may create, relative to the piston's, before the run warns that it is not
+/// energy-consistent: the bit keeps a little kinetic and contact energy at the end of a
+/// blow, so the ledger of a resolved contact is not exactly zero, but never positive by more
+/// than this (issue 15, item 3).
+pub const CONTACT_LEDGER_TOLERANCE: f64 = 0.05;
 /// Field snapshots carry at most this many points along the string (evenly strided nodes).
 pub const MAX_FIELD_POINTS: usize = 501;
 
@@ -34,6 +39,22 @@ pub struct RunOptions {
     pub counts_json: Option<PathBuf>,
     /// Stream the run live to Foxglove (`--live`).
     pub live: Option<LiveOptions>,
+    /// Write outputs through symbolic links (`--follow-symlinks`).
+    pub follow_symlinks: bool,
+    /// Run even above the soft limits of the estimate (`--yes`).
+    pub yes: bool,
+    /// Run a contact model whose stiffest contact the step does not resolve
+    /// (`--allow-unresolved`); the summary then reports the energy the blows created.
+    pub allow_unresolved: bool,
+}
+
+/// A stop requested during setup (before the loop, which checks the flag itself) ends the
+/// command before the next stage, with no file.
+fn stopped(stop: Option<&StopFlag>) -> Result<(), CommandError> {
+    match stop {
+        Some(f) if f.load(std::sync::atomic::Ordering::Relaxed) => Err(CommandError::Interrupted),
+        _ => Ok(()),
+    }
 }
 
 /// `dthsim run --live HOST:PORT [--live-wait S]`.
@@ -45,6 +66,8 @@ pub struct LiveOptions {
     pub port: u16,
     /// How long to wait for a viewer to subscribe before the run starts, s (0: do not wait).
     pub wait_s: f64,
+    /// Binding an address other than loopback was asked for explicitly (`--live-public`).
+    pub public: bool,
 }
 
 impl LiveOptions {
@@ -71,7 +94,32 @@ impl LiveOptions {
             host: host.to_string(),
             port,
             wait_s,
+            public: false,
         })
+    }
+
+    /// Refuses an address other than loopback unless `public` (`--live-public`); with it, the
+    /// returned text is the warning to print.
+    pub fn exposure(&self) -> Result<Option<String>, CommandError> {
+        let host = self.host.trim_start_matches('[').trim_end_matches(']');
+        let loopback = host.eq_ignore_ascii_case("localhost")
+            || host
+                .parse::<std::net::IpAddr>()
+                .is_ok_and(|ip| ip.is_loopback());
+        if loopback {
+            return Ok(None);
+        }
+        if !self.public {
+            return Err(usage(
+                "--live",
+                format!("{}:{}", self.host, self.port),
+                "binds an address other than this machine's loopback (127.0.0.1, ::1, localhost); anyone who can reach it sees the run: add --live-public to allow it",
+            ));
+        }
+        Ok(Some(format!(
+            "live: listening on {}:{}, reachable from other machines (--live-public); the stream is not authenticated",
+            self.host, self.port
+        )))
     }
 }
 
@@ -271,6 +319,15 @@ pub fn run(
     stop: Option<&StopFlag>,
 ) -> Result<RunReport, CommandError> {
     let t0 = Instant::now();
+    // The outputs first (never an input, never through a link: issue 15), before any work.
+    let (pending, counts_pending) = super::outputs::prepare_run_outputs(s, opts)?;
+    // --live on anything but loopback needs --live-public (issue 15)
+    let live_warning = opts
+        .live
+        .as_ref()
+        .map(|l| l.exposure())
+        .transpose()?
+        .flatten();
     // --- validate every input before any file is created ---
     if let Some(dt) = opts.dt_s {
         if !(dt.is_finite() && dt > 0.0) {
@@ -296,8 +353,7 @@ pub fn run(
             "must be a finite duration > 0 in seconds",
         ));
     }
-    let case = Case::from_scenario(&s)?;
-    let plan = &case.plan;
+    let plan = crate::discretisation::scenario_plan(&s);
     if duration < plan.dt_s {
         return Err(usage(
             "--duration",
@@ -305,6 +361,15 @@ pub fn run(
             &format!("must be >= the time step dt = {:e} s", plan.dt_s),
         ));
     }
+    // --- the estimate (issue 15): hard limits always, soft limits unless --yes ---
+    let est = super::estimate::estimate(&s, &plan, duration);
+    est.check(duration, opts.yes)?;
+    let contact_warning = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)?;
+    stopped(stop)?;
+    // the one path from scenario to run (the model is built only after the estimate passed)
+    let case = Case::with_plan(&s, plan);
+    let plan = &case.plan;
+    stopped(stop)?;
     let model = &case.model;
     let (sample_every, field_every) = (case.sample_every(None), case.field_every());
     let probes = &case.probes;
@@ -319,22 +384,7 @@ pub fn run(
         file: s.file.clone(),
         source,
     })?;
-    if let Some(p) = &opts.counts_json {
-        // Refuse an unwritable counts file before the run (it is rewritten at the end).
-        std::fs::write(p, "{}\n").map_err(|e| {
-            usage(
-                "--counts-json",
-                p.display(),
-                &format!("must be a writable file ({e})"),
-            )
-        })?;
-    }
-    let path = opts
-        .output
-        .clone()
-        .or_else(|| s.output.path.clone())
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}.mcap", s.name)));
-    prepare_output_dir(&path, opts.output.is_none() && s.output.path.is_none())?;
+    let path = pending.path().to_path_buf();
 
     // --- the output file ---
     let nodes = model.mesh().nodes_m();
@@ -398,7 +448,21 @@ pub fn run(
             "this dthsim was built without the `live` feature",
         ));
     }
-    let mut sink = McapSink::create(&path, &info, &layout).map_err(CommandError::Output)?;
+    if opts.progress {
+        // what `check` says, repeated where the user looks (stderr, not only /log), and the
+        // estimate, before the long part of the setup
+        for w in plan
+            .warnings
+            .iter()
+            .chain(&contact_warning)
+            .chain(&live_warning)
+        {
+            eprintln!("warning: {w}");
+        }
+        eprintln!("{}", est.line(duration));
+    }
+    let mut sink =
+        McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;
     #[cfg(feature = "live")]
     if let (Some(server), Some(l)) = (live, &opts.live) {
         eprintln!(
@@ -411,7 +475,13 @@ pub fn run(
                 "live: waiting up to {} s for a viewer to subscribe",
                 l.wait_s
             );
-            let seen = server.wait_for_subscriber(std::time::Duration::from_secs_f64(l.wait_s));
+            // in slices, so that a signal ends the wait too
+            let t_wait = Instant::now();
+            let mut seen = false;
+            while !seen && t_wait.elapsed().as_secs_f64() < l.wait_s && stopped(stop).is_ok() {
+                let left = (l.wait_s - t_wait.elapsed().as_secs_f64()).clamp(0.0, 0.1);
+                seen = server.wait_for_subscriber(std::time::Duration::from_secs_f64(left));
+            }
             eprintln!(
                 "live: {}",
                 if seen {
@@ -580,6 +650,32 @@ pub fn run(
             last.string_impulse_n_s,
             last.depth_m
         ));
+        // The blow's ledger: what the piston brought against what went to the string, the
+        // rock and the rebound. A resolved contact closes it to the few per cent the bit
+        // keeps; an unresolved one creates energy, and says so here.
+        let created = last.string_energy_j + last.rock_energy_j + last.rebound_energy_j
+            - last.piston_energy_j;
+        let rel = created / last.piston_energy_j.abs().max(f64::MIN_POSITIVE);
+        let ledger = format!(
+            "contact energy ledger (last blow): string + rock + rebound - piston = {created:.2} J ({:+.2} % of the piston's {:.2} J)",
+            100.0 * rel,
+            last.piston_energy_j
+        );
+        if let Some(c) = contact_summary.as_mut() {
+            c.push('\n');
+            c.push_str(&ledger);
+        }
+        if rel > CONTACT_LEDGER_TOLERANCE && last.index > 0 {
+            let w = format!("the contact model created {created:.2} J in the last blow ({:+.1} % of the piston's energy): the run is not energy-consistent", 100.0 * rel);
+            if opts.progress {
+                eprintln!("warning: {w}");
+            }
+            let _ = sink.log(last.end_s, LogLevel::Warning, &w);
+        }
+        stat_pairs.push((
+            "contact_last_blow_energy_created_j".into(),
+            format!("{created:e}"),
+        ));
         let names = ["piston_bit", "bit_string", "bit_rock"];
         for (name, n) in names.iter().zip(st.transitions) {
             stat_pairs.push((format!("contact_transitions_{name}"), n.to_string()));
@@ -600,10 +696,8 @@ pub fn run(
     let counts = sink
         .finish(&status, &stat_pairs)
         .map_err(CommandError::Output)?;
-    if let Some(p) = &opts.counts_json {
-        std::fs::write(p, counts_json(&counts)).map_err(|e| {
-            CommandError::Io(format!("{}: cannot write the counts: {e}", p.display()))
-        })?;
+    if let Some(p) = counts_pending {
+        p.write_all_and_commit(counts_json(&counts).as_bytes(), "the counts")?;
     }
     if let Some(e) = failure {
         return Err(CommandError::Solver(e));
@@ -617,36 +711,6 @@ pub fn run(
         peak_rss_kib: peak,
         contact_summary,
     })
-}
-
-/// The default `out/` folder is created; a folder the user names must exist.
-fn prepare_output_dir(path: &Path, default_dir: bool) -> Result<(), CommandError> {
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(dir) = parent {
-        if default_dir {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                usage(
-                    "-o",
-                    path.display(),
-                    &format!("cannot create folder {}: {e}", dir.display()),
-                )
-            })?;
-        } else if !dir.is_dir() {
-            return Err(usage(
-                "-o",
-                path.display(),
-                &format!("the folder {} does not exist", dir.display()),
-            ));
-        }
-    }
-    if path.is_dir() {
-        return Err(usage(
-            "-o",
-            path.display(),
-            "is a folder; give a file name such as run.mcap",
-        ));
-    }
-    Ok(())
 }
 
 /// The summary printed at the end of a run.
@@ -682,7 +746,12 @@ pub fn summary(r: &RunReport) -> String {
     );
     let _ = writeln!(
         o,
-        "energy balance: max |residual| / energy = {:.2e}",
+        "energy balance{}: max |residual| / energy = {:.2e}",
+        if r.contact_summary.is_some() {
+            " of the string (the contact ledger is below)"
+        } else {
+            ""
+        },
         st.max_relative_residual
     );
     let counts: Vec<String> = r.counts.0.iter().map(|(k, v)| format!("{k} {v}")).collect();

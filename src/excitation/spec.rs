@@ -198,9 +198,21 @@ impl SpecContext<'_> {
         }
     }
 
+    /// The magnitude window of [`crate::scenario::bounds`] (subnormal and absurd refused).
+    fn magnitude(&self, name: &str, v: f64, sign: &str) -> Result<f64, ExcitationError> {
+        match crate::scenario::bounds::magnitude_problem(v) {
+            None => Ok(v),
+            Some(why) => Err(self.invalid(
+                self.key(name),
+                format!("{v:e}"),
+                format!("must be finite and {sign} {why}"),
+            )),
+        }
+    }
+
     fn positive(&self, name: &str, v: f64) -> Result<f64, ExcitationError> {
         if v.is_finite() && v > 0.0 {
-            Ok(v)
+            self.magnitude(name, v, "> 0")
         } else {
             Err(self.invalid(self.key(name), v, "must be finite and > 0"))
         }
@@ -208,7 +220,7 @@ impl SpecContext<'_> {
 
     fn non_negative(&self, name: &str, v: f64) -> Result<f64, ExcitationError> {
         if v.is_finite() && v >= 0.0 {
-            Ok(v)
+            self.magnitude(name, v, ">= 0")
         } else {
             Err(self.invalid(self.key(name), v, "must be finite and >= 0"))
         }
@@ -216,7 +228,7 @@ impl SpecContext<'_> {
 
     fn finite(&self, name: &str, v: f64) -> Result<f64, ExcitationError> {
         if v.is_finite() {
-            Ok(v)
+            self.magnitude(name, v, "(0 allowed)")
         } else {
             Err(self.invalid(self.key(name), v, "must be finite"))
         }
@@ -268,6 +280,21 @@ fn period_text(period_s: Option<f64>) -> String {
 }
 
 impl ExcitationSpec {
+    /// The files this excitation reads (CSV tables, relative to `scenario`'s folder), so that
+    /// commands never write an output over them.
+    pub fn input_files(&self, scenario: &Path) -> Vec<PathBuf> {
+        match self {
+            ExcitationSpec::Csv { path, .. } => {
+                vec![scenario
+                    .parent()
+                    .unwrap_or_else(|| Path::new(""))
+                    .join(path)]
+            }
+            ExcitationSpec::Fourier { of, .. } => of.input_files(scenario),
+            _ => Vec::new(),
+        }
+    }
+
     /// Validates the spec into an [`Excitation`]. Errors name the file, key and value.
     pub fn build(&self, ctx: &SpecContext) -> Result<Excitation, ExcitationError> {
         match self {
@@ -468,14 +495,28 @@ impl ExcitationSpec {
             } => {
                 let base = ctx.file.parent().unwrap_or_else(|| Path::new(""));
                 let csv = base.join(path);
-                let text =
-                    std::fs::read_to_string(&csv).map_err(|source| ExcitationError::CsvRead {
-                        file: ctx.file.to_path_buf(),
-                        key: ctx.key("path"),
-                        csv: csv.clone(),
-                        source,
-                    })?;
+                let text = crate::scenario::bounds::read_text_capped(
+                    &csv,
+                    crate::scenario::bounds::MAX_CSV_BYTES,
+                )
+                .map_err(|source| ExcitationError::CsvRead {
+                    file: ctx.file.to_path_buf(),
+                    key: ctx.key("path"),
+                    csv: csv.clone(),
+                    source,
+                })?;
                 let rows = parse_force_table(&text, &csv)?;
+                if *periodic && rows.len() > crate::scenario::bounds::MAX_PERIODIC_CSV_ROWS {
+                    return Err(ctx.invalid(
+                        ctx.key("path"),
+                        csv.display(),
+                        format!(
+                            "has {} data rows; a periodic table may have at most {} (its Fourier series is computed), resample it",
+                            rows.len(),
+                            crate::scenario::bounds::MAX_PERIODIC_CSV_ROWS
+                        ),
+                    ));
+                }
                 let last = rows.last().map_or(0.0, |r| r.0);
                 let period = match (periodic, period_s) {
                     (false, None) => None,

@@ -36,6 +36,12 @@ use super::{
 /// that the chunk buffer and its message index stay a few MiB at most.
 pub const CHUNK_SIZE_BYTES: u64 = 4 * 1024 * 1024;
 
+/// Longest span of simulated time in one chunk, ns: a chunk is closed (and written to disk)
+/// once its messages span this much, so that a crash (`SIGKILL`) loses at most this much
+/// simulated time (`dthsim recover` keeps every complete chunk), or the last
+/// [`CHUNK_SIZE_BYTES`] of messages if those come first.
+pub const CHUNK_SPAN_NS: u64 = 100_000_000;
+
 /// Buffer between the MCAP writer and the file.
 const FILE_BUFFER_BYTES: usize = 256 * 1024;
 
@@ -49,6 +55,8 @@ type McapWriter = Writer<BufWriter<File>>;
 struct Output {
     path: String,
     writer: Option<McapWriter>,
+    /// The temporary file renamed onto the target when the file is closed.
+    pending: Option<super::safe::PendingFile>,
     /// The live server mirroring every message (`dthsim run --live`).
     #[cfg(feature = "live")]
     live: Option<super::live::LiveServer>,
@@ -56,6 +64,8 @@ struct Output {
     sequences: [u32; TOPIC_COUNT],
     counts: ChannelCounts,
     last_ns: u64,
+    /// Log time of the first message of the open chunk.
+    chunk_start_ns: Option<u64>,
 }
 
 impl Output {
@@ -126,10 +136,21 @@ impl Output {
             log_time: t_ns,
             publish_time: t_ns,
         };
+        // Close the chunk once it spans CHUNK_SPAN_NS of simulated time (bounded loss on a
+        // crash); the message then starts the next chunk.
+        let flush_first = self
+            .chunk_start_ns
+            .is_some_and(|t0| t_ns.saturating_sub(t0) >= CHUNK_SPAN_NS);
         let result = match self.writer.as_mut() {
-            Some(w) => w.write_to_known_channel(&header, data),
+            Some(w) => {
+                let flushed = if flush_first { w.flush() } else { Ok(()) };
+                flushed.and_then(|_| w.write_to_known_channel(&header, data))
+            }
             None => Err(McapError::AttemptedWriteAfterFailure),
         };
+        if flush_first || self.chunk_start_ns.is_none() {
+            self.chunk_start_ns = Some(t_ns);
+        }
         result.map_err(|e| self.mcap_error("writing a message", e))?;
         #[cfg(feature = "live")]
         if let Some(live) = &self.live {
@@ -376,6 +397,7 @@ fn close(
     path: &str,
     status: Metadata,
     stats: &[(String, String)],
+    pending: Option<super::safe::PendingFile>,
 ) -> Result<(), OutputError> {
     let write_err = |during, source| OutputError::Write {
         path: path.to_string(),
@@ -404,17 +426,48 @@ fn close(
             source,
         })?;
     }
+    drop(file);
+    if let Some(p) = pending {
+        p.commit("the MCAP file").map_err(|e| OutputError::Flush {
+            path: path.to_string(),
+            source: match e {
+                super::safe::SafeError::Io { source, .. } => source,
+                other => std::io::Error::other(other.to_string()),
+            },
+        })?;
+    }
     Ok(())
 }
 
 impl McapSink {
-    /// Creates `path` and writes schemas, channels, metadata and the scenario attachment. On
-    /// error nothing is left behind: a regular file at `path` is removed (one that existed was
-    /// already truncated by the create); a device such as `/dev/full` is left alone.
+    /// Creates `path` and writes schemas, channels, metadata and the scenario attachment. The
+    /// file is written beside `path` under a temporary name and renamed onto `path` when it is
+    /// finished ([`super::safe::PendingFile`]): on error nothing is left behind and a file that
+    /// existed at `path` is untouched; a device such as `/dev/full` is written directly.
     pub fn create(path: &Path, info: &RunInfo, layout: &Layout) -> Result<Self, OutputError> {
-        let path_str = path.display().to_string();
+        let pending = super::safe::PendingFile::unchecked(path).map_err(|e| match e {
+            super::safe::SafeError::Io { source, .. } => OutputError::Create {
+                path: path.display().to_string(),
+                source,
+            },
+            super::safe::SafeError::Refused { why, .. } => OutputError::Create {
+                path: path.display().to_string(),
+                source: std::io::Error::other(why),
+            },
+        })?;
+        Self::create_pending(pending, info, layout)
+    }
+
+    /// Like [`McapSink::create`] for an output already checked by the command
+    /// ([`super::safe::PendingFile::create`]: not an input, not through a symbolic link).
+    pub fn create_pending(
+        mut pending: super::safe::PendingFile,
+        info: &RunInfo,
+        layout: &Layout,
+    ) -> Result<Self, OutputError> {
+        let path_str = pending.path().display().to_string();
         validate_layout(&path_str, layout)?;
-        let file = File::create(path).map_err(|source| OutputError::Create {
+        let file = pending.file().map_err(|source| OutputError::Create {
             path: path_str.clone(),
             source,
         })?;
@@ -432,21 +485,9 @@ impl McapSink {
                 source,
             })
             .and_then(|mut w| write_preamble(&mut w, &path_str, info, layout).map(|ids| (w, ids)));
-        let (writer, channel_ids) = match preamble {
-            Ok(ok) => ok,
-            Err(err) => {
-                // The failed writer was dropped inside the chain; remove the partial file, but
-                // never a device such as /dev/full.
-                let is_file = path
-                    .symlink_metadata()
-                    .map(|m| m.is_file())
-                    .unwrap_or(false);
-                if is_file {
-                    let _ = std::fs::remove_file(path);
-                }
-                return Err(err);
-            }
-        };
+        // On error the failed writer was dropped inside the chain; dropping `pending` removes
+        // the temporary file (never a device such as /dev/full).
+        let (writer, channel_ids) = preamble?;
         let counts = ChannelCounts(
             TOPICS
                 .iter()
@@ -462,12 +503,14 @@ impl McapSink {
             out: Output {
                 path: path_str,
                 writer: Some(writer),
+                pending: Some(pending),
                 #[cfg(feature = "live")]
                 live: None,
                 channel_ids,
                 sequences: [0; TOPIC_COUNT],
                 counts,
                 last_ns: 0,
+                chunk_start_ns: None,
             },
             n_nodes,
             n_probes: layout.probe_depth_m.len(),
@@ -664,6 +707,7 @@ impl McapSink {
             &self.out.path,
             status_record(status, &counts, self.out.last_ns),
             stats,
+            self.out.pending.take(),
         )?;
         Ok(counts)
     }
@@ -682,7 +726,7 @@ impl Drop for McapSink {
             status
                 .metadata
                 .insert("complete".to_string(), "false".to_string());
-            let _ = close(writer, &self.out.path, status, &[]);
+            let _ = close(writer, &self.out.path, status, &[], self.out.pending.take());
         }
     }
 }

@@ -10,6 +10,8 @@ pub mod file;
 
 use std::path::{Path, PathBuf};
 
+pub mod bounds;
+
 pub use error::ScenarioError;
 use file::{ScenarioFile, SectionFile};
 
@@ -138,15 +140,21 @@ pub struct Scenario {
     /// The piston-bit-rock model driving the bottom (`bottom.kind = "contact"`); when present,
     /// `excitation` is not used by `run`.
     pub contact: Option<crate::contact::ContactSpec>,
+    /// Every file the scenario was read from: the scenario file itself and the CSV tables it
+    /// names (outputs must never replace one: `crate::output::safe`).
+    pub input_files: Vec<PathBuf>,
 }
 
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            bounds::read_text_capped(path, bounds::MAX_SCENARIO_BYTES).map_err(|source| {
+                ScenarioError::Io {
+                    file: path.to_path_buf(),
+                    source,
+                }
+            })?;
         Self::from_toml(&text, path)
     }
 
@@ -294,24 +302,35 @@ impl Check<'_> {
         self.err(key, format!("\"{value}\""), allowed)
     }
     fn positive(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
+        if !(v.is_finite() && v > 0.0) {
             Err(self.err(key, v, &format!("must be a finite number > 0 ({unit})")))
+        } else {
+            self.magnitude(key, v, "> 0", unit)
         }
     }
     fn non_negative(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
+        if !(v.is_finite() && v >= 0.0) {
             Err(self.err(key, v, &format!("must be a finite number >= 0 ({unit})")))
+        } else {
+            self.magnitude(key, v, ">= 0", unit)
         }
     }
     fn finite(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
+        if !v.is_finite() {
             Err(self.err(key, v, &format!("must be a finite number ({unit})")))
+        } else {
+            self.magnitude(key, v, "(0 allowed)", unit)
+        }
+    }
+    /// The magnitude window of [`bounds`] (subnormal and absurd values refused).
+    fn magnitude(&self, key: &str, v: f64, sign: &str, unit: &str) -> Result<f64, ScenarioError> {
+        match bounds::magnitude_problem(v) {
+            None => Ok(v),
+            Some(why) => Err(self.err(
+                key,
+                format!("{v:e}"),
+                &format!("must be a finite number {sign} {why} ({unit})"),
+            )),
         }
     }
     fn unused(&self, key: &str, v: Option<f64>, why: &str) -> Result<(), ScenarioError> {
@@ -612,6 +631,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
                     "must be a finite number in [0, 1) (fraction of critical)",
                 ));
             }
+            c.magnitude("damping.ratio", r, "in [0, 1)", "fraction of critical")?;
             Damping::Modal { ratio: r }
         }
         "rayleigh" => {
@@ -679,6 +699,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
                     if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
                         return Err(c.err("integration.rho_infinity", r, "must be in [0, 1]"));
                     }
+                    c.magnitude("integration.rho_infinity", r, "in [0, 1]", "dimensionless")?;
                     MethodChoice::GeneralizedAlpha { rho_infinity: r }
                 }
             }
@@ -693,6 +714,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             if !(beta.is_finite() && beta > 0.0 && beta <= 1.0) {
                 return Err(c.err("integration.beta", beta, "must be in (0, 1] (beta = 0 is method = \"central_difference\")"));
             }
+            c.magnitude("integration.beta", beta, "in (0, 1]", "dimensionless")?;
             MethodChoice::Newmark { beta, gamma }
         }
         other => {
@@ -780,6 +802,8 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         probes,
     };
 
+    let mut input_files = vec![file.to_path_buf()];
+    input_files.extend(raw.excitation.input_files(file));
     let excitation = raw.excitation.build(&SpecContext {
         file,
         key_prefix: "excitation",
@@ -789,7 +813,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scenario".into())
     });
-    Ok(Scenario {
+    let scenario = Scenario {
         name,
         file: file.to_path_buf(),
         text: text.to_string(),
@@ -802,7 +826,25 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         integration,
         output,
         contact,
-    })
+        input_files,
+    };
+    if scenario.mesh.resolution.is_none() {
+        // The automatic mesh gets the limit of explicit meshes, checked before it is built.
+        let n = bounds::automatic_mesh_elements(&scenario);
+        if n.is_nan() || n > MAX_ELEMENTS as f64 {
+            return Err(ScenarioError::invalid(
+                file,
+                "mesh",
+                "(automatic)",
+                format!(
+                    "the automatic mesh would have {n:.3e} elements (string {:.4e} m, highest frequency of interest {:.4e} Hz), more than {MAX_ELEMENTS}; set mesh.elements or mesh.element_size_m, or a lower integration.max_frequency_hz",
+                    scenario.string.length_m(),
+                    crate::discretisation::scenario_max_frequency_hz(&scenario)
+                ),
+            ));
+        }
+    }
+    Ok(scenario)
 }
 
 // --- contact model (issue 6) ---
