@@ -203,6 +203,18 @@ enum Command {
         #[arg(long, short = 'o')]
         output: PathBuf,
     },
+    /// One JSON channel of a dthsim MCAP file as CSV (one row per message; array fields as
+    /// `field[i]` columns; units in the field names; shortest round-trip numbers).
+    Export {
+        /// The MCAP file.
+        file: PathBuf,
+        /// The channel, e.g. /probes, /force, /energy, /field, /contact.
+        #[arg(long)]
+        topic: String,
+        /// Output CSV file.
+        #[arg(long)]
+        csv: PathBuf,
+    },
     /// Fit the rock and contact stiffnesses of the scenario's [contact] model so that the force
     /// on the string matches the target pulse (the scenario's excitation, default Eq. 22).
     Calibrate {
@@ -287,6 +299,19 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                     None => "the input was complete".to_string(),
                 }
             );
+        }
+        Command::Export { file, topic, csv } => {
+            let mut claimed = vec![dthsim::output::safe::Claimed::new("the input file", &file)];
+            let mut pending = commands::outputs::claim_output("--csv", &csv, &mut claimed, follow)?;
+            let rows = {
+                let f = pending
+                    .file()
+                    .map_err(|e| CommandError::Io(format!("{}: {e}", csv.display())))?;
+                let mut w = std::io::BufWriter::new(f);
+                commands::export::export_csv(&file, &topic, &mut w)?
+            };
+            pending.commit("CSV")?;
+            outln!("{topic}: {rows} rows written to {}", csv.display());
         }
         Command::Modes { scenario, count } => {
             let s = Scenario::load(&scenario)?;

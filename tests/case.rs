@@ -224,3 +224,86 @@ fn one_call_api_equals_the_run_command() {
     assert!(k > 500, "{k} samples");
     assert!(worst <= 1e-12, "largest relative difference {worst:e}");
 }
+
+/// `dthsim export FILE --topic /probes --csv OUT` writes the channel's values exactly (shortest
+/// round-trip numbers), one row per message, and refuses to overwrite its input.
+#[test]
+fn export_writes_a_channel_as_csv_and_never_its_input() {
+    let dir = tmp("export");
+    let mcap = dir.join("run.mcap");
+    let scenario = root().join("scenarios/paper-l4-60m.toml");
+    let bin = env!("CARGO_BIN_EXE_dthsim");
+    let st = Command::new(bin)
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--duration",
+            "0.02",
+            "-o",
+        ])
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let csv = dir.join("probes.csv");
+    let st = Command::new(bin)
+        .arg("export")
+        .arg(&mcap)
+        .args(["--topic", "/probes", "--csv"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "stress_pa[1]").unwrap();
+    let tcol = header.iter().position(|h| *h == "t_s").unwrap();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let buf = std::fs::read(&mcap).unwrap();
+    let mut k = 0;
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic != "/probes" {
+            continue;
+        }
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        assert_eq!(rows[k][tcol], v["t_s"].as_f64().unwrap());
+        assert_eq!(rows[k][col], v["stress_pa"][1].as_f64().unwrap());
+        k += 1;
+    }
+    assert_eq!(k, rows.len());
+    // the input is never the output
+    let before = std::fs::read(&mcap).unwrap();
+    let st = Command::new(bin)
+        .arg("export")
+        .arg(&mcap)
+        .args(["--topic", "/probes", "--csv"])
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    assert_eq!(std::fs::read(&mcap).unwrap(), before, "input unchanged");
+    // a protobuf channel or an unknown topic: a one-line error naming the JSON channels
+    let st = Command::new(bin)
+        .arg("export")
+        .arg(&mcap)
+        .args(["--topic", "/scene", "--csv"])
+        .arg(dir.join("x.csv"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert_eq!(st.status.code(), Some(2), "{err}");
+    assert!(err.contains("/probes") && err.lines().count() == 1, "{err}");
+    assert!(!dir.join("x.csv").exists());
+}

@@ -45,7 +45,8 @@ fn columns(v: &serde_json::Value) -> Option<Vec<(String, f64)>> {
 /// Reads `input`, writes the channel `topic` as CSV to `out`; returns the rows written.
 pub fn export_csv(input: &Path, topic: &str, out: &mut dyn Write) -> Result<u64, CommandError> {
     let bad = |what: String| usage("FILE", input.display(), &what);
-    let meta = std::fs::metadata(input).map_err(|e| bad(format!("must be a readable file ({e})")))?;
+    let meta =
+        std::fs::metadata(input).map_err(|e| bad(format!("must be a readable file ({e})")))?;
     if !meta.is_file() {
         return Err(bad("must be a regular file".into()));
     }
@@ -57,7 +58,11 @@ pub fn export_csv(input: &Path, topic: &str, out: &mut dyn Write) -> Result<u64,
     }
     let buf = std::fs::read(input).map_err(|e| bad(format!("must be a readable file ({e})")))?;
     let summary = mcap::Summary::read(&buf)
-        .map_err(|e| bad(format!("must be an MCAP file with a summary ({e}); a crashed run's file: `dthsim recover`")))?
+        .map_err(|e| {
+            bad(format!(
+                "must be an MCAP file with a summary ({e}); a crashed run's file: `dthsim recover`"
+            ))
+        })?
         .ok_or_else(|| bad("must be an MCAP file with a summary section".into()))?;
     let json_topics: Vec<&str> = summary
         .channels
@@ -73,7 +78,10 @@ pub fn export_csv(input: &Path, topic: &str, out: &mut dyn Write) -> Result<u64,
             usage(
                 "--topic",
                 topic,
-                &format!("one of the file's JSON channels: {}", json_topics.join(", ")),
+                &format!(
+                    "one of the file's JSON channels: {}",
+                    json_topics.join(", ")
+                ),
             )
         })?;
     if channel.message_encoding != "json" {

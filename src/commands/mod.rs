@@ -2,9 +2,10 @@
 
 pub mod calibrate;
 pub mod estimate;
+pub mod export;
 pub mod modes;
-pub mod plan;
 pub mod outputs;
+pub mod plan;
 pub mod run;
 pub mod sweep;
 
