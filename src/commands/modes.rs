@@ -200,7 +200,7 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
         .integration
         .duration_s
         .unwrap_or(super::run::DEFAULT_DURATION_S);
-    let est = super::estimate::estimate(s, &plan, duration);
+    let est = super::estimate::estimate(s, plan, duration);
     let _ = writeln!(w, "{}", est.line(duration));
     if let Err(e) = est.check(duration, false) {
         let _ = writeln!(w, "warning: run would refuse: {e}");

@@ -25,54 +25,15 @@ pub fn magnitude_problem(v: f64) -> Option<String> {
     }
 }
 
-/// The element count of the automatic mesh that [`crate::discretisation::plan`] would build
-/// (`mesh.elements` and `mesh.element_size_m` absent), computed without building it:
-/// `h = max(theta, 1e-3) a_min / omega_max` with the `theta` of `discretisation::plan` (same
-/// method, mass matrix, default Courant number and target), `n = sum ceil(L_s / h)`. A test
-/// checks it against the mesh `plan` builds for every shipped scenario.
+/// The element count of the mesh the scenario's discretisation plan
+/// ([`crate::discretisation::scenario_plan`]) would build, counted without building it
+/// ([`crate::model::Mesh::section_counts`]): the one formula, so the bound and the mesh cannot
+/// disagree. A test checks it against the built mesh for every shipped scenario.
 pub fn automatic_mesh_elements(s: &super::Scenario) -> f64 {
-    use super::MethodChoice;
-    use crate::discretisation::{default_target, min_wave_speed, theta_for};
-    use crate::model::MassMatrix;
-    use crate::solver::AlphaParams;
-    let target = s
-        .integration
-        .frequency_error_target
-        .unwrap_or_else(|| default_target(&s.damping));
-    let f_max = crate::discretisation::scenario_max_frequency_hz(s);
-    let method = match s.integration.method {
-        MethodChoice::Newmark { beta, gamma } => AlphaParams::newmark(beta, gamma),
-        MethodChoice::GeneralizedAlpha { rho_infinity } => {
-            AlphaParams::generalized_alpha(rho_infinity)
-        }
-        MethodChoice::CentralDifference => AlphaParams::central_difference(),
-    };
-    let explicit = method.beta == 0.0;
-    let mass = s.mesh.mass.unwrap_or(if explicit {
-        MassMatrix::Lumped
-    } else if method.beta == 0.25 && method.gamma == 0.5 {
-        MassMatrix::Consistent
-    } else {
-        MassMatrix::Mixed
-    });
-    let nu_default = match (explicit, mass) {
-        (true, MassMatrix::Lumped) => 1.0,
-        (false, MassMatrix::Consistent) if method.beta == 0.25 => std::f64::consts::FRAC_1_SQRT_2,
-        _ => {
-            let th = theta_for(mass, &method, 0.0, target / 2.0);
-            let c = (method.beta - 1.0 / 12.0).abs().max(1e-3);
-            ((target / 2.0) / c).sqrt() / th.max(1e-6)
-        }
-    };
-    let mut theta = theta_for(mass, &method, nu_default, target);
-    if explicit && mass == MassMatrix::Lumped && nu_default == 1.0 {
-        theta = theta.min(0.5);
-    }
-    let h = theta.max(1e-3) * min_wave_speed(&s.string) / (2.0 * std::f64::consts::PI * f_max);
-    s.string
-        .sections()
+    let plan = crate::discretisation::scenario_plan(s);
+    crate::model::Mesh::section_counts(&s.string, plan.resolution)
         .iter()
-        .map(|sec| (sec.length_m / h).ceil().max(1.0))
+        .map(|&n| n as f64)
         .sum()
 }
 
