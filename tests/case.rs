@@ -307,3 +307,41 @@ fn export_writes_a_channel_as_csv_and_never_its_input() {
     assert!(err.contains("/probes") && err.lines().count() == 1, "{err}");
     assert!(!dir.join("x.csv").exists());
 }
+
+/// Issue 18: at 128.07 m with the paper's pulse and the scenario's 311 J blow (`[hammer]` 12 kg
+/// at 7.2 m/s), `check` prints the steady work per blow and the energy-limited bound, and `run`
+/// warns on stderr (and in /log); the figures are those of `dthsim::analytic::energy`.
+#[test]
+fn run_and_check_state_the_steady_work_per_blow_and_warn() {
+    let scenario = root().join("scenarios/paper-l1-128m.toml");
+    let s = dthsim::scenario::Scenario::load(&scenario).unwrap();
+    assert_eq!(s.blow_energy_j, Some(0.5 * 12.0 * 7.2 * 7.2));
+    let e = dthsim::analytic::energy::energy_report(&s, s.blow_energy_j).unwrap();
+    // the issue quotes about 4.67 kJ (harmonic sum, zeta = 0.001, T = 0.05 s)
+    assert!(
+        (e.steady_work_per_blow_j - 4670.0).abs() < 10.0,
+        "{}",
+        e.steady_work_per_blow_j
+    );
+    let warning = e.warning().expect("4.67 kJ > 311 J: energy-limited");
+    let bin = env!("CARGO_BIN_EXE_dthsim");
+    let check = Command::new(bin)
+        .arg("check")
+        .arg(&scenario)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&check.stdout);
+    assert!(out.contains(&e.line()) && out.contains(&warning), "{out}");
+    let dir = tmp("energy");
+    let run = Command::new(bin)
+        .arg("run")
+        .arg(&scenario)
+        .args(["--duration", "0.01", "-o"])
+        .arg(dir.join("r.mcap"))
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains(&warning), "{err}");
+    assert!(warning.contains("unlimited energy source") && warning.contains("0.258"));
+}

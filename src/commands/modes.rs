@@ -307,5 +307,14 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
         })
         .collect();
     let _ = writeln!(w, "first frequencies, FE (exact) [Hz]: {}", list.join(", "));
+    // energy consistency of a prescribed periodic force (docs/physics.md §8)
+    if matches!(case.forcing, crate::case::CaseForcing::Prescribed(_)) {
+        if let Ok(e) = crate::analytic::energy::energy_report(s, s.blow_energy_j) {
+            let _ = writeln!(w, "{}", e.line());
+            if let Some(warning) = e.warning() {
+                let _ = writeln!(w, "{warning}");
+            }
+        }
+    }
     Ok(out)
 }

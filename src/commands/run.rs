@@ -461,6 +461,23 @@ pub fn run(
         }
         eprintln!("{}", est.line(duration));
     }
+    // --- energy consistency (issue 18, docs/physics.md §8): the steady work of a prescribed
+    // periodic force per blow, against the hammer's blow energy (`[hammer]`) ---
+    let energy = match &case.forcing {
+        CaseForcing::Prescribed(_) => {
+            crate::analytic::energy::energy_report(&s, s.blow_energy_j).ok()
+        }
+        CaseForcing::Contact(_) => None,
+    };
+    let energy_warning = energy.as_ref().and_then(|e| e.warning());
+    if let Some(e) = &energy {
+        if opts.progress {
+            eprintln!("{}", e.line());
+        }
+    }
+    if let Some(w) = &energy_warning {
+        eprintln!("{w}");
+    }
     let mut sink =
         McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;
     #[cfg(feature = "live")]
@@ -494,6 +511,14 @@ pub fn run(
         sink.attach_live(server);
     }
     for w in &plan.warnings {
+        sink.log(0.0, LogLevel::Warning, w)
+            .map_err(CommandError::Output)?;
+    }
+    if let Some(e) = &energy {
+        sink.log(0.0, LogLevel::Info, &e.line())
+            .map_err(CommandError::Output)?;
+    }
+    if let Some(w) = &energy_warning {
         sink.log(0.0, LogLevel::Warning, w)
             .map_err(CommandError::Output)?;
     }

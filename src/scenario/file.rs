@@ -37,6 +37,21 @@ pub struct ScenarioFile {
     /// The piston-bit-rock model (`bottom.kind = "contact"`).
     pub contact: Option<ContactFile>,
     // --- end contact model ---
+    /// The hammer's blow energy, for the energy consistency of a prescribed force.
+    pub hammer: Option<HammerFile>,
+}
+
+/// `[hammer]`: what one blow of the hammer can deliver (`docs/physics.md` §8): either
+/// `blow_energy_j`, or `piston_mass_kg` with `impact_velocity_m_s` (`m v² / 2`).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HammerFile {
+    /// Blow energy, J.
+    pub blow_energy_j: Option<f64>,
+    /// Piston mass, kg.
+    pub piston_mass_kg: Option<f64>,
+    /// Piston speed at impact, m/s.
+    pub impact_velocity_m_s: Option<f64>,
 }
 
 /// `[string]`: the sections from top to bottom, `[[string.sections]]`.

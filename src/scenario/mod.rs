@@ -143,6 +143,8 @@ pub struct Scenario {
     /// Every file the scenario was read from: the scenario file itself and the CSV tables it
     /// names (outputs must never replace one: `crate::output::safe`).
     pub input_files: Vec<PathBuf>,
+    /// The hammer's blow energy, J (`[hammer]`), `None` when not declared.
+    pub blow_energy_j: Option<f64>,
 }
 
 impl Scenario {
@@ -744,6 +746,25 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         }
     }
 
+    // [hammer]
+    let blow_energy_j =
+        match &raw.hammer {
+            None => None,
+            Some(h) => match (h.blow_energy_j, h.piston_mass_kg, h.impact_velocity_m_s) {
+                (Some(e), None, None) => Some(c.positive("hammer.blow_energy_j", e, "J")?),
+                (None, Some(m), Some(v)) => {
+                    let m = c.positive("hammer.piston_mass_kg", m, "kg")?;
+                    let v = c.positive("hammer.impact_velocity_m_s", v, "m/s")?;
+                    Some(0.5 * m * v * v)
+                }
+                _ => return Err(c.err(
+                    "hammer",
+                    "(table)",
+                    "either blow_energy_j, or piston_mass_kg with impact_velocity_m_s (J, kg, m/s)",
+                )),
+            },
+        };
+
     // [output]
     let o = &raw.output;
     let mut probes = Vec::with_capacity(o.probes.len());
@@ -827,6 +848,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         output,
         contact,
         input_files,
+        blow_energy_j,
     };
     if scenario.mesh.resolution.is_none() {
         // The automatic mesh gets the limit of explicit meshes, checked before it is built.
