@@ -1,4 +1,4 @@
-//! Criterion benches of the analytic steady state (Eq. 25 with the errata of physics.md §4):
+//! Criterion benches of the analytic steady state (Eq. 25 with the errata of docs/physics.md §4):
 //! one length of a sweep = `SteadyState::new` + `phasors` (stress at `x = 0.3 l`) +
 //! `period_into` (1024 samples per period), for the closed-form hysteretic transfer function
 //! and the mode-acceleration modal sum. Stands in for `src/sweep/` (written in parallel): the
@@ -16,7 +16,7 @@ use dthsim::analytic::{ModalDamping, Response, SteadyMethod, SteadyState};
 
 const HARMONICS: usize = 1000;
 const SAMPLES: usize = 1024;
-/// Lengths of one sweep batch, m (around the paper's resonances, physics.md §5).
+/// Lengths of one sweep batch, m (around the paper's resonances, docs/physics.md §5).
 const LENGTHS: usize = 16;
 
 fn sweep(c: &mut Criterion) {

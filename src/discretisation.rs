@@ -2,7 +2,7 @@
 //! frequency error they leave.
 //!
 //! At a resonant length with damping ratio `zeta` every significant harmonic sits on a mode,
-//! and a frequency error above `~zeta` detunes it (physics.md §6). The numerical frequency of
+//! and a frequency error above `~zeta` detunes it (docs/physics.md §6). The numerical frequency of
 //! a wave of wavenumber `k` on elements of size `h` (`theta = k h`), integrated with step `dt`
 //! (Courant number `nu = a dt / h`), is computed exactly, not by its leading term:
 //!

@@ -101,7 +101,7 @@ fn stress_pp(st: &SteadyState, x_m: f64, samples: usize) -> f64 {
     peak_to_peak(&st.stress_period(x_m, samples).unwrap())
 }
 
-/// physics.md §3 table, printed to 0.01 N: tolerance 0.005 N plus the f64 rounding of the sums.
+/// docs/physics.md §3 table, printed to 0.01 N: tolerance 0.005 N plus the f64 rounding of the sums.
 #[test]
 fn fourier_series_of_paper_pulse() {
     let s = paper_series(1000);

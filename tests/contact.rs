@@ -110,7 +110,7 @@ fn rigid_mass_on_a_linear_spring_gives_a_half_sine() {
 fn elastic_striker_on_a_rod_of_equal_impedance_gives_a_rectangular_pulse() {
     // Striker of length L_s and a 5 L_s bit of the same steel and section: pulse Z v / 2 for
     // 2 L_s / a, then the striker is at rest and separates. Mesh h = L_s / 200 on both, time
-    // step at Courant number 1/sqrt(2) (physics.md §6); contact stiffness EA/h (one more element:
+    // step at Courant number 1/sqrt(2) (docs/physics.md §6); contact stiffness EA/h (one more element:
     // its rise time Z / (2 k) is one step and it adds about h/a to the duration, 0.25 % here).
     // A much stiffer penalty (10 EA/h) is not resolved by the step and chatters open/closed
     // every step with the non-dissipative average-acceleration scheme (the mean force is

@@ -1,6 +1,6 @@
 //! Integration tests of the excitation module through the public API: the paper's pulse
 //! (Eq. 22) and its exact Fourier series (Eq. 23) against the reference numbers of
-//! physics.md §3, closed form against Gauss quadrature, the 1000-term synthesis, the other
+//! docs/physics.md §3, closed form against Gauss quadrature, the 1000-term synthesis, the other
 //! histories, the report and the error messages.
 
 use std::path::{Path, PathBuf};
@@ -46,7 +46,7 @@ fn error_message(text: &str) -> String {
     }
 }
 
-/// Half a unit of the last printed digit: the reference numbers of physics.md §3 are the exact
+/// Half a unit of the last printed digit: the reference numbers of docs/physics.md §3 are the exact
 /// values rounded to that digit.
 fn assert_printed(got: f64, printed: f64, half_unit: f64, what: &str) {
     println!("{what}: computed {got:.8}, reference {printed}");
@@ -61,7 +61,7 @@ fn paper_pulse_reference_numbers() {
     let exc = paper();
     let report = impulse_report(&exc, 1000).unwrap_or_else(|e| panic!("{e}"));
     println!("{report}");
-    // a0 to +-0.01 N as the issue asks (physics.md prints 2608.30).
+    // a0 to +-0.01 N as the issue asks (docs/physics.md prints 2608.30).
     assert_printed(report.a0_n, 2608.30, 0.01, "a0 (N)");
     assert_printed(report.series.amplitude_n(1), 5216.37, 0.005, "A_1 (N)");
     for (n, printed) in [
@@ -103,7 +103,7 @@ fn paper_pulse_reference_numbers() {
     assert_eq!(exc.mean_force_n(), Some(report.a0_n));
     assert_eq!(exc.period_s(), Some(PERIOD_S));
     assert_eq!(exc.pulse_duration_s(), TAU_S);
-    // F(0) and F(tau) of the printed polynomial (physics.md §3), to the printed 0.01 kN.
+    // F(0) and F(tau) of the printed polynomial (docs/physics.md §3), to the printed 0.01 kN.
     assert_printed(exc.force(0.0) * 1e-3, -22.09, 0.005, "F(0) (kN)");
     assert_printed(exc.force(TAU_S - 1e-15) * 1e-3, -3.84, 0.005, "F(tau) (kN)");
     assert_eq!(exc.force(TAU_S), 0.0);

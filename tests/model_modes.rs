@@ -109,7 +109,7 @@ fn observed_orders(kind: MassMatrix) -> Vec<(f64, f64)> {
 
 #[test]
 fn frequency_error_converges_at_the_theoretical_orders() {
-    // Theory (physics.md §6): consistent +theta²/24, lumped -theta²/24, mixed -theta⁴/480.
+    // Theory (docs/physics.md §6): consistent +theta²/24, lumped -theta²/24, mixed -theta⁴/480.
     // Tolerance ±0.2 on the order: the next term of each dispersion series is O(theta²)
     // relative to the leading one, i.e. a few per cent at theta = pi/8, which shifts the
     // fitted slope by well under 0.1.

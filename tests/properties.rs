@@ -1,6 +1,6 @@
 //! Property tests (proptest) on random multi-section strings and random pulses (issue 10).
 //!
-//! * Matrices (physics.md §6, linear bar elements): for every mass kind, `K` and `M` are
+//! * Matrices (docs/physics.md §6, linear bar elements): for every mass kind, `K` and `M` are
 //!   symmetric, `M` is positive definite, `1^T M 1 = sum rho S L` (mass conservation), and with a
 //!   free top `K` is positive semi-definite with exactly one null vector, the rigid-body mode
 //!   `K 1 = 0`; a fixed or spring top removes it (`K` positive definite).

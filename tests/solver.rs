@@ -8,7 +8,7 @@ use dthsim::solver::{
     Tri,
 };
 
-/// Bar wave speed sqrt(E / rho) = 5122.70 m/s (physics.md §1), computed, not rounded: the
+/// Bar wave speed sqrt(E / rho) = 5122.70 m/s (docs/physics.md §1), computed, not rounded: the
 /// Courant-1 test needs dt = h / a exactly.
 fn wave_speed() -> f64 {
     (2.06e11f64 / 7850.0).sqrt()

@@ -21,8 +21,16 @@ use crate::scenario::{Damping, Scenario};
 
 use super::CommandError;
 
-/// Loop cost per DOF and step, modal formulation, ns (largest measured value, 2 cores).
-pub const NS_PER_DOF_STEP_MODAL: f64 = 10.0;
+/// Loop cost per DOF and step, modal formulation stepping every step (a contact model), ns
+/// (measured 3.2 ns on the modal step bench, `BENCHMARKS.md`; rounded up).
+pub const NS_PER_DOF_STEP_MODAL: f64 = 4.0;
+/// Loop cost per DOF and step, modal formulation with exact jumps over force-free time (a
+/// prescribed pulse), ns: measured 0.71 ns on the paper's main job (output reconstruction
+/// included, idle machine), rounded up.
+pub const NS_PER_DOF_STEP_MODAL_JUMPS: f64 = 1.0;
+/// Setup of the modal basis per DOF², s: the pencil's O(n²) Sturm bisection and inverse
+/// iteration, measured 0.66 s CPU for 3149 DOFs (6.7e-8 s), rounded up.
+pub const MODAL_SETUP_S_PER_DOF2: f64 = 1e-7;
 /// Loop cost per DOF and step, physical formulation (banded solves), ns.
 pub const NS_PER_DOF_STEP_PHYSICAL: f64 = 30.0;
 /// Most blows (impacts) in one run: 20 Hz for 5.8 days. Above it the per-blow bookkeeping
@@ -79,9 +87,14 @@ pub fn estimate(s: &Scenario, plan: &Plan, duration_s: f64) -> Estimate {
     let modal = matches!(s.damping, Damping::Modal { .. });
     let (setup_s, loop_ns, memory_bytes) = if modal {
         (
-            4.0 * (dofs / 1476.0).powf(2.5),
-            NS_PER_DOF_STEP_MODAL,
-            30e6 + 81.0 * dofs * dofs,
+            MODAL_SETUP_S_PER_DOF2 * dofs * dofs,
+            if s.contact.is_some() {
+                NS_PER_DOF_STEP_MODAL
+            } else {
+                NS_PER_DOF_STEP_MODAL_JUMPS
+            },
+            // the rows the output needs (probes, bottom, field nodes), ~8 kB per DOF measured
+            30e6 + 1e4 * dofs,
         )
     } else {
         (

@@ -9,7 +9,7 @@
 //! ```
 //!
 //! A rigid mass is the one-node case (`M = [m]`, `K = [0]`). A rod uses linear two-node bar
-//! elements with consistent mass (physics.md §6). Within a step the end displacements are
+//! elements with consistent mass (docs/physics.md §6). Within a step the end displacements are
 //! affine in the two end forces: `u_end = base + beta dt² (S^-1 e_top F_top + S^-1 e_bot F_bot)`
 //! with `S = M + beta dt² K` factorised once.
 

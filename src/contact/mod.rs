@@ -1,4 +1,4 @@
-//! The piston-bit-rock contact model at the bottom node (paper §3.1; physics.md §7): the
+//! The piston-bit-rock contact model at the bottom node (paper §3.1; docs/physics.md §7): the
 //! force on the string comes out of a one-dimensional percussive model solved together with
 //! the string in every time step, instead of the prescribed Eq. 22.
 //!
@@ -21,7 +21,7 @@
 //! # Sign convention and the paper's force
 //!
 //! The value returned to the solver is the force ON the string's bottom node along `+x`
-//! (physics.md §3, `crate::excitation`): `F_string = -F_bs <= 0`, the bit pushing the string
+//! (docs/physics.md §3, `crate::excitation`): `F_string = -F_bs <= 0`, the bit pushing the string
 //! up. The paper's effective force is `F = F_b - F_a` (rock force minus piston force, positive
 //! when the bit is driven into the bottom of the string), and only its positive part acts. For a
 //! point-mass bit, `F_bs = F_b - F_a - m_bit a_bit` and, where the bit's inertia is negligible,

@@ -22,7 +22,7 @@ pub enum BodySpec {
         /// Young's modulus in Pa (> 0).
         youngs_modulus_pa: f64,
         /// Element count; `None` = from the time step at Courant number `a dt / h = 1/sqrt(2)`
-        /// (physics.md §6: with consistent mass and average acceleration the second-order
+        /// (docs/physics.md §6: with consistent mass and average acceleration the second-order
         /// dispersion errors cancel there).
         elements: Option<usize>,
     },
@@ -100,7 +100,7 @@ pub enum StringLoad {
     /// the bit is driven up against it, and the string's motion acts back on the bit. Momentum
     /// and energy are exchanged consistently.
     Contact(ContactLaw),
-    /// The paper's definition (§3.1, physics.md §7): the piston-bit-rock train runs on its own
+    /// The paper's definition (§3.1, docs/physics.md §7): the piston-bit-rock train runs on its own
     /// ("the length of drill string has no influence on it") and the string's bottom node
     /// carries the positive part of the net axial force on the bit, `F = max(F_b - F_a, 0)`,
     /// pushing the string up. One-way: the string does not act on the bit, so the work done on

@@ -17,7 +17,7 @@ pub const PAPER_TAU_S: f64 = 3.5e-4;
 /// The paper's impact period `T` in seconds (20 Hz).
 pub const PAPER_PERIOD_S: f64 = 0.05;
 /// `a0` as printed in the paper (Eq. 23b) in newtons; the printed polynomial gives 2608.30 N
-/// (physics.md §3, erratum 23b).
+/// (docs/physics.md §3, erratum 23b).
 pub const PAPER_A0_PRINTED_N: f64 = 2762.9;
 /// Largest number of harmonics accepted for a Fourier synthesis.
 pub const MAX_HARMONICS: usize = 1_000_000;

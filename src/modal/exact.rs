@@ -62,7 +62,7 @@ mod tests {
     #[test]
     fn free_free_fundamental_is_2561_over_l() {
         let f = exact_frequencies_hz(&paper(128.07), TopBoundary::Free, 3);
-        // a/2 = 2561.35 m/s (physics.md §1); 2561.35 / 128.07 = 20.000 Hz.
+        // a/2 = 2561.35 m/s (docs/physics.md §1); 2561.35 / 128.07 = 20.000 Hz.
         assert!((f[0] - 2561.35 / 128.07).abs() < 1e-3, "{}", f[0]);
         assert!((f[2] - 3.0 * f[0]).abs() < 1e-9);
     }

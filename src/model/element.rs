@@ -9,7 +9,7 @@
 //! * lumped (row-sum) mass `M_e = (rho S h / 2) I`,
 //! * mixed mass, the average of the two, `(rho S h / 12) [[5, 1], [1, 5]]`.
 //!
-//! Frequency errors of a wave with `theta = k h` (physics.md §6): consistent `+theta²/24`,
+//! Frequency errors of a wave with `theta = k h` (docs/physics.md §6): consistent `+theta²/24`,
 //! lumped `-theta²/24`, mixed `-theta⁴/480`.
 
 use nalgebra::Matrix2;

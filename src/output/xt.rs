@@ -1,4 +1,4 @@
-//! x-t diagram: the axial stress `sigma(x, t) = E u_x` (physics.md, "Stress"; paper Eq. 24-25
+//! x-t diagram: the axial stress `sigma(x, t) = E u_x` (docs/physics.md, "Stress"; paper Eq. 24-25
 //! for its steady form) over depth and time for a chosen window of a run, read back from the
 //! `/field` channel of a dthsim MCAP file ([`crate::output`], "File layout"). This is the main
 //! figure of wave-propagation codes (e.g. elwaspatid): a stress wave is a straight band whose

@@ -10,7 +10,7 @@
 //!   `A(r) = 1 / |1 - r^2 + 2 i zeta r|`, `r = n f0 / f_i` (uniform-rod modal weights:
 //!   mode `i`'s stress amplitude is `|c_n| A 2 |sin(i pi x / l)| / (S i pi)`); its detuning in
 //!   units of zeta, `(r - 1) / zeta` (`|.| <= 1`: inside the half-power band);
-//! - the steady state (physics.md §4, paper Eqs. 19-25): probe and string peak-to-peak stress by
+//! - the steady state (docs/physics.md §4, paper Eqs. 19-25): probe and string peak-to-peak stress by
 //!   the sweep engine's closed form for a uniform string ([`crate::sweep::HystereticMap`]) or by
 //!   the FE frequency map otherwise ([`crate::sweep::fe_map::evaluate`]), the same functions
 //!   `dthsim sweep` calls;

@@ -1,5 +1,5 @@
 //! The length-map engine: periodic steady state of the free-free rod by the closed-form
-//! hysteretic transfer function (physics.md §4), `O(harmonics)` per length.
+//! hysteretic transfer function (docs/physics.md §4), `O(harmonics)` per length.
 //!
 //! With the complex modulus `E* = E (1 + 2 i zeta)` and `kappa = w sqrt(rho / E*)`
 //! (`Im kappa < 0`), harmonic `n` has wavenumber `k_n = n kappa` and, relative to the rigid-body

@@ -3,7 +3,7 @@
 //! [`super::engine`] does not cover (several sections, a fixed or spring top) and to see the
 //! mesh's effect on the map.
 //!
-//! For harmonic `Omega = n w` of the force series (`F_n = a_n - i b_n`, physics.md §3) the
+//! For harmonic `Omega = n w` of the force series (`F_n = a_n - i b_n`, docs/physics.md §3) the
 //! complex tridiagonal system
 //!
 //! ```text
@@ -25,7 +25,7 @@
 //! The mesh and top boundary are those `dthsim check` prints for the case; the mass matrix is
 //! the scenario's `mesh.mass`, or when that is automatic the mixed (fourth-order) one: this
 //! solution is exact in time, so the consistent mass's stiffness error (which the time-domain
-//! scheme's period error cancels, physics.md §6) would be left uncancelled.
+//! scheme's period error cancels, docs/physics.md §6) would be left uncancelled.
 
 use nalgebra::Complex;
 

@@ -9,7 +9,7 @@
 //!   `x = depth_fraction * l` and the maxima over `string_points` depths, and the peak-to-peak
 //!   bottom displacement relative to the rigid-body motion. The engine is the closed-form
 //!   hysteretic transfer function `sigma_n(x) = c_n sin(k_n x) / (S sin(k_n l))`,
-//!   `k_n = n w sqrt(rho / (E (1 + 2 i zeta)))` (physics.md §4, the steady state of Eqs. 19-25
+//!   `k_n = n w sqrt(rho / (E (1 + 2 i zeta)))` (docs/physics.md §4, the steady state of Eqs. 19-25
 //!   summed over all modes): it costs `O(harmonics)` per length instead of
 //!   `O(harmonics x modes)` for the modal sum, and it agrees with the constant-zeta modal sum of
 //!   the paper to about 1e-4 in peak-to-peak stress.

@@ -1,5 +1,5 @@
 //! Validation of the time-domain FE solution against the analytic modal solution of the paper
-//! (Eqs. 19-25 with the errata of physics.md §4) at the paper's four lengths.
+//! (Eqs. 19-25 with the errata of docs/physics.md §4) at the paper's four lengths.
 //!
 //! For each case the time-domain run starts from rest and runs until *steady*: the slowest
 //! mode (the fundamental) has decayed to `exp(-7) = 0.09 %` of its initial transient, i.e. for
