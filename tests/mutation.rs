@@ -1,9 +1,11 @@
 //! Mutation sweep (issue 15, "must show"): every numeric key of every shipped scenario set to
 //! `nan, inf, -inf, 1e400, -1e300, 0, -0.0, 1e-320, 1e-300`, a string, an array and a boolean,
 //! under `check`, `modes` and `run --duration 0.01`: 0 panics, 0 hangs (> 20 s), 0 aborts.
-//! Each invocation runs the real binary under `timeout 20` with an address-space limit
-//! (`ulimit -v`: an allocation beyond it aborts, which counts as a failure), two at a time.
-//! (16 GiB of address space: the 2 GB resident-memory target of the issue is not measured.)
+//! The largest peak resident set of all invocations must stay below 2 GB (read with
+//! `getrusage(RUSAGE_CHILDREN)` at the end). Each invocation runs the real binary under
+//! `timeout 20` with an address-space limit
+//! (`ulimit -v` 16 GiB, threads reserve more than they touch: an allocation beyond it aborts,
+//! which counts as a failure), two at a time.
 //!
 //! Cost: the full sweep is 96 keys x 12 values x 3 commands = 3456 invocations; most values are
 //! refused when the file is read (milliseconds), but every accepted one builds the model (the
@@ -203,4 +205,26 @@ fn mutation_sweep_has_no_panics_hangs_or_aborts() {
         failures.len()
     );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // Memory: the largest peak resident set of any invocation. Linux carries the peak of every
+    // waited-for descendant up the tree (sh -> timeout -> dthsim), so RUSAGE_CHILDREN's
+    // ru_maxrss (KiB) is the peak of the largest dthsim run; the issue's bound is 2 GB.
+    // SAFETY: getrusage writes the struct it is given; a zeroed rusage is a valid value.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    assert_eq!(
+        unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru) },
+        0
+    );
+    let peak_kib = ru.ru_maxrss as u64;
+    println!(
+        "largest peak RSS of one invocation: {:.1} MiB",
+        peak_kib as f64 / 1024.0
+    );
+    assert!(
+        peak_kib > 1024,
+        "the children's peak was read ({peak_kib} KiB)"
+    );
+    assert!(
+        peak_kib < 2_000_000_000 / 1024,
+        "an invocation peaked at {peak_kib} KiB, above 2 GB"
+    );
 }
