@@ -466,6 +466,19 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             to,
             output,
         } => {
+            // the window first (no file is touched for a bad one), then the output: the
+            // default folder out/ is created, a folder the user names must exist
+            if !(from.is_finite() && to.is_finite() && from >= 0.0 && from < to) {
+                return Err(CommandError::Usage {
+                    flag: "--from/--to".into(),
+                    value: format!("{from} .. {to}"),
+                    allowed: "both finite, 0 <= from < to (seconds)".into(),
+                });
+            }
+            if output == std::path::Path::new("out/xt.svg") {
+                std::fs::create_dir_all("out")
+                    .map_err(|e| CommandError::Io(format!("cannot create out/: {e}")))?;
+            }
             commands::check_output_path("--output", &output)?;
             let w = dthsim::output::xt::read_window(&file, from, to).map_err(CommandError::Io)?;
             let title = format!(
