@@ -56,6 +56,21 @@ fn small_contact_scenario(dir: &Path) -> PathBuf {
     p
 }
 
+/// `dthsim run SCENARIO [--duration D] -o OUT`, asserting success (stderr shown otherwise).
+fn run_ok(scenario: &Path, duration: Option<&str>, out: &Path) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_dthsim"));
+    c.arg("run").arg(scenario);
+    if let Some(d) = duration {
+        c.args(["--duration", d]);
+    }
+    let st = c.arg("-o").arg(out).output().unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+}
+
 fn probe_stress_from_mcap(path: &Path, from_s: f64) -> Vec<f64> {
     let buf = std::fs::read(path).unwrap();
     let mut out = Vec::new();
@@ -99,18 +114,7 @@ fn time_domain_sweep_of_a_contact_scenario_runs_the_contact_model_like_run() {
 
     // `dthsim run` of the same scenario (7.2 m/s, the preset's) and duration.
     let mcap = dir.join("run.mcap");
-    let st = Command::new(env!("CARGO_BIN_EXE_dthsim"))
-        .arg("run")
-        .arg(&scenario)
-        .arg("-o")
-        .arg(&mcap)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    run_ok(&scenario, None, &mcap);
     // The sweep summarises t >= duration - T (T = the contact period, 0.05 s).
     let window = DURATION_S - 0.05;
     let stress = probe_stress_from_mcap(&mcap, window);
@@ -178,22 +182,7 @@ fn one_call_api_equals_the_run_command() {
     let dir = tmp("api");
     let scenario = root().join("scenarios/paper-l4-60m.toml");
     let mcap = dir.join("run.mcap");
-    let st = Command::new(env!("CARGO_BIN_EXE_dthsim"))
-        .args([
-            "run",
-            scenario.to_str().unwrap(),
-            "--duration",
-            "0.06",
-            "-o",
-        ])
-        .arg(&mcap)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    run_ok(&scenario, Some("0.06"), &mcap);
     let s = dthsim::scenario::Scenario::load(&scenario).unwrap();
     let r = dthsim::run(
         &s,
@@ -233,22 +222,7 @@ fn export_writes_a_channel_as_csv_and_never_its_input() {
     let mcap = dir.join("run.mcap");
     let scenario = root().join("scenarios/paper-l4-60m.toml");
     let bin = env!("CARGO_BIN_EXE_dthsim");
-    let st = Command::new(bin)
-        .args([
-            "run",
-            scenario.to_str().unwrap(),
-            "--duration",
-            "0.02",
-            "-o",
-        ])
-        .arg(&mcap)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    run_ok(&scenario, Some("0.02"), &mcap);
     let csv = dir.join("probes.csv");
     let st = Command::new(bin)
         .arg("export")

@@ -159,6 +159,20 @@ fn format_analytic(r: &LengthResponse) -> String {
     )
 }
 
+/// The analytic (closed-form) map's inputs from the base scenario: the loss ratio `zeta` (the
+/// constant modal ratio; 0 for other damping) and the uniform rod (an error otherwise).
+pub(crate) fn analytic_inputs(s: &Scenario) -> Result<(f64, crate::model::Section), SweepError> {
+    let zeta = match s.damping {
+        Damping::Modal { ratio } => ratio,
+        _ => 0.0,
+    };
+    let rod = s
+        .string
+        .as_uniform()
+        .ok_or_else(|| SweepError::invalid("string", "non-uniform", "a uniform string"))?;
+    Ok((zeta, rod))
+}
+
 /// Runs the sweep (or one shard of it) on the current rayon pool.
 pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, SweepError> {
     let total = spec.case_count();
@@ -169,14 +183,7 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
             lengths_m,
             frequencies_hz,
         } => {
-            let zeta = match spec.scenario.damping {
-                Damping::Modal { ratio } => ratio,
-                _ => 0.0,
-            };
-            let rod =
-                spec.scenario.string.as_uniform().ok_or_else(|| {
-                    SweepError::invalid("string", "non-uniform", "a uniform string")
-                })?;
+            let (zeta, rod) = analytic_inputs(&spec.scenario)?;
             let nl = lengths_m.len();
             // only the frequencies this shard touches
             let (f_lo, f_hi) = if range.is_empty() {

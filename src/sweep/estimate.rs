@@ -30,7 +30,7 @@
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use super::cases::{case_overrides, series_at, Shard};
+use super::cases::{analytic_inputs, case_overrides, series_at, Shard};
 use super::engine::HystereticMap;
 use super::spec::{Method, SweepSpec};
 use super::time_domain::{derived_scenario, run_case};
@@ -38,7 +38,6 @@ use super::verify::row_bytes;
 use super::SweepError;
 use crate::discretisation::scenario_plan;
 use crate::model::Mesh;
-use crate::scenario::Damping;
 
 /// Most cases whose plan is evaluated per shard of a time-domain sweep.
 pub const PLAN_SAMPLES: usize = 1000;
@@ -107,14 +106,7 @@ pub fn estimate(
             lengths_m,
             frequencies_hz,
         } => {
-            let zeta = match spec.scenario.damping {
-                Damping::Modal { ratio } => ratio,
-                _ => 0.0,
-            };
-            let rod =
-                spec.scenario.string.as_uniform().ok_or_else(|| {
-                    SweepError::invalid("string", "non-uniform", "a uniform string")
-                })?;
+            let (zeta, rod) = analytic_inputs(&spec.scenario)?;
             let t0 = Instant::now();
             let series = series_at(&spec.scenario, frequencies_hz[0], settings.harmonics)?;
             let map = HystereticMap::new(&rod, &series, zeta, settings)?;
