@@ -415,7 +415,70 @@ fn section(c: &Check, i: usize, s: &SectionFile) -> Result<Section, ScenarioErro
 
 fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
     let c = Check { file };
-    if raw.string.sections.is_empty() {
+    let (string, n_sections) = drill_string(&c, &raw.string)?;
+    let length = string.length_m();
+    let mesh = mesh_choice(&c, &raw.mesh, n_sections, length)?;
+    let (top, feed_force_n) = top_boundary(&c, &raw.top)?;
+    let contact = bottom_contact(&c, &raw.bottom, raw.contact.as_ref())?;
+    let damping = damping(&c, &raw.damping)?;
+    let integration = integration(&c, &raw.integration)?;
+    let blow_energy_j = hammer(&c, raw.hammer.as_ref())?;
+    let output = output(&c, &raw.output, length)?;
+
+    let mut input_files = vec![file.to_path_buf()];
+    input_files.extend(raw.excitation.input_files(file));
+    let excitation = raw.excitation.build(&SpecContext {
+        file,
+        key_prefix: "excitation",
+    })?;
+    let name = raw.name.clone().unwrap_or_else(|| {
+        file.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "scenario".into())
+    });
+    let scenario = Scenario {
+        name,
+        file: file.to_path_buf(),
+        text: text.to_string(),
+        string,
+        mesh,
+        top,
+        feed_force_n,
+        damping,
+        excitation,
+        integration,
+        output,
+        contact,
+        input_files,
+        blow_energy_j,
+    };
+    check_automatic_mesh(&scenario, file)?;
+    Ok(scenario)
+}
+
+/// The automatic mesh gets the limit of explicit meshes, checked before it is built.
+fn check_automatic_mesh(scenario: &Scenario, file: &Path) -> Result<(), ScenarioError> {
+    if scenario.mesh.resolution.is_none() {
+        let n = bounds::automatic_mesh_elements(scenario);
+        if n.is_nan() || n > MAX_ELEMENTS as f64 {
+            return Err(ScenarioError::invalid(
+                file,
+                "mesh",
+                "(automatic)",
+                format!(
+                    "the automatic mesh would have {n:.3e} elements (string {:.4e} m, highest frequency of interest {:.4e} Hz), more than {MAX_ELEMENTS}; set mesh.elements or mesh.element_size_m, or a lower integration.max_frequency_hz",
+                    scenario.string.length_m(),
+                    crate::discretisation::scenario_max_frequency_hz(scenario)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `[string]`: the sections, and their count.
+fn drill_string(c: &Check, raw: &file::StringFile) -> Result<(DrillString, usize), ScenarioError> {
+    if raw.sections.is_empty() {
         return Err(c.err(
             "string.sections",
             "[]",
@@ -423,19 +486,25 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         ));
     }
     let sections = raw
-        .string
         .sections
         .iter()
         .enumerate()
-        .map(|(i, s)| section(&c, i, s))
+        .map(|(i, s)| section(c, i, s))
         .collect::<Result<Vec<_>, _>>()?;
     let n_sections = sections.len();
     let string = DrillString::new(sections)
         .ok_or_else(|| c.err("string.sections", "[]", "at least one section is required"))?;
-    let length = string.length_m();
+    Ok((string, n_sections))
+}
 
-    // [mesh]
-    let resolution = match (raw.mesh.elements, raw.mesh.element_size_m) {
+/// `[mesh]`.
+fn mesh_choice(
+    c: &Check,
+    m: &file::MeshFile,
+    n_sections: usize,
+    length: f64,
+) -> Result<MeshChoice, ScenarioError> {
+    let resolution = match (m.elements, m.element_size_m) {
         (Some(_), Some(h)) => {
             return Err(c.err(
                 "mesh.element_size_m",
@@ -473,7 +542,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         }
         (None, None) => None,
     };
-    let mass = match raw.mesh.mass.as_deref() {
+    let mass = match m.mass.as_deref() {
         None => None,
         Some("consistent") => Some(MassMatrix::Consistent),
         Some("lumped") => Some(MassMatrix::Lumped),
@@ -486,9 +555,11 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             ))
         }
     };
+    Ok(MeshChoice { resolution, mass })
+}
 
-    // [top]
-    let t = &raw.top;
+/// `[top]`: the boundary and the feed force in N.
+fn top_boundary(c: &Check, t: &file::TopFile) -> Result<(TopBoundary, f64), ScenarioError> {
     let top = match t.kind.as_str() {
         "free" => {
             c.unused(
@@ -548,42 +619,46 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         }
     };
     let feed_force_n = c.finite("top.feed_force_n", t.feed_force_n.unwrap_or(0.0), "N")?;
+    Ok((top, feed_force_n))
+}
 
-    // [bottom]
-    // --- contact model (issue 6) ---
-    let contact = match raw.bottom.kind.as_str() {
+/// `[bottom]` with `[contact]`: the contact model (issue 6), `None` for a free bottom.
+fn bottom_contact(
+    c: &Check,
+    b: &file::BottomFile,
+    contact: Option<&file::ContactFile>,
+) -> Result<Option<crate::contact::ContactSpec>, ScenarioError> {
+    match b.kind.as_str() {
         "free" => {
-            if raw.contact.is_some() {
+            if contact.is_some() {
                 return Err(c.err(
                     "contact",
                     "(table)",
                     "only allowed with bottom.kind = \"contact\"",
                 ));
             }
-            None
+            Ok(None)
         }
         "contact" => {
-            let cf = raw.contact.as_ref().ok_or_else(|| {
+            let cf = contact.ok_or_else(|| {
                 c.err(
                     "contact",
                     "(missing)",
                     "a [contact] table is required with bottom.kind = \"contact\"",
                 )
             })?;
-            Some(contact_spec(&c, cf)?)
+            Ok(Some(contact_spec(c, cf)?))
         }
-        other => {
-            return Err(c.unknown(
-                "bottom.kind",
-                other,
-                "must be \"free\" (loaded by the excitation) or \"contact\"",
-            ))
-        }
-    };
-    // --- end contact model ---
+        other => Err(c.unknown(
+            "bottom.kind",
+            other,
+            "must be \"free\" (loaded by the excitation) or \"contact\"",
+        )),
+    }
+}
 
-    // [damping]
-    let d = &raw.damping;
+/// `[damping]`.
+fn damping(c: &Check, d: &file::DampingFile) -> Result<Damping, ScenarioError> {
     let only = |keys: &[(&str, Option<f64>)], kind: &str| -> Result<(), ScenarioError> {
         for (k, v) in keys {
             c.unused(
@@ -672,9 +747,59 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             ))
         }
     };
+    Ok(damping)
+}
 
-    // [integration]
-    let ig = &raw.integration;
+/// An optional value that must be > 0 when given.
+fn opt_positive(
+    c: &Check,
+    key: &str,
+    v: Option<f64>,
+    unit: &str,
+) -> Result<Option<f64>, ScenarioError> {
+    v.map(|v| c.positive(key, v, unit)).transpose()
+}
+
+/// `[integration]`.
+fn integration(
+    c: &Check,
+    ig: &file::IntegrationFile,
+) -> Result<IntegrationSettings, ScenarioError> {
+    let method = integration_method(c, ig)?;
+    let integration = IntegrationSettings {
+        method,
+        dt_s: opt_positive(c, "integration.dt_s", ig.dt_s, "s")?,
+        duration_s: opt_positive(c, "integration.duration_s", ig.duration_s, "s")?,
+        max_frequency_hz: opt_positive(
+            c,
+            "integration.max_frequency_hz",
+            ig.max_frequency_hz,
+            "Hz",
+        )?,
+        frequency_error_target: opt_positive(
+            c,
+            "integration.frequency_error_target",
+            ig.frequency_error_target,
+            "dimensionless",
+        )?,
+    };
+    if let (Some(dt), Some(d)) = (integration.dt_s, integration.duration_s) {
+        if d < dt {
+            return Err(c.err(
+                "integration.duration_s",
+                d,
+                &format!("must be >= integration.dt_s = {dt}"),
+            ));
+        }
+    }
+    Ok(integration)
+}
+
+/// `integration.method` with its parameters (`beta`, `gamma`, `rho_infinity`).
+fn integration_method(
+    c: &Check,
+    ig: &file::IntegrationFile,
+) -> Result<MethodChoice, ScenarioError> {
     let method_name = ig.method.as_deref().unwrap_or("average_acceleration");
     let newmark_only = |key: &str, v: Option<f64>| {
         c.unused(
@@ -723,150 +848,92 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             return Err(c.unknown("integration.method", other, "must be \"average_acceleration\", \"linear_acceleration\", \"fox_goodwin\", \"newmark\", \"generalized_alpha\" or \"central_difference\""))
         }
     };
-    let opt_pos =
-        |key: &str, v: Option<f64>, unit: &str| v.map(|v| c.positive(key, v, unit)).transpose();
-    let integration = IntegrationSettings {
-        method,
-        dt_s: opt_pos("integration.dt_s", ig.dt_s, "s")?,
-        duration_s: opt_pos("integration.duration_s", ig.duration_s, "s")?,
-        max_frequency_hz: opt_pos("integration.max_frequency_hz", ig.max_frequency_hz, "Hz")?,
-        frequency_error_target: opt_pos(
-            "integration.frequency_error_target",
-            ig.frequency_error_target,
-            "dimensionless",
-        )?,
+    Ok(method)
+}
+
+/// `[hammer]`: the blow energy in J, `None` when the table is absent.
+fn hammer(c: &Check, h: Option<&file::HammerFile>) -> Result<Option<f64>, ScenarioError> {
+    let Some(h) = h else {
+        return Ok(None);
     };
-    if let (Some(dt), Some(d)) = (integration.dt_s, integration.duration_s) {
-        if d < dt {
-            return Err(c.err(
-                "integration.duration_s",
-                d,
-                &format!("must be >= integration.dt_s = {dt}"),
-            ));
+    match (h.blow_energy_j, h.piston_mass_kg, h.impact_velocity_m_s) {
+        (Some(e), None, None) => Ok(Some(c.positive("hammer.blow_energy_j", e, "J")?)),
+        (None, Some(m), Some(v)) => {
+            let m = c.positive("hammer.piston_mass_kg", m, "kg")?;
+            let v = c.positive("hammer.impact_velocity_m_s", v, "m/s")?;
+            Ok(Some(0.5 * m * v * v))
         }
+        _ => Err(c.err(
+            "hammer",
+            "(table)",
+            "either blow_energy_j, or piston_mass_kg with impact_velocity_m_s (J, kg, m/s)",
+        )),
     }
+}
 
-    // [hammer]
-    let blow_energy_j =
-        match &raw.hammer {
-            None => None,
-            Some(h) => match (h.blow_energy_j, h.piston_mass_kg, h.impact_velocity_m_s) {
-                (Some(e), None, None) => Some(c.positive("hammer.blow_energy_j", e, "J")?),
-                (None, Some(m), Some(v)) => {
-                    let m = c.positive("hammer.piston_mass_kg", m, "kg")?;
-                    let v = c.positive("hammer.impact_velocity_m_s", v, "m/s")?;
-                    Some(0.5 * m * v * v)
-                }
-                _ => return Err(c.err(
-                    "hammer",
-                    "(table)",
-                    "either blow_energy_j, or piston_mass_kg with impact_velocity_m_s (J, kg, m/s)",
-                )),
-            },
-        };
-
-    // [output]
-    let o = &raw.output;
+/// `[output]`.
+fn output(c: &Check, o: &file::OutputFile, length: f64) -> Result<OutputSettings, ScenarioError> {
     let mut probes = Vec::with_capacity(o.probes.len());
     for (i, p) in o.probes.iter().enumerate() {
-        let key = |k: &str| format!("output.probes[{i}].{k}");
-        let depth_m = match (p.depth_m, p.depth_fraction) {
-            (Some(d), None) => {
-                if !(d.is_finite() && (0.0..=length).contains(&d)) {
-                    return Err(c.err(
-                        &key("depth_m"),
-                        d,
-                        &format!("must lie on the string, 0 <= depth_m <= {length} m"),
-                    ));
-                }
-                d
-            }
-            (None, Some(f)) => {
-                if !(f.is_finite() && (0.0..=1.0).contains(&f)) {
-                    return Err(c.err(
-                        &key("depth_fraction"),
-                        f,
-                        "must be in [0, 1] (fraction of the string length)",
-                    ));
-                }
-                f * length
-            }
-            (Some(d), Some(_)) => {
-                return Err(c.err(
-                    &key("depth_m"),
-                    d,
-                    "give depth_m or depth_fraction, not both",
-                ))
-            }
-            (None, None) => {
-                return Err(c.err(
-                    &key("depth_m"),
-                    "(missing)",
-                    "give depth_m or depth_fraction",
-                ))
-            }
-        };
-        let name = p.name.clone().unwrap_or_else(|| format!("x{depth_m:.2}m"));
-        if probes.iter().any(|q: &Probe| q.name == name) {
+        let p = probe(c, i, p, length)?;
+        if probes.iter().any(|q: &Probe| q.name == p.name) {
             return Err(c.err(
-                &key("name"),
-                format!("\"{name}\""),
+                &format!("output.probes[{i}].name"),
+                format!("\"{}\"", p.name),
                 "probe names must be unique",
             ));
         }
-        probes.push(Probe { name, depth_m });
+        probes.push(p);
     }
-    let output = OutputSettings {
+    Ok(OutputSettings {
         path: o.path.as_ref().map(PathBuf::from),
-        sample_rate_hz: opt_pos("output.sample_rate_hz", o.sample_rate_hz, "Hz")?,
-        field_rate_hz: opt_pos("output.field_rate_hz", o.field_rate_hz, "Hz")?,
+        sample_rate_hz: opt_positive(c, "output.sample_rate_hz", o.sample_rate_hz, "Hz")?,
+        field_rate_hz: opt_positive(c, "output.field_rate_hz", o.field_rate_hz, "Hz")?,
         probes,
-    };
+    })
+}
 
-    let mut input_files = vec![file.to_path_buf()];
-    input_files.extend(raw.excitation.input_files(file));
-    let excitation = raw.excitation.build(&SpecContext {
-        file,
-        key_prefix: "excitation",
-    })?;
-    let name = raw.name.clone().unwrap_or_else(|| {
-        file.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "scenario".into())
-    });
-    let scenario = Scenario {
-        name,
-        file: file.to_path_buf(),
-        text: text.to_string(),
-        string,
-        mesh: MeshChoice { resolution, mass },
-        top,
-        feed_force_n,
-        damping,
-        excitation,
-        integration,
-        output,
-        contact,
-        input_files,
-        blow_energy_j,
-    };
-    if scenario.mesh.resolution.is_none() {
-        // The automatic mesh gets the limit of explicit meshes, checked before it is built.
-        let n = bounds::automatic_mesh_elements(&scenario);
-        if n.is_nan() || n > MAX_ELEMENTS as f64 {
-            return Err(ScenarioError::invalid(
-                file,
-                "mesh",
-                "(automatic)",
-                format!(
-                    "the automatic mesh would have {n:.3e} elements (string {:.4e} m, highest frequency of interest {:.4e} Hz), more than {MAX_ELEMENTS}; set mesh.elements or mesh.element_size_m, or a lower integration.max_frequency_hz",
-                    scenario.string.length_m(),
-                    crate::discretisation::scenario_max_frequency_hz(&scenario)
-                ),
-            ));
+/// `output.probes[i]` on a string of `length` m.
+fn probe(c: &Check, i: usize, p: &file::ProbeFile, length: f64) -> Result<Probe, ScenarioError> {
+    let key = |k: &str| format!("output.probes[{i}].{k}");
+    let depth_m = match (p.depth_m, p.depth_fraction) {
+        (Some(d), None) => {
+            if !(d.is_finite() && (0.0..=length).contains(&d)) {
+                return Err(c.err(
+                    &key("depth_m"),
+                    d,
+                    &format!("must lie on the string, 0 <= depth_m <= {length} m"),
+                ));
+            }
+            d
         }
-    }
-    Ok(scenario)
+        (None, Some(f)) => {
+            if !(f.is_finite() && (0.0..=1.0).contains(&f)) {
+                return Err(c.err(
+                    &key("depth_fraction"),
+                    f,
+                    "must be in [0, 1] (fraction of the string length)",
+                ));
+            }
+            f * length
+        }
+        (Some(d), Some(_)) => {
+            return Err(c.err(
+                &key("depth_m"),
+                d,
+                "give depth_m or depth_fraction, not both",
+            ))
+        }
+        (None, None) => {
+            return Err(c.err(
+                &key("depth_m"),
+                "(missing)",
+                "give depth_m or depth_fraction",
+            ))
+        }
+    };
+    let name = p.name.clone().unwrap_or_else(|| format!("x{depth_m:.2}m"));
+    Ok(Probe { name, depth_m })
 }
 
 // --- contact model (issue 6) ---
