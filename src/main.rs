@@ -28,10 +28,6 @@ macro_rules! out {
     ($($a:tt)*) => { emit(format_args!($($a)*)) };
 }
 
-macro_rules! outln {
-    ($($a:tt)*) => {{ emit(format_args!($($a)*)); emit(format_args!("\n")); }};
-}
-
 #[derive(Parser)]
 #[command(name = "dthsim", version, about, long_about = None)]
 struct Cli {
@@ -141,7 +137,7 @@ enum Command {
         #[arg(long)]
         to: f64,
         /// Output SVG.
-        #[arg(long, short = 'o', default_value = "out/xt.svg")]
+        #[arg(long, short = 'o', default_value = commands::xt::DEFAULT_XT_OUTPUT)]
         output: PathBuf,
     },
     /// Steady-state or time-domain sweep from a sweep spec (TOML); CSV and SVG plots out.
@@ -238,8 +234,14 @@ enum Command {
     },
 }
 
+/// Standard output as a command's [`commands::Print`].
+fn stdout_print(text: &str) {
+    out!("{text}");
+}
+
 fn run(cli: Cli) -> Result<(), CommandError> {
     let follow = cli.follow_symlinks;
+    let print = &mut stdout_print;
     match cli.command {
         Command::Resonance {
             scenario,
@@ -284,34 +286,10 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             );
         }
         Command::Recover { file, output } => {
-            let mut claimed = vec![dthsim::output::safe::Claimed::new("the input file", &file)];
-            let pending = commands::outputs::claim_output("-o", &output, &mut claimed, follow)?;
-            let r = dthsim::output::recover::recover(&file, pending).map_err(CommandError::Io)?;
-            let counts: Vec<String> = r.counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
-            outln!(
-                "recovered {} into {}: messages up to t = {:.6} s ({}); {}",
-                file.display(),
-                output.display(),
-                r.last_ns as f64 * 1e-9,
-                counts.join(", "),
-                match &r.stopped {
-                    Some(why) => format!("reading stopped at the first incomplete record ({why})"),
-                    None => "the input was complete".to_string(),
-                }
-            );
+            commands::recover::recover(&file, &output, follow, print)?;
         }
         Command::Export { file, topic, csv } => {
-            let mut claimed = vec![dthsim::output::safe::Claimed::new("the input file", &file)];
-            let mut pending = commands::outputs::claim_output("--csv", &csv, &mut claimed, follow)?;
-            let rows = {
-                let f = pending
-                    .file()
-                    .map_err(|e| CommandError::Io(format!("{}: {e}", csv.display())))?;
-                let mut w = std::io::BufWriter::new(f);
-                commands::export::export_csv(&file, &topic, &mut w)?
-            };
-            pending.commit("CSV")?;
-            outln!("{topic}: {rows} rows written to {}", csv.display());
+            commands::export::export(&file, &topic, &csv, follow, print)?;
         }
         Command::Modes { scenario, count } => {
             let s = Scenario::load(&scenario)?;
@@ -327,83 +305,10 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             csv,
             plot,
         } => {
-            if harmonics == 0 || harmonics > 1_000_000 {
-                return Err(CommandError::Usage {
-                    flag: "--harmonics".into(),
-                    value: harmonics.to_string(),
-                    allowed: "must be an integer in 1..=1000000".into(),
-                });
-            }
-            let s = Scenario::load(&scenario)?;
-            let (csv, plot) = claim_pair(&s, &csv, &plot, follow)?;
-            let report = dthsim::excitation::impulse_report(&s.excitation, harmonics)?;
-            out!("{report}");
-            if let Some(p) = csv {
-                dthsim::excitation::write_spectrum_csv(&report.series, p.write_path())?;
-                let shown = p.path().to_path_buf();
-                p.commit("the spectrum CSV")?;
-                outln!("spectrum written to {}", shown.display());
-            }
-            if let Some(p) = plot {
-                dthsim::excitation::write_pulse_plot(&s.excitation, harmonics, p.write_path())?;
-                let shown = p.path().to_path_buf();
-                p.commit("the pulse plot")?;
-                outln!("plot written to {}", shown.display());
-            }
+            commands::impulse::impulse(&scenario, harmonics, &csv, &plot, follow, print)?;
         }
         Command::Validate { quick, out } => {
-            let t0 = std::time::Instant::now();
-            let given = out.is_some();
-            let dir = out.unwrap_or_else(|| {
-                PathBuf::from(if quick {
-                    "out/validation-quick"
-                } else {
-                    "validation"
-                })
-            });
-            // Before minutes of computation: the report and figures must be writable.
-            commands::check_output_dir(if given { "--out" } else { "--out (default)" }, &dir)?;
-            let scenarios = dthsim::validation::paper_scenarios()?;
-            let results =
-                dthsim::validation::run_all(&scenarios, quick).map_err(CommandError::Validation)?;
-            let cmd = format!(
-                "cargo run --release -- validate{}",
-                if quick { " --quick" } else { "" }
-            );
-            let conv = if quick {
-                None
-            } else {
-                Some(
-                    dthsim::validation::convergence(&scenarios)
-                        .map_err(CommandError::Validation)?,
-                )
-            };
-            let report = dthsim::validation::write_report(
-                &results,
-                conv.as_ref(),
-                &dir,
-                quick,
-                &cmd,
-                t0.elapsed().as_secs_f64(),
-            )
-            .map_err(CommandError::Validation)?;
-            let path = dir.join("report.md");
-            commands::outputs::claim_output("--out", &path, &mut Vec::new(), follow)?
-                .write_all_and_commit(report.as_bytes(), "the validation report")?;
-            out!("{report}");
-            outln!("report written to {}", path.display());
-            let failed: Vec<String> = dthsim::validation::accuracy_checks(&results, quick)
-                .into_iter()
-                .filter(|c| c.status == dthsim::validation::CheckStatus::Fail)
-                .map(|c| format!("{} (measured {})", c.name, c.measured))
-                .collect();
-            if !failed.is_empty() {
-                return Err(CommandError::Validation(format!(
-                    "{} accuracy check(s) failed: {}",
-                    failed.len(),
-                    failed.join("; ")
-                )));
-            }
+            commands::validate::validate(quick, out, follow, print)?;
         }
         Command::Run {
             scenario,
@@ -424,9 +329,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                     l.public = live_public;
                     l
                 });
-
             let s = Scenario::load(&scenario)?;
-            let (stop, which) = stop_on_signals();
             let opts = commands::run::RunOptions {
                 output,
                 duration_s: duration,
@@ -438,27 +341,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 yes,
                 allow_unresolved,
             };
-            let report = match commands::run::run(&s, &opts, Some(&stop)) {
-                // stopped during setup: no file, the signal's exit code
-                Err(CommandError::Interrupted) => {
-                    let sig = which.load(std::sync::atomic::Ordering::SeqCst) as i32;
-                    eprintln!(
-                        "interrupted by {} during setup: no file written",
-                        signal_name(sig)
-                    );
-                    return Err(CommandError::InterruptedBy(sig));
-                }
-                r => r?,
-            };
-            out!("{}", commands::run::summary(&report));
-            if report.stats.interrupted {
-                let sig = which.load(std::sync::atomic::Ordering::SeqCst) as i32;
-                eprintln!(
-                    "interrupted by {}: the file is finished and marked incomplete",
-                    signal_name(sig)
-                );
-                return Err(CommandError::InterruptedBy(sig));
-            }
+            commands::signals::run_until_signalled(&s, &opts, print)?;
         }
         Command::Xt {
             file,
@@ -466,33 +349,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             to,
             output,
         } => {
-            // the window first (no file is touched for a bad one), then the output: the
-            // default folder out/ is created, a folder the user names must exist
-            if !(from.is_finite() && to.is_finite() && from >= 0.0 && from < to) {
-                return Err(CommandError::Usage {
-                    flag: "--from/--to".into(),
-                    value: format!("{from} .. {to}"),
-                    allowed: "both finite, 0 <= from < to (seconds)".into(),
-                });
-            }
-            if output == std::path::Path::new("out/xt.svg") {
-                std::fs::create_dir_all("out")
-                    .map_err(|e| CommandError::Io(format!("cannot create out/: {e}")))?;
-            }
-            commands::check_output_path("--output", &output)?;
-            let w = dthsim::output::xt::read_window(&file, from, to).map_err(CommandError::Io)?;
-            let title = format!(
-                "Stress over depth and time, {}, {from} .. {to} s",
-                file.display()
-            );
-            dthsim::output::xt::write_svg(&w, &output, &title).map_err(CommandError::Io)?;
-            outln!(
-                "x-t diagram written to {} ({} snapshots x {} nodes, max |stress| {:.6} MPa)",
-                output.display(),
-                w.t_s.len(),
-                w.depth_m.len(),
-                w.max_abs_pa * 1e-6
-            );
+            commands::xt::xt(&file, from, to, &output, print)?;
         }
         Command::Calibrate {
             scenario,
@@ -502,96 +359,17 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             fit_bit_mass,
             no_fit,
         } => {
-            if !(10..=100_000).contains(&evaluations) {
-                return Err(CommandError::Usage {
-                    flag: "--evaluations".into(),
-                    value: evaluations.to_string(),
-                    allowed: "must be an integer in 10..=100000".into(),
-                });
-            }
-            let s = Scenario::load(&scenario)?;
-            let (csv, plot) = claim_pair(&s, &csv, &plot, follow)?;
-            let c = commands::calibrate::calibrate(
-                &s,
+            let opts = commands::calibrate::CalibrateOptions {
                 evaluations,
-                if no_fit {
-                    commands::calibrate::Fit::None
-                } else if fit_bit_mass {
-                    commands::calibrate::Fit::StiffnessesAndBitMass
-                } else {
-                    commands::calibrate::Fit::Stiffnesses
-                },
-            )?;
-            out!("{}", commands::calibrate::report(&c));
-            if let Some(p) = csv {
-                let shown = p.path().to_path_buf();
-                commands::calibrate::write_csv_to(&c, p)?;
-                outln!("fitted blow written to {}", shown.display());
-            }
-            if let Some(p) = plot {
-                commands::calibrate::write_plot(&c, p.write_path())?;
-                let shown = p.path().to_path_buf();
-                p.commit("the calibration plot")?;
-                outln!("plot written to {}", shown.display());
-            }
+                csv,
+                plot,
+                fit: commands::calibrate::Fit::from_flags(no_fit, fit_bit_mass),
+                follow_symlinks: follow,
+            };
+            commands::calibrate::calibrate_command(&scenario, &opts, print)?;
         }
     }
     Ok(())
-}
-
-/// The signals that end a run cleanly (the file is finished and marked interrupted): SIGINT,
-/// SIGTERM, SIGHUP and SIGQUIT. The first sets the stop flag and records which signal it was
-/// (the exit code is 128 + its number); a second one of them ends the process at once (exit 1)
-/// if the run has not stopped yet, so a setup stage that does not poll can still be left.
-fn stop_on_signals() -> (
-    dthsim::solver::StopFlag,
-    std::sync::Arc<std::sync::atomic::AtomicUsize>,
-) {
-    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
-    let stop: dthsim::solver::StopFlag = Default::default();
-    let which = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
-    for sig in [SIGINT, SIGTERM, SIGHUP, SIGQUIT] {
-        // Registration only fails for forbidden signals (SIGKILL, ...); these are allowed.
-        // The order matters: the conditional shutdown sees the flag before this signal sets it.
-        let _ = signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone());
-        let _ = signal_hook::flag::register(sig, stop.clone());
-        let _ = signal_hook::flag::register_usize(sig, which.clone(), sig as usize);
-    }
-    (stop, which)
-}
-
-fn signal_name(sig: i32) -> &'static str {
-    match sig {
-        signal_hook::consts::SIGINT => "SIGINT",
-        signal_hook::consts::SIGTERM => "SIGTERM",
-        signal_hook::consts::SIGHUP => "SIGHUP",
-        signal_hook::consts::SIGQUIT => "SIGQUIT",
-        _ => "a signal",
-    }
-}
-
-/// The `--csv` and `--plot` outputs of `impulse` and `calibrate`, checked against the scenario's
-/// inputs and each other before any work.
-type OutputPair = (
-    Option<dthsim::output::safe::PendingFile>,
-    Option<dthsim::output::safe::PendingFile>,
-);
-
-fn claim_pair(
-    s: &Scenario,
-    csv: &Option<PathBuf>,
-    plot: &Option<PathBuf>,
-    follow: bool,
-) -> Result<OutputPair, CommandError> {
-    let mut claimed = commands::outputs::scenario_inputs(s);
-    let mut claim = |flag: &str, p: &Option<PathBuf>| {
-        p.as_ref()
-            .map(|p| commands::outputs::claim_output(flag, p, &mut claimed, follow))
-            .transpose()
-    };
-    let csv = claim("--csv", csv)?;
-    let plot = claim("--plot", plot)?;
-    Ok((csv, plot))
 }
 
 fn main() -> ExitCode {

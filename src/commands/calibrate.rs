@@ -186,13 +186,68 @@ pub enum Fit {
     StiffnessesAndBitMass,
 }
 
-/// Fits the scenario's contact model to its excitation pulse (or only scores it).
-pub fn calibrate(
-    s: &Scenario,
-    max_evaluations: usize,
-    fit: Fit,
-) -> Result<Calibration, CommandError> {
-    let fit_bit_mass = fit == Fit::StiffnessesAndBitMass;
+impl Fit {
+    /// The fit that the flags `--no-fit` and `--fit-bit-mass` select (clap refuses both).
+    pub fn from_flags(no_fit: bool, fit_bit_mass: bool) -> Self {
+        if no_fit {
+            Fit::None
+        } else if fit_bit_mass {
+            Fit::StiffnessesAndBitMass
+        } else {
+            Fit::Stiffnesses
+        }
+    }
+}
+
+/// Options of `dthsim calibrate` besides the scenario.
+#[derive(Debug, Clone)]
+pub struct CalibrateOptions {
+    /// Largest number of single-blow simulations, in 10..=100000.
+    pub evaluations: usize,
+    /// `--csv`: the fitted blow as CSV.
+    pub csv: Option<std::path::PathBuf>,
+    /// `--plot`: the fitted blow against the target as SVG.
+    pub plot: Option<std::path::PathBuf>,
+    /// What is fitted.
+    pub fit: Fit,
+    /// `--follow-symlinks`.
+    pub follow_symlinks: bool,
+}
+
+/// `dthsim calibrate`: checks the options and outputs, fits, prints the report and writes the
+/// optional CSV and plot.
+pub fn calibrate_command(
+    scenario: &std::path::Path,
+    o: &CalibrateOptions,
+    print: super::Print,
+) -> Result<(), CommandError> {
+    if !(10..=100_000).contains(&o.evaluations) {
+        return Err(CommandError::Usage {
+            flag: "--evaluations".into(),
+            value: o.evaluations.to_string(),
+            allowed: "must be an integer in 10..=100000".into(),
+        });
+    }
+    let s = Scenario::load(scenario)?;
+    let (csv, plot) = super::outputs::claim_pair(&s, &o.csv, &o.plot, o.follow_symlinks)?;
+    let c = calibrate(&s, o.evaluations, o.fit)?;
+    print(&report(&c));
+    if let Some(p) = csv {
+        let shown = p.path().to_path_buf();
+        write_csv_to(&c, p)?;
+        print(&format!("fitted blow written to {}\n", shown.display()));
+    }
+    if let Some(p) = plot {
+        write_plot(&c, p.write_path())?;
+        let shown = p.path().to_path_buf();
+        p.commit("the calibration plot")?;
+        print(&format!("plot written to {}\n", shown.display()));
+    }
+    Ok(())
+}
+
+/// The contact spec of a scenario that `calibrate` can fit (`fit_bit_mass` needs a rigid bit).
+fn calibratable(s: &Scenario, fit_bit_mass: bool) -> Result<ContactSpec, CommandError> {
     let base = s.contact.ok_or_else(|| CommandError::Usage {
         flag: "SCENARIO".into(),
         value: s.file.display().to_string(),
@@ -205,6 +260,155 @@ pub fn calibrate(
             allowed: "needs contact.bit.kind = \"rigid\" (an elastic bit's mass is rho A L)".into(),
         });
     }
+    Ok(base)
+}
+
+/// The scenario's parameters in the fit's coordinates (logarithms; see [`with_params`]).
+fn initial_params(base: &ContactSpec, fit_bit_mass: bool) -> Vec<f64> {
+    let mut x0 = vec![
+        base.rock.loading_stiffness_n_m.ln(),
+        (base.rock.unloading_stiffness_n_m / base.rock.loading_stiffness_n_m - 1.0)
+            .max(1e-3)
+            .ln(),
+        base.piston_bit.stiffness_n_m.ln(),
+    ];
+    if let Some(law) = base.string_load.contact() {
+        x0.push(law.stiffness_n_m.ln());
+    }
+    if fit_bit_mass {
+        x0.push(base.bit.mass_kg().ln());
+    }
+    x0
+}
+
+/// The target pulse and how a single blow is scored against it.
+struct Scorer {
+    /// Target force on the string, N, sampled every `dt`.
+    target: Vec<f64>,
+    /// Features of the target.
+    tf: PulseFeatures,
+    /// Index of the target's first positive sample.
+    t_first: usize,
+    /// Euclidean norm of the target.
+    norm: f64,
+    /// Impedance of the bottom section, N s/m.
+    z: f64,
+    /// Sample step of a blow, s.
+    dt: f64,
+    /// Number of steps of a blow.
+    steps: usize,
+    /// The run's time step, s (a fitted contact must be resolved by it).
+    run_dt: f64,
+}
+
+impl Scorer {
+    /// The objective, the blow's features and its shape error; `None` when infeasible.
+    fn score(&self, spec: &ContactSpec, buf: &mut Vec<f64>) -> Option<(f64, PulseFeatures, f64)> {
+        let (dt, run_dt, target, tf) = (self.dt, self.run_dt, &self.target, &self.tf);
+        let resolved = ContactModel::new(spec, run_dt)
+            .ok()?
+            .suggested_max_dt_s()
+            .is_none_or(|dt_max| run_dt <= dt_max);
+        if !resolved {
+            return None;
+        }
+        single_blow(spec, self.z, dt, self.steps, buf, None)?;
+        // A pulse still acting at the end of the window cannot be measured: infeasible
+        // (else its truncation would pass for the target's duration).
+        if buf.last().is_some_and(|&f| f > 0.0) || buf.iter().all(|&f| f <= 0.0) {
+            return None;
+        }
+        let (sf, first) = features(buf, dt);
+        let mut d2 = 0.0;
+        for (i, g) in target[self.t_first..].iter().enumerate() {
+            let x = buf.get(first + i).copied().unwrap_or(0.0).max(0.0);
+            d2 += (x - g) * (x - g);
+        }
+        let shape = d2.sqrt() / self.norm;
+        let e = |a: f64, b: f64| (a - b) / b;
+        let obj = e(sf.duration_s, tf.duration_s).powi(2)
+            + e(sf.peak_n, tf.peak_n).powi(2)
+            + e(sf.impulse_n_s, tf.impulse_n_s).powi(2)
+            + shape * shape;
+        Some((obj, sf, shape))
+    }
+}
+
+/// The minimiser of `calibrate` from `x0`: the best point, its objective and the evaluations
+/// used (at most `max_evaluations` after the coarse scan).
+fn search(
+    obj: &mut dyn FnMut(&[f64]) -> f64,
+    mut x0: Vec<f64>,
+    max_evaluations: usize,
+) -> (Vec<f64>, f64, usize) {
+    let mut obj = |p: &[f64]| obj(p);
+    // Coarse scan of k2/k1 first: with much permanent penetration the bit never rebounds
+    // back onto the string and every point scores the same (no pulse at all).
+    let mut best0 = obj(&x0);
+    for r in [1e-3f64, 1e-2, 0.03, 0.1, 0.3, 1.0, 4.0] {
+        let mut x = x0.clone();
+        x[1] = r.ln();
+        let v = obj(&x);
+        if v < best0 {
+            best0 = v;
+            x0 = x;
+        }
+    }
+    // Multi-start: Nelder-Mead from the scenario's values and from four points a factor e
+    // away in every parameter (sign patterns ++++, ----, +-+-, -+-+), each with a sixth of
+    // the budget; the best is then restarted with a fresh simplex while that still improves
+    // (a collapsed simplex stalls on the kinks of the piecewise-linear laws).
+    let share = (max_evaluations / 6).max(2 * x0.len() + 2);
+    let (mut best, mut residual, mut evaluations) =
+        crate::optim::nelder_mead(&mut obj, &x0, 0.5, share);
+    for pattern in 0..4 {
+        if evaluations + share > max_evaluations {
+            break;
+        }
+        let start: Vec<f64> = x0
+            .iter()
+            .enumerate()
+            .map(|(i, x)| {
+                let sign = match pattern {
+                    0 => 1.0,
+                    1 => -1.0,
+                    2 => [1.0, -1.0][i % 2],
+                    _ => [-1.0, 1.0][i % 2],
+                };
+                x + sign
+            })
+            .collect();
+        let (x, v, n) = crate::optim::nelder_mead(&mut obj, &start, 0.5, share);
+        evaluations += n;
+        if v < residual {
+            best = x;
+            residual = v;
+        }
+    }
+    while evaluations < max_evaluations {
+        let (x, v, n) =
+            crate::optim::nelder_mead(&mut obj, &best, 0.25, max_evaluations - evaluations);
+        evaluations += n;
+        let gain = residual - v;
+        if v < residual {
+            best = x;
+            residual = v;
+        }
+        if gain <= 1e-6 * residual.max(1e-12) {
+            break;
+        }
+    }
+    (best, residual, evaluations)
+}
+
+/// Fits the scenario's contact model to its excitation pulse (or only scores it).
+pub fn calibrate(
+    s: &Scenario,
+    max_evaluations: usize,
+    fit: Fit,
+) -> Result<Calibration, CommandError> {
+    let fit_bit_mass = fit == Fit::StiffnessesAndBitMass;
+    let base = calibratable(s, fit_bit_mass)?;
     let z = s
         .string
         .sections()
@@ -232,50 +436,21 @@ pub fn calibrate(
         .collect();
     let (tf, t_first) = features(&target, dt);
     let norm = target.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let mut buf = Vec::with_capacity(steps + 1);
-    let score = |spec: &ContactSpec, buf: &mut Vec<f64>| -> Option<(f64, PulseFeatures, f64)> {
-        let resolved = ContactModel::new(spec, run_dt)
-            .ok()?
-            .suggested_max_dt_s()
-            .is_none_or(|dt_max| run_dt <= dt_max);
-        if !resolved {
-            return None;
-        }
-        single_blow(spec, z, dt, steps, buf, None)?;
-        // A pulse still acting at the end of the window cannot be measured: infeasible
-        // (else its truncation would pass for the target's duration).
-        if buf.last().is_some_and(|&f| f > 0.0) || buf.iter().all(|&f| f <= 0.0) {
-            return None;
-        }
-        let (sf, first) = features(buf, dt);
-        let mut d2 = 0.0;
-        for (i, g) in target[t_first..].iter().enumerate() {
-            let x = buf.get(first + i).copied().unwrap_or(0.0).max(0.0);
-            d2 += (x - g) * (x - g);
-        }
-        let shape = d2.sqrt() / norm;
-        let e = |a: f64, b: f64| (a - b) / b;
-        let obj = e(sf.duration_s, tf.duration_s).powi(2)
-            + e(sf.peak_n, tf.peak_n).powi(2)
-            + e(sf.impulse_n_s, tf.impulse_n_s).powi(2)
-            + shape * shape;
-        Some((obj, sf, shape))
+    let scorer = Scorer {
+        target,
+        tf,
+        t_first,
+        norm,
+        z,
+        dt,
+        steps,
+        run_dt,
     };
-    let mut x0 = vec![
-        base.rock.loading_stiffness_n_m.ln(),
-        (base.rock.unloading_stiffness_n_m / base.rock.loading_stiffness_n_m - 1.0)
-            .max(1e-3)
-            .ln(),
-        base.piston_bit.stiffness_n_m.ln(),
-    ];
-    if let Some(law) = base.string_load.contact() {
-        x0.push(law.stiffness_n_m.ln());
-    }
-    if fit_bit_mass {
-        x0.push(base.bit.mass_kg().ln());
-    }
+    let x0 = initial_params(&base, fit_bit_mass);
+    let mut buf = Vec::with_capacity(steps + 1);
     let mut obj = |p: &[f64]| {
-        score(&with_params(&base, p, fit_bit_mass), &mut buf)
+        scorer
+            .score(&with_params(&base, p, fit_bit_mass), &mut buf)
             .map(|r| r.0)
             .filter(|v| v.is_finite())
             .unwrap_or(1e6)
@@ -284,67 +459,11 @@ pub fn calibrate(
         let residual = obj(&x0);
         (x0, residual, 1)
     } else {
-        // Coarse scan of k2/k1 first: with much permanent penetration the bit never rebounds
-        // back onto the string and every point scores the same (no pulse at all).
-        let mut best0 = obj(&x0);
-        for r in [1e-3f64, 1e-2, 0.03, 0.1, 0.3, 1.0, 4.0] {
-            let mut x = x0.clone();
-            x[1] = r.ln();
-            let v = obj(&x);
-            if v < best0 {
-                best0 = v;
-                x0 = x;
-            }
-        }
-        // Multi-start: Nelder-Mead from the scenario's values and from four points a factor e
-        // away in every parameter (sign patterns ++++, ----, +-+-, -+-+), each with a sixth of
-        // the budget; the best is then restarted with a fresh simplex while that still improves
-        // (a collapsed simplex stalls on the kinks of the piecewise-linear laws).
-        let share = (max_evaluations / 6).max(2 * x0.len() + 2);
-        let (mut best, mut residual, mut evaluations) =
-            crate::optim::nelder_mead(&mut obj, &x0, 0.5, share);
-        for pattern in 0..4 {
-            if evaluations + share > max_evaluations {
-                break;
-            }
-            let start: Vec<f64> = x0
-                .iter()
-                .enumerate()
-                .map(|(i, x)| {
-                    let sign = match pattern {
-                        0 => 1.0,
-                        1 => -1.0,
-                        2 => [1.0, -1.0][i % 2],
-                        _ => [-1.0, 1.0][i % 2],
-                    };
-                    x + sign
-                })
-                .collect();
-            let (x, v, n) = crate::optim::nelder_mead(&mut obj, &start, 0.5, share);
-            evaluations += n;
-            if v < residual {
-                best = x;
-                residual = v;
-            }
-        }
-        while evaluations < max_evaluations {
-            let (x, v, n) =
-                crate::optim::nelder_mead(&mut obj, &best, 0.25, max_evaluations - evaluations);
-            evaluations += n;
-            let gain = residual - v;
-            if v < residual {
-                best = x;
-                residual = v;
-            }
-            if gain <= 1e-6 * residual.max(1e-12) {
-                break;
-            }
-        }
-        (best, residual, evaluations)
+        search(&mut obj, x0, max_evaluations)
     };
     let mut spec = with_params(&base, &best, fit_bit_mass);
     let mut buf = Vec::with_capacity(steps + 1);
-    let Some((_, fitted, shape_error)) = score(&spec, &mut buf) else {
+    let Some((_, fitted, shape_error)) = scorer.score(&spec, &mut buf) else {
         return Err(CommandError::Usage {
             flag: "SCENARIO".into(),
             value: s.file.display().to_string(),
@@ -353,6 +472,7 @@ pub fn calibrate(
             ),
         });
     };
+    let Scorer { target, tf, .. } = scorer;
     let mut forces = Vec::with_capacity(steps + 1);
     single_blow(&spec, z, dt, steps, &mut buf, Some(&mut forces));
     let trace = buf

@@ -136,3 +136,29 @@ pub fn export_csv(input: &Path, topic: &str, out: &mut dyn Write) -> Result<u64,
     out.flush().map_err(io)?;
     Ok(rows)
 }
+
+/// `dthsim export`: claims `csv` (never the input, never through a link unless
+/// `follow_symlinks`), writes the channel `topic` of `file` into it and prints the row count.
+pub fn export(
+    file: &Path,
+    topic: &str,
+    csv: &Path,
+    follow_symlinks: bool,
+    print: super::Print,
+) -> Result<(), CommandError> {
+    let mut claimed = vec![crate::output::safe::Claimed::new("the input file", file)];
+    let mut pending = super::outputs::claim_output("--csv", csv, &mut claimed, follow_symlinks)?;
+    let rows = {
+        let f = pending
+            .file()
+            .map_err(|e| CommandError::Io(format!("{}: {e}", csv.display())))?;
+        let mut w = std::io::BufWriter::new(f);
+        export_csv(file, topic, &mut w)?
+    };
+    pending.commit("CSV")?;
+    print(&format!(
+        "{topic}: {rows} rows written to {}\n",
+        csv.display()
+    ));
+    Ok(())
+}

@@ -3,13 +3,22 @@
 pub mod calibrate;
 pub mod estimate;
 pub mod export;
+pub mod impulse;
 pub mod modes;
 pub mod outputs;
 pub mod plan;
+pub mod recover;
 pub mod run;
+pub mod signals;
 pub mod sweep;
+pub mod validate;
+pub mod xt;
 
 use thiserror::Error;
+
+/// Where a command writes what it prints (standard output in the CLI, which ends quietly when
+/// the reader has gone away; a `String` in tests).
+pub type Print<'a> = &'a mut dyn FnMut(&str);
 
 /// Errors a command can report, split into bad input (exit code 2) and run-time failures
 /// (exit code 1).

@@ -118,10 +118,18 @@ fn top_name(t: TopBoundary) -> String {
 /// The text of `dthsim check`.
 pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
     let case = Case::from_scenario(s)?;
-    let (plan, model) = (&case.plan, &case.model);
-    let mesh = model.mesh();
     let mut out = String::new();
     let w = &mut out;
+    check_string(w, s);
+    check_discretisation(w, s, &case);
+    check_boundaries(w, s, &case.plan);
+    check_damping_and_integration(w, s);
+    check_frequencies(w, s, &case);
+    Ok(out)
+}
+
+/// `check`: the scenario and its sections.
+fn check_string(w: &mut String, s: &Scenario) {
     let _ = writeln!(w, "scenario {} ({}): valid", s.name, s.file.display());
     let _ = writeln!(
         w,
@@ -142,6 +150,12 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             sec.impedance_n_s_m()
         );
     }
+}
+
+/// `check`: the mesh, the time step, the discretisation error and the up-front estimate.
+fn check_discretisation(w: &mut String, s: &Scenario, case: &Case) {
+    let (plan, model) = (&case.plan, &case.model);
+    let mesh = model.mesh();
     let _ = writeln!(
         w,
         "mesh: {} elements ({}), h = {:.4} .. {:.4} m, {} mass; FE total mass {:.2} kg",
@@ -205,6 +219,10 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
     if let Err(e) = est.check(duration, false) {
         let _ = writeln!(w, "warning: run would refuse: {e}");
     }
+}
+
+/// `check`: the top and bottom boundaries (the excitation or the contact model).
+fn check_boundaries(w: &mut String, s: &Scenario, plan: &crate::discretisation::Plan) {
     match &s.contact {
         None => {
             let _ = writeln!(
@@ -252,6 +270,10 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             );
         }
     }
+}
+
+/// `check`: the damping model and the integration method.
+fn check_damping_and_integration(w: &mut String, s: &Scenario) {
     let _ = writeln!(
         w,
         "damping: {}",
@@ -281,6 +303,12 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             .map(|d| format!("{d} s"))
             .unwrap_or_else(|| "command default".into()),
     );
+}
+
+/// `check`: the probes, the first frequencies and the energy consistency of the forcing.
+fn check_frequencies(w: &mut String, s: &Scenario, case: &Case) {
+    let model = &case.model;
+    let mesh = model.mesh();
     for p in &s.output.probes {
         let _ = writeln!(w, "probe {}: x = {:.4} m", p.name, p.depth_m);
     }
@@ -316,5 +344,4 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             }
         }
     }
-    Ok(out)
 }

@@ -104,3 +104,25 @@ pub fn prepare_run_outputs(
     };
     Ok((mcap, counts))
 }
+
+/// The `--csv` and `--plot` outputs of `impulse` and `calibrate`, checked against the scenario's
+/// inputs and each other before any work.
+pub type OutputPair = (Option<PendingFile>, Option<PendingFile>);
+
+/// Claims the optional `--csv` and `--plot` outputs of a scenario command.
+pub fn claim_pair(
+    s: &Scenario,
+    csv: &Option<PathBuf>,
+    plot: &Option<PathBuf>,
+    follow: bool,
+) -> Result<OutputPair, CommandError> {
+    let mut claimed = scenario_inputs(s);
+    let mut claim = |flag: &str, p: &Option<PathBuf>| {
+        p.as_ref()
+            .map(|p| claim_output(flag, p, &mut claimed, follow))
+            .transpose()
+    };
+    let csv = claim("--csv", csv)?;
+    let plot = claim("--plot", plot)?;
+    Ok((csv, plot))
+}
