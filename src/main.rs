@@ -98,6 +98,10 @@ enum Command {
         /// Also write the per-channel message counts as JSON to this file (for checkers).
         #[arg(long)]
         counts_json: Option<PathBuf>,
+        /// Also write probes.csv, force.csv, energy.csv and blows.csv into this folder
+        /// (default: output.csv of the scenario, else none).
+        #[arg(long, value_name = "DIR")]
+        csv: Option<PathBuf>,
         /// Also stream the run live to Foxglove over WebSocket on HOST:PORT (default
         /// 127.0.0.1:8765; port 0 = any free port, printed on stderr).
         #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_name = "HOST:PORT")]
@@ -411,6 +415,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             duration,
             dt,
             counts_json,
+            csv,
             live,
             live_wait,
             yes,
@@ -432,6 +437,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 duration_s: duration,
                 dt_s: dt,
                 progress: true,
+                csv_dir: csv,
                 counts_json,
                 live,
                 follow_symlinks: follow,

@@ -6,6 +6,7 @@ pub mod export;
 pub mod modes;
 pub mod outputs;
 pub mod plan;
+pub mod progress;
 pub mod run;
 pub mod sweep;
 

@@ -1,10 +1,11 @@
 //! `dthsim run`: integrate a scenario in time and stream the result to an MCAP file.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::discretisation::Plan;
+use crate::output::csv::{CsvFiles, CsvRecorder, CSV_TABLES};
+use crate::output::safe::{Claimed, PendingFile};
 use crate::output::{
     EnergySample, FieldSample, Layout, LogLevel, McapSink, ProbeSample, RigidSample, RunInfo,
     RunStatus,
@@ -12,6 +13,7 @@ use crate::output::{
 use crate::scenario::Scenario;
 use crate::solver::{validate, FieldFrame, Observer, RunStats, Sample, StopFlag};
 
+use super::progress::Progress;
 use super::CommandError;
 use crate::case::{Case, CaseForcing, RunSettings};
 
@@ -33,8 +35,11 @@ pub struct RunOptions {
     pub duration_s: Option<f64>,
     /// Time step override, s.
     pub dt_s: Option<f64>,
-    /// Show a progress bar (when stderr is a terminal).
+    /// Show the setup stages and the progress on stderr (a bar on a terminal, plain lines
+    /// otherwise: [`super::progress`]).
     pub progress: bool,
+    /// Also write the CSV tables into this folder (`--csv`; overrides `[output] csv`).
+    pub csv_dir: Option<PathBuf>,
     /// Also write the per-channel counts as JSON here (checked before the run).
     pub counts_json: Option<PathBuf>,
     /// Stream the run live to Foxglove (`--live`).
@@ -182,15 +187,21 @@ fn blow_message(b: &crate::contact::BlowSummary) -> String {
     )
 }
 
+/// The observer of a run: the MCAP file, the optional CSV tables and the progress display.
 struct McapObserver<'a> {
     sink: &'a mut McapSink,
     /// Impact period for the per-blow log events, and the next blow's index.
     period_s: Option<f64>,
     next_blow: u64,
-    progress: Option<&'a indicatif::ProgressBar>,
+    progress: &'a mut Progress,
+    /// What the setup display says when the driver has chosen the formulation.
+    setup_modal: String,
+    setup_physical: String,
     error: Option<crate::output::OutputError>,
     /// The contact model's shared state (runs with `bottom.kind = "contact"`).
     contact: Option<crate::contact::MonitorHandle>,
+    /// The CSV tables (`--csv`, `[output] csv`).
+    csv: Option<&'a mut CsvRecorder>,
 }
 
 impl McapObserver<'_> {
@@ -200,6 +211,52 @@ impl McapObserver<'_> {
             self.error = Some(e);
             msg
         })
+    }
+
+    /// The contact model's events, per-blow figures and `/contact` message.
+    fn contact_sample(
+        &mut self,
+        handle: &crate::contact::MonitorHandle,
+        t_s: f64,
+    ) -> Result<(), String> {
+        let mut m = handle.borrow_mut();
+        for e in m.events.drain(..) {
+            let msg = format!(
+                "{} contact {} at t = {:.7} s",
+                e.interface.name(),
+                if e.closed { "closed" } else { "opened" },
+                e.t_s
+            );
+            let r = self.sink.log(t_s, LogLevel::Info, &msg);
+            self.keep(r)?;
+        }
+        for b in m.blows.drain(..) {
+            let msg = blow_message(&b);
+            let r = self.sink.log(t_s, LogLevel::Info, &msg);
+            self.keep(r)?;
+            if let Some(c) = self.csv.as_deref_mut() {
+                let r = c.contact_blow(&b);
+                self.keep(r)?;
+            }
+        }
+        let c = m.latest;
+        drop(m);
+        let r = self.sink.write_contact(
+            t_s,
+            &crate::output::ContactSample {
+                piston_bit_force_n: c.piston_bit_force_n,
+                rock_force_n: c.rock_force_n,
+                force_on_string_n: c.force_on_string_n,
+                piston_displacement_m: c.piston_u_m,
+                piston_velocity_m_s: c.piston_v_m_s,
+                bit_displacement_m: c.bit_u_m,
+                bit_velocity_m_s: c.bit_v_m_s,
+                penetration_m: c.penetration_m,
+                depth_drilled_m: c.depth_drilled_m,
+                blow: c.blow as f64,
+            },
+        );
+        self.keep(r)
     }
 }
 
@@ -219,40 +276,7 @@ impl Observer for McapObserver<'_> {
         }
         // --- contact model (issue 6): events, per-blow figures, /contact ---
         if let Some(handle) = self.contact.clone() {
-            let mut m = handle.borrow_mut();
-            for e in m.events.drain(..) {
-                let msg = format!(
-                    "{} contact {} at t = {:.7} s",
-                    e.interface.name(),
-                    if e.closed { "closed" } else { "opened" },
-                    e.t_s
-                );
-                let r = self.sink.log(s.t_s, LogLevel::Info, &msg);
-                self.keep(r)?;
-            }
-            for b in m.blows.drain(..) {
-                let msg = blow_message(&b);
-                let r = self.sink.log(s.t_s, LogLevel::Info, &msg);
-                self.keep(r)?;
-            }
-            let c = m.latest;
-            drop(m);
-            let r = self.sink.write_contact(
-                s.t_s,
-                &crate::output::ContactSample {
-                    piston_bit_force_n: c.piston_bit_force_n,
-                    rock_force_n: c.rock_force_n,
-                    force_on_string_n: c.force_on_string_n,
-                    piston_displacement_m: c.piston_u_m,
-                    piston_velocity_m_s: c.piston_v_m_s,
-                    bit_displacement_m: c.bit_u_m,
-                    bit_velocity_m_s: c.bit_v_m_s,
-                    penetration_m: c.penetration_m,
-                    depth_drilled_m: c.depth_drilled_m,
-                    blow: c.blow as f64,
-                },
-            );
-            self.keep(r)?;
+            self.contact_sample(&handle, s.t_s)?;
         }
         // --- end contact model ---
         let sink = &mut *self.sink;
@@ -289,7 +313,12 @@ impl Observer for McapObserver<'_> {
                     },
                 )
             });
-        self.keep(r)
+        self.keep(r)?;
+        if let Some(c) = self.csv.as_deref_mut() {
+            let r = c.sample(s);
+            self.keep(r)?;
+        }
+        Ok(())
     }
 
     fn field(&mut self, f: &FieldFrame) -> Result<(), String> {
@@ -305,30 +334,20 @@ impl Observer for McapObserver<'_> {
     }
 
     fn progress(&mut self, t_s: f64) {
-        if let Some(p) = self.progress {
-            p.set_position((t_s * 1000.0) as u64);
-        }
+        self.progress.update(t_s);
+    }
+
+    fn formulation(&mut self, modal: bool) {
+        self.progress.stage(if modal {
+            &self.setup_modal
+        } else {
+            &self.setup_physical
+        });
     }
 }
 
-/// Runs a scenario: validates everything, creates the MCAP file, integrates, finishes the file
-/// (also when interrupted or failed) and returns the report.
-pub fn run(
-    s: &Scenario,
-    opts: &RunOptions,
-    stop: Option<&StopFlag>,
-) -> Result<RunReport, CommandError> {
-    let t0 = Instant::now();
-    // The outputs first (never an input, never through a link: issue 15), before any work.
-    let (pending, counts_pending) = super::outputs::prepare_run_outputs(s, opts)?;
-    // --live on anything but loopback needs --live-public (issue 15)
-    let live_warning = opts
-        .live
-        .as_ref()
-        .map(|l| l.exposure())
-        .transpose()?
-        .flatten();
-    // --- validate every input before any file is created ---
+/// The run's scenario with the command-line overrides, and its duration, validated.
+fn resolve(s: &Scenario, opts: &RunOptions) -> Result<(Scenario, f64), CommandError> {
     if let Some(dt) = opts.dt_s {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(usage(
@@ -353,40 +372,58 @@ pub fn run(
             "must be a finite duration > 0 in seconds",
         ));
     }
-    let plan = crate::discretisation::scenario_plan(&s);
-    if duration < plan.dt_s {
-        return Err(usage(
-            "--duration",
-            duration,
-            &format!("must be >= the time step dt = {:e} s", plan.dt_s),
+    Ok((s, duration))
+}
+
+/// The CSV tables of the run (`--csv DIR`, else `[output] csv`), checked against the inputs and
+/// the other outputs and reserved; the folder is created if missing.
+fn prepare_csv(
+    s: &Scenario,
+    opts: &RunOptions,
+    mcap: &PendingFile,
+    counts: Option<&PendingFile>,
+) -> Result<Option<CsvFiles>, CommandError> {
+    let (dir, flag) = match (&opts.csv_dir, &s.output.csv) {
+        (Some(d), _) => (d.clone(), "--csv"),
+        (None, Some(d)) => (d.clone(), "output.csv"),
+        (None, None) => return Ok(None),
+    };
+    let bad = |why: String| usage(flag, dir.display(), &why);
+    if dir.as_os_str().is_empty() {
+        return Err(bad("must be a folder name, e.g. out/csv".into()));
+    }
+    if dir.exists() && !dir.is_dir() {
+        return Err(bad(
+            "is not a folder; give a folder for the CSV tables".into()
         ));
     }
-    // --- the estimate (issue 15): hard limits always, soft limits unless --yes ---
-    let est = super::estimate::estimate(&s, &plan, duration);
-    est.check(duration, opts.yes)?;
-    let contact_warning = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)?;
-    stopped(stop)?;
-    // the one path from scenario to run (the model is built only after the estimate passed)
-    let case = Case::with_plan(&s, plan);
-    let plan = &case.plan;
-    stopped(stop)?;
-    let model = &case.model;
-    let (sample_every, field_every) = (case.sample_every(None), case.field_every());
-    let probes = &case.probes;
-    let spec = case.run_spec(&RunSettings {
-        duration_s: duration,
-        sample_every,
-        field_every,
-        dense_from_s: f64::INFINITY,
-        field_stride: field_stride(model.mesh().node_count()),
-    });
-    validate(model, &spec).map_err(|source| CommandError::SolverFor {
-        file: s.file.clone(),
-        source,
-    })?;
-    let path = pending.path().to_path_buf();
+    std::fs::create_dir_all(&dir).map_err(|e| bad(format!("cannot create the folder ({e})")))?;
+    let mut claimed = super::outputs::scenario_inputs(s);
+    claimed.push(Claimed::new("the MCAP output", mcap.path()));
+    if let Some(c) = counts {
+        claimed.push(Claimed::new("the --counts-json output", c.path()));
+    }
+    let follow = opts.follow_symlinks;
+    let mut claim =
+        |name: &str| super::outputs::claim_output(flag, &dir.join(name), &mut claimed, follow);
+    let [p, f, e, b] = CSV_TABLES;
+    Ok(Some(CsvFiles {
+        probes: claim(p)?,
+        force: claim(f)?,
+        energy: claim(e)?,
+        blows: claim(b)?,
+    }))
+}
 
-    // --- the output file ---
+/// The run's metadata record and the layout of its values.
+fn run_info(
+    s: &Scenario,
+    case: &Case,
+    spec: &crate::solver::RunSpec,
+    duration: f64,
+) -> (RunInfo, Layout) {
+    let model = &case.model;
+    let plan = &case.plan;
     let nodes = model.mesh().nodes_m();
     let stride = spec.field_stride;
     let field_depths: Vec<f64> = crate::solver::field_nodes(nodes.len(), stride)
@@ -420,27 +457,35 @@ pub fn run(
                 "frequency_error_target".into(),
                 format!("{:e}", plan.target),
             ),
-            ("sample_every_steps".into(), sample_every.to_string()),
-            ("field_every_steps".into(), field_every.to_string()),
+            ("sample_every_steps".into(), spec.sample_every.to_string()),
+            ("field_every_steps".into(), spec.field_every.to_string()),
             ("field_node_stride".into(), stride.to_string()),
         ],
     };
     let layout = Layout {
         string_length_m: s.string.length_m(),
-        node_depth_m: field_depths.clone(),
-        probe_depth_m: probes.iter().map(|p| p.depth_m).collect(),
-        probe_names: probes.iter().map(|p| p.name.clone()).collect(),
+        node_depth_m: field_depths,
+        probe_depth_m: case.probes.iter().map(|p| p.depth_m).collect(),
+        probe_names: case.probes.iter().map(|p| p.name.clone()).collect(),
     };
-    // The live server first: an address that cannot be bound is bad input, before any file.
-    #[cfg(feature = "live")]
-    let live = match &opts.live {
-        Some(l) => Some(
+    (info, layout)
+}
+
+/// The live server (`--live`): an address that cannot be bound is bad input, before any file.
+#[cfg(feature = "live")]
+fn start_live(opts: &RunOptions) -> Result<Option<crate::output::LiveServer>, CommandError> {
+    match &opts.live {
+        Some(l) => Ok(Some(
             crate::output::LiveServer::start(&l.host, l.port)
                 .map_err(|e| usage("--live", format!("{}:{}", l.host, l.port), &e.to_string()))?,
-        ),
-        None => None,
-    };
-    #[cfg(not(feature = "live"))]
+        )),
+        None => Ok(None),
+    }
+}
+
+/// Without the `live` feature `--live` is refused.
+#[cfg(not(feature = "live"))]
+fn start_live(opts: &RunOptions) -> Result<Option<()>, CommandError> {
     if opts.live.is_some() {
         return Err(usage(
             "--live",
@@ -448,134 +493,88 @@ pub fn run(
             "this dthsim was built without the `live` feature",
         ));
     }
-    if opts.progress {
-        // what `check` says, repeated where the user looks (stderr, not only /log), and the
-        // estimate, before the long part of the setup
-        for w in plan
-            .warnings
-            .iter()
-            .chain(&contact_warning)
-            .chain(&live_warning)
-        {
-            eprintln!("warning: {w}");
-        }
-        eprintln!("{}", est.line(duration));
-    }
-    // --- energy consistency (issue 18, docs/physics.md §8): the steady work of a prescribed
-    // periodic force per blow, against the hammer's blow energy (`[hammer]`) ---
-    let energy = match &case.forcing {
-        CaseForcing::Prescribed(_) => {
-            crate::analytic::energy::energy_report(&s, s.blow_energy_j).ok()
-        }
-        CaseForcing::Contact(_) => None,
+    Ok(None)
+}
+
+/// Attaches the live server to the sink, first waiting (`--live-wait`) for a viewer.
+#[cfg(feature = "live")]
+fn attach_live(
+    sink: &mut McapSink,
+    live: Option<crate::output::LiveServer>,
+    opts: &RunOptions,
+    stop: Option<&StopFlag>,
+) {
+    let (Some(server), Some(l)) = (live, &opts.live) else {
+        return;
     };
-    let energy_warning = energy.as_ref().and_then(|e| e.warning());
-    if let Some(e) = &energy {
-        if opts.progress {
-            eprintln!("{}", e.line());
-        }
-    }
-    if let Some(w) = &energy_warning {
-        eprintln!("{w}");
-    }
-    let mut sink =
-        McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;
-    #[cfg(feature = "live")]
-    if let (Some(server), Some(l)) = (live, &opts.live) {
+    eprintln!(
+        "live: ws://{}:{} (Foxglove: Open connection, Foxglove WebSocket)",
+        l.host,
+        server.port()
+    );
+    if l.wait_s > 0.0 {
         eprintln!(
-            "live: ws://{}:{} (Foxglove: Open connection, Foxglove WebSocket)",
-            l.host,
-            server.port()
+            "live: waiting up to {} s for a viewer to subscribe",
+            l.wait_s
         );
-        if l.wait_s > 0.0 {
-            eprintln!(
-                "live: waiting up to {} s for a viewer to subscribe",
-                l.wait_s
-            );
-            // in slices, so that a signal ends the wait too
-            let t_wait = Instant::now();
-            let mut seen = false;
-            while !seen && t_wait.elapsed().as_secs_f64() < l.wait_s && stopped(stop).is_ok() {
-                let left = (l.wait_s - t_wait.elapsed().as_secs_f64()).clamp(0.0, 0.1);
-                seen = server.wait_for_subscriber(std::time::Duration::from_secs_f64(left));
-            }
-            eprintln!(
-                "live: {}",
-                if seen {
-                    "viewer subscribed, starting"
-                } else {
-                    "no viewer yet, starting anyway"
-                }
-            );
+        // in slices, so that a signal ends the wait too
+        let t_wait = Instant::now();
+        let mut seen = false;
+        while !seen && t_wait.elapsed().as_secs_f64() < l.wait_s && stopped(stop).is_ok() {
+            let left = (l.wait_s - t_wait.elapsed().as_secs_f64()).clamp(0.0, 0.1);
+            seen = server.wait_for_subscriber(std::time::Duration::from_secs_f64(left));
         }
-        sink.attach_live(server);
+        eprintln!(
+            "live: {}",
+            if seen {
+                "viewer subscribed, starting"
+            } else {
+                "no viewer yet, starting anyway"
+            }
+        );
     }
-    for w in &plan.warnings {
-        sink.log(0.0, LogLevel::Warning, w)
-            .map_err(CommandError::Output)?;
-    }
-    if let Some(e) = &energy {
-        sink.log(0.0, LogLevel::Info, &e.line())
-            .map_err(CommandError::Output)?;
-    }
-    if let Some(w) = &energy_warning {
-        sink.log(0.0, LogLevel::Warning, w)
-            .map_err(CommandError::Output)?;
-    }
-    let bar = (opts.progress && std::io::stderr().is_terminal()).then(|| {
-        let b = indicatif::ProgressBar::new((duration * 1000.0) as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} simulated {pos} / {len} ms [{bar:40}] {per_sec} sim-ms/s, ETA {eta}",
+    sink.attach_live(server);
+}
+
+#[cfg(not(feature = "live"))]
+fn attach_live(_: &mut McapSink, _: Option<()>, _: &RunOptions, _: Option<&StopFlag>) {}
+
+/// The contact model of a contact run (its warning about an unresolved contact in `/log`).
+fn contact_model(
+    case: &Case,
+    sink: &mut McapSink,
+) -> Result<Option<crate::contact::ContactModel>, CommandError> {
+    let CaseForcing::Contact(c) = &case.forcing else {
+        return Ok(None);
+    };
+    let dt = case.plan.dt_s;
+    let mut m = crate::contact::ContactModel::new(c, dt)
+        .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
+    if let Some(dt_max) = m.suggested_max_dt_s() {
+        if dt > dt_max {
+            sink.log(
+                0.0,
+                LogLevel::Warning,
+                &format!(
+                    "dt = {dt:e} s resolves the stiffest contact with fewer than 50 steps per half period; use integration.dt_s <= {dt_max:e} s"
+                ),
             )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        b
-    });
-    // --- contact model (issue 6): the bottom force comes from the piston-bit-rock model ---
-    let mut contact = match &case.forcing {
-        CaseForcing::Contact(c) => {
-            let m = crate::contact::ContactModel::new(c, plan.dt_s)
-                .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
-            if let Some(dt_max) = m.suggested_max_dt_s() {
-                if plan.dt_s > dt_max {
-                    sink.log(
-                        0.0,
-                        LogLevel::Warning,
-                        &format!(
-                            "dt = {:e} s resolves the stiffest contact with fewer than 50 steps per half period; use integration.dt_s <= {dt_max:e} s",
-                            plan.dt_s
-                        ),
-                    )
-                    .map_err(CommandError::Output)?;
-                }
-            }
-            m.monitor().borrow_mut().record_events = true;
-            Some(m)
+            .map_err(CommandError::Output)?;
         }
-        CaseForcing::Prescribed(_) => None,
-    };
-    let mut obs = McapObserver {
-        sink: &mut sink,
-        period_s: case.period_s(),
-        next_blow: 0,
-        progress: bar.as_ref(),
-        error: None,
-        contact: contact.as_ref().map(|m| m.monitor()),
-    };
-    if let Some(m) = contact.as_mut() {
-        m.set_keep_blows(false);
     }
-    let result = case.simulate_with(&spec, contact.as_mut(), &mut obs, stop);
-    // --- end contact model ---
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    let write_error = obs.error.take();
-    drop(obs);
-    let wall_s = t0.elapsed().as_secs_f64();
-    let (status, stats, failure) = match result {
+    m.monitor().borrow_mut().record_events = true;
+    m.set_keep_blows(false);
+    Ok(Some(m))
+}
+
+/// The run's status, statistics and failure from the loop's result (a failure is logged).
+fn outcome(
+    result: Result<RunStats, crate::solver::SolverError>,
+    sink: &mut McapSink,
+    case: &Case,
+    s: &Scenario,
+) -> (RunStatus, RunStats, Option<crate::solver::SolverError>) {
+    match result {
         Ok(stats) if stats.interrupted => (
             RunStatus::Interrupted {
                 at_time_s: stats.t_end_s,
@@ -590,7 +589,7 @@ pub fn run(
             // The loop's own statistics are lost with the error; record what is known.
             let stats = RunStats {
                 steps: step,
-                dofs: model.dof_count(),
+                dofs: case.model.dof_count(),
                 formulation: if matches!(s.damping, crate::scenario::Damping::Modal { .. }) {
                     "modal".into()
                 } else {
@@ -608,13 +607,12 @@ pub fn run(
                 Some(e),
             )
         }
-    };
-    if let Some(e) = write_error {
-        // The sink failed while writing (disk full, ...): report that error.
-        return Err(CommandError::Output(e));
     }
-    let peak = peak_rss_kib();
-    let stat_pairs = vec![
+}
+
+/// The `run_statistics` record.
+fn stat_pairs(stats: &RunStats, wall_s: f64, peak: Option<u64>) -> Vec<(String, String)> {
+    vec![
         ("steps".to_string(), stats.steps.to_string()),
         ("dofs".to_string(), stats.dofs.to_string()),
         ("formulation".to_string(), stats.formulation.clone()),
@@ -641,86 +639,290 @@ pub fn run(
             "peak_rss_kib".to_string(),
             peak.map(|p| p.to_string()).unwrap_or_default(),
         ),
-    ];
-    // --- contact model (issue 6): counters and the last blow ---
-    let mut stat_pairs = stat_pairs;
-    let mut contact_summary = None;
-    if let Some(m) = contact.as_mut() {
-        m.monitor().borrow_mut().record_events = false;
-        let last = m.finish_blow();
-        if last.index > 0 {
-            // like the failure log above: a write error here resurfaces in `finish`
-            let _ = sink.log(last.end_s, LogLevel::Info, &blow_message(&last));
+    ]
+}
+
+/// The end of a contact run: the last blow (logged, and in the CSV table), the counters, the
+/// energy ledger (a warning if the blow created energy); returns the summary text and adds the
+/// counters to `stat_pairs`.
+fn finish_contact(
+    m: &mut crate::contact::ContactModel,
+    sink: &mut McapSink,
+    csv: Option<&mut CsvRecorder>,
+    stat_pairs: &mut Vec<(String, String)>,
+    opts: &RunOptions,
+) -> Result<String, CommandError> {
+    m.monitor().borrow_mut().record_events = false;
+    let last = m.finish_blow();
+    if last.index > 0 {
+        // like the failure log: a write error here resurfaces in `finish`
+        let _ = sink.log(last.end_s, LogLevel::Info, &blow_message(&last));
+        if let Some(c) = csv {
+            c.contact_blow(&last).map_err(CommandError::Output)?;
         }
-        let st = m.stats();
-        contact_summary = Some(format!(
-            "contact model (string load \"{}\"): {} blows; transitions piston-bit {}, bit-string {}, bit-rock {}; active-set iterations {}, fallbacks {}\nlast blow ({}): piston {:.2} J, into string {:.2} J, into rock {:.2} J, rebound {:.2} J, peak bit-string force {:.4e} N, string impulse {:.4e} N s, depth drilled {:.4e} m",
-            m.spec().string_load.name(),
-            last.index,
-            st.transitions[0],
-            st.transitions[1],
-            st.transitions[2],
-            st.iterations,
-            st.fallbacks,
-            if last.end_s - last.start_s < m.spec().period_s - 0.5 * m.dt_s() {
-                "partial"
-            } else {
-                "complete"
-            },
-            last.piston_energy_j,
-            last.string_energy_j,
-            last.rock_energy_j,
-            last.rebound_energy_j,
-            last.peak_string_force_n,
-            last.string_impulse_n_s,
-            last.depth_m
-        ));
-        // The blow's ledger: what the piston brought against what went to the string, the
-        // rock and the rebound. A resolved contact closes it to the few per cent the bit
-        // keeps; an unresolved one creates energy, and says so here.
-        let created = last.string_energy_j + last.rock_energy_j + last.rebound_energy_j
-            - last.piston_energy_j;
-        let rel = created / last.piston_energy_j.abs().max(f64::MIN_POSITIVE);
-        let ledger = format!(
-            "contact energy ledger (last blow): string + rock + rebound - piston = {created:.2} J ({:+.2} % of the piston's {:.2} J)",
-            100.0 * rel,
-            last.piston_energy_j
-        );
-        if let Some(c) = contact_summary.as_mut() {
-            c.push('\n');
-            c.push_str(&ledger);
-        }
-        if rel > CONTACT_LEDGER_TOLERANCE && last.index > 0 {
-            let w = format!("the contact model created {created:.2} J in the last blow ({:+.1} % of the piston's energy): the run is not energy-consistent", 100.0 * rel);
-            if opts.progress {
-                eprintln!("warning: {w}");
-            }
-            let _ = sink.log(last.end_s, LogLevel::Warning, &w);
-        }
-        stat_pairs.push((
-            "contact_last_blow_energy_created_j".into(),
-            format!("{created:e}"),
-        ));
-        let names = ["piston_bit", "bit_string", "bit_rock"];
-        for (name, n) in names.iter().zip(st.transitions) {
-            stat_pairs.push((format!("contact_transitions_{name}"), n.to_string()));
-        }
-        stat_pairs.push((
-            "contact_active_set_iterations".into(),
-            st.iterations.to_string(),
-        ));
-        stat_pairs.push(("contact_fallbacks".into(), st.fallbacks.to_string()));
-        stat_pairs.push((
-            "contact_launches_in_contact".into(),
-            st.launches_in_contact.to_string(),
-        ));
-        stat_pairs.push(("contact_blows".into(), last.index.to_string()));
-        stat_pairs.push(("depth_drilled_m".into(), format!("{:e}", last.depth_m)));
     }
+    let st = m.stats();
+    let mut summary = format!(
+        "contact model (string load \"{}\"): {} blows; transitions piston-bit {}, bit-string {}, bit-rock {}; active-set iterations {}, fallbacks {}\nlast blow ({}): piston {:.2} J, into string {:.2} J, into rock {:.2} J, rebound {:.2} J, peak bit-string force {:.4e} N, string impulse {:.4e} N s, depth drilled {:.4e} m",
+        m.spec().string_load.name(),
+        last.index,
+        st.transitions[0],
+        st.transitions[1],
+        st.transitions[2],
+        st.iterations,
+        st.fallbacks,
+        if last.end_s - last.start_s < m.spec().period_s - 0.5 * m.dt_s() {
+            "partial"
+        } else {
+            "complete"
+        },
+        last.piston_energy_j,
+        last.string_energy_j,
+        last.rock_energy_j,
+        last.rebound_energy_j,
+        last.peak_string_force_n,
+        last.string_impulse_n_s,
+        last.depth_m
+    );
+    // The blow's ledger: what the piston brought against what went to the string, the rock
+    // and the rebound. A resolved contact closes it to the few per cent the bit keeps; an
+    // unresolved one creates energy, and says so here.
+    let created =
+        last.string_energy_j + last.rock_energy_j + last.rebound_energy_j - last.piston_energy_j;
+    let rel = created / last.piston_energy_j.abs().max(f64::MIN_POSITIVE);
+    summary.push_str(&format!(
+        "\ncontact energy ledger (last blow): string + rock + rebound - piston = {created:.2} J ({:+.2} % of the piston's {:.2} J)",
+        100.0 * rel,
+        last.piston_energy_j
+    ));
+    if rel > CONTACT_LEDGER_TOLERANCE && last.index > 0 {
+        let w = format!("the contact model created {created:.2} J in the last blow ({:+.1} % of the piston's energy): the run is not energy-consistent", 100.0 * rel);
+        if opts.progress {
+            eprintln!("warning: {w}");
+        }
+        let _ = sink.log(last.end_s, LogLevel::Warning, &w);
+    }
+    stat_pairs.push((
+        "contact_last_blow_energy_created_j".into(),
+        format!("{created:e}"),
+    ));
+    let names = ["piston_bit", "bit_string", "bit_rock"];
+    for (name, n) in names.iter().zip(st.transitions) {
+        stat_pairs.push((format!("contact_transitions_{name}"), n.to_string()));
+    }
+    stat_pairs.push((
+        "contact_active_set_iterations".into(),
+        st.iterations.to_string(),
+    ));
+    stat_pairs.push(("contact_fallbacks".into(), st.fallbacks.to_string()));
+    stat_pairs.push((
+        "contact_launches_in_contact".into(),
+        st.launches_in_contact.to_string(),
+    ));
+    stat_pairs.push(("contact_blows".into(), last.index.to_string()));
+    stat_pairs.push(("depth_drilled_m".into(), format!("{:e}", last.depth_m)));
+    Ok(summary)
+}
+
+/// The texts of the setup display for the two formulations the driver may choose.
+fn setup_texts(case: &Case, spec: &crate::solver::RunSpec) -> (String, String) {
+    let n = case.model.dof_count();
+    let e = crate::solver::modal_setup_estimate(&case.model, spec);
+    (
+        format!(
+            "modal basis: {n} modes of the {n}-DOF pencil (dense eigenproblem, ~{:.1} s, ~{:.0} MB)",
+            e.time_s,
+            e.memory_bytes / 1e6
+        ),
+        format!("physical formulation: {n} DOF, tridiagonal M, C, K (factorised once)"),
+    )
+}
+
+/// What `run` prints before the loop: the checks' warnings and the estimate (with `progress`),
+/// the energy check of a prescribed force; returns the energy report and its warning.
+fn announce(
+    s: &Scenario,
+    case: &Case,
+    opts: &RunOptions,
+    warnings: &[&String],
+    estimate_line: &str,
+) -> (
+    Option<crate::analytic::energy::EnergyReport>,
+    Option<String>,
+) {
+    if opts.progress {
+        // what `check` says, repeated where the user looks (stderr, not only /log), and the
+        // estimate, before the long part of the setup
+        for w in warnings {
+            eprintln!("warning: {w}");
+        }
+        eprintln!("{estimate_line}");
+    }
+    // --- energy consistency (issue 18, docs/physics.md §8): the steady work of a prescribed
+    // periodic force per blow, against the hammer's blow energy (`[hammer]`) ---
+    let energy = match &case.forcing {
+        CaseForcing::Prescribed(_) => {
+            crate::analytic::energy::energy_report(s, s.blow_energy_j).ok()
+        }
+        CaseForcing::Contact(_) => None,
+    };
+    let energy_warning = energy.as_ref().and_then(|e| e.warning());
+    if let Some(e) = &energy {
+        if opts.progress {
+            eprintln!("{}", e.line());
+        }
+    }
+    if let Some(w) = &energy_warning {
+        eprintln!("{w}");
+    }
+    (energy, energy_warning)
+}
+
+/// Runs a scenario: validates everything, creates the MCAP file, integrates, finishes the file
+/// (also when interrupted or failed) and returns the report.
+pub fn run(
+    s: &Scenario,
+    opts: &RunOptions,
+    stop: Option<&StopFlag>,
+) -> Result<RunReport, CommandError> {
+    let t0 = Instant::now();
+    // The outputs first (never an input, never through a link: issue 15), before any work.
+    let (pending, counts_pending) = super::outputs::prepare_run_outputs(s, opts)?;
+    let csv_files = prepare_csv(s, opts, &pending, counts_pending.as_ref())?;
+    // --live on anything but loopback needs --live-public (issue 15)
+    let live_warning = opts
+        .live
+        .as_ref()
+        .map(|l| l.exposure())
+        .transpose()?
+        .flatten();
+    // --- validate every input before any file is created ---
+    let (s, duration) = resolve(s, opts)?;
+    let plan = crate::discretisation::scenario_plan(&s);
+    if duration < plan.dt_s {
+        return Err(usage(
+            "--duration",
+            duration,
+            &format!("must be >= the time step dt = {:e} s", plan.dt_s),
+        ));
+    }
+    // --- the estimate (issue 15): hard limits always, soft limits unless --yes ---
+    let est = super::estimate::estimate(&s, &plan, duration);
+    est.check(duration, opts.yes)?;
+    let contact_warning = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)?;
+    stopped(stop)?;
+    let mut progress = Progress::new(duration, opts.progress);
+    progress.stage(&format!(
+        "scenario \"{}\": string {} m; plan {:.0} elements, dt = {:.4e} s ({}), {:.0} steps; building the mesh and the matrices",
+        s.name,
+        s.string.length_m(),
+        est.elements,
+        plan.dt_s,
+        plan.method_name,
+        est.steps
+    ));
+    // the one path from scenario to run (the model is built only after the estimate passed)
+    let case = Case::with_plan(&s, plan);
+    stopped(stop)?;
+    let model = &case.model;
+    let spec = case.run_spec(&RunSettings {
+        duration_s: duration,
+        sample_every: case.sample_every(None),
+        field_every: case.field_every(),
+        dense_from_s: f64::INFINITY,
+        field_stride: field_stride(model.mesh().node_count()),
+    });
+    validate(model, &spec).map_err(|source| CommandError::SolverFor {
+        file: s.file.clone(),
+        source,
+    })?;
+    progress.stage(&format!(
+        "model: {} elements (longest {:.4e} m), {} nodes, {} DOF, {} probes; samples every {} steps, field snapshots ({} points) every {} steps",
+        model.mesh().element_count(),
+        model.mesh().max_element_length_m(),
+        model.mesh().node_count(),
+        model.dof_count(),
+        case.probes.len(),
+        spec.sample_every,
+        crate::solver::field_nodes(model.mesh().node_count(), spec.field_stride).len(),
+        spec.field_every
+    ));
+    let path = pending.path().to_path_buf();
+    let (info, layout) = run_info(&s, &case, &spec, duration);
+    let live = start_live(opts)?;
+    let warnings: Vec<&String> = case
+        .plan
+        .warnings
+        .iter()
+        .chain(&contact_warning)
+        .chain(&live_warning)
+        .collect();
+    let (energy, energy_warning) = announce(&s, &case, opts, &warnings, &est.line(duration));
+    let mut sink =
+        McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;
+    attach_live(&mut sink, live, opts, stop);
+    for w in &case.plan.warnings {
+        sink.log(0.0, LogLevel::Warning, w)
+            .map_err(CommandError::Output)?;
+    }
+    if let Some(e) = &energy {
+        sink.log(0.0, LogLevel::Info, &e.line())
+            .map_err(CommandError::Output)?;
+    }
+    if let Some(w) = &energy_warning {
+        sink.log(0.0, LogLevel::Warning, w)
+            .map_err(CommandError::Output)?;
+    }
+    // --- contact model (issue 6): the bottom force comes from the piston-bit-rock model ---
+    let mut contact = contact_model(&case, &mut sink)?;
+    let mut csv = csv_files
+        .map(|f| CsvRecorder::create(f, &layout.probe_names, case.period_s(), contact.is_some()))
+        .transpose()
+        .map_err(CommandError::Output)?;
+    let (setup_modal, setup_physical) = setup_texts(&case, &spec);
+    let mut obs = McapObserver {
+        sink: &mut sink,
+        period_s: case.period_s(),
+        next_blow: 0,
+        progress: &mut progress,
+        setup_modal,
+        setup_physical,
+        error: None,
+        contact: contact.as_ref().map(|m| m.monitor()),
+        csv: csv.as_mut(),
+    };
+    let result = case.simulate_with(&spec, contact.as_mut(), &mut obs, stop);
+    // --- end contact model ---
+    let write_error = obs.error.take();
+    drop(obs);
+    let wall_s = t0.elapsed().as_secs_f64();
+    let (status, stats, failure) = outcome(result, &mut sink, &case, &s);
+    progress.finish(stats.t_end_s);
+    if let Some(e) = write_error {
+        // The sink failed while writing (disk full, ...): report that error.
+        return Err(CommandError::Output(e));
+    }
+    let peak = peak_rss_kib();
+    let mut stat_pairs = stat_pairs(&stats, wall_s, peak);
+    // --- contact model (issue 6): counters and the last blow ---
+    let contact_summary = match contact.as_mut() {
+        Some(m) => Some(finish_contact(
+            m,
+            &mut sink,
+            csv.as_mut(),
+            &mut stat_pairs,
+            opts,
+        )?),
+        None => None,
+    };
     // --- end contact model ---
     let counts = sink
         .finish(&status, &stat_pairs)
         .map_err(CommandError::Output)?;
+    if let Some(c) = csv {
+        c.finish(stats.t_end_s, case.plan.dt_s)
+            .map_err(CommandError::Output)?;
+    }
     if let Some(p) = counts_pending {
         p.write_all_and_commit(counts_json(&counts).as_bytes(), "the counts")?;
     }

@@ -38,6 +38,7 @@
 //! `run_statistics` (the driver's figures; the only record that may hold wall-clock times).
 //! The scenario file is attached as `scenario.toml`.
 
+pub mod csv;
 mod json;
 #[cfg(feature = "live")]
 mod live;
@@ -133,6 +134,13 @@ pub enum OutputError {
     /// The live server could not start (address in use, bad host, ...).
     #[error("live server on {address}: {reason}")]
     Live { address: String, reason: String },
+    /// A CSV table (`run --csv`) could not be created or written.
+    #[error("CSV output file {path}: {source}")]
+    Csv {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
     /// Encoding a protobuf message failed (should not happen with an in-memory buffer).
     #[error("MCAP output file {path}: encoding a {topic} message failed: {reason}")]
     Encode {

@@ -260,6 +260,8 @@ pub struct RockFile {
 pub struct OutputFile {
     /// MCAP file path (relative to the working directory); the CLI `-o` overrides it.
     pub path: Option<String>,
+    /// Folder of the CSV tables (`run --csv` overrides it; `crate::output::csv`).
+    pub csv: Option<String>,
     /// Rate of probe, force and energy samples in Hz.
     pub sample_rate_hz: Option<f64>,
     /// Rate of full-field snapshots in Hz.

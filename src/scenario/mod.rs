@@ -95,6 +95,8 @@ pub struct Probe {
 pub struct OutputSettings {
     /// MCAP path, if given in the file.
     pub path: Option<PathBuf>,
+    /// Folder of the CSV tables, if given in the file (`crate::output::csv`).
+    pub csv: Option<PathBuf>,
     /// Sample rate of probes, force and energy in Hz; `None` = default.
     pub sample_rate_hz: Option<f64>,
     /// Full-field snapshot rate in Hz; `None` = default.
@@ -818,6 +820,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
     }
     let output = OutputSettings {
         path: o.path.as_ref().map(PathBuf::from),
+        csv: o.csv.as_ref().map(PathBuf::from),
         sample_rate_hz: opt_pos("output.sample_rate_hz", o.sample_rate_hz, "Hz")?,
         field_rate_hz: opt_pos("output.field_rate_hz", o.field_rate_hz, "Hz")?,
         probes,

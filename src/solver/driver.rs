@@ -233,6 +233,8 @@ pub trait Observer {
     fn field(&mut self, f: &FieldFrame) -> Result<(), String>;
     /// Progress notification (simulated time), at most every sample.
     fn progress(&mut self, _t_s: f64) {}
+    /// The formulation chosen, before its setup (`true`: modal basis), for a setup display.
+    fn formulation(&mut self, _modal: bool) {}
 }
 
 /// Cooperative stop request (set from a signal handler).
@@ -656,6 +658,7 @@ pub fn simulate_engine(
     // Rigid-body weights w = M 1 (for U = w.u / m), free top only.
     let total_mass = model.total_mass_kg();
     let modal_damping = use_modal(model, spec, &forcing, opts);
+    observer.formulation(modal_damping.is_some());
 
     let (sys, recon, formulation) = if let Some(md) = modal_damping {
         // Functionals: bottom node, top node, per probe (displacement, stress), per field node
