@@ -405,13 +405,16 @@ fn report_files() {
     let text = std::fs::read_to_string(&csv).unwrap_or_else(|e| panic!("{e}"));
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 1 + 1 + 1000);
-    assert!(lines[0].starts_with("n,frequency_hz,a_n_n,b_n_n,amplitude_n,phase_rad"));
+    assert!(lines[0].starts_with("n,frequency_hz,a_n_newton,b_n_newton,amplitude_newton,phase_deg"));
     let row1: Vec<f64> = lines[2]
         .split(',')
         .map(|c| c.parse().unwrap_or(f64::NAN))
         .collect();
     assert_eq!(row1[0], 1.0);
     assert!((row1[4] - report.series.amplitude_n(1)).abs() < 1e-9);
+    // the phase in degrees, as the screen shows it
+    let h1 = report.harmonic(1).unwrap_or_else(|| panic!("no harmonic 1"));
+    assert_eq!(row1[5], h1.phase_rad.to_degrees());
     let svg = dir.join("pulse.svg");
     write_pulse_plot(&exc, 1000, &svg).unwrap_or_else(|e| panic!("{e}"));
     let text = std::fs::read_to_string(&svg).unwrap_or_else(|e| panic!("{e}"));

@@ -50,12 +50,15 @@ pub struct Progress {
     last_t_s: f64,
 }
 
-/// `1m 05s`, `12 s`, `2h 03m`.
+/// `1m 05s`, `12 s`, `2.5 s`, `2h 03m`.
 pub fn human_duration(s: f64) -> String {
     if !s.is_finite() {
         return "?".into();
     }
-    let s = s.max(0.0).round() as u64;
+    if s < 9.95 {
+        return format!("{:.1} s", s.max(0.0));
+    }
+    let s = s.round() as u64;
     if s >= 3600 {
         format!("{}h {:02}m", s / 3600, (s % 3600) / 60)
     } else if s >= 60 {
@@ -122,20 +125,23 @@ impl Progress {
     }
 
     fn status(&self, now: Instant, t_s: f64) -> String {
-        let rate = self.rate(now, t_s);
-        let eta = rate.map_or("measuring".to_string(), |r| {
-            human_duration((self.total_s - t_s).max(0.0) / r)
-        });
         let loop_s = self
             .loop_start
             .map_or(0.0, |w| now.duration_since(w).as_secs_f64());
+        let rate = match self.rate(now, t_s) {
+            Some(r) => format!(
+                "{:.3} ms simulated per wall s, ETA {}",
+                1e3 * r,
+                human_duration((self.total_s - t_s).max(0.0) / r)
+            ),
+            None => "rate and ETA: measuring".into(),
+        };
         format!(
-            "{:.0} % ({:.4} / {:.4} s simulated), loop {}, {} ms simulated per wall s, ETA {eta}",
+            "{:.0} % ({:.4} / {:.4} s simulated), loop {}, {rate}",
             100.0 * t_s / self.total_s,
             t_s,
             self.total_s,
             human_duration(loop_s),
-            rate.map_or("?".to_string(), |r| format!("{:.3}", 1e3 * r)),
         )
     }
 

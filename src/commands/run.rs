@@ -778,6 +778,75 @@ fn announce(
     (energy, energy_warning)
 }
 
+/// Builds the case and its run spec, showing the stages (sizes) of the setup.
+fn build_case(
+    s: &Scenario,
+    plan: Plan,
+    duration: f64,
+    est: &super::estimate::Estimate,
+    progress: &Progress,
+    stop: Option<&StopFlag>,
+) -> Result<(Case, crate::solver::RunSpec), CommandError> {
+    progress.stage(&format!(
+        "scenario \"{}\": string {} m; plan {:.0} elements, dt = {:.4e} s ({}), {:.0} steps; building the mesh and the matrices",
+        s.name,
+        s.string.length_m(),
+        est.elements,
+        plan.dt_s,
+        plan.method_name,
+        est.steps
+    ));
+    // the one path from scenario to run (the model is built only after the estimate passed)
+    let case = Case::with_plan(s, plan);
+    stopped(stop)?;
+    let model = &case.model;
+    let spec = case.run_spec(&RunSettings {
+        duration_s: duration,
+        sample_every: case.sample_every(None),
+        field_every: case.field_every(),
+        dense_from_s: f64::INFINITY,
+        field_stride: field_stride(model.mesh().node_count()),
+    });
+    validate(model, &spec).map_err(|source| CommandError::SolverFor {
+        file: s.file.clone(),
+        source,
+    })?;
+    progress.stage(&format!(
+        "model: {} elements (longest {:.4e} m), {} nodes, {} DOF, {} probes; samples every {} steps, field snapshots ({} points) every {} steps",
+        model.mesh().element_count(),
+        model.mesh().max_element_length_m(),
+        model.mesh().node_count(),
+        model.dof_count(),
+        case.probes.len(),
+        spec.sample_every,
+        crate::solver::field_nodes(model.mesh().node_count(), spec.field_stride).len(),
+        spec.field_every
+    ));
+    Ok((case, spec))
+}
+
+/// The setup's warnings and energy check, in `/log` at t = 0.
+fn log_setup(
+    sink: &mut McapSink,
+    plan_warnings: &[String],
+    energy: Option<&crate::analytic::energy::EnergyReport>,
+    energy_warning: Option<&str>,
+) -> Result<(), CommandError> {
+    for w in plan_warnings {
+        sink.log(0.0, LogLevel::Warning, w)
+            .map_err(CommandError::Output)?;
+    }
+    if let Some(e) = energy {
+        sink.log(0.0, LogLevel::Info, &e.line())
+            .map_err(CommandError::Output)?;
+    }
+    if let Some(w) = energy_warning {
+        sink.log(0.0, LogLevel::Warning, w)
+            .map_err(CommandError::Output)?;
+    }
+    Ok(())
+}
+
 /// Runs a scenario: validates everything, creates the MCAP file, integrates, finishes the file
 /// (also when interrupted or failed) and returns the report.
 pub fn run(
@@ -812,41 +881,7 @@ pub fn run(
     let contact_warning = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)?;
     stopped(stop)?;
     let mut progress = Progress::new(duration, opts.progress);
-    progress.stage(&format!(
-        "scenario \"{}\": string {} m; plan {:.0} elements, dt = {:.4e} s ({}), {:.0} steps; building the mesh and the matrices",
-        s.name,
-        s.string.length_m(),
-        est.elements,
-        plan.dt_s,
-        plan.method_name,
-        est.steps
-    ));
-    // the one path from scenario to run (the model is built only after the estimate passed)
-    let case = Case::with_plan(&s, plan);
-    stopped(stop)?;
-    let model = &case.model;
-    let spec = case.run_spec(&RunSettings {
-        duration_s: duration,
-        sample_every: case.sample_every(None),
-        field_every: case.field_every(),
-        dense_from_s: f64::INFINITY,
-        field_stride: field_stride(model.mesh().node_count()),
-    });
-    validate(model, &spec).map_err(|source| CommandError::SolverFor {
-        file: s.file.clone(),
-        source,
-    })?;
-    progress.stage(&format!(
-        "model: {} elements (longest {:.4e} m), {} nodes, {} DOF, {} probes; samples every {} steps, field snapshots ({} points) every {} steps",
-        model.mesh().element_count(),
-        model.mesh().max_element_length_m(),
-        model.mesh().node_count(),
-        model.dof_count(),
-        case.probes.len(),
-        spec.sample_every,
-        crate::solver::field_nodes(model.mesh().node_count(), spec.field_stride).len(),
-        spec.field_every
-    ));
+    let (case, spec) = build_case(&s, plan, duration, &est, &progress, stop)?;
     let path = pending.path().to_path_buf();
     let (info, layout) = run_info(&s, &case, &spec, duration);
     let live = start_live(opts)?;
@@ -861,18 +896,7 @@ pub fn run(
     let mut sink =
         McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;
     attach_live(&mut sink, live, opts, stop);
-    for w in &case.plan.warnings {
-        sink.log(0.0, LogLevel::Warning, w)
-            .map_err(CommandError::Output)?;
-    }
-    if let Some(e) = &energy {
-        sink.log(0.0, LogLevel::Info, &e.line())
-            .map_err(CommandError::Output)?;
-    }
-    if let Some(w) = &energy_warning {
-        sink.log(0.0, LogLevel::Warning, w)
-            .map_err(CommandError::Output)?;
-    }
+    log_setup(&mut sink, &case.plan.warnings, energy.as_ref(), energy_warning.as_deref())?;
     // --- contact model (issue 6): the bottom force comes from the piston-bit-rock model ---
     let mut contact = contact_model(&case, &mut sink)?;
     let mut csv = csv_files

@@ -268,8 +268,9 @@ impl fmt::Display for ImpulseReport {
     }
 }
 
-/// Writes the spectrum as CSV: `n,frequency_hz,a_n_n,b_n_n,amplitude_n,phase_rad` (forces in
-/// newtons), the row `n = 0` holding `a0`.
+/// Writes the spectrum as CSV: `n,frequency_hz,a_n_newton,b_n_newton,amplitude_newton,phase_deg`
+/// (the cosine and sine coefficients and the amplitude `A_n` in newtons, the phase `phi_n` in
+/// degrees as `dthsim impulse` prints it), the row `n = 0` holding `a0`.
 pub fn write_spectrum_csv(series: &FourierSeries, path: &Path) -> Result<(), ExcitationError> {
     let write_err = |source| ExcitationError::Write {
         path: path.to_path_buf(),
@@ -280,14 +281,17 @@ pub fn write_spectrum_csv(series: &FourierSeries, path: &Path) -> Result<(), Exc
     let mut out = std::io::BufWriter::new(file);
     let period = series.period_s();
     let body = (|| -> std::io::Result<()> {
-        writeln!(out, "n,frequency_hz,a_n_n,b_n_n,amplitude_n,phase_rad")?;
+        writeln!(
+            out,
+            "n,frequency_hz,a_n_newton,b_n_newton,amplitude_newton,phase_deg"
+        )?;
         writeln!(
             out,
             "0,0,{:e},0,{:e},{}",
             series.a0,
             series.a0.abs(),
             if series.a0 < 0.0 {
-                std::f64::consts::PI
+                180.0
             } else {
                 0.0
             }
@@ -299,7 +303,7 @@ pub fn write_spectrum_csv(series: &FourierSeries, path: &Path) -> Result<(), Exc
                 "{n},{:e},{a:e},{b:e},{:e},{:e}",
                 n as f64 / period,
                 a.hypot(b),
-                b.atan2(a)
+                b.atan2(a).to_degrees()
             )?;
         }
         out.flush()
