@@ -7,6 +7,7 @@ pub mod impulse;
 pub mod modes;
 pub mod outputs;
 pub mod plan;
+pub mod progress;
 pub mod recover;
 pub mod run;
 pub mod signals;
