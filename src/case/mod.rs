@@ -20,7 +20,7 @@ use crate::contact::{ContactError, ContactModel, ContactSpec};
 use crate::discretisation::{scenario_plan, Plan};
 use crate::excitation::Excitation;
 use crate::model::{FeModel, MassMatrix, Mesh, MeshResolution};
-use crate::scenario::{Damping, Probe, Scenario};
+use crate::scenario::{Damping, MethodChoice, Probe, Scenario};
 use crate::solver::{
     simulate_driven, Forcing, Observer, ProbeSpec, RunSpec, RunStats, SolverError, StopFlag,
 };
@@ -296,6 +296,9 @@ impl Case {
         stop: Option<&StopFlag>,
     ) -> Result<RunStats, SolverError> {
         let model = &self.model;
+        if self.scenario.integration.method == MethodChoice::Exact {
+            return self.simulate_exact(spec, observer, stop);
+        }
         match (&self.forcing, contact) {
             (CaseForcing::Prescribed(e), _) => {
                 let force = |t: f64| e.force(t);
@@ -321,6 +324,29 @@ impl Case {
                 m.set_keep_blows(false);
                 simulate_driven(model, spec, None, Forcing::Coupled(&mut m), observer, stop)
             }
+        }
+    }
+
+    /// `integration.method = "exact"`: the prescribed history integrated exactly in time
+    /// ([`crate::solver::exact`]); a contact case is refused.
+    fn simulate_exact(
+        &self,
+        spec: &RunSpec,
+        observer: &mut dyn Observer,
+        stop: Option<&StopFlag>,
+    ) -> Result<RunStats, SolverError> {
+        match &self.forcing {
+            CaseForcing::Prescribed(e) => crate::solver::exact::simulate_exact(
+                &self.model,
+                spec,
+                e.as_piecewise_polynomial(),
+                observer,
+                stop,
+            ),
+            CaseForcing::Contact(_) => Err(SolverError::ExactUnsupported {
+                what: "a [contact] model (the force depends on the motion)".into(),
+                allowed: "a prescribed [excitation] history".into(),
+            }),
         }
     }
 }

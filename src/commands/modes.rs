@@ -275,6 +275,7 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             MethodChoice::GeneralizedAlpha { rho_infinity } =>
                 format!("generalised-alpha rho_inf = {rho_infinity}"),
             MethodChoice::CentralDifference => "central difference".to_string(),
+            MethodChoice::Exact => "exact in time (modal, closed form)".to_string(),
         },
         s.integration
             .duration_s

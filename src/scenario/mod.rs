@@ -64,6 +64,9 @@ pub enum MethodChoice {
     },
     /// Explicit central difference (lumped mass).
     CentralDifference,
+    /// The semi-discrete FE system integrated exactly in time, mode by mode
+    /// (`crate::solver::exact`); the step only sets the output grid.
+    Exact,
 }
 
 /// `[integration]`, validated.
@@ -685,7 +688,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
     };
     let method = match method_name {
         "average_acceleration" | "linear_acceleration" | "fox_goodwin" | "central_difference"
-        | "generalized_alpha" => {
+        | "generalized_alpha" | "exact" => {
             newmark_only("beta", ig.beta)?;
             newmark_only("gamma", ig.gamma)?;
             if method_name != "generalized_alpha" {
@@ -696,6 +699,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
                 "linear_acceleration" => MethodChoice::Newmark { beta: 1.0 / 6.0, gamma: 0.5 },
                 "fox_goodwin" => MethodChoice::Newmark { beta: 1.0 / 12.0, gamma: 0.5 },
                 "central_difference" => MethodChoice::CentralDifference,
+                "exact" => MethodChoice::Exact,
                 _ => {
                     let r = ig.rho_infinity.unwrap_or(0.9);
                     if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
@@ -720,7 +724,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
             MethodChoice::Newmark { beta, gamma }
         }
         other => {
-            return Err(c.unknown("integration.method", other, "must be \"average_acceleration\", \"linear_acceleration\", \"fox_goodwin\", \"newmark\", \"generalized_alpha\" or \"central_difference\""))
+            return Err(c.unknown("integration.method", other, "must be \"average_acceleration\", \"linear_acceleration\", \"fox_goodwin\", \"newmark\", \"generalized_alpha\", \"central_difference\" or \"exact\""))
         }
     };
     let opt_pos =

@@ -116,6 +116,14 @@ pub enum SolverError {
         /// |residual| / energy scale.
         ratio: f64,
     },
+    /// `integration.method = "exact"` cannot integrate this run (`super::exact`).
+    #[error("integration.method = \"exact\": {what}; allowed: {allowed}")]
+    ExactUnsupported {
+        /// What the run has.
+        what: String,
+        /// What the exact integrator accepts.
+        allowed: String,
+    },
 }
 
 impl SolverError {

@@ -34,6 +34,7 @@
 //! the kinetic energy splits exactly into `m V² / 2` and the relative part.
 
 mod driver;
+pub mod exact;
 mod jump;
 mod kernels;
 pub mod stepper;

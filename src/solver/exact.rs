@@ -1,0 +1,765 @@
+//! The exact time integrator (`integration.method = "exact"`, `docs/physics.md` §6.3): the FE
+//! semi-discrete system `M u'' + C u' + K u = b F(t) + f_feed` integrated with no time error,
+//! mode by mode, for a prescribed history that is piecewise polynomial (the paper's pulse,
+//! any `kind = "piecewise"` table, rectangular and trapezoidal pulses, a CSV table linearly
+//! interpolated).
+//!
+//! # Equations
+//!
+//! With the complete M-orthonormal FE basis (`u = Phi q`, [`crate::modal::pencil`]) and a
+//! proportional damping (`c_j = 2 zeta omega_j`, `alpha + beta omega_j²` or `c / (rho S)`),
+//! every mode obeys `q'' + c q' + omega² q = b_j F(t) + g_j` (`b_j = phi_j(bottom)`,
+//! `g_j = phi_j(top) f_feed`). Let `r1, r2` be the roots of `s² + c s + omega² = 0`. The
+//! characteristic variables `y1 = q' - r2 q`, `y2 = q' - r1 q` decouple it:
+//! `y_i' = r_i y_i + P(s)`, where `P` is the mode's forcing on an interval of length `h` in
+//! the local time `s` (a polynomial: `b_j` times the piece of `F` shifted to the interval's
+//! start, plus `g_j`). Exactly (variation of constants, `phi_k` the exponential-integrator
+//! functions `phi_0 = e^z`, `phi_{k+1}(z) = (phi_k(z) - 1/k!) / z`):
+//!
+//! ```text
+//! y_i(h) = e^{r_i h} y_i(0) + sum_k P_k k! h^{k+1} phi_{k+1}(r_i h),
+//! q = (y1 - y2) / (r1 - r2),   q' = (r1 y1 - r2 y2) / (r1 - r2).
+//! ```
+//!
+//! An underdamped mode has `r2 = conj(r1)`, so `y2 = conj(y1)`: one complex number per mode,
+//! `q = Im(y1) / Im(r1)`, `q' = Im(r1 y1) / Im(r1)`. A mode with `omega = c = 0` (the
+//! rigid-body mode under modal damping or none) has `q'' = P`: integrated as a polynomial. A
+//! mode within `1e-6` (relative) of critical damping is refused (the formula divides by
+//! `r1 - r2`).
+//!
+//! While `F = 0` the map over `m` grid steps is the same affine map every time: it is
+//! computed once per distinct `m` (the sample interval, one step in a dense window) and the
+//! integrator jumps from output to output in `O(modes)` per output. Intervals that start or
+//! end at a piece boundary get their own map. `phi_k(z)` is summed as a Taylor series for
+//! `|z| <= 2` (25 terms, truncation below 1e-17) and by the upward recurrence above for
+//! `|z| > 2` (where it is stable).
+//!
+//! # Energy ledger
+//!
+//! Kinetic and strain energies are the modal sums `q'²/2`, `omega² q²/2`. The work of `F` is
+//! exact: `int F q' ds` over each interval where `F` acts, from the closed-form moments
+//! `int_0^h s^i e^{r s} ds` and `int_0^h s^i s^{k+1} phi_{k+1}(r s) ds` (series for
+//! `|r h| <= 2`, recurrence above); the feed force's work is `f_feed (u_top(t) - u_top(0))`.
+//! The dissipated energy is the exact identity `work - kinetic - strain` (every mode's
+//! energy equation holds exactly for the exact solution), so the residual column is rounding
+//! only and carries no check of its own; the checks of this integrator are its agreement with
+//! the FE frequency domain and the Newmark runs (`tests/exact_method.rs`).
+//!
+//! Output times are the run's step grid (`t = k dt`, the plan's step), so samples and field
+//! frames come at the same times as a Newmark run of the same plan; `dt` carries no error.
+
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use nalgebra::Complex;
+
+use super::driver::{
+    field_nodes, FieldFrame, Observer, RunSpec, RunStats, Sample, SolverError, StopFlag,
+    MAX_MODAL_DOFS,
+};
+use crate::excitation::PiecewisePolynomial;
+use crate::modal::pencil::{modal_rows, Functional, ModalRows};
+use crate::model::{FeModel, MassMatrix, TopBoundary};
+use crate::scenario::Damping;
+
+type C = Complex<f64>;
+
+/// Highest polynomial degree of a piece the exact integrator accepts.
+pub const MAX_EXACT_DEGREE: usize = 8;
+const NK: usize = MAX_EXACT_DEGREE + 2;
+/// `|z|` up to which `phi_k(z)` and the moments are summed as series.
+const SERIES_RADIUS: f64 = 2.0;
+const SERIES_TERMS: usize = 25;
+
+fn unsupported(what: impl Into<String>, allowed: &str) -> SolverError {
+    SolverError::ExactUnsupported {
+        what: what.into(),
+        allowed: allowed.into(),
+    }
+}
+
+/// How a mode is integrated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    /// Complex conjugate roots (underdamped or undamped): `y2 = conj(y1)`.
+    Pair,
+    /// Distinct real roots (overdamped; a damped rigid-body mode).
+    Real,
+    /// `omega = c = 0`: `q'' = P`.
+    Double0,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct ModeC {
+    r1: C,
+    r2: C,
+    kind: Kind,
+    /// `phi_j(bottom)`.
+    b: f64,
+    /// `phi_j(top) f_feed`.
+    g: f64,
+    w2: f64,
+    c: f64,
+}
+
+/// The modal damping `c_j` of each mode, or an error naming the damping that is not
+/// proportional (the same cases as the Newmark engine: a top dashpot, viscous damping with a
+/// non-consistent mass or a varying `rho S`).
+fn modal_damping(model: &FeModel, damping: &Damping, w: &[f64], rigid: Option<usize>) -> Result<Vec<f64>, SolverError> {
+    let allowed = "a proportional damping: modal, rayleigh, none, or viscous with mesh.mass = \"consistent\" and one rho S";
+    if let TopBoundary::Spring { damping_n_s_m, .. } = model.top() {
+        if damping_n_s_m != 0.0 && !matches!(damping, Damping::Modal { .. }) {
+            return Err(unsupported(format!("top damping {damping_n_s_m} N s/m is not proportional"), allowed));
+        }
+    }
+    let per = |f: &dyn Fn(f64, bool) -> f64| -> Vec<f64> {
+        w.iter().enumerate().map(|(j, &wj)| f(wj, Some(j) == rigid)).collect()
+    };
+    Ok(match *damping {
+        Damping::Modal { ratio } => per(&|wj, r| if r { 0.0 } else { 2.0 * ratio * wj }),
+        Damping::None => per(&|_, _| 0.0),
+        Damping::Rayleigh { alpha_per_s, beta_s } => per(&|wj, _| alpha_per_s + beta_s * wj * wj),
+        Damping::Viscous { c_n_s_m2 } => {
+            let els = model.mesh().elements();
+            let rho_s = els.first().map_or(0.0, |e| e.mass_per_length_kg_m);
+            let uniform = els.iter().all(|e| (e.mass_per_length_kg_m - rho_s).abs() <= 1e-12 * rho_s.abs());
+            if !(model.mass_kind() == MassMatrix::Consistent && uniform && rho_s > 0.0) {
+                return Err(unsupported(
+                    format!("viscous damping with mesh.mass = \"{}\"{} is not proportional", model.mass_kind().name(), if uniform { "" } else { " and a varying rho S" }),
+                    allowed,
+                ));
+            }
+            per(&|_, _| c_n_s_m2 / rho_s)
+        }
+    })
+}
+
+/// Roots and kind of each mode.
+fn mode_constants(w: &[f64], c: &[f64], rigid: Option<usize>, rows: &ModalRows, feed: f64) -> Result<Vec<ModeC>, SolverError> {
+    let mut out = Vec::with_capacity(w.len());
+    for j in 0..w.len() {
+        let wj = if Some(j) == rigid { 0.0 } else { w[j] };
+        let (w2, cj) = (wj * wj, c[j]);
+        let (b, g) = (rows.row(0)[j], rows.row(1)[j] * feed);
+        let disc = cj * cj - 4.0 * w2;
+        let (r1, r2, kind) = if w2 == 0.0 && cj == 0.0 {
+            (C::new(0.0, 0.0), C::new(0.0, 0.0), Kind::Double0)
+        } else if disc < 0.0 {
+            let im = 0.5 * (-disc).sqrt();
+            (C::new(-0.5 * cj, im), C::new(-0.5 * cj, -im), Kind::Pair)
+        } else {
+            let a = -0.5 * (cj + disc.sqrt());
+            (C::new(a, 0.0), C::new(if a != 0.0 { w2 / a } else { 0.0 }, 0.0), Kind::Real)
+        };
+        if kind != Kind::Double0 && (r1 - r2).norm() <= 1e-6 * r1.norm().max(r2.norm()) {
+            return Err(unsupported(
+                format!("mode {j} ({:.4} Hz, c = {cj:e} 1/s) is critically damped to 1e-6", wj / (2.0 * std::f64::consts::PI)),
+                "damping that keeps every mode away from critical (c != 2 omega)",
+            ));
+        }
+        out.push(ModeC { r1, r2, kind, b, g, w2, c: cj });
+    }
+    Ok(out)
+}
+
+/// `phi_0(z) ..= phi_kmax(z)` into `out`.
+fn phis(z: C, kmax: usize, out: &mut [C; NK + 1]) {
+    if z.norm() <= SERIES_RADIUS {
+        // phi_k(z) = sum_m z^m / (m + k)!
+        for (k, o) in out.iter_mut().enumerate().take(kmax + 1) {
+            let mut term = C::new(1.0 / factorial(k), 0.0);
+            let mut sum = term;
+            for m in 1..SERIES_TERMS {
+                term = term * z / (m + k) as f64;
+                sum += term;
+            }
+            *o = sum;
+        }
+    } else {
+        out[0] = z.exp();
+        for k in 0..kmax {
+            out[k + 1] = (out[k] - 1.0 / factorial(k)) / z;
+        }
+    }
+}
+
+/// `k!` for `k < 48` (a table: the series call it in their inner loops).
+const FACTORIALS: [f64; 48] = {
+    let mut t = [1.0; 48];
+    let mut k = 1;
+    while k < 48 {
+        t[k] = t[k - 1] * k as f64;
+        k += 1;
+    }
+    t
+};
+
+#[inline]
+fn factorial(k: usize) -> f64 {
+    FACTORIALS[k]
+}
+
+/// Scaled moments for `z = r h`: `jm[i] = h^{-(i+1)} int_0^h s^i e^{r s} ds` and
+/// `im[i][k] = h^{-(i+k+2)} int_0^h s^i s^{k+1} phi_{k+1}(r s) ds`, `i, k <= deg`.
+fn moments(z: C, deg: usize, jm: &mut [C; NK], im: &mut [[C; NK]; NK]) {
+    if z.norm() <= SERIES_RADIUS {
+        for i in 0..=deg {
+            // sum_m z^m / (m! (m + i + 1))
+            let (mut zm, mut s) = (C::new(1.0, 0.0), C::new(0.0, 0.0));
+            for m in 0..SERIES_TERMS {
+                s += zm / (factorial(m) * (m + i + 1) as f64);
+                zm *= z;
+            }
+            jm[i] = s;
+            for k in 0..=deg {
+                // sum_m z^m / ((m + k + 1)! (m + k + i + 2))
+                let (mut zm, mut s) = (C::new(1.0, 0.0), C::new(0.0, 0.0));
+                for m in 0..SERIES_TERMS {
+                    s += zm / (factorial(m + k + 1) * (m + k + i + 2) as f64);
+                    zm *= z;
+                }
+                im[i][k] = s;
+            }
+        }
+    } else {
+        let ez = z.exp();
+        jm[0] = (ez - 1.0) / z;
+        for i in 1..=deg {
+            jm[i] = (ez - jm[i - 1] * i as f64) / z;
+        }
+        for i in 0..=deg {
+            let mut zk1 = z; // z^{k+1}
+            let mut head = C::new(0.0, 0.0);
+            let mut zm = C::new(1.0, 0.0);
+            for k in 0..=deg {
+                head += zm / (factorial(k) * (k + i + 1) as f64);
+                zm *= z;
+                im[i][k] = (jm[i] - head) / zk1;
+                zk1 *= z;
+            }
+        }
+    }
+}
+
+/// Integration of one channel `y' = r y + P(s)` over `h` (and, when `phat` is not empty, the
+/// integral `int_0^h phat(s) y(s) ds`). Returns `(y(h), integral)`.
+fn channel(r: C, y0: C, p: &[f64], phat: &[f64], h: f64, ph: &mut [C; NK + 1], jm: &mut [C; NK], im: &mut [[C; NK]; NK]) -> (C, C) {
+    let z = r * h;
+    let deg = p.len().max(phat.len()).saturating_sub(1);
+    phis(z, deg + 1, ph);
+    let mut y = ph[0] * y0;
+    let mut hk1 = h; // h^{k+1}
+    for (k, &pk) in p.iter().enumerate() {
+        y += ph[k + 1] * (pk * factorial(k) * hk1);
+        hk1 *= h;
+    }
+    if phat.is_empty() {
+        return (y, C::new(0.0, 0.0));
+    }
+    moments(z, deg, jm, im);
+    let mut a = C::new(0.0, 0.0);
+    let mut hi1 = h;
+    for (i, &pi) in phat.iter().enumerate() {
+        a += y0 * jm[i] * (pi * hi1);
+        let mut hik2 = hi1 * h;
+        for (k, &pk) in p.iter().enumerate() {
+            a += im[i][k] * (pk * factorial(k) * pi * hik2);
+            hik2 *= h;
+        }
+        hi1 *= h;
+    }
+    (y, a)
+}
+
+/// Advances mode `m`'s state `(y1, y2)` over `h` under the polynomial forcing `p` (the mode's
+/// whole forcing); `phat` is `b_j F` on the interval (empty where `F = 0`). Returns the work of
+/// `F` on the mode, `int b_j F q' ds`.
+#[allow(clippy::too_many_arguments)]
+fn advance_mode(m: &ModeC, y1: &mut C, y2: &mut C, p: &[f64], phat: &[f64], h: f64, ws: &mut Scratch) -> f64 {
+    match m.kind {
+        Kind::Double0 => {
+            let (q0, v0) = (y1.re, y2.re);
+            let (mut q, mut v) = (q0 + v0 * h, v0);
+            let mut hk = h;
+            for (k, &pk) in p.iter().enumerate() {
+                v += pk * hk / (k + 1) as f64;
+                q += pk * hk * h / ((k + 1) * (k + 2)) as f64;
+                hk *= h;
+            }
+            let mut work = 0.0;
+            let mut hi1 = h;
+            for (i, &pi) in phat.iter().enumerate() {
+                work += v0 * pi * hi1 / (i + 1) as f64;
+                let mut hik2 = hi1 * h;
+                for (k, &pk) in p.iter().enumerate() {
+                    work += pi * pk / (k + 1) as f64 * hik2 / (i + k + 2) as f64;
+                    hik2 *= h;
+                }
+                hi1 *= h;
+            }
+            *y1 = C::new(q, 0.0);
+            *y2 = C::new(v, 0.0);
+            work
+        }
+        Kind::Pair => {
+            let (y, a) = channel(m.r1, *y1, p, phat, h, &mut ws.ph, &mut ws.jm, &mut ws.im);
+            *y1 = y;
+            *y2 = y.conj();
+            (m.r1 * a).im / m.r1.im
+        }
+        Kind::Real => {
+            let (ya, a1) = channel(m.r1, *y1, p, phat, h, &mut ws.ph, &mut ws.jm, &mut ws.im);
+            let (yb, a2) = channel(m.r2, *y2, p, phat, h, &mut ws.ph, &mut ws.jm, &mut ws.im);
+            *y1 = ya;
+            *y2 = yb;
+            ((m.r1 * a1 - m.r2 * a2) / (m.r1 - m.r2)).re
+        }
+    }
+}
+
+/// `(q, q')` of a mode from its characteristic variables.
+#[inline]
+fn displacement_velocity(m: &ModeC, y1: C, y2: C) -> (f64, f64) {
+    match m.kind {
+        Kind::Double0 => (y1.re, y2.re),
+        Kind::Pair => (y1.im / m.r1.im, (m.r1 * y1).im / m.r1.im),
+        Kind::Real => {
+            let d = m.r1 - m.r2;
+            (((y1 - y2) / d).re, ((m.r1 * y1 - m.r2 * y2) / d).re)
+        }
+    }
+}
+
+struct Scratch {
+    ph: [C; NK + 1],
+    jm: [C; NK],
+    im: [[C; NK]; NK],
+    /// The mode's forcing polynomial and `b_j F` on the current interval.
+    p: [f64; NK],
+    phat: [f64; NK],
+}
+
+impl Scratch {
+    fn new() -> Self {
+        let z = C::new(0.0, 0.0);
+        Self {
+            ph: [z; NK + 1],
+            jm: [z; NK],
+            im: [[z; NK]; NK],
+            p: [0.0; NK],
+            phat: [0.0; NK],
+        }
+    }
+}
+
+/// The affine map of every mode over a force-free interval of `h` (only the feed force acts):
+/// `y_i <- e[i] y_i + d[i]`, for both channels.
+struct FreeMap {
+    e1: Vec<C>,
+    d1: Vec<C>,
+    e2: Vec<C>,
+    d2: Vec<C>,
+}
+
+impl FreeMap {
+    fn new(n: usize) -> Self {
+        let z = vec![C::new(0.0, 0.0); n];
+        Self { e1: z.clone(), d1: z.clone(), e2: z.clone(), d2: z }
+    }
+
+    fn fill(&mut self, modes: &[ModeC], h: f64, ws: &mut Scratch) {
+        for (j, m) in modes.iter().enumerate() {
+            match m.kind {
+                // Double0 keeps (q, q') in (y1.re, y2.re): stored as a 2x2 map below.
+                Kind::Double0 => {
+                    self.e1[j] = C::new(h, 0.0);
+                    self.d1[j] = C::new(0.5 * m.g * h * h, 0.0);
+                    self.e2[j] = C::new(1.0, 0.0);
+                    self.d2[j] = C::new(m.g * h, 0.0);
+                }
+                kind => {
+                    phis(m.r1 * h, 1, &mut ws.ph);
+                    self.e1[j] = ws.ph[0];
+                    self.d1[j] = ws.ph[1] * (m.g * h);
+                    if kind == Kind::Real {
+                        phis(m.r2 * h, 1, &mut ws.ph);
+                        self.e2[j] = ws.ph[0];
+                        self.d2[j] = ws.ph[1] * (m.g * h);
+                    }
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn apply(&self, modes: &[ModeC], y1: &mut [C], y2: &mut [C]) {
+        for (j, m) in modes.iter().enumerate() {
+            match m.kind {
+                Kind::Pair => {
+                    let y = self.e1[j] * y1[j] + self.d1[j];
+                    y1[j] = y;
+                    y2[j] = y.conj();
+                }
+                Kind::Real => {
+                    y1[j] = self.e1[j] * y1[j] + self.d1[j];
+                    y2[j] = self.e2[j] * y2[j] + self.d2[j];
+                }
+                Kind::Double0 => {
+                    let (q, v) = (y1[j].re, y2[j].re);
+                    y1[j] = C::new(q + self.e1[j].re * v + self.d1[j].re, 0.0);
+                    y2[j] = C::new(v + self.d2[j].re, 0.0);
+                }
+            }
+        }
+    }
+}
+
+/// Where the force stands at the integrator's time: a cursor over the pieces of a periodic or
+/// one-shot piecewise polynomial (period index and piece index, never re-derived from a
+/// rounded time, so boundaries are crossed exactly once).
+struct Cursor<'a> {
+    f: &'a PiecewisePolynomial,
+    period: u64,
+    piece: usize,
+    /// Inside piece `piece` (else in the gap before it).
+    inside: bool,
+}
+
+impl Cursor<'_> {
+    fn offset(&self) -> f64 {
+        self.f.period_s.map_or(0.0, |t| self.period as f64 * t)
+    }
+
+    /// The current segment: `(start, end, coefficients or None for F = 0)`.
+    fn segment(&self) -> (f64, f64, Option<&[f64]>) {
+        let o = self.offset();
+        let ps = &self.f.pieces;
+        if self.piece >= ps.len() {
+            // After the last piece of a one-shot history (periodic ones wrap in `advance`).
+            return (f64::NEG_INFINITY, f64::INFINITY, None);
+        }
+        let p = &ps[self.piece];
+        if self.inside {
+            let c = &p.coeffs;
+            let nonzero = c.iter().any(|&x| x != 0.0);
+            (o + p.t_start_s, o + p.t_end_s, nonzero.then_some(c.as_slice()))
+        } else {
+            let prev_end = if self.piece == 0 { o - self.f.period_s.map_or(f64::INFINITY, |t| t - ps.last().map_or(0.0, |l| l.t_end_s)) } else { o + ps[self.piece - 1].t_end_s };
+            (prev_end, o + p.t_start_s, None)
+        }
+    }
+
+    fn advance(&mut self) {
+        if self.inside {
+            self.inside = false;
+            self.piece += 1;
+            if self.piece >= self.f.pieces.len() && self.f.period_s.is_some() {
+                self.piece = 0;
+                self.period += 1;
+            }
+        } else if self.piece < self.f.pieces.len() {
+            self.inside = true;
+        }
+    }
+}
+
+/// Coefficients of `p(s + d)` (Taylor shift) into `out`, zero-padded.
+fn shift_into(c: &[f64], d: f64, out: &mut [f64; NK]) {
+    *out = [0.0; NK];
+    out[..c.len()].copy_from_slice(c);
+    let n = c.len();
+    // Repeated synthetic division (Horner's scheme for the shift).
+    for i in 0..n {
+        for k in (i..n - 1).rev() {
+            out[k] += d * out[k + 1];
+        }
+    }
+}
+
+/// The functionals the output needs (the same as the Newmark engine's, so the MCAP channels
+/// are the same): bottom node, top node, per probe (displacement, stress), per field node
+/// (displacement, stress).
+fn functionals(model: &FeModel, spec: &RunSpec, fnodes: &[usize]) -> Result<Vec<Functional>, SolverError> {
+    let mesh = model.mesh();
+    let (nn, ne, elements) = (mesh.node_count(), mesh.element_count(), mesh.elements());
+    let node = |i: usize, w: f64| -> Functional { model.pattern().dof_of_node(i).map(|d| vec![(d, w)]).unwrap_or_default() };
+    let elem_stress = |e: usize, w: f64| -> Functional {
+        let el = &elements[e];
+        let g = w * el.youngs_modulus_pa / el.length_m;
+        let mut v = node(e + 1, g);
+        v.extend(node(e, -g));
+        v
+    };
+    let mut funs: Vec<Functional> = vec![node(nn - 1, 1.0), node(0, 1.0)];
+    for p in &spec.probes {
+        let outside = || SolverError::ProbeOutside { name: p.name.clone(), depth_m: p.depth_m, length_m: mesh.length_m() };
+        let (e, xi) = mesh.locate(p.depth_m).ok_or_else(outside)?;
+        let mut u = node(e, 1.0 - xi);
+        u.extend(node(e + 1, xi));
+        funs.push(u);
+        let weights = mesh.stress_weights(p.depth_m).unwrap_or([(e, 1.0), (e, 0.0)]);
+        let mut s = Vec::new();
+        for &(el, w) in &weights {
+            if w != 0.0 {
+                s.extend(elem_stress(el, w));
+            }
+        }
+        funs.push(s);
+    }
+    for &i in fnodes {
+        funs.push(node(i, 1.0));
+        funs.push(match i {
+            0 => elem_stress(0, 1.0),
+            i if i == ne => elem_stress(ne - 1, 1.0),
+            i => {
+                let mut s = elem_stress(i - 1, 0.5);
+                s.extend(elem_stress(i, 0.5));
+                s
+            }
+        });
+    }
+    Ok(funs)
+}
+
+/// Modal state, output buffers and the energy bookkeeping of an exact run.
+struct Output {
+    rows: ModalRows,
+    modes: Vec<ModeC>,
+    n_probes: usize,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    sample: Sample,
+    frame: FieldFrame,
+    total_mass: f64,
+    has_rigid: bool,
+    feed: f64,
+    energy_scale: f64,
+}
+
+impl Output {
+    fn dot(a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| x * y).sum()
+    }
+
+    /// Emits the sample (and the field frame) at `t` from the state `(y1, y2)`.
+    #[allow(clippy::too_many_arguments)]
+    fn emit(&mut self, t: f64, force: f64, y1: &[C], y2: &[C], work_f: f64, field: bool, observer: &mut dyn Observer, stats: &mut RunStats) -> Result<(), SolverError> {
+        let (mut kin, mut strain) = (0.0, 0.0);
+        for (j, m) in self.modes.iter().enumerate() {
+            let (q, v) = displacement_velocity(m, y1[j], y2[j]);
+            self.q[j] = q;
+            self.qd[j] = v;
+            kin += 0.5 * v * v;
+            strain += 0.5 * m.w2 * q * q;
+        }
+        if !(kin.is_finite() && strain.is_finite()) {
+            return Err(SolverError::NonFinite { time_s: t, step: stats.steps });
+        }
+        let (ur, vr, ar) = match self.rows.rigid_body() {
+            Some(r) => {
+                let s = 1.0 / self.total_mass.sqrt();
+                let m = &self.modes[r];
+                let acc = m.b * force + m.g - m.c * self.qd[r];
+                (self.q[r] * s, self.qd[r] * s, acc * s)
+            }
+            None => (0.0, 0.0, 0.0),
+        };
+        let s = &mut self.sample;
+        for k in 0..self.n_probes {
+            s.probe_u_m[k] = Self::dot(self.rows.row(2 + 2 * k), &self.q) - ur;
+            s.probe_v_m_s[k] = Self::dot(self.rows.row(2 + 2 * k), &self.qd) - vr;
+            s.probe_stress_pa[k] = Self::dot(self.rows.row(3 + 2 * k), &self.q);
+            stats.peak_probe_stress_pa = stats.peak_probe_stress_pa.max(s.probe_stress_pa[k].abs());
+        }
+        let u_top = Self::dot(self.rows.row(1), &self.q);
+        let work = work_f + self.feed * u_top;
+        let kin_rigid = if self.has_rigid { 0.5 * self.total_mass * vr * vr } else { 0.0 };
+        s.t_s = t;
+        s.force_n = force;
+        s.bottom_u_rel_m = Self::dot(self.rows.row(0), &self.q) - ur;
+        s.rigid = [ur, vr, ar];
+        s.kinetic_rigid_j = kin_rigid;
+        s.kinetic_relative_j = kin - kin_rigid;
+        s.strain_j = strain;
+        // The exact solution satisfies every mode's energy equation exactly (module doc).
+        s.dissipated_j = work - kin - strain;
+        s.work_j = work;
+        s.residual_j = kin + strain + s.dissipated_j - work;
+        s.momentum_n_s = vr * self.total_mass;
+        self.energy_scale = self.energy_scale.max(kin + strain).max(work.abs());
+        if self.energy_scale > 0.0 {
+            stats.last_relative_residual = s.residual_j.abs() / self.energy_scale;
+            stats.max_relative_residual = stats.max_relative_residual.max(stats.last_relative_residual);
+        }
+        observer.sample(s).map_err(SolverError::Observer)?;
+        observer.progress(t);
+        stats.samples += 1;
+        if field {
+            let base = 2 + 2 * self.n_probes;
+            let f = &mut self.frame;
+            f.t_s = t;
+            for j in 0..f.node_index.len() {
+                f.u_rel_m[j] = Self::dot(self.rows.row(base + 2 * j), &self.q) - ur;
+                f.v_rel_m_s[j] = Self::dot(self.rows.row(base + 2 * j), &self.qd) - vr;
+                f.stress_pa[j] = Self::dot(self.rows.row(base + 2 * j + 1), &self.q);
+                stats.peak_field_stress_pa = stats.peak_field_stress_pa.max(f.stress_pa[j].abs());
+            }
+            observer.field(f).map_err(SolverError::Observer)?;
+            stats.fields += 1;
+        }
+        Ok(())
+    }
+}
+
+/// Integrates `model` from rest for `spec` exactly in time under the piecewise-polynomial
+/// bottom force `force` (`None`: the scenario's history is not piecewise polynomial, an
+/// error). Same outputs, cadence and stats as [`super::simulate`].
+pub fn simulate_exact(model: &FeModel, spec: &RunSpec, force: Option<&PiecewisePolynomial>, observer: &mut dyn Observer, stop: Option<&StopFlag>) -> Result<RunStats, SolverError> {
+    let t_setup = Instant::now();
+    super::validate(model, spec)?;
+    let force = force.ok_or_else(|| unsupported("the bottom force is not piecewise polynomial (a half-sine or a Fourier synthesis)", "a piecewise-polynomial history: the paper's pulse, kind = \"piecewise\", \"rectangular\", \"trapezoidal\" or \"csv\""))?;
+    if let Some(p) = force.pieces.iter().find(|p| p.coeffs.len() > MAX_EXACT_DEGREE + 1) {
+        return Err(unsupported(format!("a piece of degree {} at t = {} s", p.coeffs.len() - 1, p.t_start_s), &format!("pieces of degree <= {MAX_EXACT_DEGREE}")));
+    }
+    let n = model.dof_count();
+    if n > MAX_MODAL_DOFS {
+        return Err(SolverError::ModalTooLarge { dofs: n, max: MAX_MODAL_DOFS });
+    }
+    let nn = model.mesh().node_count();
+    let fnodes = if spec.field_every > 0 { field_nodes(nn, spec.field_stride) } else { Vec::new() };
+    let funs = functionals(model, spec, &fnodes)?;
+    let rows = modal_rows(model, &funs)?;
+    let w = rows.omega_rad_s().to_vec();
+    let c = modal_damping(model, &spec.damping, &w, rows.rigid_body())?;
+    let modes = mode_constants(&w, &c, rows.rigid_body(), &rows, spec.feed_force_n)?;
+    let (np, nf, nm) = (spec.probes.len(), fnodes.len(), modes.len());
+    let mut out = Output {
+        rows,
+        modes,
+        n_probes: np,
+        q: vec![0.0; nm],
+        qd: vec![0.0; nm],
+        sample: Sample { probe_u_m: vec![0.0; np], probe_v_m_s: vec![0.0; np], probe_stress_pa: vec![0.0; np], ..Default::default() },
+        frame: FieldFrame { node_index: fnodes, u_rel_m: vec![0.0; nf], v_rel_m_s: vec![0.0; nf], stress_pa: vec![0.0; nf], ..Default::default() },
+        total_mass: model.total_mass_kg(),
+        has_rigid: model.has_rigid_body_mode(),
+        feed: spec.feed_force_n,
+        energy_scale: 0.0,
+    };
+    let mut stats = RunStats { dofs: n, formulation: "exact (modal)".into(), ..Default::default() };
+    stats.setup_s = t_setup.elapsed().as_secs_f64();
+    let t_loop = Instant::now();
+    run_loop(spec, force, &mut out, observer, stop, &mut stats)?;
+    stats.loop_s = t_loop.elapsed().as_secs_f64();
+    stats.ns_per_dof_step = if stats.steps > 0 { stats.loop_s * 1e9 / (stats.steps as f64 * n as f64) } else { 0.0 };
+    Ok(stats)
+}
+
+/// The first grid step at or after `dense_from_s` (`u64::MAX`: never), as the Newmark engine.
+fn dense_step(spec: &RunSpec) -> u64 {
+    if !spec.dense_from_s.is_finite() {
+        return u64::MAX;
+    }
+    let dt = spec.dt_s;
+    let mut kd = (spec.dense_from_s / dt).floor().max(0.0) as u64;
+    while (kd as f64) * dt < spec.dense_from_s {
+        kd += 1;
+    }
+    while kd > 0 && ((kd - 1) as f64) * dt >= spec.dense_from_s {
+        kd -= 1;
+    }
+    kd
+}
+
+/// The time loop: from output to output, interval by interval (force-free jumps with cached
+/// maps, polynomial pieces in closed form).
+fn run_loop(spec: &RunSpec, force: &PiecewisePolynomial, out: &mut Output, observer: &mut dyn Observer, stop: Option<&StopFlag>, stats: &mut RunStats) -> Result<(), SolverError> {
+    let dt = spec.dt_s;
+    let nm = out.modes.len();
+    let steps_total = (spec.duration_s / dt).round() as u64;
+    let sample_every = spec.sample_every.max(1);
+    let dense = dense_step(spec);
+    let next_event = |s: u64| -> u64 {
+        let mut e = (s / sample_every + 1) * sample_every;
+        if let Some(q) = s.checked_div(spec.field_every) {
+            e = e.min((q + 1) * spec.field_every);
+        }
+        e.min(steps_total).min(dense.max(s + 1))
+    };
+    let sampled = |t: f64| {
+        let delta = (1e-10 * dt).max(8.0 * f64::EPSILON * t.abs());
+        0.5 * (force.eval(t - delta) + force.eval(t + delta))
+    };
+    let (mut y1, mut y2) = (vec![C::new(0.0, 0.0); nm], vec![C::new(0.0, 0.0); nm]);
+    let mut ws = Scratch::new();
+    let mut cache: Vec<(u64, FreeMap)> = Vec::with_capacity(4);
+    let mut scratch_map = FreeMap::new(nm);
+    let mut cursor = Cursor { f: force, period: 0, piece: 0, inside: false };
+    let (mut t_cur, mut grid, mut step, mut work_f) = (0.0f64, Some(0u64), 0u64, 0.0f64);
+    out.emit(0.0, sampled(0.0), &y1, &y2, 0.0, spec.field_every > 0, observer, stats)?;
+    while step < steps_total {
+        if stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            stats.interrupted = true;
+            break;
+        }
+        let s_next = next_event(step);
+        let t_target = s_next as f64 * dt;
+        while t_cur < t_target {
+            let (a, b, coeffs) = cursor.segment();
+            if t_cur >= b {
+                cursor.advance();
+                continue;
+            }
+            let t_next = b.min(t_target);
+            let h = t_next - t_cur;
+            match coeffs {
+                None => {
+                    let whole = grid.filter(|_| t_next == t_target).map(|g| s_next - g);
+                    let map = match whole {
+                        Some(m) => match cache.iter().position(|(k, _)| *k == m) {
+                            Some(i) => &cache[i].1,
+                            None if cache.len() < 4 => {
+                                let mut fm = FreeMap::new(nm);
+                                fm.fill(&out.modes, m as f64 * dt, &mut ws);
+                                cache.push((m, fm));
+                                &cache[cache.len() - 1].1
+                            }
+                            None => {
+                                scratch_map.fill(&out.modes, m as f64 * dt, &mut ws);
+                                &scratch_map
+                            }
+                        },
+                        None => {
+                            scratch_map.fill(&out.modes, h, &mut ws);
+                            &scratch_map
+                        }
+                    };
+                    map.apply(&out.modes, &mut y1, &mut y2);
+                }
+                Some(cf) => {
+                    let mut shifted = [0.0; NK];
+                    shift_into(cf, t_cur - a, &mut shifted);
+                    let len = cf.len();
+                    for (j, m) in out.modes.iter().enumerate() {
+                        for k in 0..len {
+                            ws.phat[k] = m.b * shifted[k];
+                            ws.p[k] = ws.phat[k];
+                        }
+                        ws.p[0] += m.g;
+                        let (p, phat) = (ws.p, ws.phat);
+                        work_f += advance_mode(m, &mut y1[j], &mut y2[j], &p[..len], &phat[..len], h, &mut ws);
+                    }
+                }
+            }
+            grid = (t_next == t_target).then_some(s_next);
+            t_cur = t_next;
+        }
+        step = s_next;
+        stats.steps = step;
+        let f_due = spec.field_every > 0 && step.is_multiple_of(spec.field_every);
+        out.emit(t_target, sampled(t_target), &y1, &y2, work_f, f_due, observer, stats)?;
+    }
+    stats.steps = step;
+    stats.t_end_s = step as f64 * dt;
+    Ok(())
+}
