@@ -105,27 +105,47 @@ struct ModeC {
 /// The modal damping `c_j` of each mode, or an error naming the damping that is not
 /// proportional (the same cases as the Newmark engine: a top dashpot, viscous damping with a
 /// non-consistent mass or a varying `rho S`).
-fn modal_damping(model: &FeModel, damping: &Damping, w: &[f64], rigid: Option<usize>) -> Result<Vec<f64>, SolverError> {
+fn modal_damping(
+    model: &FeModel,
+    damping: &Damping,
+    w: &[f64],
+    rigid: Option<usize>,
+) -> Result<Vec<f64>, SolverError> {
     let allowed = "a proportional damping: modal, rayleigh, none, or viscous with mesh.mass = \"consistent\" and one rho S";
     if let TopBoundary::Spring { damping_n_s_m, .. } = model.top() {
         if damping_n_s_m != 0.0 && !matches!(damping, Damping::Modal { .. }) {
-            return Err(unsupported(format!("top damping {damping_n_s_m} N s/m is not proportional"), allowed));
+            return Err(unsupported(
+                format!("top damping {damping_n_s_m} N s/m is not proportional"),
+                allowed,
+            ));
         }
     }
     let per = |f: &dyn Fn(f64, bool) -> f64| -> Vec<f64> {
-        w.iter().enumerate().map(|(j, &wj)| f(wj, Some(j) == rigid)).collect()
+        w.iter()
+            .enumerate()
+            .map(|(j, &wj)| f(wj, Some(j) == rigid))
+            .collect()
     };
     Ok(match *damping {
         Damping::Modal { ratio } => per(&|wj, r| if r { 0.0 } else { 2.0 * ratio * wj }),
         Damping::None => per(&|_, _| 0.0),
-        Damping::Rayleigh { alpha_per_s, beta_s } => per(&|wj, _| alpha_per_s + beta_s * wj * wj),
+        Damping::Rayleigh {
+            alpha_per_s,
+            beta_s,
+        } => per(&|wj, _| alpha_per_s + beta_s * wj * wj),
         Damping::Viscous { c_n_s_m2 } => {
             let els = model.mesh().elements();
             let rho_s = els.first().map_or(0.0, |e| e.mass_per_length_kg_m);
-            let uniform = els.iter().all(|e| (e.mass_per_length_kg_m - rho_s).abs() <= 1e-12 * rho_s.abs());
+            let uniform = els
+                .iter()
+                .all(|e| (e.mass_per_length_kg_m - rho_s).abs() <= 1e-12 * rho_s.abs());
             if !(model.mass_kind() == MassMatrix::Consistent && uniform && rho_s > 0.0) {
                 return Err(unsupported(
-                    format!("viscous damping with mesh.mass = \"{}\"{} is not proportional", model.mass_kind().name(), if uniform { "" } else { " and a varying rho S" }),
+                    format!(
+                        "viscous damping with mesh.mass = \"{}\"{} is not proportional",
+                        model.mass_kind().name(),
+                        if uniform { "" } else { " and a varying rho S" }
+                    ),
                     allowed,
                 ));
             }
@@ -135,7 +155,13 @@ fn modal_damping(model: &FeModel, damping: &Damping, w: &[f64], rigid: Option<us
 }
 
 /// Roots and kind of each mode.
-fn mode_constants(w: &[f64], c: &[f64], rigid: Option<usize>, rows: &ModalRows, feed: f64) -> Result<Vec<ModeC>, SolverError> {
+fn mode_constants(
+    w: &[f64],
+    c: &[f64],
+    rigid: Option<usize>,
+    rows: &ModalRows,
+    feed: f64,
+) -> Result<Vec<ModeC>, SolverError> {
     let mut out = Vec::with_capacity(w.len());
     for j in 0..w.len() {
         let wj = if Some(j) == rigid { 0.0 } else { w[j] };
@@ -149,15 +175,30 @@ fn mode_constants(w: &[f64], c: &[f64], rigid: Option<usize>, rows: &ModalRows, 
             (C::new(-0.5 * cj, im), C::new(-0.5 * cj, -im), Kind::Pair)
         } else {
             let a = -0.5 * (cj + disc.sqrt());
-            (C::new(a, 0.0), C::new(if a != 0.0 { w2 / a } else { 0.0 }, 0.0), Kind::Real)
+            (
+                C::new(a, 0.0),
+                C::new(if a != 0.0 { w2 / a } else { 0.0 }, 0.0),
+                Kind::Real,
+            )
         };
         if kind != Kind::Double0 && (r1 - r2).norm() <= 1e-6 * r1.norm().max(r2.norm()) {
             return Err(unsupported(
-                format!("mode {j} ({:.4} Hz, c = {cj:e} 1/s) is critically damped to 1e-6", wj / (2.0 * std::f64::consts::PI)),
+                format!(
+                    "mode {j} ({:.4} Hz, c = {cj:e} 1/s) is critically damped to 1e-6",
+                    wj / (2.0 * std::f64::consts::PI)
+                ),
                 "damping that keeps every mode away from critical (c != 2 omega)",
             ));
         }
-        out.push(ModeC { r1, r2, kind, b, g, w2, c: cj });
+        out.push(ModeC {
+            r1,
+            r2,
+            kind,
+            b,
+            g,
+            w2,
+            c: cj,
+        });
     }
     Ok(out)
 }
@@ -243,7 +284,16 @@ fn moments(z: C, deg: usize, jm: &mut [C; NK], im: &mut [[C; NK]; NK]) {
 
 /// Integration of one channel `y' = r y + P(s)` over `h` (and, when `phat` is not empty, the
 /// integral `int_0^h phat(s) y(s) ds`). Returns `(y(h), integral)`.
-fn channel(r: C, y0: C, p: &[f64], phat: &[f64], h: f64, ph: &mut [C; NK + 1], jm: &mut [C; NK], im: &mut [[C; NK]; NK]) -> (C, C) {
+fn channel(
+    r: C,
+    y0: C,
+    p: &[f64],
+    phat: &[f64],
+    h: f64,
+    ph: &mut [C; NK + 1],
+    jm: &mut [C; NK],
+    im: &mut [[C; NK]; NK],
+) -> (C, C) {
     let z = r * h;
     let deg = p.len().max(phat.len()).saturating_sub(1);
     phis(z, deg + 1, ph);
@@ -275,7 +325,15 @@ fn channel(r: C, y0: C, p: &[f64], phat: &[f64], h: f64, ph: &mut [C; NK + 1], j
 /// whole forcing); `phat` is `b_j F` on the interval (empty where `F = 0`). Returns the work of
 /// `F` on the mode, `int b_j F q' ds`.
 #[allow(clippy::too_many_arguments)]
-fn advance_mode(m: &ModeC, y1: &mut C, y2: &mut C, p: &[f64], phat: &[f64], h: f64, ws: &mut Scratch) -> f64 {
+fn advance_mode(
+    m: &ModeC,
+    y1: &mut C,
+    y2: &mut C,
+    p: &[f64],
+    phat: &[f64],
+    h: f64,
+    ws: &mut Scratch,
+) -> f64 {
     match m.kind {
         Kind::Double0 => {
             let (q0, v0) = (y1.re, y2.re);
@@ -364,7 +422,12 @@ struct FreeMap {
 impl FreeMap {
     fn new(n: usize) -> Self {
         let z = vec![C::new(0.0, 0.0); n];
-        Self { e1: z.clone(), d1: z.clone(), e2: z.clone(), d2: z }
+        Self {
+            e1: z.clone(),
+            d1: z.clone(),
+            e2: z.clone(),
+            d2: z,
+        }
     }
 
     fn fill(&mut self, modes: &[ModeC], h: f64, ws: &mut Scratch) {
@@ -442,9 +505,20 @@ impl Cursor<'_> {
         if self.inside {
             let c = &p.coeffs;
             let nonzero = c.iter().any(|&x| x != 0.0);
-            (o + p.t_start_s, o + p.t_end_s, nonzero.then_some(c.as_slice()))
+            (
+                o + p.t_start_s,
+                o + p.t_end_s,
+                nonzero.then_some(c.as_slice()),
+            )
         } else {
-            let prev_end = if self.piece == 0 { o - self.f.period_s.map_or(f64::INFINITY, |t| t - ps.last().map_or(0.0, |l| l.t_end_s)) } else { o + ps[self.piece - 1].t_end_s };
+            let prev_end = if self.piece == 0 {
+                o - self
+                    .f
+                    .period_s
+                    .map_or(f64::INFINITY, |t| t - ps.last().map_or(0.0, |l| l.t_end_s))
+            } else {
+                o + ps[self.piece - 1].t_end_s
+            };
             (prev_end, o + p.t_start_s, None)
         }
     }
@@ -479,10 +553,20 @@ fn shift_into(c: &[f64], d: f64, out: &mut [f64; NK]) {
 /// The functionals the output needs (the same as the Newmark engine's, so the MCAP channels
 /// are the same): bottom node, top node, per probe (displacement, stress), per field node
 /// (displacement, stress).
-fn functionals(model: &FeModel, spec: &RunSpec, fnodes: &[usize]) -> Result<Vec<Functional>, SolverError> {
+fn functionals(
+    model: &FeModel,
+    spec: &RunSpec,
+    fnodes: &[usize],
+) -> Result<Vec<Functional>, SolverError> {
     let mesh = model.mesh();
     let (nn, ne, elements) = (mesh.node_count(), mesh.element_count(), mesh.elements());
-    let node = |i: usize, w: f64| -> Functional { model.pattern().dof_of_node(i).map(|d| vec![(d, w)]).unwrap_or_default() };
+    let node = |i: usize, w: f64| -> Functional {
+        model
+            .pattern()
+            .dof_of_node(i)
+            .map(|d| vec![(d, w)])
+            .unwrap_or_default()
+    };
     let elem_stress = |e: usize, w: f64| -> Functional {
         let el = &elements[e];
         let g = w * el.youngs_modulus_pa / el.length_m;
@@ -492,12 +576,18 @@ fn functionals(model: &FeModel, spec: &RunSpec, fnodes: &[usize]) -> Result<Vec<
     };
     let mut funs: Vec<Functional> = vec![node(nn - 1, 1.0), node(0, 1.0)];
     for p in &spec.probes {
-        let outside = || SolverError::ProbeOutside { name: p.name.clone(), depth_m: p.depth_m, length_m: mesh.length_m() };
+        let outside = || SolverError::ProbeOutside {
+            name: p.name.clone(),
+            depth_m: p.depth_m,
+            length_m: mesh.length_m(),
+        };
         let (e, xi) = mesh.locate(p.depth_m).ok_or_else(outside)?;
         let mut u = node(e, 1.0 - xi);
         u.extend(node(e + 1, xi));
         funs.push(u);
-        let weights = mesh.stress_weights(p.depth_m).unwrap_or([(e, 1.0), (e, 0.0)]);
+        let weights = mesh
+            .stress_weights(p.depth_m)
+            .unwrap_or([(e, 1.0), (e, 0.0)]);
         let mut s = Vec::new();
         for &(el, w) in &weights {
             if w != 0.0 {
@@ -543,7 +633,17 @@ impl Output {
 
     /// Emits the sample (and the field frame) at `t` from the state `(y1, y2)`.
     #[allow(clippy::too_many_arguments)]
-    fn emit(&mut self, t: f64, force: f64, y1: &[C], y2: &[C], work_f: f64, field: bool, observer: &mut dyn Observer, stats: &mut RunStats) -> Result<(), SolverError> {
+    fn emit(
+        &mut self,
+        t: f64,
+        force: f64,
+        y1: &[C],
+        y2: &[C],
+        work_f: f64,
+        field: bool,
+        observer: &mut dyn Observer,
+        stats: &mut RunStats,
+    ) -> Result<(), SolverError> {
         let (mut kin, mut strain) = (0.0, 0.0);
         for (j, m) in self.modes.iter().enumerate() {
             let (q, v) = displacement_velocity(m, y1[j], y2[j]);
@@ -553,7 +653,10 @@ impl Output {
             strain += 0.5 * m.w2 * q * q;
         }
         if !(kin.is_finite() && strain.is_finite()) {
-            return Err(SolverError::NonFinite { time_s: t, step: stats.steps });
+            return Err(SolverError::NonFinite {
+                time_s: t,
+                step: stats.steps,
+            });
         }
         let (ur, vr, ar) = match self.rows.rigid_body() {
             Some(r) => {
@@ -573,7 +676,11 @@ impl Output {
         }
         let u_top = Self::dot(self.rows.row(1), &self.q);
         let work = work_f + self.feed * u_top;
-        let kin_rigid = if self.has_rigid { 0.5 * self.total_mass * vr * vr } else { 0.0 };
+        let kin_rigid = if self.has_rigid {
+            0.5 * self.total_mass * vr * vr
+        } else {
+            0.0
+        };
         s.t_s = t;
         s.force_n = force;
         s.bottom_u_rel_m = Self::dot(self.rows.row(0), &self.q) - ur;
@@ -589,7 +696,9 @@ impl Output {
         self.energy_scale = self.energy_scale.max(kin + strain).max(work.abs());
         if self.energy_scale > 0.0 {
             stats.last_relative_residual = s.residual_j.abs() / self.energy_scale;
-            stats.max_relative_residual = stats.max_relative_residual.max(stats.last_relative_residual);
+            stats.max_relative_residual = stats
+                .max_relative_residual
+                .max(stats.last_relative_residual);
         }
         observer.sample(s).map_err(SolverError::Observer)?;
         observer.progress(t);
@@ -614,19 +723,43 @@ impl Output {
 /// Integrates `model` from rest for `spec` exactly in time under the piecewise-polynomial
 /// bottom force `force` (`None`: the scenario's history is not piecewise polynomial, an
 /// error). Same outputs, cadence and stats as [`super::simulate`].
-pub fn simulate_exact(model: &FeModel, spec: &RunSpec, force: Option<&PiecewisePolynomial>, observer: &mut dyn Observer, stop: Option<&StopFlag>) -> Result<RunStats, SolverError> {
+pub fn simulate_exact(
+    model: &FeModel,
+    spec: &RunSpec,
+    force: Option<&PiecewisePolynomial>,
+    observer: &mut dyn Observer,
+    stop: Option<&StopFlag>,
+) -> Result<RunStats, SolverError> {
     let t_setup = Instant::now();
     super::validate(model, spec)?;
     let force = force.ok_or_else(|| unsupported("the bottom force is not piecewise polynomial (a half-sine or a Fourier synthesis)", "a piecewise-polynomial history: the paper's pulse, kind = \"piecewise\", \"rectangular\", \"trapezoidal\" or \"csv\""))?;
-    if let Some(p) = force.pieces.iter().find(|p| p.coeffs.len() > MAX_EXACT_DEGREE + 1) {
-        return Err(unsupported(format!("a piece of degree {} at t = {} s", p.coeffs.len() - 1, p.t_start_s), &format!("pieces of degree <= {MAX_EXACT_DEGREE}")));
+    if let Some(p) = force
+        .pieces
+        .iter()
+        .find(|p| p.coeffs.len() > MAX_EXACT_DEGREE + 1)
+    {
+        return Err(unsupported(
+            format!(
+                "a piece of degree {} at t = {} s",
+                p.coeffs.len() - 1,
+                p.t_start_s
+            ),
+            &format!("pieces of degree <= {MAX_EXACT_DEGREE}"),
+        ));
     }
     let n = model.dof_count();
     if n > MAX_MODAL_DOFS {
-        return Err(SolverError::ModalTooLarge { dofs: n, max: MAX_MODAL_DOFS });
+        return Err(SolverError::ModalTooLarge {
+            dofs: n,
+            max: MAX_MODAL_DOFS,
+        });
     }
     let nn = model.mesh().node_count();
-    let fnodes = if spec.field_every > 0 { field_nodes(nn, spec.field_stride) } else { Vec::new() };
+    let fnodes = if spec.field_every > 0 {
+        field_nodes(nn, spec.field_stride)
+    } else {
+        Vec::new()
+    };
     let funs = functionals(model, spec, &fnodes)?;
     let rows = modal_rows(model, &funs)?;
     let w = rows.omega_rad_s().to_vec();
@@ -639,19 +772,38 @@ pub fn simulate_exact(model: &FeModel, spec: &RunSpec, force: Option<&PiecewiseP
         n_probes: np,
         q: vec![0.0; nm],
         qd: vec![0.0; nm],
-        sample: Sample { probe_u_m: vec![0.0; np], probe_v_m_s: vec![0.0; np], probe_stress_pa: vec![0.0; np], ..Default::default() },
-        frame: FieldFrame { node_index: fnodes, u_rel_m: vec![0.0; nf], v_rel_m_s: vec![0.0; nf], stress_pa: vec![0.0; nf], ..Default::default() },
+        sample: Sample {
+            probe_u_m: vec![0.0; np],
+            probe_v_m_s: vec![0.0; np],
+            probe_stress_pa: vec![0.0; np],
+            ..Default::default()
+        },
+        frame: FieldFrame {
+            node_index: fnodes,
+            u_rel_m: vec![0.0; nf],
+            v_rel_m_s: vec![0.0; nf],
+            stress_pa: vec![0.0; nf],
+            ..Default::default()
+        },
         total_mass: model.total_mass_kg(),
         has_rigid: model.has_rigid_body_mode(),
         feed: spec.feed_force_n,
         energy_scale: 0.0,
     };
-    let mut stats = RunStats { dofs: n, formulation: "exact (modal)".into(), ..Default::default() };
+    let mut stats = RunStats {
+        dofs: n,
+        formulation: "exact (modal)".into(),
+        ..Default::default()
+    };
     stats.setup_s = t_setup.elapsed().as_secs_f64();
     let t_loop = Instant::now();
     run_loop(spec, force, &mut out, observer, stop, &mut stats)?;
     stats.loop_s = t_loop.elapsed().as_secs_f64();
-    stats.ns_per_dof_step = if stats.steps > 0 { stats.loop_s * 1e9 / (stats.steps as f64 * n as f64) } else { 0.0 };
+    stats.ns_per_dof_step = if stats.steps > 0 {
+        stats.loop_s * 1e9 / (stats.steps as f64 * n as f64)
+    } else {
+        0.0
+    };
     Ok(stats)
 }
 
@@ -673,7 +825,14 @@ fn dense_step(spec: &RunSpec) -> u64 {
 
 /// The time loop: from output to output, interval by interval (force-free jumps with cached
 /// maps, polynomial pieces in closed form).
-fn run_loop(spec: &RunSpec, force: &PiecewisePolynomial, out: &mut Output, observer: &mut dyn Observer, stop: Option<&StopFlag>, stats: &mut RunStats) -> Result<(), SolverError> {
+fn run_loop(
+    spec: &RunSpec,
+    force: &PiecewisePolynomial,
+    out: &mut Output,
+    observer: &mut dyn Observer,
+    stop: Option<&StopFlag>,
+    stats: &mut RunStats,
+) -> Result<(), SolverError> {
     let dt = spec.dt_s;
     let nm = out.modes.len();
     let steps_total = (spec.duration_s / dt).round() as u64;
@@ -694,9 +853,23 @@ fn run_loop(spec: &RunSpec, force: &PiecewisePolynomial, out: &mut Output, obser
     let mut ws = Scratch::new();
     let mut cache: Vec<(u64, FreeMap)> = Vec::with_capacity(4);
     let mut scratch_map = FreeMap::new(nm);
-    let mut cursor = Cursor { f: force, period: 0, piece: 0, inside: false };
+    let mut cursor = Cursor {
+        f: force,
+        period: 0,
+        piece: 0,
+        inside: false,
+    };
     let (mut t_cur, mut grid, mut step, mut work_f) = (0.0f64, Some(0u64), 0u64, 0.0f64);
-    out.emit(0.0, sampled(0.0), &y1, &y2, 0.0, spec.field_every > 0, observer, stats)?;
+    out.emit(
+        0.0,
+        sampled(0.0),
+        &y1,
+        &y2,
+        0.0,
+        spec.field_every > 0,
+        observer,
+        stats,
+    )?;
     while step < steps_total {
         if stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
             stats.interrupted = true;
@@ -747,7 +920,15 @@ fn run_loop(spec: &RunSpec, force: &PiecewisePolynomial, out: &mut Output, obser
                         }
                         ws.p[0] += m.g;
                         let (p, phat) = (ws.p, ws.phat);
-                        work_f += advance_mode(m, &mut y1[j], &mut y2[j], &p[..len], &phat[..len], h, &mut ws);
+                        work_f += advance_mode(
+                            m,
+                            &mut y1[j],
+                            &mut y2[j],
+                            &p[..len],
+                            &phat[..len],
+                            h,
+                            &mut ws,
+                        );
                     }
                 }
             }
@@ -757,7 +938,16 @@ fn run_loop(spec: &RunSpec, force: &PiecewisePolynomial, out: &mut Output, obser
         step = s_next;
         stats.steps = step;
         let f_due = spec.field_every > 0 && step.is_multiple_of(spec.field_every);
-        out.emit(t_target, sampled(t_target), &y1, &y2, work_f, f_due, observer, stats)?;
+        out.emit(
+            t_target,
+            sampled(t_target),
+            &y1,
+            &y2,
+            work_f,
+            f_due,
+            observer,
+            stats,
+        )?;
     }
     stats.steps = step;
     stats.t_end_s = step as f64 * dt;
