@@ -297,6 +297,7 @@ fn check_damping_and_integration(w: &mut String, s: &Scenario) {
             MethodChoice::GeneralizedAlpha { rho_infinity } =>
                 format!("generalised-alpha rho_inf = {rho_infinity}"),
             MethodChoice::CentralDifference => "central difference".to_string(),
+            MethodChoice::Exact => "exact in time (modal, closed form)".to_string(),
         },
         s.integration
             .duration_s

@@ -64,6 +64,9 @@ pub enum MethodChoice {
     },
     /// Explicit central difference (lumped mass).
     CentralDifference,
+    /// The semi-discrete FE system integrated exactly in time, mode by mode
+    /// (`crate::solver::exact`); the step only sets the output grid.
+    Exact,
 }
 
 /// `[integration]`, validated.
@@ -812,7 +815,7 @@ fn integration_method(
     };
     let method = match method_name {
         "average_acceleration" | "linear_acceleration" | "fox_goodwin" | "central_difference"
-        | "generalized_alpha" => {
+        | "generalized_alpha" | "exact" => {
             newmark_only("beta", ig.beta)?;
             newmark_only("gamma", ig.gamma)?;
             if method_name != "generalized_alpha" {
@@ -823,6 +826,7 @@ fn integration_method(
                 "linear_acceleration" => MethodChoice::Newmark { beta: 1.0 / 6.0, gamma: 0.5 },
                 "fox_goodwin" => MethodChoice::Newmark { beta: 1.0 / 12.0, gamma: 0.5 },
                 "central_difference" => MethodChoice::CentralDifference,
+                "exact" => MethodChoice::Exact,
                 _ => {
                     let r = ig.rho_infinity.unwrap_or(0.9);
                     if !(r.is_finite() && (0.0..=1.0).contains(&r)) {
@@ -847,7 +851,7 @@ fn integration_method(
             MethodChoice::Newmark { beta, gamma }
         }
         other => {
-            return Err(c.unknown("integration.method", other, "must be \"average_acceleration\", \"linear_acceleration\", \"fox_goodwin\", \"newmark\", \"generalized_alpha\" or \"central_difference\""))
+            return Err(c.unknown("integration.method", other, "must be \"average_acceleration\", \"linear_acceleration\", \"fox_goodwin\", \"newmark\", \"generalized_alpha\", \"central_difference\" or \"exact\""))
         }
     };
     Ok(method)
