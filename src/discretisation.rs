@@ -41,8 +41,8 @@
 
 use crate::excitation::FourierSeries;
 use crate::model::{DrillString, MassMatrix, MeshResolution};
-use crate::scenario::{Damping, MethodChoice, Scenario};
-use crate::solver::AlphaParams;
+use crate::scenario::{Damping, Scenario};
+use crate::solver::{AlphaParams, Method};
 
 /// Highest frequency of interest when neither the scenario nor a periodic excitation gives
 /// one, Hz.
@@ -204,31 +204,6 @@ pub fn max_frequency_from_series(series: &FourierSeries) -> f64 {
     amp.len() as f64 * f0
 }
 
-fn method_of(choice: MethodChoice) -> (AlphaParams, String) {
-    match choice {
-        MethodChoice::Newmark { beta, gamma } => {
-            let name = if beta == 0.25 && gamma == 0.5 {
-                "Newmark average acceleration".to_string()
-            } else if (beta - 1.0 / 6.0).abs() < 1e-15 && gamma == 0.5 {
-                "Newmark linear acceleration".to_string()
-            } else if (beta - 1.0 / 12.0).abs() < 1e-15 && gamma == 0.5 {
-                "Newmark Fox-Goodwin".to_string()
-            } else {
-                format!("Newmark beta = {beta}, gamma = {gamma}")
-            };
-            (AlphaParams::newmark(beta, gamma), name)
-        }
-        MethodChoice::GeneralizedAlpha { rho_infinity } => (
-            AlphaParams::generalized_alpha(rho_infinity),
-            format!("generalised-alpha rho_inf = {rho_infinity}"),
-        ),
-        MethodChoice::CentralDifference => (
-            AlphaParams::central_difference(),
-            "central difference".to_string(),
-        ),
-    }
-}
-
 /// The discretisation of a scenario. `f_max_hz`: the highest frequency of interest when the
 /// scenario does not set one (from the excitation spectrum, or [`DEFAULT_MAX_FREQUENCY_HZ`]).
 pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
@@ -237,11 +212,12 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
         .frequency_error_target
         .unwrap_or_else(|| default_target(&s.damping));
     let max_frequency_hz = s.integration.max_frequency_hz.unwrap_or(f_max_hz);
-    let (method, method_name) = method_of(s.integration.method);
-    let explicit = method.beta == 0.0;
+    let (method, method_name) = (s.integration.method.params(), s.integration.method.name());
+    let explicit = method.method.is_explicit();
+    let average_acceleration = method.method == Method::AverageAcceleration;
     let mass = s.mesh.mass.unwrap_or(if explicit {
         MassMatrix::Lumped
-    } else if method.beta == 0.25 && method.gamma == 0.5 {
+    } else if average_acceleration {
         MassMatrix::Consistent
     } else {
         MassMatrix::Mixed
@@ -249,7 +225,7 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
     // Default Courant number: the cancelling or exact pairs, else split the budget.
     let nu_default = match (explicit, mass) {
         (true, MassMatrix::Lumped) => 1.0,
-        (false, MassMatrix::Consistent) if method.beta == 0.25 => std::f64::consts::FRAC_1_SQRT_2,
+        (false, MassMatrix::Consistent) if average_acceleration => std::f64::consts::FRAC_1_SQRT_2,
         _ => {
             // Time error ~ (1/12 - beta) (omega dt)² ... keep it below target / 2 at theta_max.
             let th = theta_for(mass, &method, 0.0, target / 2.0);
@@ -405,7 +381,7 @@ fn per_section_plan(
     keys.sort_by_key(|&k| (start[k], k));
     keys.truncate(PER_SECTION_KEYS);
     // Explicit methods: no section above `nu`, their stability limit.
-    let at_most = method.beta == 0.0;
+    let at_most = method.method.is_explicit();
     let mut best: Option<f64> = None;
     for &k in &keys {
         let (l_k, a_k) = (sections[k].length_m, sections[k].wave_speed_m_s());

@@ -292,11 +292,13 @@ fn check_damping_and_integration(w: &mut String, s: &Scenario) {
         w,
         "integration: {}; duration {}",
         match s.integration.method {
-            MethodChoice::Newmark { beta, gamma } =>
-                format!("Newmark beta = {beta:.6}, gamma = {gamma}"),
             MethodChoice::GeneralizedAlpha { rho_infinity } =>
                 format!("generalised-alpha rho_inf = {rho_infinity}"),
             MethodChoice::CentralDifference => "central difference".to_string(),
+            newmark => {
+                let (beta, gamma) = newmark.newmark_beta_gamma().unwrap_or_default();
+                format!("Newmark beta = {beta:.6}, gamma = {gamma}")
+            }
         },
         s.integration
             .duration_s

@@ -46,25 +46,9 @@ pub enum Damping {
     },
 }
 
-/// Time-integration method named in the scenario.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum MethodChoice {
-    /// Newmark-beta with the given parameters (presets: average acceleration 1/4, 1/2;
-    /// linear acceleration 1/6, 1/2; Fox-Goodwin 1/12, 1/2).
-    Newmark {
-        /// beta.
-        beta: f64,
-        /// gamma.
-        gamma: f64,
-    },
-    /// Generalised-alpha (Chung-Hulbert) with spectral radius at infinity `rho_infinity`.
-    GeneralizedAlpha {
-        /// rho_infinity in [0, 1].
-        rho_infinity: f64,
-    },
-    /// Explicit central difference (lumped mass).
-    CentralDifference,
-}
+/// Time-integration method named in the scenario: the solver's [`crate::solver::Method`],
+/// carried unchanged to the kernel.
+pub use crate::solver::Method as MethodChoice;
 
 /// `[integration]`, validated.
 #[derive(Debug, Clone, PartialEq)]
@@ -817,9 +801,9 @@ fn integration_method(
                 c.unused("integration.rho_infinity", ig.rho_infinity, "only allowed with integration.method = \"generalized_alpha\"")?;
             }
             match method_name {
-                "average_acceleration" => MethodChoice::Newmark { beta: 0.25, gamma: 0.5 },
-                "linear_acceleration" => MethodChoice::Newmark { beta: 1.0 / 6.0, gamma: 0.5 },
-                "fox_goodwin" => MethodChoice::Newmark { beta: 1.0 / 12.0, gamma: 0.5 },
+                "average_acceleration" => MethodChoice::AverageAcceleration,
+                "linear_acceleration" => MethodChoice::LinearAcceleration,
+                "fox_goodwin" => MethodChoice::FoxGoodwin,
                 "central_difference" => MethodChoice::CentralDifference,
                 _ => {
                     let r = ig.rho_infinity.unwrap_or(0.9);

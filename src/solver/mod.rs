@@ -44,5 +44,5 @@ pub use driver::{
     simulate_with_modes, validate, EngineOptions, FieldFrame, Forcing, FormulationChoice, Observer,
     ProbeSpec, RunSpec, RunStats, Sample, SolverError, StopFlag, ENERGY_GUARD, MAX_MODAL_DOFS,
 };
-pub use stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
+pub use stepper::{AlphaParams, BottomLoad, LinearSystem, Method, State, Stepper};
 pub use tridiag::{Tri, TriLdl};

@@ -19,7 +19,69 @@
 
 use super::tridiag::{Tri, TriLdl};
 
-/// Parameters of one member of the family.
+/// The integration method, named as the scenario names it (`integration.method`) and carried
+/// as this enum to the kernel: nothing downstream recognises a method by its parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// Newmark average acceleration (trapezoidal rule): beta = 1/4, gamma = 1/2.
+    AverageAcceleration,
+    /// Newmark linear acceleration: beta = 1/6, gamma = 1/2.
+    LinearAcceleration,
+    /// Newmark Fox-Goodwin: beta = 1/12, gamma = 1/2.
+    FoxGoodwin,
+    /// Newmark-beta with the given parameters.
+    Newmark {
+        /// beta.
+        beta: f64,
+        /// gamma.
+        gamma: f64,
+    },
+    /// Generalised-alpha (Chung-Hulbert) with spectral radius at infinity `rho_infinity`.
+    GeneralizedAlpha {
+        /// rho_infinity in [0, 1].
+        rho_infinity: f64,
+    },
+    /// Explicit central difference (Newmark beta = 0, gamma = 1/2).
+    CentralDifference,
+}
+
+impl Method {
+    /// The parameters of the method.
+    pub fn params(self) -> AlphaParams {
+        AlphaParams::of(self)
+    }
+    /// Newmark's `(beta, gamma)` for the members of the Newmark family, `None` for
+    /// generalised-alpha.
+    pub fn newmark_beta_gamma(self) -> Option<(f64, f64)> {
+        match self {
+            Method::AverageAcceleration => Some((0.25, 0.5)),
+            Method::LinearAcceleration => Some((1.0 / 6.0, 0.5)),
+            Method::FoxGoodwin => Some((1.0 / 12.0, 0.5)),
+            Method::Newmark { beta, gamma } => Some((beta, gamma)),
+            Method::CentralDifference => Some((0.0, 0.5)),
+            Method::GeneralizedAlpha { .. } => None,
+        }
+    }
+    /// Whether the method is explicit (central difference).
+    pub fn is_explicit(self) -> bool {
+        matches!(self, Method::CentralDifference)
+    }
+    /// The name printed by `check` and stored in outputs.
+    pub fn name(self) -> String {
+        match self {
+            Method::AverageAcceleration => "Newmark average acceleration".into(),
+            Method::LinearAcceleration => "Newmark linear acceleration".into(),
+            Method::FoxGoodwin => "Newmark Fox-Goodwin".into(),
+            Method::Newmark { beta, gamma } => format!("Newmark beta = {beta}, gamma = {gamma}"),
+            Method::GeneralizedAlpha { rho_infinity } => {
+                format!("generalised-alpha rho_inf = {rho_infinity}")
+            }
+            Method::CentralDifference => "central difference".into(),
+        }
+    }
+}
+
+/// Parameters of one member of the family, with the [`Method`] they come from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AlphaParams {
     /// Newmark beta.
@@ -30,25 +92,36 @@ pub struct AlphaParams {
     pub alpha_m: f64,
     /// alpha_f (0 for Newmark).
     pub alpha_f: f64,
+    /// The method (decides the kernel; never re-guessed from the numbers above).
+    pub method: Method,
 }
 
 impl AlphaParams {
-    /// Newmark-beta.
-    pub fn newmark(beta: f64, gamma: f64) -> Self {
+    /// The parameters of `method`.
+    pub fn of(method: Method) -> Self {
+        if let Method::GeneralizedAlpha { rho_infinity } = method {
+            return Self::generalized_alpha(rho_infinity);
+        }
+        let (beta, gamma) = method.newmark_beta_gamma().unwrap_or((0.25, 0.5));
         Self {
             beta,
             gamma,
             alpha_m: 0.0,
             alpha_f: 0.0,
+            method,
         }
+    }
+    /// Newmark-beta.
+    pub fn newmark(beta: f64, gamma: f64) -> Self {
+        Self::of(Method::Newmark { beta, gamma })
     }
     /// Average acceleration (trapezoidal rule): beta = 1/4, gamma = 1/2.
     pub fn average_acceleration() -> Self {
-        Self::newmark(0.25, 0.5)
+        Self::of(Method::AverageAcceleration)
     }
     /// Explicit central difference: beta = 0, gamma = 1/2.
     pub fn central_difference() -> Self {
-        Self::newmark(0.0, 0.5)
+        Self::of(Method::CentralDifference)
     }
     /// Generalised-alpha with spectral radius `rho_inf` at infinite frequency (second order,
     /// unconditionally stable, optimal high-frequency dissipation).
@@ -61,12 +134,19 @@ impl AlphaParams {
             gamma,
             alpha_m: am,
             alpha_f: af,
+            method: Method::GeneralizedAlpha {
+                rho_infinity: rho_inf,
+            },
         }
+    }
+    /// Whether the method is a member of the Newmark family (`alpha_m = alpha_f = 0`).
+    pub fn is_newmark(&self) -> bool {
+        !matches!(self.method, Method::GeneralizedAlpha { .. })
     }
     /// Critical `omega dt` of an undamped mode (`f64::INFINITY` if unconditionally stable):
     /// `1 / sqrt(gamma/2 - beta)` for Newmark with `2 beta < gamma`.
     pub fn critical_omega_dt(&self) -> f64 {
-        if self.alpha_m == 0.0 && self.alpha_f == 0.0 && 2.0 * self.beta < self.gamma {
+        if self.is_newmark() && 2.0 * self.beta < self.gamma {
             1.0 / (0.5 * self.gamma - self.beta).sqrt()
         } else {
             f64::INFINITY
@@ -118,11 +198,8 @@ pub struct Stepper {
     sys: LinearSystem,
     s: TriLdl,
     damped: bool,
-    /// Newmark (`alpha_m = alpha_f = 0`) on diagonal matrices: the modal formulation.
-    diagonal: Option<DiagonalKernel>,
-    /// Fused Newmark kernels for physical coordinates (`alpha_m = alpha_f = 0`).
-    fused: Option<super::kernels::FusedNewmark>,
-    explicit: Option<super::kernels::DiagonalExplicit>,
+    /// The kernel of prescribed-force steps.
+    kernel: Kernel,
     /// `g = S^-1 b` and `b^T g`, for steps with a motion-dependent bottom load.
     g: Vec<f64>,
     bg: f64,
@@ -156,6 +233,20 @@ enum Drive<'a> {
     Coupled(&'a mut dyn BottomLoad),
 }
 
+/// The kernel that advances a step with a prescribed bottom force, chosen once from the
+/// [`Method`] and the shape of the matrices.
+#[derive(Debug, Clone)]
+enum Kernel {
+    /// Newmark on diagonal matrices (the modal formulation): one fused pass over the modes.
+    Diagonal(DiagonalKernel),
+    /// Central difference with a lumped (diagonal) mass on the FE chain.
+    Explicit(super::kernels::DiagonalExplicit),
+    /// Fused Newmark kernels for physical coordinates.
+    Fused(super::kernels::FusedNewmark),
+    /// The general generalised-alpha step (also every coupled step).
+    General,
+}
+
 /// Precomputed inverse pivots of a diagonal Newmark system (one fused pass per step).
 #[derive(Debug, Clone)]
 struct DiagonalKernel {
@@ -177,24 +268,28 @@ impl Stepper {
         let s = TriLdl::new(&s).ok_or(NotPositiveDefinite)?;
         let n = sys.m.n();
         let damped = sys.c.diag.iter().chain(&sys.c.off).any(|&v| v != 0.0);
-        let diagonal = (p.alpha_m == 0.0
-            && p.alpha_f == 0.0
-            && sys.m.is_diagonal()
-            && sys.c.is_diagonal()
-            && sys.k.is_diagonal())
-        .then(|| {
+        let newmark = p.is_newmark();
+        let kernel = if newmark && sys.m.is_diagonal() && sys.c.is_diagonal() && sys.k.is_diagonal()
+        {
             let inv_s: Vec<f64> = (0..n)
                 .map(|i| 1.0 / (sys.m.diag[i] + a_c * sys.c.diag[i] + a_k * sys.k.diag[i]))
                 .collect();
-            DiagonalKernel { inv_s }
-        });
-        let newmark = p.alpha_m == 0.0 && p.alpha_f == 0.0;
-        let explicit = (newmark && p.beta == 0.0 && p.gamma == 0.5 && diagonal.is_none())
+            Kernel::Diagonal(DiagonalKernel { inv_s })
+        } else if let Some(k) = p
+            .method
+            .is_explicit()
             .then(|| super::kernels::DiagonalExplicit::new(&sys, dt))
-            .flatten();
-        let fused = (newmark && diagonal.is_none() && explicit.is_none() && n >= 2)
+            .flatten()
+        {
+            Kernel::Explicit(k)
+        } else if let Some(k) = (newmark && n >= 2)
             .then(|| super::kernels::FusedNewmark::new(&sys, p.beta, p.gamma, dt))
-            .flatten();
+            .flatten()
+        {
+            Kernel::Fused(k)
+        } else {
+            Kernel::General
+        };
         let mut g = sys.b.clone();
         s.solve_in_place(&mut g);
         let bg = sys.b.iter().zip(&g).map(|(p, q)| p * q).sum();
@@ -204,9 +299,7 @@ impl Stepper {
             sys,
             s,
             damped,
-            diagonal,
-            fused,
-            explicit,
+            kernel,
             g,
             bg,
             us: vec![0.0; n],
@@ -253,20 +346,15 @@ impl Stepper {
     /// Advances `st` by one step; `force_next` is `F(t + dt)`.
     #[inline]
     pub fn step(&mut self, st: &mut State, force_next: f64) {
-        if self.diagonal.is_some() {
-            self.step_diagonal(st, force_next);
-            return;
+        match &mut self.kernel {
+            Kernel::Diagonal(_) => self.step_diagonal(st, force_next),
+            Kernel::Explicit(k) => k.step(st, force_next),
+            Kernel::Fused(k) => k.step(st, force_next),
+            // A prescribed force cannot fail.
+            Kernel::General => {
+                let _ = self.step_general(st, Drive::Prescribed(force_next));
+            }
         }
-        if let Some(k) = self.explicit.as_mut() {
-            k.step(st, force_next);
-            return;
-        }
-        if let Some(k) = self.fused.as_mut() {
-            k.step(st, force_next);
-            return;
-        }
-        // A prescribed force cannot fail.
-        let _ = self.step_general(st, Drive::Prescribed(force_next));
     }
 
     /// Advances `st` by one step with the bottom force given by `load` (solved with the step).
@@ -288,6 +376,7 @@ impl Stepper {
             gamma,
             alpha_m: am,
             alpha_f: af,
+            ..
         } = self.p;
         let dt = self.dt;
         let n = st.u.len();
@@ -375,7 +464,7 @@ impl Stepper {
     /// (arithmetically identical to [`Stepper::step`]'s general path with zero off-diagonals).
     #[inline]
     fn step_diagonal(&mut self, st: &mut State, force_next: f64) {
-        let Some(kernel) = self.diagonal.as_ref() else {
+        let Kernel::Diagonal(kernel) = &self.kernel else {
             return;
         };
         let AlphaParams { beta, gamma, .. } = self.p;
