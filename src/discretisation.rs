@@ -40,8 +40,9 @@
 //! and estimated error, and `estimated_error` is the worst of them.
 
 use crate::excitation::FourierSeries;
+use crate::model::Damping;
 use crate::model::{DrillString, MassMatrix, MeshResolution};
-use crate::scenario::{Damping, Scenario};
+use crate::scenario::Scenario;
 use crate::solver::{AlphaParams, Method};
 
 /// Highest frequency of interest when neither the scenario nor a periodic excitation gives

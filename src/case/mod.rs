@@ -19,8 +19,9 @@
 use crate::contact::{ContactError, ContactModel, ContactSpec};
 use crate::discretisation::{scenario_plan, Plan};
 use crate::excitation::Excitation;
+use crate::model::Damping;
 use crate::model::{FeModel, MassMatrix, Mesh, MeshResolution};
-use crate::scenario::{Damping, Probe, Scenario};
+use crate::scenario::{Probe, Scenario};
 use crate::solver::{
     simulate_driven, Forcing, Observer, ProbeSpec, RunSpec, RunStats, SolverError, StopFlag,
 };

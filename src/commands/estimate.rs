@@ -17,7 +17,8 @@
 //!   3-10x smaller; this is the bound).
 
 use crate::discretisation::Plan;
-use crate::scenario::{Damping, Scenario};
+use crate::model::Damping;
+use crate::scenario::Scenario;
 
 use super::CommandError;
 

@@ -4,8 +4,9 @@ use std::fmt::Write;
 
 use crate::case::Case;
 use crate::modal::{elastic_frequencies_hz, exact_frequencies_hz};
+use crate::model::Damping;
 use crate::model::{FeModel, TopBoundary};
-use crate::scenario::{Damping, MethodChoice, Scenario};
+use crate::scenario::{MethodChoice, Scenario};
 
 use super::CommandError;
 

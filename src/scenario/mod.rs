@@ -22,29 +22,8 @@ use crate::model::{DrillString, MassMatrix, MeshResolution, Section, TopBoundary
 /// time steps stay within seconds and a few hundred MB up to this size).
 pub const MAX_ELEMENTS: usize = 200_000;
 
-/// Damping model of the string (the `c` of Eq. 1 and its generalisations).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Damping {
-    /// Undamped.
-    None,
-    /// The paper's constant modal damping ratio `zeta` for every elastic mode.
-    Modal {
-        /// Ratio `zeta` (dimensionless).
-        ratio: f64,
-    },
-    /// Rayleigh damping `C = alpha M + beta K`, `zeta(omega) = alpha/(2 omega) + beta omega/2`.
-    Rayleigh {
-        /// Mass-proportional coefficient in 1/s.
-        alpha_per_s: f64,
-        /// Stiffness-proportional coefficient in s.
-        beta_s: f64,
-    },
-    /// Viscous damping `c` per unit length of Eq. 1 in N s/m², `C = (c / (rho S)) M_consistent`.
-    Viscous {
-        /// `c` in N s/m².
-        c_n_s_m2: f64,
-    },
-}
+/// Damping model of the string: a model type ([`crate::model::Damping`]), validated here.
+pub use crate::model::Damping;
 
 /// Time-integration method named in the scenario: the solver's [`crate::solver::Method`],
 /// carried unchanged to the kernel.
