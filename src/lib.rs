@@ -17,6 +17,7 @@ pub mod model;
 pub mod optim;
 pub mod output;
 pub mod plan;
+pub mod reference;
 pub mod scenario;
 pub mod solver;
 pub mod sweep;

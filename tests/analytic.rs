@@ -13,24 +13,17 @@ use dthsim::analytic::{
     SteadyMethod, SteadyState, Transient,
 };
 use dthsim::excitation::{FourierSeries, PiecewisePolynomial, PolyPiece};
-use dthsim::model::Section;
 use nalgebra::Complex;
 
 /// Paper Eq. 22 quartic, ascending powers of t (N, s).
-const QUARTIC: [f64; 5] = [-22086.49, 1.35e10, -9.08e13, 2.13e17, -1.81e20];
-const PULSE_S: f64 = 3.5e-4;
-const PERIOD_S: f64 = 0.05;
+use dthsim::reference::{
+    paper_pulse_polynomial as paper_pulse, PAPER_COEFFICIENTS as QUARTIC,
+    PAPER_PERIOD_S as PERIOD_S, PAPER_TAU_S as PULSE_S,
+};
 const ZETA: f64 = 0.001;
 const PAPER_LENGTHS_M: [f64; 4] = [128.07, 85.38, 64.03, 60.0];
 
-fn section(length_m: f64) -> Section {
-    Section {
-        length_m,
-        area_m2: 0.0057,
-        density_kg_m3: 7850.0,
-        youngs_modulus_pa: 2.06e11,
-    }
-}
+use dthsim::reference::paper_section as section;
 
 /// `int_0^tau t^k e^{-i W t} dt` for k = 0..=4, exactly: power series of the exponential for
 /// `W tau < 2` (the integration-by-parts recursion loses `(1/(W tau))^k` there), else the
@@ -83,17 +76,6 @@ fn paper_series(harmonics: usize) -> FourierSeries {
         a0,
         a,
         b,
-    }
-}
-
-fn paper_pulse() -> PiecewisePolynomial {
-    PiecewisePolynomial {
-        period_s: Some(PERIOD_S),
-        pieces: vec![PolyPiece {
-            t_start_s: 0.0,
-            t_end_s: PULSE_S,
-            coeffs: QUARTIC.to_vec(),
-        }],
     }
 }
 

@@ -12,14 +12,7 @@ const KINDS: [MassMatrix; 3] = [
     MassMatrix::Mixed,
 ];
 
-fn paper_rod(l: f64) -> Section {
-    Section {
-        length_m: l,
-        area_m2: 0.0057,
-        density_kg_m3: 7850.0,
-        youngs_modulus_pa: 2.06e11,
-    }
-}
+use dthsim::reference::paper_section as paper_rod;
 
 fn model(string: &DrillString, n: usize, kind: MassMatrix, top: TopBoundary) -> FeModel {
     FeModel::new(Mesh::build(string, MeshResolution::Elements(n)), kind, top)

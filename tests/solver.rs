@@ -1,7 +1,7 @@
 //! Time-domain solver tests: conservation laws, d'Alembert, convergence orders, dissipation.
 
 use dthsim::modal::FeModes;
-use dthsim::model::{DrillString, FeModel, MassMatrix, Mesh, MeshResolution, Section, TopBoundary};
+use dthsim::model::{DrillString, FeModel, MassMatrix, Mesh, MeshResolution, TopBoundary};
 use dthsim::scenario::Damping;
 use dthsim::solver::{
     simulate, AlphaParams, FieldFrame, LinearSystem, Observer, ProbeSpec, RunSpec, Sample, Stepper,
@@ -10,18 +10,9 @@ use dthsim::solver::{
 
 /// Bar wave speed sqrt(E / rho) = 5122.70 m/s (docs/physics.md §1), computed, not rounded: the
 /// Courant-1 test needs dt = h / a exactly.
-fn wave_speed() -> f64 {
-    (2.06e11f64 / 7850.0).sqrt()
-}
+use dthsim::reference::paper_wave_speed_m_s as wave_speed;
 
-fn rod(l: f64) -> Section {
-    Section {
-        length_m: l,
-        area_m2: 0.0057,
-        density_kg_m3: 7850.0,
-        youngs_modulus_pa: 2.06e11,
-    }
-}
+use dthsim::reference::paper_section as rod;
 
 fn fe(l: f64, n: usize, mass: MassMatrix) -> FeModel {
     FeModel::new(
@@ -122,8 +113,7 @@ fn momentum_equals_impulse_and_energy_balances_for_average_acceleration() {
 /// from the top returns: the wave travels up, stress `sigma = F(t - (l - x)/a)/S`; the free top
 /// reflects it with the opposite stress sign: `sigma(x,t) = [F(t-(l-x)/a) - F(t-(l+x)/a)]/S`.
 fn dalembert_stress(f: &dyn Fn(f64) -> f64, l: f64, x: f64, t: f64) -> f64 {
-    let g = |s: f64| if s > 0.0 { f(s) } else { 0.0 };
-    (g(t - (l - x) / wave_speed()) - g(t - (l + x) / wave_speed())) / 0.0057
+    dthsim::reference::dalembert_stress(f, l, wave_speed(), 0.0057, x, t)
 }
 
 /// Upper bound on the error of a half-sine force pulse (peak `p`, duration `tau`) after it has
@@ -170,13 +160,7 @@ fn half_sine_travels_reflects_and_matches_dalembert() {
     let dt = h / (wave_speed() * 2f64.sqrt()); // Courant 1/sqrt(2): consistent-mass and AA errors cancel
     let tau = 1e-3;
     let peak = 1e5;
-    let f = move |t: f64| {
-        if t > 0.0 && t < tau {
-            peak * (std::f64::consts::PI * t / tau).sin()
-        } else {
-            0.0
-        }
-    };
+    let f = move |t: f64| dthsim::reference::half_sine(peak, tau, t);
     let mut s = spec(
         AlphaParams::average_acceleration(),
         dt,

@@ -3,10 +3,8 @@
 
 #![allow(dead_code)]
 
-use std::path::Path;
-
-use dthsim::excitation::{Excitation, ExcitationSpec, SpecContext};
-use dthsim::model::{DrillString, FeModel, MassMatrix, Mesh, MeshResolution, Section, TopBoundary};
+use dthsim::excitation::Excitation;
+use dthsim::model::{DrillString, FeModel, MassMatrix, Mesh, MeshResolution, TopBoundary};
 use dthsim::solver::{LinearSystem, Tri};
 
 /// String length of the benches, m (the paper's non-resonant case L4).
@@ -20,14 +18,7 @@ pub const RAYLEIGH_BETA_S: f64 = 1.576e-7;
 pub const ZETA: f64 = 0.001;
 
 /// The paper's section (Table 1) of length `length_m`.
-pub fn section(length_m: f64) -> Section {
-    Section {
-        length_m,
-        area_m2: 0.0057,
-        density_kg_m3: 7850.0,
-        youngs_modulus_pa: 2.06e11,
-    }
-}
+pub use dthsim::reference::paper_section as section;
 
 /// Bar wave speed `sqrt(E / rho)`, m/s.
 pub fn wave_speed_m_s() -> f64 {
@@ -115,17 +106,8 @@ pub fn modal_system(elements: usize, zeta: f64) -> LinearSystem {
 
 /// The paper's pulse (Eq. 22, printed coefficients, positive part, T = 0.05 s).
 pub fn paper_pulse() -> Excitation {
-    let spec = ExcitationSpec::Paper {
-        coefficients: vec![-22086.49, 1.35e10, -9.08e13, 2.13e17, -1.81e20],
-        tau_s: 3.5e-4,
-        period_s: 0.05,
-        positive_part_only: true,
-    };
-    // The spec is a constant: building it cannot fail except by a programming error here.
-    match spec.build(&SpecContext {
-        file: Path::new("benches"),
-        key_prefix: "excitation",
-    }) {
+    // The spec is a constant: building it cannot fail except by a programming error.
+    match dthsim::reference::paper_pulse(true) {
         Ok(e) => e,
         Err(e) => panic!("bench excitation: {e}"),
     }

@@ -361,13 +361,7 @@ mod tests {
     use super::*;
 
     fn rod(l: f64) -> FreeFreeRod {
-        FreeFreeRod::new(&Section {
-            length_m: l,
-            area_m2: 0.0057,
-            density_kg_m3: 7850.0,
-            youngs_modulus_pa: 2.06e11,
-        })
-        .unwrap()
+        FreeFreeRod::new(&crate::reference::paper_section(l)).unwrap()
     }
 
     /// The modal static sum converges to the closed-form inertia relief: the tail of

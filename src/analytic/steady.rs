@@ -510,12 +510,7 @@ mod tests {
     use super::*;
 
     fn section(l: f64) -> Section {
-        Section {
-            length_m: l,
-            area_m2: 0.0057,
-            density_kg_m3: 7850.0,
-            youngs_modulus_pa: 2.06e11,
-        }
+        crate::reference::paper_section(l)
     }
 
     /// One slow harmonic (W = w_1 / 1000): every form is quasi-static to O((W/w_1)^2) = 1e-6.

@@ -51,12 +51,7 @@ mod tests {
     use super::*;
 
     fn paper(l: f64) -> Section {
-        Section {
-            length_m: l,
-            area_m2: 0.0057,
-            density_kg_m3: 7850.0,
-            youngs_modulus_pa: 2.06e11,
-        }
+        crate::reference::paper_section(l)
     }
 
     #[test]
