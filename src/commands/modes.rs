@@ -4,8 +4,9 @@ use std::fmt::Write;
 
 use crate::case::Case;
 use crate::modal::{elastic_frequencies_hz, exact_frequencies_hz};
+use crate::model::Damping;
 use crate::model::{FeModel, TopBoundary};
-use crate::scenario::{Damping, MethodChoice, Scenario};
+use crate::scenario::{MethodChoice, Scenario};
 
 use super::CommandError;
 
@@ -292,12 +293,14 @@ fn check_damping_and_integration(w: &mut String, s: &Scenario) {
         w,
         "integration: {}; duration {}",
         match s.integration.method {
-            MethodChoice::Newmark { beta, gamma } =>
-                format!("Newmark beta = {beta:.6}, gamma = {gamma}"),
             MethodChoice::GeneralizedAlpha { rho_infinity } =>
                 format!("generalised-alpha rho_inf = {rho_infinity}"),
             MethodChoice::CentralDifference => "central difference".to_string(),
             MethodChoice::Exact => "exact in time (modal, closed form)".to_string(),
+            newmark => {
+                let (beta, gamma) = newmark.newmark_beta_gamma().unwrap_or_default();
+                format!("Newmark beta = {beta:.6}, gamma = {gamma}")
+            }
         },
         s.integration
             .duration_s

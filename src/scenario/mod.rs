@@ -22,52 +22,12 @@ use crate::model::{DrillString, MassMatrix, MeshResolution, Section, TopBoundary
 /// time steps stay within seconds and a few hundred MB up to this size).
 pub const MAX_ELEMENTS: usize = 200_000;
 
-/// Damping model of the string (the `c` of Eq. 1 and its generalisations).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Damping {
-    /// Undamped.
-    None,
-    /// The paper's constant modal damping ratio `zeta` for every elastic mode.
-    Modal {
-        /// Ratio `zeta` (dimensionless).
-        ratio: f64,
-    },
-    /// Rayleigh damping `C = alpha M + beta K`, `zeta(omega) = alpha/(2 omega) + beta omega/2`.
-    Rayleigh {
-        /// Mass-proportional coefficient in 1/s.
-        alpha_per_s: f64,
-        /// Stiffness-proportional coefficient in s.
-        beta_s: f64,
-    },
-    /// Viscous damping `c` per unit length of Eq. 1 in N s/m², `C = (c / (rho S)) M_consistent`.
-    Viscous {
-        /// `c` in N s/m².
-        c_n_s_m2: f64,
-    },
-}
+/// Damping model of the string: a model type ([`crate::model::Damping`]), validated here.
+pub use crate::model::Damping;
 
-/// Time-integration method named in the scenario.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum MethodChoice {
-    /// Newmark-beta with the given parameters (presets: average acceleration 1/4, 1/2;
-    /// linear acceleration 1/6, 1/2; Fox-Goodwin 1/12, 1/2).
-    Newmark {
-        /// beta.
-        beta: f64,
-        /// gamma.
-        gamma: f64,
-    },
-    /// Generalised-alpha (Chung-Hulbert) with spectral radius at infinity `rho_infinity`.
-    GeneralizedAlpha {
-        /// rho_infinity in [0, 1].
-        rho_infinity: f64,
-    },
-    /// Explicit central difference (lumped mass).
-    CentralDifference,
-    /// The semi-discrete FE system integrated exactly in time, mode by mode
-    /// (`crate::solver::exact`); the step only sets the output grid.
-    Exact,
-}
+/// Time-integration method named in the scenario: the solver's [`crate::solver::Method`],
+/// carried unchanged to the kernel.
+pub use crate::solver::Method as MethodChoice;
 
 /// `[integration]`, validated.
 #[derive(Debug, Clone, PartialEq)]
@@ -822,9 +782,9 @@ fn integration_method(
                 c.unused("integration.rho_infinity", ig.rho_infinity, "only allowed with integration.method = \"generalized_alpha\"")?;
             }
             match method_name {
-                "average_acceleration" => MethodChoice::Newmark { beta: 0.25, gamma: 0.5 },
-                "linear_acceleration" => MethodChoice::Newmark { beta: 1.0 / 6.0, gamma: 0.5 },
-                "fox_goodwin" => MethodChoice::Newmark { beta: 1.0 / 12.0, gamma: 0.5 },
+                "average_acceleration" => MethodChoice::AverageAcceleration,
+                "linear_acceleration" => MethodChoice::LinearAcceleration,
+                "fox_goodwin" => MethodChoice::FoxGoodwin,
                 "central_difference" => MethodChoice::CentralDifference,
                 "exact" => MethodChoice::Exact,
                 _ => {
