@@ -25,6 +25,7 @@ use crate::analytic::{
 use crate::case::{Case, RunSettings};
 use crate::modal::FeModes;
 use crate::scenario::{Damping, Scenario};
+use crate::solver::exact::simulate_exact;
 use crate::solver::{simulate_with_modes, FieldFrame, Observer, ProbeSpec, RunSpec, Sample};
 use frequency::{fe_steady_phasors, Functional};
 use plot::{line_plot, line_plot_with, stem_panels, Curve, Legend, Panel, PlotOptions};
@@ -75,6 +76,17 @@ pub struct CaseResult {
     pub transient_rms_stress: f64,
     /// Same for the relative bottom displacement.
     pub transient_rms_disp: f64,
+    /// (e) The same mesh exact in time: steady peak-to-peak stress at 0.3 l and relative
+    /// bottom displacement over the last period.
+    pub exact_pp: [f64; 2],
+    /// RMS over the whole run of ((e) - analytic transient) / steady p2p: stress,
+    /// displacement (the mesh's error alone).
+    pub exact_transient_rms: [f64; 2],
+    /// RMS over the whole run of ((a) - (e)) / steady p2p: stress, displacement (the step's
+    /// error alone).
+    pub step_rms: [f64; 2],
+    /// Wall time of (e), s.
+    pub exact_wall_s: f64,
     /// Mode count of the mode-acceleration reference.
     pub ma_modes: usize,
     /// Mode count of the analytic transient.
@@ -191,10 +203,21 @@ pub fn accuracy_checks(results: &[CaseResult], quick: bool) -> Vec<Check> {
     ]
 }
 
-/// Runs one validation case. `duration_override`: simulate this long instead of until steady
-/// (the `--quick` mode).
-pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResult, String> {
-    let t0 = Instant::now();
+/// The validated inputs of a case.
+struct Inputs {
+    zeta: f64,
+    rod: crate::model::Section,
+    period: f64,
+    pp: crate::excitation::PiecewisePolynomial,
+    series: crate::excitation::FourierSeries,
+    l: f64,
+    x: f64,
+    a: f64,
+    t_end: f64,
+    periods: usize,
+}
+
+fn inputs(s: &Scenario, duration_override: Option<f64>) -> Result<Inputs, String> {
     let zeta = match s.damping {
         Damping::Modal { ratio } => ratio,
         _ => {
@@ -226,12 +249,194 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         .clone();
     let series = s.excitation.fourier(HARMONICS).map_err(|e| e.to_string())?;
     let l = rod.length_m;
-    let x = PROBE_FRACTION * l;
     let a = rod.wave_speed_m_s();
     let w1 = std::f64::consts::PI * a / l;
     let steady_t = (STEADY_DECAY_TIMES / (zeta * w1) / period).ceil() * period;
     let t_end = duration_override.unwrap_or(steady_t);
-    let periods = (t_end / period).round() as usize;
+    Ok(Inputs {
+        zeta,
+        rod,
+        period,
+        pp,
+        series,
+        l,
+        x: PROBE_FRACTION * l,
+        a,
+        t_end,
+        periods: (t_end / period).round() as usize,
+    })
+}
+
+/// The steady references of a case: [FE-FD, MA, closed form, paper truncation] for the stress
+/// at `x` and the bottom displacement, and the mode count of the MA series.
+fn references(
+    inp: &Inputs,
+    model: &crate::model::FeModel,
+    modes: &FeModes,
+) -> Result<(Vec<Phasors>, Vec<Phasors>, usize), String> {
+    let (x, l) = (inp.x, inp.l);
+    let damping = ModalDamping::Constant(inp.zeta);
+    let build = |m: SteadyMethod| {
+        SteadyState::new(&inp.rod, &inp.series, &damping, m).map_err(|e| e.to_string())
+    };
+    // Mode count of the mode-acceleration series from its a-priori tail bound (conservative)
+    // at 1e-4 of the response, ten times below the tightest comparison (0.1 %); the response
+    // scale comes from the closed form, which costs O(harmonics).
+    let hy = build(SteadyMethod::Hysteretic {
+        harmonics: HARMONICS,
+    })?;
+    let scale = peak_to_peak(
+        &hy.phasors(Response::StressPa { x_m: x })
+            .map_err(|e| e.to_string())?
+            .period(1024),
+    );
+    let ma_modes =
+        mode_acceleration_modes(&inp.rod, &inp.series, &damping, HARMONICS, 1e-4 * scale)
+            .map_err(|e| e.to_string())?;
+    let ma = build(SteadyMethod::ModeAcceleration {
+        modes: ma_modes,
+        harmonics: HARMONICS,
+    })?;
+    let tr = build(SteadyMethod::Truncated {
+        modes: 50,
+        harmonics: HARMONICS,
+    })?;
+    let ph = |st: &SteadyState, r: Response| st.phasors(r).map_err(|e| e.to_string());
+    let sx = Functional::stress_at(model, x).ok_or("probe")?;
+    let ub = Functional::displacement_at(model, l).ok_or("probe")?;
+    let stress_ref: Vec<Phasors> = vec![
+        fe_steady_phasors(model, modes, inp.zeta, &inp.series, &sx, None),
+        ph(&ma, Response::StressPa { x_m: x })?,
+        ph(&hy, Response::StressPa { x_m: x })?,
+        ph(&tr, Response::StressPa { x_m: x })?,
+    ];
+    let disp_ref: Vec<Phasors> = vec![
+        fe_steady_phasors(model, modes, inp.zeta, &inp.series, &ub, None),
+        ph(&ma, Response::DisplacementM { x_m: l })?,
+        ph(&hy, Response::DisplacementM { x_m: l })?,
+        ph(&tr, Response::DisplacementM { x_m: l })?,
+    ];
+    Ok((stress_ref, disp_ref, ma_modes))
+}
+
+/// Indices of the samples in the last period and in the one before it.
+fn last_periods(obs: &Collect, t_last: f64, period: f64) -> (Vec<usize>, Vec<usize>) {
+    let last = (0..obs.t.len())
+        .filter(|&i| obs.t[i] > t_last - period)
+        .collect();
+    let prev = (0..obs.t.len())
+        .filter(|&i| obs.t[i] > t_last - 2.0 * period && obs.t[i] <= t_last - period)
+        .collect();
+    (last, prev)
+}
+
+fn td_pp(v: &[f64], idx: &[usize]) -> f64 {
+    peak_to_peak(&idx.iter().map(|&i| v[i]).collect::<Vec<_>>())
+}
+
+/// The last period's curves for the figures: (t within the period, [TD, FD, MA, truncated]).
+fn last_curves(
+    obs_v: &[f64],
+    t: &[f64],
+    last: &[usize],
+    t_start: f64,
+    refs: &[Phasors],
+) -> Vec<(f64, [f64; 4])> {
+    last.iter()
+        .step_by(4)
+        .map(|&i| {
+            let ti = t[i];
+            (
+                ti - t_start,
+                [obs_v[i], refs[0].at(ti), refs[1].at(ti), refs[3].at(ti)],
+            )
+        })
+        .collect()
+}
+
+/// Whole-run comparisons with the analytic transient: (TD RMS stress, disp; exact RMS stress,
+/// disp; TD vs exact RMS stress, disp; mode count; build-up envelope).
+struct TransientCmp {
+    rms: [f64; 6],
+    modes: usize,
+    envelope: Vec<(f64, f64, f64)>,
+}
+
+fn transient_compare(
+    inp: &Inputs,
+    f_max: f64,
+    obs: &Collect,
+    exact: &Collect,
+    pp: [f64; 2],
+) -> Result<TransientCmp, String> {
+    let damping = ModalDamping::Constant(inp.zeta);
+    let transient_modes = ((2.0 * f_max / (inp.a / (2.0 * inp.l))).ceil() as usize).max(50);
+    let transient =
+        Transient::new(&inp.rod, &inp.pp, &damping, transient_modes).map_err(|e| e.to_string())?;
+    let idx: Vec<usize> = (0..obs.t.len()).step_by(2).collect();
+    let times: Vec<f64> = idx.iter().map(|&i| obs.t[i]).collect();
+    let an = transient.sample(inp.x, &times).map_err(|e| e.to_string())?;
+    let rms = |td: &[f64], reference: &dyn Fn(usize) -> f64, scale: f64| {
+        let s2: f64 = idx
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| (td[i] - reference(k)).powi(2))
+            .sum();
+        (s2 / idx.len() as f64).sqrt() / scale
+    };
+    let same_grid = exact.t.len() == obs.t.len();
+    let ex = |v: &[f64], k: usize| if same_grid { v[idx[k]] } else { f64::NAN };
+    let r = [
+        rms(&obs.stress, &|k| an.stress_pa[k], pp[0]),
+        rms(&obs.disp, &|k| an.bottom_relative_displacement_m[k], pp[1]),
+        rms(&exact.stress, &|k| an.stress_pa[k], pp[0]),
+        rms(
+            &exact.disp,
+            &|k| an.bottom_relative_displacement_m[k],
+            pp[1],
+        ),
+        rms(&obs.stress, &|k| ex(&exact.stress, k), pp[0]),
+        rms(&obs.disp, &|k| ex(&exact.disp, k), pp[1]),
+    ];
+    // Build-up envelope: per block of ENVELOPE_BLOCK periods, the largest per-period
+    // peak-to-peak of the samples (outside the dense last periods the run is sampled every
+    // `sample_every` steps, which can miss a sharp peak in any one period; the sampling phase
+    // drifts from period to period, so the block maximum recovers the envelope).
+    let mut envelope = Vec::with_capacity(inp.periods / ENVELOPE_BLOCK + 1);
+    let mut start = 0;
+    let mut block = (0.0f64, 0.0f64);
+    for p in 0..inp.periods {
+        let t_hi = (p + 1) as f64 * inp.period;
+        let mut end = start;
+        while end < idx.len() && times[end] < t_hi {
+            end += 1;
+        }
+        if end > start {
+            let td: Vec<f64> = idx[start..end].iter().map(|&i| obs.stress[i]).collect();
+            block.0 = block.0.max(peak_to_peak(&td));
+            block.1 = block.1.max(peak_to_peak(&an.stress_pa[start..end]));
+        }
+        if (p + 1) % ENVELOPE_BLOCK == 0 || p + 1 == inp.periods {
+            envelope.push((t_hi, block.0, block.1));
+            block = (0.0, 0.0);
+        }
+        start = end;
+    }
+    Ok(TransientCmp {
+        rms: r,
+        modes: transient_modes,
+        envelope,
+    })
+}
+
+/// Runs one validation case. `duration_override`: simulate this long instead of until steady
+/// (the `--quick` mode). Four solutions: (a) the time domain (the scenario's method), (b) the
+/// FE frequency domain, (c) the analytic references, and (e) the same mesh exact in time
+/// (`crate::solver::exact`), which splits (a)'s error into the mesh's and the step's.
+pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResult, String> {
+    let t0 = Instant::now();
+    let inp = inputs(s, duration_override)?;
+    let (period, x, zeta) = (inp.period, inp.x, inp.zeta);
 
     // Time domain.
     let case = Case::from_scenario(s).map_err(|e| e.to_string())?;
@@ -240,10 +445,10 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
     let per_period = (period / plan.dt_s).round() as u64;
     let spec = case.run_spec_with_probes(
         &RunSettings {
-            duration_s: t_end,
+            duration_s: inp.t_end,
             sample_every: (per_period / 400).max(1),
             field_every: 0,
-            dense_from_s: t_end - 2.0 * period,
+            dense_from_s: inp.t_end - 2.0 * period,
             field_stride: 1,
         },
         vec![ProbeSpec {
@@ -257,72 +462,35 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
     let stats = simulate_with_modes(model, &spec, Some(&modes), &force, &mut obs, None)
         .map_err(|e| e.to_string())?;
     let t_last = stats.t_end_s;
+    // (e) The same mesh, exact in time, at the same sample times.
+    let t_ex = Instant::now();
+    let mut exact = Collect::default();
+    simulate_exact(model, &spec, Some(&inp.pp), &mut exact, None).map_err(|e| e.to_string())?;
+    let exact_wall_s = t_ex.elapsed().as_secs_f64();
 
-    // References.
-    let damping = ModalDamping::Constant(zeta);
-    let build =
-        |m: SteadyMethod| SteadyState::new(&rod, &series, &damping, m).map_err(|e| e.to_string());
-    // Mode count of the mode-acceleration series from its a-priori tail bound (conservative)
-    // at 1e-4 of the response, ten times below the tightest comparison (0.1 %); the response
-    // scale comes from the closed form, which costs O(harmonics).
-    let hy = build(SteadyMethod::Hysteretic {
-        harmonics: HARMONICS,
-    })?;
-    let scale = peak_to_peak(
-        &hy.phasors(Response::StressPa { x_m: x })
-            .map_err(|e| e.to_string())?
-            .period(1024),
-    );
-    let ma_modes = mode_acceleration_modes(&rod, &series, &damping, HARMONICS, 1e-4 * scale)
-        .map_err(|e| e.to_string())?;
-    let ma = build(SteadyMethod::ModeAcceleration {
-        modes: ma_modes,
-        harmonics: HARMONICS,
-    })?;
-    let tr = build(SteadyMethod::Truncated {
-        modes: 50,
-        harmonics: HARMONICS,
-    })?;
-    let ph = |st: &SteadyState, r: Response| st.phasors(r).map_err(|e| e.to_string());
-    let sx = Functional::stress_at(model, x).ok_or("probe")?;
-    let ub = Functional::displacement_at(model, l).ok_or("probe")?;
+    let (stress_ref, disp_ref, ma_modes) = references(&inp, model, &modes)?;
     // The warped FE steady state is the exact steady state of the average acceleration method.
     let aa = plan.method.beta == 0.25 && plan.method.gamma == 0.5 && plan.method.alpha_m == 0.0;
     let warp = aa.then_some(plan.dt_s);
-    let stress_ref: Vec<Phasors> = vec![
-        fe_steady_phasors(model, &modes, zeta, &series, &sx, None),
-        ph(&ma, Response::StressPa { x_m: x })?,
-        ph(&hy, Response::StressPa { x_m: x })?,
-        ph(&tr, Response::StressPa { x_m: x })?,
-    ];
-    let disp_ref: Vec<Phasors> = vec![
-        fe_steady_phasors(model, &modes, zeta, &series, &ub, None),
-        ph(&ma, Response::DisplacementM { x_m: l })?,
-        ph(&hy, Response::DisplacementM { x_m: l })?,
-        ph(&tr, Response::DisplacementM { x_m: l })?,
-    ];
 
     // The last period of the time-domain run (dense samples, every step).
-    let last: Vec<usize> = (0..obs.t.len())
-        .filter(|&i| obs.t[i] > t_last - period)
-        .collect();
-    let prev: Vec<usize> = (0..obs.t.len())
-        .filter(|&i| obs.t[i] > t_last - 2.0 * period && obs.t[i] <= t_last - period)
-        .collect();
-    let td_pp =
-        |v: &[f64], idx: &[usize]| peak_to_peak(&idx.iter().map(|&i| v[i]).collect::<Vec<_>>());
+    let (last, prev) = last_periods(&obs, t_last, period);
     let mut stress_pp = [td_pp(&obs.stress, &last), 0.0, 0.0, 0.0, 0.0];
     let mut disp_pp = [td_pp(&obs.disp, &last), 0.0, 0.0, 0.0, 0.0];
     for k in 0..4 {
         stress_pp[k + 1] = peak_to_peak(&stress_ref[k].period(FINE_SAMPLES));
         disp_pp[k + 1] = peak_to_peak(&disp_ref[k].period(FINE_SAMPLES));
     }
+    let (last_e, _) = last_periods(&exact, t_last, period);
+    let exact_pp = [td_pp(&exact.stress, &last_e), td_pp(&exact.disp, &last_e)];
     let last_period_change = rel(stress_pp[0], td_pp(&obs.stress, &prev));
     // The discrete scheme's own steady state, at the same sample times as the run.
     let (scheme_stress_pp, scheme_disp_pp) = match warp {
         Some(_) => {
-            let ps = fe_steady_phasors(model, &modes, zeta, &series, &sx, warp);
-            let pd = fe_steady_phasors(model, &modes, zeta, &series, &ub, warp);
+            let sx = Functional::stress_at(model, x).ok_or("probe")?;
+            let ub = Functional::displacement_at(model, inp.l).ok_or("probe")?;
+            let ps = fe_steady_phasors(model, &modes, zeta, &inp.series, &sx, warp);
+            let pd = fe_steady_phasors(model, &modes, zeta, &inp.series, &ub, warp);
             let at = |p: &Phasors| {
                 peak_to_peak(&last.iter().map(|&i| p.at(obs.t[i])).collect::<Vec<_>>())
             };
@@ -331,81 +499,17 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         None => (None, None),
     };
     let t_start = t_last - period;
-    let last_stress = last
-        .iter()
-        .step_by(4)
-        .map(|&i| {
-            let t = obs.t[i];
-            (
-                t - t_start,
-                [
-                    obs.stress[i],
-                    stress_ref[0].at(t),
-                    stress_ref[1].at(t),
-                    stress_ref[3].at(t),
-                ],
-            )
-        })
-        .collect();
-    let last_disp = last
-        .iter()
-        .step_by(4)
-        .map(|&i| {
-            let t = obs.t[i];
-            (
-                t - t_start,
-                [
-                    obs.disp[i],
-                    disp_ref[0].at(t),
-                    disp_ref[1].at(t),
-                    disp_ref[3].at(t),
-                ],
-            )
-        })
-        .collect();
+    let last_stress = last_curves(&obs.stress, &obs.t, &last, t_start, &stress_ref);
+    let last_disp = last_curves(&obs.disp, &obs.t, &last, t_start, &disp_ref);
 
     // Analytic transient at the (decimated) time-domain sample times.
-    let f_max = plan.max_frequency_hz;
-    let transient_modes = ((2.0 * f_max / (a / (2.0 * l))).ceil() as usize).max(50);
-    let transient =
-        Transient::new(&rod, &pp, &damping, transient_modes).map_err(|e| e.to_string())?;
-    let idx: Vec<usize> = (0..obs.t.len()).step_by(2).collect();
-    let times: Vec<f64> = idx.iter().map(|&i| obs.t[i]).collect();
-    let an = transient.sample(x, &times).map_err(|e| e.to_string())?;
-    let rms = |td: &[f64], reference: &[f64], scale: f64| {
-        let s2: f64 = idx
-            .iter()
-            .zip(reference)
-            .map(|(&i, r)| (td[i] - r).powi(2))
-            .sum();
-        (s2 / idx.len() as f64).sqrt() / scale
-    };
-    let transient_rms_stress = rms(&obs.stress, &an.stress_pa, stress_pp[2]);
-    let transient_rms_disp = rms(&obs.disp, &an.bottom_relative_displacement_m, disp_pp[2]);
-    // Build-up envelope: per block of ENVELOPE_BLOCK periods, the largest per-period
-    // peak-to-peak of the samples (outside the dense last periods the run is sampled every
-    // `sample_every` steps, which can miss a sharp peak in any one period; the sampling phase
-    // drifts from period to period, so the block maximum recovers the envelope).
-    let mut envelope = Vec::with_capacity(periods / ENVELOPE_BLOCK + 1);
-    let mut start = 0;
-    let mut block = (0.0f64, 0.0f64);
-    for p in 0..periods {
-        let t_hi = (p + 1) as f64 * period;
-        let mut end = start;
-        while end < idx.len() && times[end] < t_hi {
-            end += 1;
-        }
-        if end > start {
-            let td: Vec<f64> = idx[start..end].iter().map(|&i| obs.stress[i]).collect();
-            block.0 = block.0.max(peak_to_peak(&td));
-            block.1 = block.1.max(peak_to_peak(&an.stress_pa[start..end]));
-        }
-        if (p + 1) % ENVELOPE_BLOCK == 0 || p + 1 == periods {
-            envelope.push((t_hi, block.0, block.1));
-            block = (0.0, 0.0);
-        }
-        start = end;
-    }
+    let tc = transient_compare(
+        &inp,
+        plan.max_frequency_hz,
+        &obs,
+        &exact,
+        [stress_pp[2], disp_pp[2]],
+    )?;
     let spectrum = stress_ref[1]
         .harmonics
         .iter()
@@ -414,26 +518,30 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
         .collect();
     Ok(CaseResult {
         name: s.name.clone(),
-        length_m: l,
+        length_m: inp.l,
         elements: model.mesh().element_count(),
         mass: plan.mass.name().into(),
         dt_s: plan.dt_s,
         estimated_error: plan.estimated_error,
         t_end_s: t_last,
-        periods,
+        periods: inp.periods,
         stress_pp,
         disp_pp,
         last_period_change,
         scheme_pp: [scheme_stress_pp, scheme_disp_pp],
-        transient_rms_stress,
-        transient_rms_disp,
+        transient_rms_stress: tc.rms[0],
+        transient_rms_disp: tc.rms[1],
+        exact_pp,
+        exact_transient_rms: [tc.rms[2], tc.rms[3]],
+        step_rms: [tc.rms[4], tc.rms[5]],
+        exact_wall_s,
         ma_modes,
-        transient_modes,
+        transient_modes: tc.modes,
         wall_s: t0.elapsed().as_secs_f64(),
         ns_per_dof_step: stats.ns_per_dof_step,
         last_stress,
         last_disp,
-        envelope,
+        envelope: tc.envelope,
         spectrum,
     })
 }
@@ -681,6 +789,18 @@ pub fn write_report(
     let _ = writeln!(w, "# dthsim validation report\n");
     let _ = writeln!(w, "Regenerate with `{command}` (total wall time of this run: {wall_s:.1} s on this machine, 2 cores).{}\n", if quick { format!(" **Quick mode**: {QUICK_DURATION_S} s of simulated time per case, so the time-domain steady-state columns are NOT steady; only the references and the transient comparison are meaningful.") } else { String::new() });
     let _ = writeln!(w, "Cases: the paper's four lengths (scenarios/paper-*.toml): paper impulse (Eq. 22, printed coefficients), zeta = 0.001 for every mode, f0 = 20 Hz. Each time-domain run uses dthsim's default discretisation (consistent mass, Newmark average acceleration at Courant number 1/sqrt(2), constant modal damping in the full FE modal basis) and starts from rest. **Steady criterion**: the run lasts `ceil(7 / (zeta omega_1) / T)` periods, after which the fundamental's transient has decayed to exp(-7) = 0.09 %; the last period is compared. Stress is probed at x = 0.3 l (even modes have a stress node at l/2); displacement is the bottom's, relative to the rigid-body motion. References use {HARMONICS} harmonics; fine-grid peak-to-peak values use {FINE_SAMPLES} samples per period.\n");
+    report_steady_stress(w, results);
+    report_displacement_transient(w, results);
+    report_exact(w, results);
+    report_convergence(w, conv);
+    report_checks(w, results, quick, wall_s);
+    report_figures(w, results, &fig)?;
+    report_spectrum_figure(w, results, &fig)?;
+    Ok(r)
+}
+
+/// Report: discretisation, steady stress and the scheme's own steady state.
+fn report_steady_stress(w: &mut String, results: &[CaseResult]) {
     let _ = writeln!(w, "## Discretisation and runs\n");
     let _ = writeln!(w, "| case | l (m) | elements | mass | dt (s) | est. freq. error | simulated (s) | periods | wall (s) | ns/DOF-step |");
     let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
@@ -743,6 +863,10 @@ pub fn write_report(
             );
         }
     }
+}
+
+/// Report: steady displacement and the whole transient.
+fn report_displacement_transient(w: &mut String, results: &[CaseResult]) {
     let _ = writeln!(w, "\n## Steady peak-to-peak relative bottom displacement\n");
     let _ = writeln!(w, "| case | (a) TD (mm) | (b) FE-FD (mm) | (c1) MA (mm) | (c2) closed form (mm) | (d) paper (mm) | TD vs MA | TD vs FE-FD | closed form vs MA | paper vs MA |");
     let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
@@ -780,6 +904,39 @@ pub fn write_report(
             c.name, c.transient_modes, c.transient_rms_stress, c.transient_rms_disp
         );
     }
+}
+
+/// Report: the fourth solution, the same mesh exact in time.
+fn report_exact(w: &mut String, results: &[CaseResult]) {
+    let _ = writeln!(
+        w,
+        "\n## The same mesh exact in time: the mesh's error and the step's, separated\n"
+    );
+    let _ = writeln!(w, "(e) is the FE semi-discrete system of (a) (same mesh, mass, damping and sample times) integrated exactly in time, mode by mode (`integration.method = \"exact\"`, docs/physics.md §6.3). (e) vs (b) is the decayed transient alone (exact in time on both sides: exp(-7) = 0.09 % at most); (e) vs (c1) is the mesh's error alone; (a) vs (e) is the step's error alone. The RMS columns cover the whole run from rest, normalised by the steady analytic peak-to-peak: (a) - (e) is the step's error, (e) - analytic transient the mesh's.\n");
+    let _ = writeln!(w, "| case | (e) exact p2p stress (MPa) | (e) vs (b) FE-FD | (e) vs MA (mesh) | (a) TD vs (e) (step) | displacement: (e) vs MA | displacement: TD vs (e) | RMS (a) - (e): stress, displacement | RMS (e) - analytic: stress, displacement | (e) wall (s) |");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
+    for c in results {
+        let _ = writeln!(
+            w,
+            "| {} | {:.3} | {} | {} | {} | {} | {} | {:.3e}, {:.3e} | {:.3e}, {:.3e} | {:.1} |",
+            c.name,
+            c.exact_pp[0] / 1e6,
+            pct(rel(c.exact_pp[0], c.stress_pp[1])),
+            pct(rel(c.exact_pp[0], c.stress_pp[2])),
+            pct(rel(c.stress_pp[0], c.exact_pp[0])),
+            pct(rel(c.exact_pp[1], c.disp_pp[2])),
+            pct(rel(c.disp_pp[0], c.exact_pp[1])),
+            c.step_rms[0],
+            c.step_rms[1],
+            c.exact_transient_rms[0],
+            c.exact_transient_rms[1],
+            c.exact_wall_s
+        );
+    }
+}
+
+/// Report: mesh and time-step convergence.
+fn report_convergence(w: &mut String, conv: Option<&Convergence>) {
     if let Some(conv) = conv {
         let _ = writeln!(
             w,
@@ -820,6 +977,10 @@ pub fn write_report(
             }
         }
     }
+}
+
+/// Report: accuracy checks and reported figures.
+fn report_checks(w: &mut String, results: &[CaseResult], quick: bool, wall_s: f64) {
     // Accuracy checks (pass/fail) and performance goals (reported).
     let _ = writeln!(
         w,
@@ -858,7 +1019,10 @@ pub fn write_report(
             "not reached on this machine"
         }
     );
+}
 
+/// Report and figures: modes against length, and per case the last period and build-up.
+fn report_figures(w: &mut String, results: &[CaseResult], fig: &Path) -> Result<(), String> {
     // Figures.
     let _ = writeln!(w, "\n## Figures\n");
     // Figure 7: modal frequencies against length, with the impulse harmonics.
@@ -974,6 +1138,15 @@ pub fn write_report(
         let _ = writeln!(w, "### {} (l = {} m)\n", c.name, c.length_m);
         let _ = writeln!(w, "![stress](figures/stress_last_period_{n}.svg)\n![displacement](figures/displacement_last_period_{n}.svg)\n![build-up](figures/buildup_{n}.svg)\n", n = c.name);
     }
+    Ok(())
+}
+
+/// Report and figure: the stress spectrum of each length.
+fn report_spectrum_figure(
+    w: &mut String,
+    results: &[CaseResult],
+    fig: &Path,
+) -> Result<(), String> {
     // Figure 9: one panel per length, the harmonic amplitudes as stems (a line through them
     // would suggest values between the harmonics), in MPa on one shared log axis.
     let spec_names: Vec<String> = results
@@ -1005,7 +1178,7 @@ pub fn write_report(
         w,
         "### Frequency-domain response\n\n![spectrum](figures/fig9_stress_spectrum.svg)\n"
     );
-    Ok(r)
+    Ok(())
 }
 
 /// The paper's four scenarios, built in (the files in `scenarios/`).
