@@ -1,5 +1,5 @@
 //! `integration.method = "exact"` (issue 16): the FE semi-discrete system integrated exactly in
-//! time, mode by mode (`src/solver/exact.rs`, `docs/physics.md` §6.3). Three statements:
+//! time, mode by mode (`src/solver/exact.rs`, `docs/physics.md` §6.1). Three statements:
 //!
 //! 1. its periodic steady state is the FE frequency-domain solution on the same mesh, to 1e-8;
 //! 2. its difference from the analytic (continuum) Duhamel transient is the mesh's alone: it

@@ -19,10 +19,18 @@ Timing: the OpenSees analysis loop alone (`ops.analyze(steps, dt)`, no recorders
 time loop alone (the `ns per DOF-step` of the loop that `dthsim run` prints, with samples every 1000 steps), per
 DOF-step. The results come from second runs that record every step.
 
-Usage: python3 tools/compare_opensees.py [--dthsim target/release/dthsim] [--elements 1000]
-       [--length 60] [--steps 2000] [--tol 1e-6]
-Needs: pip install openseespy mcap (and Debian's libblas3 liblapack3). Exit status 1 if the
-results differ by more than --tol.
+Whole job (`--job whole`, the default; issue 16): 60 m, 1 s (20 blows), probes at 10 kHz, and
+each code's wall time for the whole job: dthsim from process start to the MCAP file closed
+(setup, time loop, every output channel it writes by default), OpenSees from the model build
+to the probe CSV written (the Python loop of `analyze(every, dt)` and `nodeDisp` per sample).
+Agreement: stress at the two probes and absolute displacement (dthsim: relative + rigid-body
+`/rigid`), as max |dthsim - OpenSees| / max |OpenSees| over the common samples.
+
+Usage: python3 tools/compare_opensees.py [--job whole|loop] [--dthsim target/release/dthsim]
+       [--elements 1000] [--length 60] [--duration 1] [--rate 10000] [--steps 2000]
+       [--tol 1e-6] [--repeat 3]
+Needs: pip install openseespy mcap (and Debian's libblas3 liblapack3); without them it says so
+and exits 2. Exit status 1 if the results differ by more than --tol.
 """
 
 import argparse
@@ -171,6 +179,151 @@ def read_probes(path):
     return rows
 
 
+def need_modules():
+    """Exits 2 with how to install them when openseespy or mcap cannot be imported."""
+    missing = []
+    for name, pkg in (("openseespy.opensees", "openseespy"), ("mcap.reader", "mcap")):
+        try:
+            __import__(name)
+        except Exception as e:  # ImportError, or openseespy's RuntimeError without its libraries
+            missing.append((pkg, f"{type(e).__name__}: {e}"))
+    if missing:
+        for pkg, why in missing:
+            print(f"compare_opensees: cannot import {pkg} ({why})", file=sys.stderr)
+        print("install with: pip install openseespy mcap   (openseespy also needs Debian's "
+              "libblas3 liblapack3: apt-get install libblas3 liblapack3)", file=sys.stderr)
+        sys.exit(2)
+
+
+def opensees_whole_job(n_el, length, dt, forces, every, nodes, out_csv):
+    """The whole job in OpenSees: build the model, run every step, record the displacement of
+    `nodes` every `every` steps, write them to `out_csv`. Returns (wall seconds, samples)."""
+    t0 = time.perf_counter()
+    import openseespy.opensees as ops
+
+    h = length / n_el
+    ops.wipe()
+    ops.model("basic", "-ndm", 1, "-ndf", 1)
+    for i in range(n_el + 1):
+        ops.node(i + 1, i * h)
+    ops.uniaxialMaterial("Elastic", 1, YOUNGS_PA)
+    for e in range(n_el):
+        ops.element("Truss", e + 1, e + 1, e + 2, AREA_M2, 1,
+                    "-rho", DENSITY_KG_M3 * AREA_M2, "-cMass", 1, "-doRayleigh", 1)
+    times = [k * dt for k in range(len(forces))]
+    ops.timeSeries("Path", 1, "-time", *times, "-values", *forces)
+    ops.pattern("Plain", 1, 1)
+    ops.load(n_el + 1, 1.0)
+    ops.rayleigh(ALPHA_PER_S, BETA_S, 0.0, 0.0)
+    ops.constraints("Plain")
+    ops.numberer("RCM")
+    ops.system("BandSPD")
+    ops.test("NormDispIncr", 1e-12, 10)
+    ops.algorithm("Linear")
+    ops.integrator("Newmark", 0.5, 0.25)
+    ops.analysis("Transient")
+    steps = len(forces) - 1
+    out = [[0.0] * len(nodes)]
+    done = 0
+    while done < steps:
+        k = min(every, steps - done)
+        if ops.analyze(k, dt) != 0:
+            raise RuntimeError("OpenSees analyze failed")
+        done += k
+        out.append([ops.nodeDisp(i + 1, 1) for i in nodes])
+    ops.wipe()
+    with open(out_csv, "w") as f:
+        for k, row in enumerate(out):
+            f.write(f"{min(k * every, steps) * dt!r}," + ",".join(repr(v) for v in row) + "\n")
+    return time.perf_counter() - t0, out
+
+
+def read_rigid(path):
+    from mcap.reader import make_reader
+
+    rows = []
+    with open(path, "rb") as f:
+        for _, _, msg in make_reader(f).iter_messages(topics=["/rigid"]):
+            rows.append(json.loads(msg.data))
+    rows.sort(key=lambda r: r["t_s"])
+    return rows
+
+
+def whole_job(args):
+    """The whole job: 60 m, 1 s (20 blows), probes at 10 kHz, both codes' wall time including
+    setup and output; medians of --repeat runs of each."""
+    n_el, length = args.elements, args.length
+    h = length / n_el
+    a = math.sqrt(YOUNGS_PA / DENSITY_KG_M3)
+    dt = h / a / math.sqrt(2.0)
+    steps = int(round(args.duration / dt))
+    every = max(1, int(round(1.0 / (args.rate * dt))))
+    forces = [pulse(k * dt) for k in range(steps + 1)]
+    e0 = int(0.3 * n_el)
+    probes = [(e0 + 0.5) * h, length]
+    nodes = [e0, e0 + 1, n_el - 1, n_el]
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+          f"load average {os.getloadavg()[0]:.2f}")
+    print(f"whole job: L = {length} m, {n_el} elements ({n_el + 1} DOF), consistent mass, "
+          f"Rayleigh, dt = {dt:.6e} s, {steps} steps = {steps * dt:.4f} s "
+          f"({steps * dt / PERIOD_S:.0f} blows), probes every {every} steps "
+          f"({1.0 / (every * dt):.1f} Hz)")
+    with tempfile.TemporaryDirectory() as tmp:
+        toml = write_scenario(tmp, n_el, length, dt, steps, probes, 1.0 / (every * dt))
+        out = os.path.join(tmp, "job.mcap")
+        t_dt = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            _, st_steps, st_dofs, text = run_dthsim(args.dthsim, toml, out)
+            t_dt.append(time.perf_counter() - t0)
+        if st_steps != steps or st_dofs != n_el + 1:
+            raise RuntimeError(f"dthsim ran {st_steps} x {st_dofs}, expected {steps} x {n_el + 1}")
+        form = re.search(r"DOF \(([a-z ()]+) formulation\)", text)
+        rows, rigid = read_probes(out), read_rigid(out)
+        t_os = []
+        for _ in range(args.repeat):
+            t, disp = opensees_whole_job(n_el, length, dt, forces, every, nodes,
+                                         os.path.join(tmp, "os.csv"))
+            t_os.append(t)
+    t_dt, t_os = sorted(t_dt)[len(t_dt) // 2], sorted(t_os)[len(t_os) // 2]
+    print(f"dthsim whole job ({form.group(1) if form else '?'} formulation): {t_dt:.3f} s wall "
+          f"(median of {args.repeat}, process start to MCAP closed)")
+    print(f"OpenSees whole job: {t_os:.3f} s wall (median of {args.repeat}, model build to CSV written)")
+    print(f"speed ratio OpenSees / dthsim (whole job): {t_os / t_dt:.1f} (target >= 300)")
+    # dthsim writes at its samples (every `every` steps and the last step); compare where
+    # both have a sample at the same step.
+    rig = {round(g["t_s"] / dt): g["displacement_m"] for g in rigid}
+    by_t = {round(r["t_s"] / dt): (r, rig[round(r["t_s"] / dt)]) for r in rows}
+    worst = {}
+    for k, u in enumerate(disp):
+        step = min(k * every, steps)
+        if step not in by_t:
+            raise RuntimeError(f"dthsim has no sample at step {step}")
+        row, big_u = by_t[step]
+        os_vals = {
+            "stress_0.3L": YOUNGS_PA * (u[1] - u[0]) / h,
+            "stress_bottom": YOUNGS_PA * (u[3] - u[2]) / h,
+            "u_0.3L": 0.5 * (u[0] + u[1]),
+            "u_bottom": u[3],
+        }
+        dt_vals = {
+            "stress_0.3L": row["stress_pa"][0],
+            "stress_bottom": row["stress_pa"][1],
+            "u_0.3L": row["u_rel_m"][0] + big_u,
+            "u_bottom": row["u_rel_m"][1] + big_u,
+        }
+        for key, ref in os_vals.items():
+            d, s = worst.get(key, (0.0, 0.0))
+            worst[key] = (max(d, abs(dt_vals[key] - ref)), max(s, abs(ref)))
+    ok = True
+    for key, (d, s) in worst.items():
+        rel = d / s if s > 0 else float("inf")
+        ok &= rel <= args.tol
+        print(f"{key:14s} max |dthsim - OpenSees| = {d:.3e} of peak {s:.4e}: relative {rel:.2e}")
+    print(f"agreement within {args.tol:g}: {'yes' if ok else 'NO'}")
+    return 0 if ok else 1
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dthsim", default="target/release/dthsim")
@@ -179,7 +332,15 @@ def main():
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--tol", type=float, default=1e-6)
     ap.add_argument("--repeat", type=int, default=3, help="timing runs of each code (median)")
+    ap.add_argument("--job", choices=["whole", "loop"], default="whole",
+                    help="whole: the whole job (setup, every step, output) of --duration s with "
+                    "probes at --rate Hz; loop: the step loops alone over --steps steps")
+    ap.add_argument("--duration", type=float, default=1.0, help="whole job: simulated s")
+    ap.add_argument("--rate", type=float, default=10_000.0, help="whole job: probe rate, Hz")
     args = ap.parse_args()
+    need_modules()
+    if args.job == "whole":
+        return whole_job(args)
 
     n_el, length, steps = args.elements, args.length, args.steps
     h = length / n_el

@@ -1,4 +1,4 @@
-//! The exact time integrator (`integration.method = "exact"`, `docs/physics.md` §6.3): the FE
+//! The exact time integrator (`integration.method = "exact"`, `docs/physics.md` §6.1): the FE
 //! semi-discrete system `M u'' + C u' + K u = b F(t) + f_feed` integrated with no time error,
 //! mode by mode, for a prescribed history that is piecewise polynomial (the paper's pulse,
 //! any `kind = "piecewise"` table, rectangular and trapezoidal pulses, a CSV table linearly

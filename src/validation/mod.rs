@@ -912,7 +912,7 @@ fn report_exact(w: &mut String, results: &[CaseResult]) {
         w,
         "\n## The same mesh exact in time: the mesh's error and the step's, separated\n"
     );
-    let _ = writeln!(w, "(e) is the FE semi-discrete system of (a) (same mesh, mass, damping and sample times) integrated exactly in time, mode by mode (`integration.method = \"exact\"`, docs/physics.md §6.3). (e) vs (b) is the decayed transient alone (exact in time on both sides: exp(-7) = 0.09 % at most); (e) vs (c1) is the mesh's error alone; (a) vs (e) is the step's error alone. The RMS columns cover the whole run from rest, normalised by the steady analytic peak-to-peak: (a) - (e) is the step's error, (e) - analytic transient the mesh's.\n");
+    let _ = writeln!(w, "(e) is the FE semi-discrete system of (a) (same mesh, mass, damping and sample times) integrated exactly in time, mode by mode (`integration.method = \"exact\"`, docs/physics.md §6.1). (e) vs (b) is the decayed transient alone (exact in time on both sides: exp(-7) = 0.09 % at most); (e) vs (c1) is the mesh's error alone; (a) vs (e) is the step's error alone. The RMS columns cover the whole run from rest, normalised by the steady analytic peak-to-peak: (a) - (e) is the step's error, (e) - analytic transient the mesh's.\n");
     let _ = writeln!(w, "| case | (e) exact p2p stress (MPa) | (e) vs (b) FE-FD | (e) vs MA (mesh) | (a) TD vs (e) (step) | displacement: (e) vs MA | displacement: TD vs (e) | RMS (a) - (e): stress, displacement | RMS (e) - analytic: stress, displacement | (e) wall (s) |");
     let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
     for c in results {
