@@ -223,3 +223,211 @@ fn jittered_force_without_variability_is_the_periodic_train() {
         assert!((f.force(t) - periodic).abs() < 1e-9, "{t}");
     }
 }
+
+// ---- wiring into scenarios, `dthsim run` and the case layer ([blow_timing]) ----
+
+mod wiring {
+    use std::collections::BTreeMap;
+    use std::path::{Path, PathBuf};
+    use std::process::Command;
+
+    use dthsim::excitation::jitter::{JitterSpec, JitteredTrain};
+    use dthsim::scenario::Scenario;
+
+    fn dir() -> PathBuf {
+        let d = std::env::temp_dir().join(format!("dthsim-jitter-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// A 30 m string with the paper's pulse and the given `[blow_timing]` table text.
+    fn scenario(name: &str, blow_timing: &str) -> PathBuf {
+        let text = format!(
+            r#"name = "{name}"
+[[string.sections]]
+length_m = 30.0
+area_m2 = 0.0057
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.06e11
+[mesh]
+elements = 60
+mass = "mixed"
+[damping]
+kind = "modal"
+ratio = 0.01
+[integration]
+dt_s = 2e-5
+[output]
+sample_rate_hz = 2000.0
+field_rate_hz = 20.0
+{blow_timing}
+"#
+        );
+        let p = dir().join(format!("{name}.toml"));
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    /// Payloads of the `/probes` channel (every message: log time and bytes).
+    fn probe_payloads(path: &Path) -> BTreeMap<String, Vec<(u64, Vec<u8>)>> {
+        let bytes = std::fs::read(path).unwrap();
+        let mut out: BTreeMap<String, Vec<_>> = BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            out.entry(m.channel.topic.clone())
+                .or_default()
+                .push((m.log_time, m.data.into_owned()));
+        }
+        out
+    }
+
+    fn run(scenario: &Path, out: &Path) -> BTreeMap<String, Vec<(u64, Vec<u8>)>> {
+        let o = Command::new(env!("CARGO_BIN_EXE_dthsim"))
+            .args([
+                "run",
+                scenario.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ])
+            .args(["--duration", "0.5"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        probe_payloads(out)
+    }
+
+    const JITTER: &str = "[blow_timing]\nseed = 7\nblow_time_std_s = 2e-3\nperiod_walk_std_s = 1e-4\namplitude_cv = 0.1\nf0_rate_hz_per_s = 0.5\n";
+
+    /// Same seed: the same payloads on every data channel; another seed, or no table: others
+    /// (so the table reaches the load the solver integrates).
+    #[test]
+    fn same_seed_same_payloads_other_seed_other_payloads() {
+        let a = run(&scenario("jit-a", JITTER), &dir().join("a.mcap"));
+        let b = run(&scenario("jit-a", JITTER), &dir().join("b.mcap"));
+        let other = JITTER.replace("seed = 7", "seed = 8");
+        let c = run(&scenario("jit-c", &other), &dir().join("c.mcap"));
+        let d = run(&scenario("jit-d", ""), &dir().join("d.mcap"));
+        let topics: Vec<_> = a
+            .keys()
+            .filter(|t| t.starts_with("/probe"))
+            .cloned()
+            .collect();
+        assert!(!topics.is_empty(), "no probe channel in {:?}", a.keys());
+        for t in &topics {
+            assert!(a[t] == b[t], "{t}: same seed must give the same payloads");
+            assert!(a[t] != c[t], "{t}: another seed gave the same payloads");
+            assert!(a[t] != d[t], "{t}: the jitter did not reach the load");
+        }
+    }
+
+    /// Stress samples of the `/probes` channel (JSON payloads).
+    fn stresses(m: &BTreeMap<String, Vec<(u64, Vec<u8>)>>) -> Vec<f64> {
+        m["/probes"]
+            .iter()
+            .flat_map(|(_, p)| {
+                let v: serde_json::Value = serde_json::from_slice(p).unwrap();
+                v["stress_pa"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
+    /// A table with every variability at zero is the regular train. Not bit for bit: the
+    /// schedule's grid is a running sum of periods, `k T` to within `k` roundings (10 blows in
+    /// 0.5 s: <= 10 ulp(0.5 s) ~ 1.1e-15 s); the pulse's steepest slope (1.35e10 N/s) turns that
+    /// into <= 1.5e-5 N, 7e-10 of its 22 kN peak, and the linear response moves by at most that
+    /// fraction of its largest value: tolerance 1e-8 of the largest |stress| (x14 margin).
+    #[test]
+    fn zero_variability_is_the_regular_train() {
+        let a = stresses(&run(
+            &scenario("jit-zero", "[blow_timing]\nseed = 3\n"),
+            &dir().join("z.mcap"),
+        ));
+        let d = stresses(&run(&scenario("jit-none", ""), &dir().join("n.mcap")));
+        assert_eq!(a.len(), d.len());
+        let scale = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let worst = a
+            .iter()
+            .zip(&d)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        println!("zero variability vs regular train: largest |stress| difference {worst:.3e} Pa of {scale:.3e} Pa");
+        assert!(scale > 1e5 && worst <= 1e-8 * scale, "{worst} vs {scale}");
+    }
+
+    /// The train the case integrates: the pulse of the excitation at each scheduled blow,
+    /// scaled by its amplitude (checked at the pulse's middle for the first 20 blows).
+    #[test]
+    fn train_is_the_pulse_at_each_blow() {
+        let s = Scenario::load(&scenario("jit-train", JITTER)).unwrap();
+        let spec = s.blow_timing.expect("blow_timing parsed");
+        assert_eq!(
+            spec,
+            JitterSpec {
+                seed: 7,
+                time_jitter_s: 2e-3,
+                period_walk_s: 1e-4,
+                amplitude_scatter: 0.1,
+                f0_drift_hz_per_s: 0.5
+            }
+        );
+        let train = JitteredTrain::new(spec, &s.excitation, 1.0).unwrap();
+        let tau = s.excitation.pulse_duration_s();
+        let mid = s.excitation.force(0.5 * tau);
+        assert!(train.blows().len() >= 20);
+        for b in &train.blows()[..20] {
+            let f = train.force(b.time_s + 0.5 * tau);
+            assert!(
+                (f - b.amplitude * mid).abs() <= 1e-9 * mid.abs(),
+                "{b:?}: {f} vs {}",
+                b.amplitude * mid
+            );
+        }
+        // between blows the force is zero
+        let (b0, b1) = (train.blows()[3], train.blows()[4]);
+        assert_eq!(train.force(0.5 * (b0.time_s + tau + b1.time_s)), 0.0);
+    }
+
+    /// Bad values: file, key, value and what is allowed.
+    #[test]
+    fn bad_values_are_named() {
+        for (table, key) in [
+            (
+                "[blow_timing]\nblow_time_std_s = 1e-3\n",
+                "blow_timing.seed = (missing)",
+            ),
+            ("[blow_timing]\nseed = -1\n", "blow_timing.seed = -1"),
+            (
+                "[blow_timing]\nseed = 1\nblow_time_std_s = 0.02\n",
+                "blow_timing.blow_time_std_s = 2e-2",
+            ),
+            (
+                "[blow_timing]\nseed = 1\namplitude_cv = -0.1\n",
+                "blow_timing.amplitude_cv = -1e-1",
+            ),
+            (
+                "[blow_timing]\nseed = 1\nf0_rate_hz_per_s = nan\n",
+                "blow_timing.f0_rate_hz_per_s = NaN",
+            ),
+            (
+                "[blow_timing]\nseed = 1\nperiod_walk_std_s = 1.0\n",
+                "blow_timing.period_walk_std_s = 1e0",
+            ),
+        ] {
+            let p = scenario("jit-bad", table);
+            let e = Scenario::load(&p)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            assert!(
+                e.contains(key)
+                    && e.contains("jit-bad.toml")
+                    && (e.contains("must") || e.contains("required")),
+                "{table}: {e}"
+            );
+        }
+    }
+}

@@ -298,7 +298,18 @@ impl Case {
         let model = &self.model;
         match (&self.forcing, contact) {
             (CaseForcing::Prescribed(e), _) => {
-                let force = |t: f64| e.force(t);
+                // `[blow_timing]`: the jittered train of the pulse, scheduled before the loop
+                let train = self
+                    .scenario
+                    .blow_timing
+                    .map(|j| crate::excitation::jitter::JitteredTrain::new(j, e, spec.duration_s))
+                    .transpose()
+                    .map_err(|message| SolverError::BottomLoad {
+                        time_s: 0.0,
+                        step: 0,
+                        message,
+                    })?;
+                let force = |t: f64| train.as_ref().map_or_else(|| e.force(t), |j| j.force(t));
                 simulate_driven(
                     model,
                     spec,

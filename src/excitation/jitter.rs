@@ -222,3 +222,192 @@ impl<P: Fn(f64) -> f64> JitteredForce<P> {
             .sum()
     }
 }
+
+/// Largest number of blows a jittered run may schedule (24 bytes each: 96 MB), checked before
+/// the schedule is allocated.
+pub const MAX_BLOWS: u64 = 4_000_000;
+
+/// The `[blow_timing]` table of a scenario file (serde boundary): the variability of the blows
+/// of a prescribed pulse train (`docs/physics.md` §3.1). Every key but `seed` defaults to 0.
+#[derive(Debug, Clone, Default, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlowTimingFile {
+    /// Seed of the random stream (required: a jittered run is reproducible only with it).
+    pub seed: Option<i64>,
+    /// Standard deviation of the independent jitter of each blow time about the grid, s.
+    #[serde(default)]
+    pub blow_time_std_s: f64,
+    /// Standard deviation of the per-blow increment of the random walk of the period, s.
+    #[serde(default)]
+    pub period_walk_std_s: f64,
+    /// Coefficient of variation of the blow amplitude (relative standard deviation).
+    #[serde(default)]
+    pub amplitude_cv: f64,
+    /// Linear change of the impact frequency over the run, Hz/s.
+    #[serde(default)]
+    pub f0_rate_hz_per_s: f64,
+}
+
+impl BlowTimingFile {
+    /// Validates the table for a scenario driven by `excitation` (`contact`: the scenario has a
+    /// contact model, which this table does not drive). Errors name the file, key, value and
+    /// what is allowed.
+    pub fn validate(
+        &self,
+        file: &std::path::Path,
+        excitation: &super::Excitation,
+        contact: bool,
+    ) -> Result<JitterSpec, super::ExcitationError> {
+        let bad =
+            |key: &str, value: String, allowed: String| super::ExcitationError::InvalidValue {
+                file: file.to_path_buf(),
+                key: format!("blow_timing.{key}"),
+                value,
+                allowed,
+            };
+        if contact {
+            return Err(bad(
+                "seed".into(),
+                "(table)".into(),
+                "[blow_timing] drives a prescribed force only; with a [contact] model it is not implemented (remove the table)".into(),
+            ));
+        }
+        let Some(period) = excitation.period_s() else {
+            return Err(bad(
+                "seed".into(),
+                "(table)".into(),
+                "needs a periodic excitation (set excitation.period_s)".into(),
+            ));
+        };
+        if matches!(
+            excitation.history(),
+            super::history::History::Synthesis { .. }
+        ) {
+            return Err(bad("seed".into(), "(table)".into(), "needs a train of pulses; a kind = \"fourier\" synthesis is not one (use the pulse itself)".into()));
+        }
+        let seed = match self.seed {
+            Some(s) if s >= 0 => s as u64,
+            Some(s) => return Err(bad("seed", s.to_string(), "must be an integer >= 0".into())),
+            None => {
+                return Err(bad(
+                    "seed",
+                    "(missing)".into(),
+                    "is required (an integer >= 0; the same seed gives the same run)".into(),
+                ))
+            }
+        };
+        let f0 = 1.0 / period;
+        let within = |key: &str, v: f64, lo: f64, hi: f64, what: &str| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(v)
+            } else {
+                Err(bad(
+                    key,
+                    format!("{v:e}"),
+                    format!("must be finite and in [{lo:e}, {hi:e}] ({what})"),
+                ))
+            }
+        };
+        Ok(JitterSpec {
+            seed,
+            time_jitter_s: within(
+                "blow_time_std_s",
+                self.blow_time_std_s,
+                0.0,
+                0.25 * period,
+                "s; at most a quarter of the period excitation.period_s",
+            )?,
+            period_walk_s: within(
+                "period_walk_std_s",
+                self.period_walk_std_s,
+                0.0,
+                0.01 * period,
+                "s per blow; at most 1 % of the period",
+            )?,
+            amplitude_scatter: within(
+                "amplitude_cv",
+                self.amplitude_cv,
+                0.0,
+                1.0,
+                "relative standard deviation",
+            )?,
+            f0_drift_hz_per_s: within(
+                "f0_rate_hz_per_s",
+                self.f0_rate_hz_per_s,
+                -f0,
+                f0,
+                "Hz/s; at most f0 = 1 / excitation.period_s per second",
+            )?,
+        })
+    }
+}
+
+/// A jittered train of the pulses of a periodic [`super::Excitation`] over a run: the blows of
+/// a [`BlowSchedule`] up to the end of the run, sorted by time, allocated once before the time
+/// loop; `force(t)` is stateless (a binary search), so the solver may evaluate it at any time
+/// and from any thread.
+#[derive(Debug, Clone)]
+pub struct JitteredTrain {
+    excitation: super::Excitation,
+    pulse_s: f64,
+    blows: Vec<Blow>,
+}
+
+impl JitteredTrain {
+    /// The train of `excitation`'s pulse (one period of it, `[0, pulse_duration_s)`) over
+    /// `[0, duration_s]`. Error (text) when the excitation is not periodic or the run would
+    /// need more than [`MAX_BLOWS`] blows.
+    pub fn new(
+        spec: JitterSpec,
+        excitation: &super::Excitation,
+        duration_s: f64,
+    ) -> Result<Self, String> {
+        let period = excitation
+            .period_s()
+            .ok_or("blow timing needs a periodic excitation")?;
+        // The grid spacing is kept >= period / 10 (see `BlowSchedule`), and the jitter is at
+        // most a quarter period: a bound on the count before anything is allocated.
+        let bound = (duration_s.max(0.0) / (0.1 * period)).ceil() + 30.0;
+        if !(bound <= MAX_BLOWS as f64) {
+            return Err(format!(
+                "blow timing: a run of {duration_s} s may need {bound:.3e} blows, more than {MAX_BLOWS}; shorten the run"
+            ));
+        }
+        let schedule = BlowSchedule::new(spec, 1.0 / period)
+            .map_err(|(k, v, a)| format!("blow timing: {k} = {v}: must be {a}"))?;
+        let pulse_s = excitation.pulse_duration_s().min(period);
+        let horizon = duration_s + 0.25 * period + spec.time_jitter_s * 8.0;
+        let mut blows = Vec::with_capacity(bound as usize);
+        for b in schedule {
+            // grid times only grow; stop once the grid (hence every later blow) is past the run
+            if b.time_s - 8.0 * spec.time_jitter_s > horizon || blows.len() as f64 >= bound {
+                break;
+            }
+            blows.push(b);
+        }
+        blows.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+        Ok(Self {
+            excitation: excitation.clone(),
+            pulse_s,
+            blows,
+        })
+    }
+
+    /// The blows of the run, in time order.
+    pub fn blows(&self) -> &[Blow] {
+        &self.blows
+    }
+
+    /// `F(t) = sum_k a_k p(t - t_k)`, `p` the excitation on `[0, pulse)`, zero elsewhere.
+    pub fn force(&self, t_s: f64) -> f64 {
+        let first = self
+            .blows
+            .partition_point(|b| b.time_s + self.pulse_s <= t_s);
+        self.blows[first..]
+            .iter()
+            .take_while(|b| b.time_s <= t_s)
+            .filter(|b| t_s - b.time_s < self.pulse_s)
+            .map(|b| b.amplitude * self.excitation.force(t_s - b.time_s))
+            .sum()
+    }
+}

@@ -39,6 +39,8 @@ pub struct ScenarioFile {
     // --- end contact model ---
     /// The hammer's blow energy, for the energy consistency of a prescribed force.
     pub hammer: Option<HammerFile>,
+    /// Blow-timing variability of a prescribed force (`docs/physics.md` §3.1).
+    pub blow_timing: Option<crate::excitation::jitter::BlowTimingFile>,
 }
 
 /// `[hammer]`: what one blow of the hammer can deliver (`docs/physics.md` §8): either

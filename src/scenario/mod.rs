@@ -145,6 +145,8 @@ pub struct Scenario {
     pub input_files: Vec<PathBuf>,
     /// The hammer's blow energy, J (`[hammer]`), `None` when not declared.
     pub blow_energy_j: Option<f64>,
+    /// Blow-timing variability of the prescribed force (`[blow_timing]`), `None` = regular.
+    pub blow_timing: Option<crate::excitation::jitter::JitterSpec>,
 }
 
 impl Scenario {
@@ -829,6 +831,10 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         file,
         key_prefix: "excitation",
     })?;
+    let blow_timing = match &raw.blow_timing {
+        Some(b) => Some(b.validate(file, &excitation, contact.is_some())?),
+        None => None,
+    };
     let name = raw.name.clone().unwrap_or_else(|| {
         file.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -849,6 +855,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         contact,
         input_files,
         blow_energy_j,
+        blow_timing,
     };
     if scenario.mesh.resolution.is_none() {
         // The automatic mesh gets the limit of explicit meshes, checked before it is built.
