@@ -527,3 +527,96 @@ fn shards_join_to_the_single_run() {
     }
     assert_eq!(joined, whole);
 }
+
+/// Plan = run: the time-domain figures of a `[time_domain]` row equal the case layer's run
+/// (`dthsim::run`, the in-memory twin of `dthsim run`) of the same case, the plan's scenario at
+/// that length (`dthsim::plan::time_domain::scenario_at`), for the time at the length.
+///
+/// Compared: the largest |stress| and the peak-to-peak (largest minus smallest sample) at the
+/// plan's probe and the largest of both over the 16 string points, from the run's full
+/// histories against the plan's streamed extremes. Tolerance: none (exact equality). Both
+/// integrate the same case with the same step, formulation and sample cadence (`dthsim run`'s:
+/// the scenario's rate and its field-snapshot steps), so the samples are the same floating-point
+/// numbers, and a maximum or minimum of the same numbers is exact in any order.
+/// Also printed: the build-up estimate (single mode from rest) against the run.
+#[test]
+fn plan_time_domain_figures_equal_the_case_run() {
+    // 21 rods (126.91 m, next to the paper's 128.07 m resonance); 1 s at the length
+    // (ROP = 6 m/s) keeps the test short.
+    let file = plans_dir().join("paper-pipe-6m-rods.toml");
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("counts = [1, 33]", "counts = [20, 21]")
+        .replace("f0_step_hz = 0.25", "f0_step_hz = 6.0")
+        .replace(
+            "rate_of_penetration_m_h = 30.0",
+            "rate_of_penetration_m_h = 21600.0",
+        )
+        + "\n[time_domain]\nrod_counts = [21]\n";
+    let spec = PlanSpec::from_toml(&text, &file).unwrap();
+    let table = run_plan(&spec).unwrap();
+    assert!(table.rows[0].run.is_none(), "20 rods were not asked for");
+    let row = &table.rows[1];
+    let x = row.run.expect("21 rods integrated in time");
+    assert_eq!(x.duration_s, 1.0);
+
+    let s = dthsim::plan::time_domain::scenario_at(&spec, row.length_m).unwrap();
+    let r = dthsim::run(
+        &s,
+        &dthsim::Options {
+            duration_s: Some(x.duration_s),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let ptp = |i: usize| {
+        let h = &r.stress_pa[i];
+        h.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v))
+            - h.iter().fold(f64::INFINITY, |m, &v| m.min(v))
+    };
+    let probe = r.probe_index("probe").unwrap();
+    assert_eq!(r.probe_depth_m[probe], spec.depth_fraction * row.length_m);
+    let points: Vec<usize> = (1..=spec.string_points)
+        .map(|j| r.probe_index(&format!("s{j}")).unwrap())
+        .collect();
+    let string_peak = points
+        .iter()
+        .map(|&i| r.peak_abs_stress_pa(i))
+        .fold(0.0, f64::max);
+    let string_ptp = points.iter().map(|&i| ptp(i)).fold(0.0, f64::max);
+    println!(
+        "21 rods, {:.2} m, 1 s: run string p2p {:.3} MPa (plan {:.3}), string peak {:.3} MPa (plan {:.3}), probe p2p {:.3} MPa; build-up estimate: reached p2p {:.3} MPa, peak {:.3} MPa; steady p2p {:.3} MPa; {} steps",
+        row.length_m,
+        string_ptp * 1e-6,
+        x.string_ptp_pa * 1e-6,
+        string_peak * 1e-6,
+        x.string_peak_pa * 1e-6,
+        ptp(probe) * 1e-6,
+        row.reached_ptp_pa * 1e-6,
+        row.reached_peak_pa * 1e-6,
+        row.steady.string_ptp_stress_pa * 1e-6,
+        x.steps
+    );
+    assert_eq!(x.steps, r.stats.steps);
+    assert_eq!(x.probe_peak_pa, r.peak_abs_stress_pa(probe));
+    assert_eq!(x.probe_ptp_pa, ptp(probe));
+    assert_eq!(x.string_peak_pa, string_peak);
+    assert_eq!(x.string_ptp_pa, string_ptp);
+    assert!(
+        x.string_ptp_pa > 1e7,
+        "a real response: {}",
+        x.string_ptp_pa
+    );
+}
+
+/// `[time_domain]`: a rod count outside the plan is refused with the key and value.
+#[test]
+fn time_domain_rod_count_outside_the_plan_is_refused() {
+    let file = plans_dir().join("paper-pipe-6m-rods.toml");
+    let text = std::fs::read_to_string(&file).unwrap() + "\n[time_domain]\nrod_counts = [34]\n";
+    let e = PlanSpec::from_toml(&text, &file).err().unwrap().to_string();
+    assert!(
+        e.contains("time_domain.rod_counts[0] = 34") && e.contains("paper-pipe-6m-rods.toml"),
+        "{e}"
+    );
+}

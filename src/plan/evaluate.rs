@@ -96,6 +96,8 @@ pub struct PlanRow {
     pub safe_fraction: f64,
     /// The verdict.
     pub verdict: Verdict,
+    /// The time-domain figures of the stay (`[time_domain] rod_counts`), else `None`.
+    pub run: Option<super::time_domain::RunFigures>,
 }
 
 /// The plan's rows in length order.
@@ -188,26 +190,16 @@ fn sections_at(spec: &PlanSpec, l: f64) -> Vec<Section> {
     s
 }
 
-#[allow(clippy::too_many_arguments)]
-fn row(
+/// The dominant Eq. 27 resonance at one length: `(score, n, i, f_i)` (score `|c_n| A(r) / i`).
+fn dominant_resonance(
     spec: &PlanSpec,
-    settings: &MapSettings,
-    engine: &Engine,
-    freqs: &[f64],
-    series: &[FourierSeries],
-    rod_count: usize,
-    l: f64,
-) -> Result<PlanRow, PlanError> {
-    let zeta = spec.zeta;
-    let f0 = spec.f0_nominal_hz;
-    let sections = sections_at(spec, l);
-    let steady = steady_at(spec, settings, engine, f0, &series[0], 0, l)?;
-    let ss = steady.string_ptp_stress_pa;
-
-    // dominant resonance (n, i)
+    sections: &[Section],
+    series: &FourierSeries,
+) -> (f64, usize, usize, f64) {
+    let (zeta, f0) = (spec.zeta, spec.f0_nominal_hz);
     let nh = RESONANCE_HARMONICS.min(spec.harmonics);
-    let modes = natural_frequencies_hz(&sections, nh as f64 * f0 * 1.2 + 1.0, 100_000);
-    let c_abs = |n: usize| series[0].a[n - 1].hypot(series[0].b[n - 1]);
+    let modes = natural_frequencies_hz(sections, nh as f64 * f0 * 1.2 + 1.0, 100_000);
+    let c_abs = |n: usize| series.a[n - 1].hypot(series.b[n - 1]);
     let mut best = (0.0f64, 1usize, 1usize, f64::NAN);
     for n in 1..=nh {
         let fn_ = n as f64 * f0;
@@ -223,47 +215,38 @@ fn row(
             }
         }
     }
-    let (score, n, i, fi) = best;
-    let (mode_frequency_hz, detuning_zeta) = if fi.is_finite() {
-        (fi, (n as f64 * f0 / fi - 1.0) / zeta)
-    } else {
-        (f64::NAN, f64::NAN)
-    };
+    best
+}
 
-    // energy
-    let work = steady_work_per_period_j(&sections, &series[0], zeta, spec.harmonics)?;
-    let energy_factor = energy_limited_factor(spec.blow_energy_j, work);
-
-    // build-up of the resonant mode from rest
-    let t_l = spec.rod_length_m / spec.rop_m_s;
-    let wi = std::f64::consts::TAU * mode_frequency_hz;
-    let tau_s = 1.0 / (zeta * wi);
-    let delta = std::f64::consts::TAU * n as f64 * f0 - wi;
+/// Largest envelope `b(t) = |1 - e^{-(zeta w_i + i (n w - w_i)) t}|` over `[0, t_l]`.
+fn buildup_factor(zeta: f64, wi: f64, delta: f64, t_l: f64) -> f64 {
     let env = |t: f64| (C64::new(1.0, 0.0) - (C64::new(-zeta * wi, -delta) * t).exp()).norm();
-    let buildup_factor = if !wi.is_finite() {
-        1.0
+    if !wi.is_finite() {
+        return 1.0;
+    }
+    // the first beat holds the largest envelope (later ones are damped)
+    let span = if delta != 0.0 {
+        t_l.min(std::f64::consts::TAU / delta.abs())
     } else {
-        // the first beat holds the largest envelope (later ones are damped)
-        let span = if delta != 0.0 {
-            t_l.min(std::f64::consts::TAU / delta.abs())
-        } else {
-            t_l
-        };
-        let m = 4096;
-        (0..=m)
-            .map(|j| env(span * j as f64 / m as f64))
-            .chain(std::iter::once(env(t_l)))
-            .fold(0.0, f64::max)
+        t_l
     };
-    let area_top = sections[0].area_m2;
-    let resonant_ptp_pa = (2.0 * score * 2.0 / (area_top * std::f64::consts::PI)).min(ss);
-    let reached_ptp_pa = ss - resonant_ptp_pa + resonant_ptp_pa * buildup_factor;
-    let ratio = if ss > 0.0 { reached_ptp_pa / ss } else { 1.0 };
-    let reached_peak_pa = steady.string_peak_stress_pa * ratio;
-    let energy_limited_ptp_pa = ss * energy_factor;
-    let energy_limited_peak_pa = steady.string_peak_stress_pa * energy_factor;
+    let m = 4096;
+    (0..=m)
+        .map(|j| env(span * j as f64 / m as f64))
+        .chain(std::iter::once(env(t_l)))
+        .fold(0.0, f64::max)
+}
 
-    // fatigue: continuum history at the depth of the largest peak-to-peak
+/// Fatigue of the continuum stress period at `depth_m`: its peak-to-peak and the Miner damage
+/// per period at the scales `1`, `k_reached`, `k_energy` (NaN where the history is unavailable).
+fn fatigue(
+    spec: &PlanSpec,
+    sections: &[Section],
+    series: &FourierSeries,
+    depth_m: f64,
+    k_reached: f64,
+    k_energy: f64,
+) -> Result<(f64, (f64, f64, f64)), PlanError> {
     let samples = (2 * spec.harmonics + 1).next_power_of_two().max(4);
     let fft = Fft::new(samples).ok_or_else(|| PlanError::Invalid {
         file: spec.file.clone(),
@@ -275,41 +258,45 @@ fn row(
     let mut hist = vec![0.0; samples];
     let mut phasors = Vec::with_capacity(spec.harmonics + 1);
     let ok = stress_period_into(
-        &sections,
-        &series[0],
-        zeta,
+        sections,
+        series,
+        spec.zeta,
         spec.harmonics,
-        steady.string_ptp_depth_m,
+        depth_m,
         &fft,
         &mut z,
         &mut hist,
         &mut phasors,
     );
-    let (continuum_ptp_pa, d_period) = if ok {
-        // the exact extremes of the series, as the sweep engine (`crate::sweep::extremum`)
-        let (lo, hi) =
-            crate::sweep::extremum::exact_extremes(phasors[0].re, &phasors[1..], samples, |j| {
-                hist[j]
-            });
-        // a periodic record: start and end at the largest value, so every cycle closes
-        let jmax = hist
-            .iter()
-            .enumerate()
-            .fold(0, |m, (j, &v)| if v > hist[m] { j } else { m });
-        let rotated: Vec<f64> = hist[jmax..].iter().chain(&hist[..=jmax]).copied().collect();
-        let damage = |scale: f64| {
-            let scaled: Vec<f64> = rotated.iter().map(|v| v * scale).collect();
-            miner_damage(&rainflow(&scaled), &spec.sn)
-        };
-        let k_reached = ratio;
-        let k_energy = ratio.min(energy_factor);
-        (hi - lo, (damage(1.0), damage(k_reached), damage(k_energy)))
-    } else {
-        (f64::NAN, (f64::NAN, f64::NAN, f64::NAN))
+    if !ok {
+        return Ok((f64::NAN, (f64::NAN, f64::NAN, f64::NAN)));
+    }
+    // the exact extremes of the series, as the sweep engine (`crate::sweep::extremum`)
+    let (lo, hi) =
+        crate::sweep::extremum::exact_extremes(phasors[0].re, &phasors[1..], samples, |j| hist[j]);
+    // a periodic record: start and end at the largest value, so every cycle closes
+    let jmax = hist
+        .iter()
+        .enumerate()
+        .fold(0, |m, (j, &v)| if v > hist[m] { j } else { m });
+    let rotated: Vec<f64> = hist[jmax..].iter().chain(&hist[..=jmax]).copied().collect();
+    let damage = |scale: f64| {
+        let scaled: Vec<f64> = rotated.iter().map(|v| v * scale).collect();
+        miner_damage(&rainflow(&scaled), &spec.sn)
     };
-    let periods_at_length = t_l * f0;
+    Ok((hi - lo, (damage(1.0), damage(k_reached), damage(k_energy))))
+}
 
-    // f0 window
+/// The widest f0 interval of the grid whose steady string peak-to-peak is at or below the
+/// threshold, and the fraction of the grid below it.
+fn f0_window(
+    spec: &PlanSpec,
+    settings: &MapSettings,
+    engine: &Engine,
+    freqs: &[f64],
+    series: &[FourierSeries],
+    l: f64,
+) -> Result<(Option<(f64, f64)>, f64), PlanError> {
     let mut safe = Vec::with_capacity(spec.f0_grid_hz.len());
     for (k, &f) in freqs.iter().enumerate().skip(1) {
         let r = steady_at(spec, settings, engine, f, &series[k], k, l)?;
@@ -334,6 +321,66 @@ fn row(
         j += 1;
     }
     let safe_fraction = safe.iter().filter(|&&s| s).count() as f64 / safe.len().max(1) as f64;
+    Ok((window_hz, safe_fraction))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn row(
+    spec: &PlanSpec,
+    settings: &MapSettings,
+    engine: &Engine,
+    freqs: &[f64],
+    series: &[FourierSeries],
+    rod_count: usize,
+    l: f64,
+) -> Result<PlanRow, PlanError> {
+    let zeta = spec.zeta;
+    let f0 = spec.f0_nominal_hz;
+    let sections = sections_at(spec, l);
+    let steady = steady_at(spec, settings, engine, f0, &series[0], 0, l)?;
+    let ss = steady.string_ptp_stress_pa;
+
+    let (score, n, i, fi) = dominant_resonance(spec, &sections, &series[0]);
+    let (mode_frequency_hz, detuning_zeta) = if fi.is_finite() {
+        (fi, (n as f64 * f0 / fi - 1.0) / zeta)
+    } else {
+        (f64::NAN, f64::NAN)
+    };
+
+    // energy
+    let work = steady_work_per_period_j(&sections, &series[0], zeta, spec.harmonics)?;
+    let energy_factor = energy_limited_factor(spec.blow_energy_j, work);
+
+    // build-up of the resonant mode from rest
+    let t_l = spec.rod_length_m / spec.rop_m_s;
+    let wi = std::f64::consts::TAU * mode_frequency_hz;
+    let tau_s = 1.0 / (zeta * wi);
+    let delta = std::f64::consts::TAU * n as f64 * f0 - wi;
+    let buildup_factor = buildup_factor(zeta, wi, delta, t_l);
+    let area_top = sections[0].area_m2;
+    let resonant_ptp_pa = (2.0 * score * 2.0 / (area_top * std::f64::consts::PI)).min(ss);
+    let reached_ptp_pa = ss - resonant_ptp_pa + resonant_ptp_pa * buildup_factor;
+    let ratio = if ss > 0.0 { reached_ptp_pa / ss } else { 1.0 };
+    let reached_peak_pa = steady.string_peak_stress_pa * ratio;
+    let energy_limited_ptp_pa = ss * energy_factor;
+    let energy_limited_peak_pa = steady.string_peak_stress_pa * energy_factor;
+
+    // fatigue: continuum history at the depth of the largest peak-to-peak
+    let (continuum_ptp_pa, d_period) = fatigue(
+        spec,
+        &sections,
+        &series[0],
+        steady.string_ptp_depth_m,
+        ratio,
+        ratio.min(energy_factor),
+    )?;
+    let periods_at_length = t_l * f0;
+    let (window_hz, safe_fraction) = f0_window(spec, settings, engine, freqs, series, l)?;
+    let run = if rod_count > 0 && spec.time_domain_counts.contains(&rod_count) {
+        Some(super::time_domain::run_at(spec, l)?)
+    } else {
+        None
+    };
 
     let expected_peak = reached_peak_pa.min(energy_limited_peak_pa);
     let verdict = if expected_peak > spec.yield_strength_pa {
@@ -370,5 +417,6 @@ fn row(
         window_hz,
         safe_fraction,
         verdict,
+        run,
     })
 }

@@ -39,6 +39,7 @@ pub mod continuum;
 pub mod evaluate;
 pub mod output;
 pub mod spec;
+pub mod time_domain;
 
 pub use evaluate::{run_plan, run_plan_shard, PlanRow, PlanTable, Verdict};
 pub use spec::PlanSpec;
@@ -72,6 +73,9 @@ pub enum PlanError {
     /// The sweep engines refused a case.
     #[error(transparent)]
     Sweep(#[from] crate::sweep::SweepError),
+    /// The case layer refused a time-domain row.
+    #[error(transparent)]
+    Case(#[from] crate::case::CaseError),
     /// The analytic layer refused a case.
     #[error(transparent)]
     Analytic(#[from] crate::analytic::AnalyticError),
@@ -91,6 +95,7 @@ impl PlanError {
         match self {
             Self::Io { .. } => false,
             Self::Sweep(e) => e.is_input_error(),
+            Self::Case(e) => !matches!(e, crate::case::CaseError::Solver { .. }),
             _ => true,
         }
     }

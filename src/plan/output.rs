@@ -9,7 +9,7 @@ use super::spec::PlanSpec;
 use super::PlanError;
 
 /// CSV column names.
-pub const COLUMNS: [&str; 33] = [
+pub const COLUMNS: [&str; 38] = [
     "rod_count",
     "length_m",
     "f0_hz",
@@ -43,6 +43,11 @@ pub const COLUMNS: [&str; 33] = [
     "safe_fraction",
     "verdict",
     "rests_on",
+    "run_duration_s",
+    "run_probe_peak_pa",
+    "run_probe_ptp_pa",
+    "run_string_peak_pa",
+    "run_string_ptp_pa",
 ];
 
 fn opt(v: Option<f64>) -> String {
@@ -57,7 +62,7 @@ pub fn to_csv(spec: &PlanSpec, t: &PlanTable) -> String {
         let s = &r.steady;
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},prescribed force",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},prescribed force,{},{},{},{},{}",
             r.rod_count,
             r.length_m,
             s.f0_hz,
@@ -90,6 +95,11 @@ pub fn to_csv(spec: &PlanSpec, t: &PlanTable) -> String {
             s.string_ptp_stress_pa <= spec.window_ptp_threshold_pa,
             r.safe_fraction,
             r.verdict.as_str(),
+            opt(r.run.map(|x| x.duration_s)),
+            opt(r.run.map(|x| x.probe_peak_pa)),
+            opt(r.run.map(|x| x.probe_ptp_pa)),
+            opt(r.run.map(|x| x.string_peak_pa)),
+            opt(r.run.map(|x| x.string_ptp_pa)),
         );
     }
     out
@@ -171,6 +181,7 @@ pub fn summary(spec: &PlanSpec, t: &PlanTable, csv: &Path, svg: &Path) -> String
             r.verdict.as_str(),
         );
     }
+    time_domain_summary(&mut o, t);
     let _ = writeln!(
         o,
         "\nf0 window: the widest interval of the {}-point grid over {}-{} Hz where the steady string peak-to-peak stays below {} MPa at every grid point (grid points only: a resonance peak is 2 zeta n f0 wide in f0, 0.04 Hz for n = 1 at 20 Hz, and can lie between points coarser than that).\n\nFiles: `{}`, `{}`.",
@@ -182,6 +193,38 @@ pub fn summary(spec: &PlanSpec, t: &PlanTable, csv: &Path, svg: &Path) -> String
         svg.display()
     );
     o
+}
+
+/// The rows integrated in time (`[time_domain] rod_counts`) against the build-up estimate.
+fn time_domain_summary(o: &mut String, t: &PlanTable) {
+    let rows: Vec<&PlanRow> = t.rows.iter().filter(|r| r.run.is_some()).collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        o,
+        "\n## Stays integrated in time (the case layer, as `dthsim run`, from rest for the time at the length)\n"
+    );
+    let _ = writeln!(
+        o,
+        "| rods | length m | time s | run string p2p MPa | estimated reached p2p MPa | run string peak MPa | estimated reached peak MPa | run probe p2p MPa |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let Some(x) = r.run else { continue };
+        let _ = writeln!(
+            o,
+            "| {} | {:.2} | {:.1} | {} | {} | {} | {} | {} |",
+            r.rod_count,
+            r.length_m,
+            x.duration_s,
+            mpa(x.string_ptp_pa),
+            mpa(r.reached_ptp_pa),
+            mpa(x.string_peak_pa),
+            mpa(r.reached_peak_pa),
+            mpa(x.probe_ptp_pa),
+        );
+    }
 }
 
 fn io(path: &Path, e: impl std::fmt::Display) -> PlanError {
