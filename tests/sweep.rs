@@ -709,3 +709,84 @@ fn estimate_covers_the_shards_and_writes_nothing() {
         assert_eq!(only.shards[0].cases, e.shards[1].cases);
     }
 }
+
+/// The energy columns of a steady-state sweep: the steady work per blow is the energy layer's
+/// `steady_work_per_period_j` of the same string, series and zeta (the same function: equal to
+/// the bit after the CSV round trip), about 4.67 kJ at 128.07 m (issue 18), and the bound is the
+/// string peak-to-peak times `sqrt(E_blow / W)` with the scenario's 311 J (12 kg at 7.2 m/s).
+#[test]
+fn sweep_reports_steady_work_and_energy_limited_bound() {
+    let spec = SweepSpec::load(&root().join("scenarios/sweeps/paper-lengths.toml")).unwrap();
+    let t = run_sweep(&spec, None).unwrap();
+    let lengths = t.column("length_m").unwrap();
+    let work = t.column("steady_work_per_blow_j").unwrap();
+    let bound = t.column("energy_limited_string_ptp_pa").unwrap();
+    let ptp = t.column("string_ptp_stress_pa").unwrap();
+    let s = paper_scenario();
+    let e = s.blow_energy_j.unwrap();
+    assert!((e - 311.04).abs() < 1e-9, "{e}");
+    let series = s.excitation.fourier(2000).unwrap();
+    for j in 0..lengths.len() {
+        let mut rod = s.string.as_uniform().unwrap();
+        rod.length_m = lengths[j];
+        let w = dthsim::analytic::energy::steady_work_per_period_j(&[rod], &series, ZETA, 2000)
+            .unwrap();
+        assert_eq!(work[j], w, "{} m", lengths[j]);
+        let k = dthsim::analytic::energy::energy_limited_factor(e, w);
+        assert_eq!(bound[j], ptp[j] * k, "{} m", lengths[j]);
+        println!(
+            "{} m: W = {:.1} J per blow, bound {:.1} MPa (steady {:.1} MPa)",
+            lengths[j],
+            w,
+            bound[j] * 1e-6,
+            ptp[j] * 1e-6
+        );
+    }
+    assert!((work[0] - 4670.0).abs() < 10.0, "128.07 m: {} J", work[0]);
+    assert!(bound[0] < ptp[0] * 0.3);
+}
+
+/// `dthsim resonance` ranks by the steady string peak-to-peak stress, printed: the ranks are in
+/// decreasing stress, and each printed stress is the sweep engine's at that length (3 decimals
+/// of MPa as printed).
+#[test]
+fn resonance_ranked_by_steady_stress() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dthsim"))
+        .args([
+            "resonance",
+            root()
+                .join("scenarios/paper-l1-128m.toml")
+                .to_str()
+                .unwrap(),
+        ])
+        .args(["--max-length", "130"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(3)
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() > 10);
+    let m = map(500);
+    let mut ws = m.workspace();
+    for w in rows.windows(2) {
+        assert!(w[0][5] >= w[1][5], "{:?} before {:?}", w[0], w[1]);
+    }
+    for r in &rows {
+        let x = m.evaluate(r[3], &mut ws).unwrap();
+        // printed length has 4 decimals: re-evaluate at the printed length only where the
+        // stress is flat enough; compare with a tolerance of the print (0.0005 MPa) plus the
+        // change over the rounding of the length (half-power width checked by the slope)
+        let y = m.evaluate(r[3] + 5e-5, &mut ws).unwrap();
+        let slope = (y.string_ptp_stress_pa - x.string_ptp_stress_pa).abs() * 1e-6;
+        assert!(
+            (x.string_ptp_stress_pa * 1e-6 - r[5]).abs() <= 5e-4 + slope,
+            "{r:?}: {}",
+            x.string_ptp_stress_pa * 1e-6
+        );
+    }
+    assert_eq!((rows[0][1], rows[0][2]), (1.0, 1.0), "128.07 m first");
+}

@@ -39,13 +39,79 @@ fn usage(flag: &str, value: impl std::fmt::Display, allowed: &str) -> CommandErr
     }
 }
 
+/// Harmonics of the force series behind the steady stress of `dthsim resonance` (the stress
+/// at a resonant length holds every harmonic of the pulse, not only the `n` listed; 500 as
+/// `dthsim plan` and the paper sweeps).
+pub const RESONANCE_STRESS_HARMONICS: usize = 500;
+
 /// The text of `dthsim resonance`: every `(n, i, l)` of Eq. 27 with `l <= max_length_m`
-/// (default: the scenario's string length) and `n <= harmonics`, ranked by `|c_n|`.
+/// (default: the scenario's string length) and `n <= harmonics`, ranked by the steady string
+/// peak-to-peak stress at that length (the sweep engine's closed form,
+/// [`crate::sweep::HystereticMap`], with the scenario's constant modal damping), printed with
+/// the stress at `0.3 l` and `|c_n|`.
 pub fn resonance_report(
     s: &Scenario,
     max_length_m: Option<f64>,
     harmonics: usize,
 ) -> Result<String, CommandError> {
+    let (f0, a, list, stresses) = resonance_rows(s, max_length_m, harmonics)?;
+    let max_l = max_length_m.unwrap_or(s.string.length_m());
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{}: resonances of Eq. 27, l = i a / (2 n f0), a = {a:.2} m/s, f0 = {f0} Hz, l <= {max_l} m, n <= {harmonics}",
+        s.name
+    );
+    let _ = writeln!(
+        out,
+        "each length once, with its lowest (n, i); the multiples (k n, k i) resonate there too; ranked by the steady string peak-to-peak stress (closed form, {RESONANCE_STRESS_HARMONICS} harmonics, constant modal damping of the scenario; prescribed force)"
+    );
+    let _ = writeln!(
+        out,
+        "{:>5}  {:>4}  {:>5}  {:>12}  {:>10}  {:>16}  {:>15}  {:>12}",
+        "rank",
+        "n",
+        "i",
+        "length [m]",
+        "n f0 [Hz]",
+        "string p2p [MPa]",
+        "0.3 l p2p [MPa]",
+        "|c_n| [N]"
+    );
+    let mut order: Vec<usize> = (0..list.len()).collect();
+    order.sort_by(|&p, &q| {
+        stresses[q]
+            .0
+            .total_cmp(&stresses[p].0)
+            .then(list[q].length_m.total_cmp(&list[p].length_m))
+    });
+    for (k, &j) in order.iter().enumerate() {
+        let r = &list[j];
+        let _ = writeln!(
+            out,
+            "{:>5}  {:>4}  {:>5}  {:>12.4}  {:>10.1}  {:>16.3}  {:>15.3}  {:>12.2}",
+            k + 1,
+            r.n,
+            r.i,
+            r.length_m,
+            r.n as f64 * f0,
+            stresses[j].0 * 1e-6,
+            stresses[j].1 * 1e-6,
+            r.harmonic_amplitude_n
+        );
+    }
+    Ok(out)
+}
+
+type ResonanceRows = (f64, f64, Vec<crate::analytic::Resonance>, Vec<(f64, f64)>);
+
+/// The resonances of [`resonance_report`] and their steady `(string p2p, 0.3 l p2p)` stress.
+fn resonance_rows(
+    s: &Scenario,
+    max_length_m: Option<f64>,
+    harmonics: usize,
+) -> Result<ResonanceRows, CommandError> {
+    use rayon::prelude::*;
     if !(1..=100_000).contains(&harmonics) {
         return Err(usage(
             "--harmonics",
@@ -68,6 +134,16 @@ pub fn resonance_report(
             "Eq. 27 needs a uniform string (one wave speed)",
         )
     })?;
+    let zeta = match s.damping {
+        crate::scenario::Damping::Modal { ratio } if ratio > 0.0 => ratio,
+        _ => {
+            return Err(usage(
+                "SCENARIO",
+                s.file.display(),
+                "ranking by steady stress needs damping kind = \"modal\" with ratio > 0 (undamped resonances are unbounded)",
+            ))
+        }
+    };
     let period = s
         .excitation
         .period_s()
@@ -83,34 +159,27 @@ pub fn resonance_report(
             &format!("gives {} resonances up to {max_l} m; at most {MAX_RESONANCE_ROWS} are listed (lower --harmonics or --max-length)", list.len()),
         ));
     }
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "{}: resonances of Eq. 27, l = i a / (2 n f0), a = {a:.2} m/s, f0 = {f0} Hz, l <= {max_l} m, n <= {harmonics}",
-        s.name
-    );
-    let _ = writeln!(
-        out,
-        "each length once, with its lowest (n, i); the multiples (k n, k i) resonate there too; ranked by |c_n|"
-    );
-    let _ = writeln!(
-        out,
-        "{:>5}  {:>4}  {:>5}  {:>12}  {:>10}  {:>12}",
-        "rank", "n", "i", "length [m]", "n f0 [Hz]", "|c_n| [N]"
-    );
-    for (k, r) in list.iter().enumerate() {
-        let _ = writeln!(
-            out,
-            "{:>5}  {:>4}  {:>5}  {:>12.4}  {:>10.1}  {:>12.2}",
-            k + 1,
-            r.n,
-            r.i,
-            r.length_m,
-            r.n as f64 * f0,
-            r.harmonic_amplitude_n
-        );
-    }
-    Ok(out)
+    let nh = RESONANCE_STRESS_HARMONICS;
+    let full = s.excitation.fourier(nh)?;
+    let map = crate::sweep::HystereticMap::new(
+        &rod,
+        &full,
+        zeta,
+        &crate::sweep::MapSettings::with_harmonics(nh),
+    )
+    .map_err(command_error)?;
+    let stresses: Vec<(f64, f64)> = list
+        .par_iter()
+        .map_init(
+            || map.workspace(),
+            |ws, r| {
+                map.evaluate(r.length_m, ws)
+                    .map(|x| (x.string_ptp_stress_pa, x.ptp_stress_pa))
+            },
+        )
+        .collect::<Result<_, _>>()
+        .map_err(command_error)?;
+    Ok((f0, a, list, stresses))
 }
 
 fn draw_plots(spec: &SweepSpec, table: &SweepTable, out: &mut String) -> Result<(), SweepError> {

@@ -57,6 +57,41 @@ pub const ANALYTIC_COLUMNS: [&str; 10] = [
     "bottom_ptp_displacement_m",
 ];
 
+/// Energy columns of the steady-state methods, after the others: the steady work of the
+/// prescribed force per blow (`crate::analytic::energy`, `docs/physics.md` §8) and, where the
+/// scenario declares the blow energy (`[hammer]`), the energy-limited bound of the string
+/// peak-to-peak, `string_ptp sqrt(E_blow / W)` when `W > E_blow` (else the steady value);
+/// empty without a declared blow energy.
+pub const ENERGY_COLUMNS: [&str; 2] = ["steady_work_per_blow_j", "energy_limited_string_ptp_pa"];
+
+/// The sections of the scenario's string at total length `l` (the top one takes the change,
+/// as the FE map and `dthsim plan`).
+pub(crate) fn sections_at(s: &Scenario, l: f64) -> Vec<crate::model::Section> {
+    let mut v = s.string.sections().to_vec();
+    let below: f64 = v[1..].iter().map(|x| x.length_m).sum();
+    v[0].length_m = l - below;
+    v
+}
+
+/// The energy columns of one steady-state row (see [`ENERGY_COLUMNS`]).
+pub(crate) fn energy_fields(
+    s: &Scenario,
+    r: &LengthResponse,
+    series: &FourierSeries,
+    zeta: f64,
+    harmonics: usize,
+) -> Result<String, SweepError> {
+    let sections = sections_at(s, r.length_m);
+    let work =
+        crate::analytic::energy::steady_work_per_period_j(&sections, series, zeta, harmonics)
+            .map_err(|e| SweepError::invalid("length_m", r.length_m, e.to_string()))?;
+    let bound = s.blow_energy_j.map_or(String::new(), |e| {
+        (r.string_ptp_stress_pa * crate::analytic::energy::energy_limited_factor(e, work))
+            .to_string()
+    });
+    Ok(format!("{work},{bound}"))
+}
+
 /// The Fourier series of the scenario's excitation repeated at `f0_hz` (the pulse shape kept,
 /// the period `1 / f0`).
 pub fn series_at(s: &Scenario, f0_hz: f64, harmonics: usize) -> Result<FourierSeries, SweepError> {
@@ -106,10 +141,14 @@ pub const TIME_DOMAIN_COLUMNS: [&str; 9] = [
 pub fn columns(spec: &SweepSpec) -> Vec<String> {
     let mut header: Vec<String> = Vec::new();
     match &spec.method {
-        Method::Analytic { .. } => header.extend(ANALYTIC_COLUMNS.iter().map(|s| s.to_string())),
+        Method::Analytic { .. } => {
+            header.extend(ANALYTIC_COLUMNS.iter().map(|s| s.to_string()));
+            header.extend(ENERGY_COLUMNS.iter().map(|s| s.to_string()));
+        }
         Method::FeFrequency { .. } => {
             header.extend(ANALYTIC_COLUMNS.iter().map(|s| s.to_string()));
             header.push("elements".into());
+            header.extend(ENERGY_COLUMNS.iter().map(|s| s.to_string()));
         }
         Method::TimeDomain { parameters, .. } => {
             header.push("case".into());
@@ -191,12 +230,13 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
             } else {
                 (range.start / nl, (range.end - 1) / nl + 1)
             };
-            let maps: Vec<HystereticMap> = frequencies_hz[f_lo..f_hi]
+            let series: Vec<FourierSeries> = frequencies_hz[f_lo..f_hi]
                 .par_iter()
-                .map(|&f0| {
-                    let series = series_at(&spec.scenario, f0, settings.harmonics)?;
-                    HystereticMap::new(&rod, &series, zeta, settings)
-                })
+                .map(|&f0| series_at(&spec.scenario, f0, settings.harmonics))
+                .collect::<Result<_, _>>()?;
+            let maps: Vec<HystereticMap> = series
+                .par_iter()
+                .map(|series| HystereticMap::new(&rod, series, zeta, settings))
                 .collect::<Result<_, _>>()?;
             let rows: Vec<(usize, String)> = match maps.first() {
                 None => Vec::new(),
@@ -207,11 +247,17 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
                         || first.workspace(),
                         |ws, case| {
                             let map = &maps[case / nl - f_lo];
-                            map.evaluate(lengths_m[case % nl], ws).map(|mut r| {
-                                // the requested value, not its round trip through w = 2 pi / T
-                                r.f0_hz = frequencies_hz[case / nl];
-                                (case, format_analytic(&r))
-                            })
+                            let mut r = map.evaluate(lengths_m[case % nl], ws)?;
+                            // the requested value, not its round trip through w = 2 pi / T
+                            r.f0_hz = frequencies_hz[case / nl];
+                            let e = energy_fields(
+                                &spec.scenario,
+                                &r,
+                                &series[case / nl - f_lo],
+                                zeta,
+                                settings.harmonics,
+                            )?;
+                            Ok::<_, SweepError>((case, format!("{},{e}", format_analytic(&r))))
                         },
                     )
                     .collect::<Result<_, _>>()?,
@@ -229,6 +275,10 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
             } else {
                 (range.start / nl, (range.end - 1) / nl + 1)
             };
+            let fe_zeta = match spec.scenario.damping {
+                Damping::Modal { ratio } => ratio,
+                _ => 0.0,
+            };
             let series: Vec<FourierSeries> = frequencies_hz[f_lo..f_hi]
                 .iter()
                 .map(|&f0| series_at(&spec.scenario, f0, settings.harmonics))
@@ -245,7 +295,16 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
                         &series[case / nl - f_lo],
                         settings,
                     )
-                    .map(|(r, elements)| (case, format!("{},{elements}", format_analytic(&r))))
+                    .and_then(|(r, elements)| {
+                        let e = energy_fields(
+                            &spec.scenario,
+                            &r,
+                            &series[case / nl - f_lo],
+                            fe_zeta,
+                            settings.harmonics,
+                        )?;
+                        Ok((case, format!("{},{elements},{e}", format_analytic(&r))))
+                    })
                 })
                 .collect::<Result<_, _>>()?;
             (columns(spec), rows)

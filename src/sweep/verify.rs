@@ -166,8 +166,24 @@ pub fn check_row(spec: &SweepSpec, case: usize, fields: &[&str]) -> Result<(), S
                     ));
                 }
             }
+            let mut k = 9;
             if let Method::FeFrequency { .. } = spec.method {
                 count(&names[9], fields[9])?;
+                k = 10;
+            }
+            finite(&names[k], fields[k], true)?;
+            match spec.scenario.blow_energy_j {
+                Some(_) => {
+                    finite(&names[k + 1], fields[k + 1], true)?;
+                }
+                None if fields[k + 1].is_empty() => {}
+                None => {
+                    return Err(format!(
+                        "`{}` = {} but the scenario declares no blow energy (expected empty)",
+                        names[k + 1],
+                        fields[k + 1]
+                    ))
+                }
             }
             Ok(())
         }
