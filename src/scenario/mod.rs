@@ -110,6 +110,8 @@ pub struct Scenario {
     pub input_files: Vec<PathBuf>,
     /// The hammer's blow energy, J (`[hammer]`), `None` when not declared.
     pub blow_energy_j: Option<f64>,
+    /// Blow-timing variability of the prescribed force (`[blow_timing]`), `None` = regular.
+    pub blow_timing: Option<crate::excitation::jitter::JitterSpec>,
 }
 
 impl Scenario {
@@ -396,6 +398,10 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         file,
         key_prefix: "excitation",
     })?;
+    let blow_timing = match &raw.blow_timing {
+        Some(b) => Some(b.validate(file, &excitation, contact.is_some())?),
+        None => None,
+    };
     let name = raw.name.clone().unwrap_or_else(|| {
         file.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -416,6 +422,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         contact,
         input_files,
         blow_energy_j,
+        blow_timing,
     };
     check_automatic_mesh(&scenario, file)?;
     Ok(scenario)
