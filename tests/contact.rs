@@ -14,6 +14,7 @@ const STEEL_E: f64 = 2.06e11;
 fn law(k: f64) -> ContactLaw {
     ContactLaw {
         stiffness_n_m: k,
+        derived: false,
         gap_m: 0.0,
         damping_n_s_m: 0.0,
     }
@@ -493,7 +494,7 @@ fn string_load_choices_and_their_tables_are_checked() {
         ),
         (
             contact_toml("string_load = \"paper\"", BIT_STRING),
-            "contact.string_load = \"paper\": must be \"contact\" (through the bit-string contact) or \"net_force\"",
+            "contact.string_load = \"paper\": must be \"contact\" (through the bit-string contact), \"net_force\"",
         ),
     ];
     for (text, expected) in cases {

@@ -258,10 +258,19 @@ impl Case {
     }
 
     fn contact_model_of(&self, c: &ContactSpec) -> Result<ContactModel, CaseError> {
-        ContactModel::new(c, self.plan.dt_s).map_err(|source| CaseError::Contact {
+        self.build_contact(c).map_err(|source| CaseError::Contact {
             file: self.scenario.file.clone(),
             source,
         })
+    }
+
+    /// The contact model at the plan's step, knowing the string's bottom element (the
+    /// rod-on-rod law derives its stiffness from it).
+    fn build_contact(&self, c: &ContactSpec) -> Result<ContactModel, ContactError> {
+        match crate::contact::StringEnd::of_model(&self.model) {
+            Some(end) => ContactModel::for_string(c, self.plan.dt_s, end),
+            None => ContactModel::new(c, self.plan.dt_s),
+        }
     }
 
     /// Integrates the case from rest for `spec`, driven as the scenario says: the prescribed
@@ -312,8 +321,9 @@ impl Case {
                 simulate_driven(model, spec, None, Forcing::Coupled(m), observer, stop)
             }
             (CaseForcing::Contact(c), None) => {
-                let mut m =
-                    ContactModel::new(c, self.plan.dt_s).map_err(|e| SolverError::BottomLoad {
+                let mut m = self
+                    .build_contact(c)
+                    .map_err(|e| SolverError::BottomLoad {
                         time_s: 0.0,
                         step: 0,
                         message: e.to_string(),

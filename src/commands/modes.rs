@@ -225,25 +225,12 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
             for line in c.describe() {
                 let _ = writeln!(w, "contact {line}");
             }
-            match crate::contact::ContactModel::new(c, plan.dt_s)
-                .ok()
-                .and_then(|m| m.suggested_max_dt_s())
-            {
-                Some(dt_max) => {
-                    let _ = writeln!(
-                        w,
-                        "contact time step: dt = {:.4e} s, at most {dt_max:.4e} s for 50 steps per half period of the stiffest contact: {}",
-                        plan.dt_s,
-                        if plan.dt_s <= dt_max { "met" } else { "NOT met" }
-                    );
-                }
-                None => {
-                    let _ = writeln!(
-                        w,
-                        "contact time step: dt = {:.4e} s (elastic bodies: their meshes follow dt)",
-                        plan.dt_s
-                    );
-                }
+            for line in crate::contact::check_lines(
+                c,
+                plan.dt_s,
+                crate::contact::StringEnd::of_model(model),
+            ) {
+                let _ = writeln!(w, "{line}");
             }
             let _ = writeln!(
                 w,

@@ -191,6 +191,8 @@ struct McapObserver<'a> {
     error: Option<crate::output::OutputError>,
     /// The contact model's shared state (runs with `bottom.kind = "contact"`).
     contact: Option<crate::contact::MonitorHandle>,
+    /// The total energy ledger at the last sample, and its largest relative residual.
+    total: Option<(crate::contact::TotalLedger, f64)>,
 }
 
 impl McapObserver<'_> {
@@ -220,6 +222,19 @@ impl Observer for McapObserver<'_> {
         // --- contact model (issue 6): events, per-blow figures, /contact ---
         if let Some(handle) = self.contact.clone() {
             let mut m = handle.borrow_mut();
+            for w in m.warnings.drain(..) {
+                eprintln!("warning: {w}");
+                let r = self.sink.log(s.t_s, LogLevel::Warning, &w);
+                self.keep(r)?;
+            }
+            let total = m.ledger.total(&crate::contact::StringEnergy {
+                kinetic_j: s.kinetic_relative_j + s.kinetic_rigid_j,
+                strain_j: s.strain_j,
+                dissipated_j: s.dissipated_j,
+                work_j: s.work_j,
+            });
+            let worst = self.total.map_or(0.0, |t| t.1).max(total.relative_residual());
+            self.total = Some((total, worst));
             for e in m.events.drain(..) {
                 let msg = format!(
                     "{} contact {} at t = {:.7} s",
@@ -250,6 +265,11 @@ impl Observer for McapObserver<'_> {
                     penetration_m: c.penetration_m,
                     depth_drilled_m: c.depth_drilled_m,
                     blow: c.blow as f64,
+                    energy_in_j: total.work_in_j,
+                    energy_stored_j: total.stored_j,
+                    energy_removed_j: total.removed_j,
+                    energy_dissipated_j: total.dissipated_j,
+                    energy_residual_j: total.residual_j,
                 },
             );
             self.keep(r)?;
@@ -536,20 +556,19 @@ pub fn run(
     // --- contact model (issue 6): the bottom force comes from the piston-bit-rock model ---
     let mut contact = match &case.forcing {
         CaseForcing::Contact(c) => {
-            let m = crate::contact::ContactModel::new(c, plan.dt_s)
-                .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
-            if let Some(dt_max) = m.suggested_max_dt_s() {
-                if plan.dt_s > dt_max {
-                    sink.log(
-                        0.0,
-                        LogLevel::Warning,
-                        &format!(
-                            "dt = {:e} s resolves the stiffest contact with fewer than 50 steps per half period; use integration.dt_s <= {dt_max:e} s",
-                            plan.dt_s
-                        ),
-                    )
+            let end = crate::contact::StringEnd::of_model(&case.model);
+            let m = match end {
+                Some(e) => crate::contact::ContactModel::for_string(c, plan.dt_s, e),
+                None => crate::contact::ContactModel::new(c, plan.dt_s),
+            }
+            .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
+            // stderr: the rod contacts (the rigid-body criterion was printed with the estimate)
+            for w in crate::contact::resolution_warnings(c, plan.dt_s, end, false) {
+                eprintln!("warning: {w}");
+            }
+            for w in crate::contact::resolution_warnings(c, plan.dt_s, end, true) {
+                sink.log(0.0, LogLevel::Warning, &w)
                     .map_err(CommandError::Output)?;
-                }
             }
             m.monitor().borrow_mut().record_events = true;
             Some(m)
@@ -563,6 +582,7 @@ pub fn run(
         progress: bar.as_ref(),
         error: None,
         contact: contact.as_ref().map(|m| m.monitor()),
+        total: None,
     };
     if let Some(m) = contact.as_mut() {
         m.set_keep_blows(false);
@@ -573,6 +593,7 @@ pub fn run(
         b.finish_and_clear();
     }
     let write_error = obs.error.take();
+    let total_ledger = obs.total;
     drop(obs);
     let wall_s = t0.elapsed().as_secs_f64();
     let (status, stats, failure) = match result {
@@ -689,6 +710,22 @@ pub fn run(
         if let Some(c) = contact_summary.as_mut() {
             c.push('\n');
             c.push_str(&ledger);
+            if let Some((t, worst)) = &total_ledger {
+                let _ = sink.log(last.end_s, LogLevel::Info, &t.line());
+                c.push('\n');
+                c.push_str(&t.line());
+                c.push_str(&format!(" (largest over the samples {worst:.2e})"));
+            }
+            for (i, n) in st.chattering_blows.iter().enumerate() {
+                if *n > 0 {
+                    c.push_str(&format!(
+                        "\nwarning: the {} contact chattered (more than {} closings) in {n} of {} blows",
+                        m.interface_name(i),
+                        crate::contact::MAX_CLOSINGS_PER_BLOW,
+                        last.index
+                    ));
+                }
+            }
         }
         if rel > CONTACT_LEDGER_TOLERANCE && last.index > 0 {
             let w = format!("the contact model created {created:.2} J in the last blow ({:+.1} % of the piston's energy): the run is not energy-consistent", 100.0 * rel);
@@ -715,6 +752,20 @@ pub fn run(
             st.launches_in_contact.to_string(),
         ));
         stat_pairs.push(("contact_blows".into(), last.index.to_string()));
+        if let Some((t, worst)) = &total_ledger {
+            stat_pairs.push(("contact_total_energy_in_j".into(), format!("{:e}", t.work_in_j)));
+            stat_pairs.push((
+                "contact_total_energy_residual_j".into(),
+                format!("{:e}", t.residual_j),
+            ));
+            stat_pairs.push((
+                "contact_total_energy_max_relative_residual".into(),
+                format!("{worst:e}"),
+            ));
+        }
+        for (name, n) in names.iter().zip(st.chattering_blows) {
+            stat_pairs.push((format!("contact_chattering_blows_{name}"), n.to_string()));
+        }
         stat_pairs.push(("depth_drilled_m".into(), format!("{:e}", last.depth_m)));
     }
     // --- end contact model ---

@@ -37,6 +37,9 @@ pub(crate) struct Body {
     vs: Vec<f64>,
     a0: Vec<f64>,
     total_mass_kg: f64,
+    /// Axial stiffness `E A` (N) and element length `h` (m) of a rod's elements (`None` for a
+    /// rigid mass).
+    element: Option<(f64, f64)>,
 }
 
 /// Affine response of one end node within a step: `u = u0 + ct F_top + cb F_bot`,
@@ -52,6 +55,7 @@ pub(crate) struct EndResponse {
 impl Body {
     /// Builds the body for time step `dt_s` (the rod's mesh is chosen from it when not given).
     pub(crate) fn new(spec: &BodySpec, dt_s: f64) -> Option<Self> {
+        let mut element = None;
         let (m, k) = match *spec {
             BodySpec::Rigid { mass_kg } => (
                 Tri {
@@ -74,6 +78,7 @@ impl Body {
                         .clamp(1, 100_000)
                 });
                 let h = length_m / ne as f64;
+                element = Some((youngs_modulus_pa * area_m2, h));
                 let (me, ke) = (
                     density_kg_m3 * area_m2 * h / 6.0,
                     youngs_modulus_pa * area_m2 / h,
@@ -113,7 +118,13 @@ impl Body {
             vs: vec![0.0; n],
             a0: vec![0.0; n],
             total_mass_kg: spec.mass_kg(),
+            element,
         })
+    }
+
+    /// `(E A, h)` of a rod's elements, N and m (`None` for a rigid mass).
+    pub(crate) fn element(&self) -> Option<(f64, f64)> {
+        self.element
     }
 
     /// Number of nodes (1 for a rigid mass).

@@ -72,14 +72,19 @@
 //! crossing).
 
 mod body;
+pub mod check;
 mod error;
 pub mod model;
 mod rock;
 pub mod spec;
 
 pub use error::ContactError;
+pub use check::{check_lines, resolution_warnings};
 pub use model::{
     BlowSummary, ContactEvent, ContactLedger, ContactModel, ContactMonitor, ContactState,
-    ContactStats, Interface, MonitorHandle,
+    ContactStats, Interface, MonitorHandle, StringEnd, StringEnergy, TotalLedger,
+    MAX_CLOSINGS_PER_BLOW,
 };
-pub use spec::{BodySpec, ContactLaw, ContactSpec, RockLaw, StringLoad};
+pub use spec::{
+    rod_on_rod_stiffness_n_m, BodySpec, ContactLaw, ContactSpec, RockLaw, StringLoad,
+};

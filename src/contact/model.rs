@@ -113,6 +113,9 @@ pub struct BlowSummary {
     pub peak_piston_bit_force_n: f64,
     /// Impulse of the force on the string, N s (along +x; negative = upwards).
     pub string_impulse_n_s: f64,
+    /// Closings per interface in this blow (piston-bit, bit-string or striker-string,
+    /// bit-rock).
+    pub closings: [u64; 3],
 }
 
 /// Counters of the model.
@@ -129,7 +132,15 @@ pub struct ContactStats {
     /// Launches while the piston was still in contact with the bit (energy not conserved at
     /// those instants).
     pub launches_in_contact: u64,
+    /// Blows in which an interface closed more than [`MAX_CLOSINGS_PER_BLOW`] times (it
+    /// chattered), per interface.
+    pub chattering_blows: [u64; 3],
 }
+
+/// Closings of one interface within one blow above which the blow counts as chattering: a
+/// resolved impact closes an interface once (twice for a bit that is struck, rebounds from the
+/// rock and meets the string); more is contact chatter.
+pub const MAX_CLOSINGS_PER_BLOW: u64 = 4;
 
 /// What the model shares with an observer (the run command drains it at its cadence).
 #[derive(Debug, Clone, Default)]
@@ -140,6 +151,10 @@ pub struct ContactMonitor {
     pub events: Vec<ContactEvent>,
     /// Blows finished since the last drain (recorded only when `record_events` is set).
     pub blows: Vec<BlowSummary>,
+    /// The train's energy ledger at the end of the last step.
+    pub ledger: ContactLedger,
+    /// Warnings since the last drain (chatter; always recorded, once per interface).
+    pub warnings: Vec<String>,
     /// Whether to record events and blows.
     pub record_events: bool,
 }
@@ -160,6 +175,120 @@ pub struct ContactLedger {
     pub rock_work_j: f64,
     /// Work done on the two penalty contacts (potential plus damping), J.
     pub contact_work_j: f64,
+    /// Kinetic plus strain energy of the piston and the bit (or the striker) now, J.
+    pub bodies_j: f64,
+    /// Energy stored in the penalty springs now, `sum k delta² / 2`, J.
+    pub springs_j: f64,
+    /// Recoverable energy of the rock now, J.
+    pub rock_stored_j: f64,
+    /// Whether the string's load acts back on the train (`false` with the paper's one-way net
+    /// force: the work on the string then comes from outside the train).
+    pub two_way: bool,
+}
+
+impl ContactLedger {
+    /// Residual of the train's own balance, J: what the bodies hold plus the work they did on
+    /// the contacts, the rock and the string plus what the return strokes removed, minus what
+    /// the launches gave. Zero to round-off: average acceleration makes each body's energy
+    /// change equal the trapezoidal work of its end forces.
+    pub fn train_residual_j(&self) -> f64 {
+        let string = if self.two_way {
+            self.string_work_j
+        } else {
+            0.0
+        };
+        self.bodies_j + self.contact_work_j + self.rock_work_j + string + self.removed_j
+            - self.launched_j
+    }
+
+    /// The total ledger of the run with the string's own energies (from `/energy`).
+    pub fn total(&self, string: &StringEnergy) -> TotalLedger {
+        // work on the string from anything but the contact (feed force, gravity)
+        let other = string.work_j - self.string_work_j;
+        let from_outside = if self.two_way {
+            0.0
+        } else {
+            self.string_work_j
+        };
+        let work_in_j = self.launched_j + other + from_outside;
+        let stored_j =
+            string.kinetic_j + string.strain_j + self.bodies_j + self.springs_j + self.rock_stored_j;
+        let dissipated_j = string.dissipated_j
+            + (self.rock_work_j - self.rock_stored_j)
+            + (self.contact_work_j - self.springs_j);
+        TotalLedger {
+            work_in_j,
+            stored_j,
+            removed_j: self.removed_j,
+            dissipated_j,
+            rock_dissipated_j: self.rock_work_j - self.rock_stored_j,
+            contact_dissipated_j: self.contact_work_j - self.springs_j,
+            residual_j: stored_j + self.removed_j + dissipated_j - work_in_j,
+        }
+    }
+}
+
+/// The string's energies at a sample (the solver's `/energy` figures), J.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StringEnergy {
+    /// Kinetic energy (relative plus rigid), J.
+    pub kinetic_j: f64,
+    /// Strain energy, J.
+    pub strain_j: f64,
+    /// Dissipated by the string's damping, J.
+    pub dissipated_j: f64,
+    /// External work on the string (the contact force and any constant force), J.
+    pub work_j: f64,
+}
+
+/// The energy ledger of a contact run: string + piston + bit + rock + contacts.
+///
+/// `residual = stored + removed + dissipated - work_in`, with `work_in` the launches' kinetic
+/// energy plus any other work on the string (feed force; the one-way net force), `stored` the
+/// kinetic and strain energy of string and bodies plus the springs' and the rock's
+/// recoverable energy, `removed` what the return strokes took, `dissipated` the string's
+/// damping, the rock's permanent work and the contacts' damping and switching losses.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TotalLedger {
+    /// Energy put in, J.
+    pub work_in_j: f64,
+    /// Energy stored now, J.
+    pub stored_j: f64,
+    /// Energy removed by the return strokes, J.
+    pub removed_j: f64,
+    /// Energy dissipated (string, rock, contacts), J.
+    pub dissipated_j: f64,
+    /// Of which in the rock, J.
+    pub rock_dissipated_j: f64,
+    /// Of which in the contacts (damping and switching within a step), J.
+    pub contact_dissipated_j: f64,
+    /// The residual, J.
+    pub residual_j: f64,
+}
+
+impl TotalLedger {
+    /// `|residual| / work_in` (0 before any work).
+    pub fn relative_residual(&self) -> f64 {
+        if self.work_in_j.abs() > 0.0 {
+            self.residual_j.abs() / self.work_in_j.abs()
+        } else {
+            0.0
+        }
+    }
+    /// One line for the run summary and the log.
+    pub fn line(&self) -> String {
+        format!(
+            "total energy ledger (string + piston + bit + rock + contacts): work in {:.6e} J, stored {:.6e} J, removed by return strokes {:.6e} J, dissipated {:.6e} J (rock {:.4e} J, contacts {:.4e} J), residual {:.3e} J = {:.2e} of the work in",
+            self.work_in_j,
+            self.stored_j,
+            self.removed_j,
+            self.dissipated_j,
+            self.rock_dissipated_j,
+            self.contact_dissipated_j,
+            self.residual_j,
+            self.relative_residual()
+        )
+    }
 }
 
 /// Branches of one step.
@@ -193,12 +322,42 @@ impl Affine {
     }
 }
 
-/// The piston-bit-rock model coupled to the string's bottom node.
+/// The string's bottom end as the contact law sees it: the axial stiffness and length of the
+/// string's last element (for the rod-on-rod law) and its impedance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StringEnd {
+    /// `E A` of the last element, N.
+    pub axial_stiffness_n: f64,
+    /// Length of the last element, m.
+    pub element_m: f64,
+    /// `Z = sqrt(E A rho A)` of the last element, N s/m.
+    pub impedance_n_s_m: f64,
+}
+
+impl StringEnd {
+    /// The bottom element of an FE model of the string.
+    pub fn of_model(model: &crate::model::FeModel) -> Option<Self> {
+        let e = model.mesh().elements().last()?;
+        Some(Self {
+            axial_stiffness_n: e.axial_stiffness_n,
+            element_m: e.length_m,
+            impedance_n_s_m: (e.axial_stiffness_n * e.mass_per_length_kg_m).sqrt(),
+        })
+    }
+}
+
+/// The piston-bit-rock model (or the striker) coupled to the string's bottom node.
 #[derive(Debug)]
 pub struct ContactModel {
     spec: ContactSpec,
-    /// The bit-string contact law (`None` with the paper's net force).
+    /// The piston-bit law with its stiffness resolved.
+    piston_bit: ContactLaw,
+    /// The law of the contact that loads the string (bit-string or striker-string) with its
+    /// stiffness resolved (`None` with the paper's net force).
     bit_string: Option<ContactLaw>,
+    /// The piston strikes the string directly: `bit` is the striker, `piston` and the rock
+    /// are idle.
+    striker: bool,
     dt: f64,
     piston: Body,
     bit: Body,
@@ -220,6 +379,18 @@ pub struct ContactModel {
     monitor: MonitorHandle,
     finished: Vec<BlowSummary>,
     keep_blows: bool,
+}
+
+/// The affine responses of one step (see the module doc).
+struct StepAffine {
+    d_pb: Affine,
+    dv_pb: Affine,
+    d_bs: Affine,
+    dv_bs: Affine,
+    /// Bit bottom.
+    w: Affine,
+    /// String bottom.
+    u_s: Affine,
 }
 
 fn contact_force(law: &ContactLaw, d: f64, dd: f64) -> f64 {
@@ -259,9 +430,37 @@ fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
+/// A law with its stiffness resolved: the derived rod-on-rod stiffness where `derived`.
+fn resolve(law: &ContactLaw, a: Option<(f64, f64)>, b: Option<(f64, f64)>) -> Option<ContactLaw> {
+    if !law.derived {
+        return Some(*law);
+    }
+    let ((ea1, h1), (ea2, h2)) = (a?, b?);
+    Some(ContactLaw {
+        stiffness_n_m: super::spec::rod_on_rod_stiffness_n_m(ea1, h1, ea2, h2),
+        derived: false,
+        ..*law
+    })
+}
+
 impl ContactModel {
     /// Builds the model for a string integrated with time step `dt_s` (validates `spec`).
+    /// A derived (rod-on-rod) law against the string needs the string's end: use
+    /// [`ContactModel::for_string`].
     pub fn new(spec: &ContactSpec, dt_s: f64) -> Result<Self, ContactError> {
+        Self::build(spec, dt_s, None)
+    }
+
+    /// [`ContactModel::new`] knowing the string's bottom element (for the derived law).
+    pub fn for_string(
+        spec: &ContactSpec,
+        dt_s: f64,
+        end: StringEnd,
+    ) -> Result<Self, ContactError> {
+        Self::build(spec, dt_s, Some(end))
+    }
+
+    fn build(spec: &ContactSpec, dt_s: f64, end: Option<StringEnd>) -> Result<Self, ContactError> {
         spec.validate()?;
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(ContactError::invalid(
@@ -275,12 +474,54 @@ impl ContactModel {
                 ContactError::invalid(key, "(matrix)", "the body's effective matrix is singular")
             })
         };
-        let piston = body(&spec.piston, "contact.piston")?;
-        let bit = body(&spec.bit, "contact.bit")?;
+        let striker = spec.string_load.is_striker();
+        let (piston, bit) = if striker {
+            // the striker takes the bit's place under the string; the piston idles
+            let idle = super::spec::BodySpec::Rigid {
+                mass_kg: spec.piston.mass_kg(),
+            };
+            (body(&idle, "contact.piston")?, body(&spec.piston, "contact.piston")?)
+        } else {
+            (body(&spec.piston, "contact.piston")?, body(&spec.bit, "contact.bit")?)
+        };
+        let string_side = end.map(|e| (e.axial_stiffness_n, e.element_m));
+        let piston_bit = if striker {
+            spec.piston_bit
+        } else {
+            resolve(&spec.piston_bit, piston.element(), bit.element()).ok_or_else(|| {
+                ContactError::invalid(
+                    "contact.piston_bit.stiffness_n_m",
+                    "(derived)",
+                    "the derived law needs two rods",
+                )
+            })?
+        };
+        let piston_bit = ContactLaw {
+            stiffness_n_m: if striker { 0.0 } else { piston_bit.stiffness_n_m },
+            derived: false,
+            ..piston_bit
+        };
+        let key = if striker {
+            "contact.piston_string.stiffness_n_m"
+        } else {
+            "contact.bit_string.stiffness_n_m"
+        };
+        let bit_string = match spec.string_load.contact() {
+            None => None,
+            Some(l) => Some(resolve(l, bit.element(), string_side).ok_or_else(|| {
+                ContactError::invalid(
+                    key,
+                    "(derived)",
+                    "the derived rod-on-rod law needs the string's mesh: build the model with ContactModel::for_string (the run and check do)",
+                )
+            })?),
+        };
         let rock = Rock::new(&spec.rock);
         Ok(Self {
             spec: *spec,
-            bit_string: spec.string_load.contact().copied(),
+            piston_bit,
+            bit_string,
+            striker,
             dt: dt_s,
             piston,
             bit,
@@ -299,7 +540,10 @@ impl ContactModel {
             started: false,
             blow: BlowSummary::default(),
             next_launch_s: 0.0,
-            ledger: ContactLedger::default(),
+            ledger: ContactLedger {
+                two_way: spec.string_load.contact().is_some(),
+                ..Default::default()
+            },
             stats: ContactStats::default(),
             monitor: Rc::new(RefCell::new(ContactMonitor::default())),
             finished: Vec::new(),
@@ -310,6 +554,14 @@ impl ContactModel {
     /// The validated parameters.
     pub fn spec(&self) -> &ContactSpec {
         &self.spec
+    }
+    /// The stiffnesses in use, N/m: piston-bit (0 for the striker) and the contact that loads
+    /// the string (`None` with the net force); derived laws resolved.
+    pub fn stiffnesses_n_m(&self) -> (f64, Option<f64>) {
+        (
+            self.piston_bit.stiffness_n_m,
+            self.bit_string.as_ref().map(|l| l.stiffness_n_m),
+        )
     }
     /// Time step, s.
     pub fn dt_s(&self) -> f64 {
@@ -327,11 +579,19 @@ impl ContactModel {
     pub fn blows(&self) -> &[BlowSummary] {
         &self.finished
     }
+    /// The body that is launched: the piston, or the striker.
+    fn launched_body(&self) -> &Body {
+        if self.striker {
+            &self.bit
+        } else {
+            &self.piston
+        }
+    }
     /// The blow in progress (figures so far).
     pub fn current_blow(&self) -> BlowSummary {
         let mut b = self.blow;
         b.end_s = self.t;
-        b.rebound_energy_j = self.piston.energy_j();
+        b.rebound_energy_j = self.launched_body().energy_j();
         b.depth_m = self.rock.depth_m();
         b.penetration_m = self.rock.w_p - b.penetration_m;
         b
@@ -340,30 +600,65 @@ impl ContactModel {
     pub fn stats(&self) -> ContactStats {
         self.stats
     }
-    /// Energy ledger.
+    /// Energy ledger of the train (its stored energies as of the last step).
     pub fn ledger(&self) -> ContactLedger {
-        self.ledger
+        let spring = |law: &ContactLaw, d: f64| 0.5 * law.stiffness_n_m * d.max(0.0).powi(2);
+        ContactLedger {
+            bodies_j: self.piston.energy_j() + self.bit.energy_j(),
+            springs_j: spring(&self.piston_bit, self.d_pb)
+                + self
+                    .bit_string
+                    .as_ref()
+                    .map_or(0.0, |l| spring(l, self.d_bs)),
+            rock_stored_j: self.rock.stored_j(self.f[2]),
+            ..self.ledger
+        }
     }
-    /// Elements of the piston and the bit (1 node = rigid mass).
+    /// Elements of the piston and the bit (1 node = rigid mass); for the striker, the
+    /// striker's and 1.
     pub fn body_nodes(&self) -> (usize, usize) {
-        (self.piston.nodes(), self.bit.nodes())
+        if self.striker {
+            (self.bit.nodes(), 1)
+        } else {
+            (self.piston.nodes(), self.bit.nodes())
+        }
+    }
+    /// Shares the state and the ledger with the monitor.
+    fn publish(&mut self) {
+        let l = self.ledger();
+        let st = self.state_with(l.bodies_j + l.springs_j + l.rock_stored_j);
+        let mut m = self.monitor.borrow_mut();
+        m.latest = st;
+        m.ledger = l;
     }
     /// State at the end of the last step.
     pub fn state(&self) -> ContactState {
+        self.state_with(self.stored_energy_j())
+    }
+    fn state_with(&self, stored_energy_j: f64) -> ContactState {
         let pn = self.piston.nodes() - 1;
+        let (pu, pv, bu, bv) = if self.striker {
+            (self.bit.u[0], self.bit.v[0], 0.0, 0.0)
+        } else {
+            (self.piston.u[pn], self.piston.v[pn], self.bit.u[0], self.bit.v[0])
+        };
         ContactState {
             t_s: self.t,
             piston_bit_force_n: self.f[0],
             rock_force_n: self.f[2],
             bit_string_force_n: self.f[1],
             force_on_string_n: -self.f[1],
-            piston_u_m: self.piston.u[pn],
-            piston_v_m_s: self.piston.v[pn],
-            bit_u_m: self.bit.u[0],
-            bit_v_m_s: self.bit.v[0],
-            penetration_m: self.w - self.rock.w_s,
+            piston_u_m: pu,
+            piston_v_m_s: pv,
+            bit_u_m: bu,
+            bit_v_m_s: bv,
+            penetration_m: if self.striker {
+                0.0
+            } else {
+                self.w - self.rock.w_s
+            },
             depth_drilled_m: self.rock.depth_m(),
-            stored_energy_j: self.stored_energy_j(),
+            stored_energy_j,
             blow: self.blow.index,
         }
     }
@@ -371,15 +666,8 @@ impl ContactModel {
     /// Kinetic and strain energy of the bodies plus the recoverable energy of the two contact
     /// springs and of the rock, J.
     pub fn stored_energy_j(&self) -> f64 {
-        let spring = |law: &ContactLaw, d: f64| 0.5 * law.stiffness_n_m * d.max(0.0).powi(2);
-        self.piston.energy_j()
-            + self.bit.energy_j()
-            + spring(&self.spec.piston_bit, self.d_pb)
-            + self
-                .bit_string
-                .as_ref()
-                .map_or(0.0, |l| spring(l, self.d_bs))
-            + self.rock.stored_j(self.f[2])
+        let l = self.ledger();
+        l.bodies_j + l.springs_j + l.rock_stored_j
     }
 
     /// The largest time step that resolves the stiffest penalty contact between rigid bodies
@@ -387,6 +675,9 @@ impl ContactModel {
     /// with its whole mass, a lower bound of its end's participation). `None` if no pair of
     /// rigid bodies is in contact.
     pub fn suggested_max_dt_s(&self) -> Option<f64> {
+        if self.striker {
+            return None; // the striker meets the string, a rod
+        }
         let rigid = |b: &super::spec::BodySpec| match b {
             super::spec::BodySpec::Rigid { mass_kg } => Some(*mass_kg),
             super::spec::BodySpec::Rod { .. } => None,
@@ -396,7 +687,7 @@ impl ContactModel {
         let mut best: Option<f64> = None;
         let mut take = |v: f64| best = Some(best.map_or(v, |b: f64| b.min(v)));
         if let (Some(a), Some(b)) = (mp, mb) {
-            take(half(a * b / (a + b), self.spec.piston_bit.stiffness_n_m));
+            take(half(a * b / (a + b), self.piston_bit.stiffness_n_m));
         }
         if let Some(b) = mb {
             if let Some(l) = self.bit_string.as_ref() {
@@ -407,12 +698,51 @@ impl ContactModel {
         best
     }
 
-    /// Mean velocity of the piston (momentum / mass) along +x, m/s.
-    pub fn piston_mean_velocity_m_s(&self) -> f64 {
-        self.piston.momentum_n_s() / self.piston.mass_kg()
+    /// The contacts between two rods (the string is one) whose penalty stiffness exceeds
+    /// [`super::check::ROD_STIFFNESS_FACTOR`] times the rod-on-rod law's: `(interface, k,
+    /// k_rod)`. A penalty spring between the end nodes of two meshes adds a mode of
+    /// `omega = sqrt(k / mu)`; the rod-on-rod law puts it at the mesh's own highest
+    /// frequencies, and a much stiffer spring rings at frequencies the step does not resolve
+    /// (average acceleration does not damp them), and chatters. Needs the string's end for
+    /// the bit-string or striker contact.
+    pub fn unresolved_rod_contacts(&self, end: Option<StringEnd>) -> Vec<(Interface, f64, f64)> {
+        let mut out = Vec::new();
+        let factor = super::check::ROD_STIFFNESS_FACTOR;
+        let string_side = end.map(|e| (e.axial_stiffness_n, e.element_m));
+        let mut test = |iface, k: f64, a: Option<(f64, f64)>, b: Option<(f64, f64)>| {
+            if let (Some((ea1, h1)), Some((ea2, h2))) = (a, b) {
+                let k_rod = super::spec::rod_on_rod_stiffness_n_m(ea1, h1, ea2, h2);
+                if k > factor * k_rod {
+                    out.push((iface, k, k_rod));
+                }
+            }
+        };
+        if !self.striker {
+            test(
+                Interface::PistonBit,
+                self.piston_bit.stiffness_n_m,
+                self.piston.element(),
+                self.bit.element(),
+            );
+        }
+        if let Some(l) = self.bit_string.as_ref() {
+            test(
+                Interface::BitString,
+                l.stiffness_n_m,
+                self.bit.element(),
+                string_side,
+            );
+        }
+        out
     }
 
-    /// Total momentum of piston and bit along +x, N s.
+    /// Mean velocity of the piston (the striker) (momentum / mass) along +x, m/s.
+    pub fn piston_mean_velocity_m_s(&self) -> f64 {
+        let b = self.launched_body();
+        b.momentum_n_s() / b.mass_kg()
+    }
+
+    /// Total momentum of piston and bit (or the striker) along +x, N s.
     pub fn momentum_n_s(&self) -> f64 {
         self.piston.momentum_n_s() + self.bit.momentum_n_s()
     }
@@ -428,46 +758,54 @@ impl ContactModel {
         if b.index == 0 {
             return;
         }
+        let mut m = self.monitor.borrow_mut();
+        for (i, &n) in b.closings.iter().enumerate() {
+            if n > MAX_CLOSINGS_PER_BLOW {
+                self.stats.chattering_blows[i] += 1;
+                if self.stats.chattering_blows[i] == 1 {
+                    m.warnings.push(format!(
+                        "the {} contact closed {n} times in blow {} (more than {MAX_CLOSINGS_PER_BLOW}: it chatters; a resolved impact closes once): check its stiffness against the step (dthsim check) or whether the bodies really meet again and again",
+                        self.interface_name(i),
+                        b.index
+                    ));
+                }
+            }
+        }
         if self.keep_blows {
             self.finished.push(b);
         }
-        let mut m = self.monitor.borrow_mut();
         if m.record_events {
             m.blows.push(b);
+        }
+    }
+
+    /// The name of interface `i` (0 piston-bit, 1 bit-string or striker-string, 2 bit-rock).
+    pub fn interface_name(&self, i: usize) -> &'static str {
+        match (i, self.striker) {
+            (1, true) => "striker-string",
+            (0, _) => Interface::PistonBit.name(),
+            (1, _) => Interface::BitString.name(),
+            _ => Interface::BitRock.name(),
         }
     }
 
     /// Launches the next blow at time `t`: closes the previous blow, removes the piston's
     /// energy (return stroke), gives the rock fresh material, with the paper's net force puts
     /// the bit back at rest on the hole bottom, and places the piston with its bottom face on
-    /// the bit's top face (closure `-gap`) moving at the impact velocity.
+    /// the bit's top face (closure `-gap`) moving at the impact velocity. The striker is
+    /// placed with its top face on the string's bottom face (closure `-gap`), moving up.
     fn launch(&mut self, t: f64) {
         if self.blow.index > 0 {
             let b = self.current_blow();
             self.push_blow(b);
         }
-        if self.f[0] > 0.0 {
-            self.stats.launches_in_contact += 1;
-        }
-        self.ledger.removed_j += self.piston.energy_j()
-            + 0.5 * self.spec.piston_bit.stiffness_n_m * self.d_pb.max(0.0).powi(2);
-        self.ledger.contact_work_j -=
-            0.5 * self.spec.piston_bit.stiffness_n_m * self.d_pb.max(0.0).powi(2);
-        self.rock.new_blow(self.w);
-        if self.bit_string.is_none() && self.blow.index > 0 && self.f[0] <= 0.0 && self.f[2] <= 0.0
-        {
-            // the bit back at rest on the new hole bottom (feed force not modelled; the rock's
-            // stand-off gap applies to the first blow only)
-            self.ledger.removed_j += self.bit.energy_j();
-            self.bit.launch(self.rock.w_s, 0.0);
-            self.w = self.rock.w_s;
-        }
         let v = self.spec.impact_velocity_m_s;
-        self.piston.launch(self.bit.u[0], v);
-        self.f[0] = 0.0;
-        self.d_pb = -self.spec.piston_bit.gap_m;
-        self.pieces.pb = false;
-        let e0 = 0.5 * self.piston.mass_kg() * v * v;
+        if self.striker {
+            self.launch_striker(v);
+        } else {
+            self.launch_piston(v);
+        }
+        let e0 = 0.5 * self.launched_body().mass_kg() * v * v;
         self.ledger.launched_j += e0;
         self.blow = BlowSummary {
             index: self.blow.index + 1,
@@ -480,40 +818,66 @@ impl ContactModel {
         self.next_launch_s = self.blow.index as f64 * self.spec.period_s;
     }
 
-    fn pieces_at(
-        &self,
-        f: &[f64; 3],
-        d_pb: &Affine,
-        v_pb: &Affine,
-        d_bs: &Affine,
-        v_bs: &Affine,
-        w: &Affine,
-    ) -> Pieces {
+    fn launch_piston(&mut self, v: f64) {
+        if self.f[0] > 0.0 {
+            self.stats.launches_in_contact += 1;
+        }
+        let spring = 0.5 * self.piston_bit.stiffness_n_m * self.d_pb.max(0.0).powi(2);
+        self.ledger.removed_j += self.piston.energy_j() + spring;
+        self.ledger.contact_work_j -= spring;
+        self.rock.new_blow(self.w);
+        if self.bit_string.is_none() && self.blow.index > 0 && self.f[0] <= 0.0 && self.f[2] <= 0.0
+        {
+            // the bit back at rest on the new hole bottom (feed force not modelled; the rock's
+            // stand-off gap applies to the first blow only)
+            self.ledger.removed_j += self.bit.energy_j();
+            self.bit.launch(self.rock.w_s, 0.0);
+            self.w = self.rock.w_s;
+        }
+        self.piston.launch(self.bit.u[0], v);
+        self.f[0] = 0.0;
+        self.d_pb = -self.spec.piston_bit.gap_m;
+        self.pieces.pb = false;
+    }
+
+    fn launch_striker(&mut self, v: f64) {
+        let Some(law) = self.bit_string else {
+            return;
+        };
+        if self.f[1] > 0.0 {
+            self.stats.launches_in_contact += 1;
+        }
+        let spring = 0.5 * law.stiffness_n_m * self.d_bs.max(0.0).powi(2);
+        self.ledger.removed_j += self.bit.energy_j() + spring;
+        self.ledger.contact_work_j -= spring;
+        self.bit.launch(self.u_s, -v);
+        self.f[1] = 0.0;
+        self.d_bs = -law.gap_m;
+        self.pieces.bs = false;
+    }
+
+    fn pieces_at(&self, f: &[f64; 3], a: &StepAffine) -> Pieces {
         let closed = |law: &ContactLaw, d: &Affine, v: &Affine| {
             let (d, v) = (d.at(f), v.at(f));
             d > 0.0 && law.stiffness_n_m * d + law.damping_n_s_m * v > 0.0
         };
         Pieces {
-            pb: closed(&self.spec.piston_bit, d_pb, v_pb),
+            pb: !self.striker && closed(&self.piston_bit, &a.d_pb, &a.dv_pb),
             bs: self
                 .bit_string
                 .as_ref()
-                .is_some_and(|l| closed(l, d_bs, v_bs)),
-            rock: self.rock.piece(w.at(f)),
+                .is_some_and(|l| closed(l, &a.d_bs, &a.dv_bs)),
+            rock: if self.striker {
+                RockPiece::Open
+            } else {
+                self.rock.piece(a.w.at(f))
+            },
         }
     }
 
     /// The forces for given branches: solves `F_i = phi_i(F)` with each law linear.
     #[allow(clippy::needless_range_loop)] // small dense index arithmetic
-    fn solve_pieces(
-        &self,
-        p: Pieces,
-        d_pb: &Affine,
-        v_pb: &Affine,
-        d_bs: &Affine,
-        v_bs: &Affine,
-        w: &Affine,
-    ) -> Option<[f64; 3]> {
+    fn solve_pieces(&self, p: Pieces, a: &StepAffine) -> Option<[f64; 3]> {
         let law_row = |on: bool, law: &ContactLaw, d: &Affine, v: &Affine| {
             if on {
                 Affine::combine(law.stiffness_n_m, d, law.damping_n_s_m, v)
@@ -522,10 +886,11 @@ impl ContactModel {
             }
         };
         let (ra, rb) = self.rock.affine(p.rock);
+        let w = &a.w;
         let rows = [
-            law_row(p.pb, &self.spec.piston_bit, d_pb, v_pb),
+            law_row(p.pb, &self.piston_bit, &a.d_pb, &a.dv_pb),
             match self.bit_string.as_ref() {
-                Some(l) => law_row(p.bs, l, d_bs, v_bs),
+                Some(l) => law_row(p.bs, l, &a.d_bs, &a.dv_bs),
                 None => Affine::default(),
             },
             Affine {
@@ -534,40 +899,36 @@ impl ContactModel {
             },
         ];
         // (I - G) F = c
-        let mut a = [[0.0; 3]; 3];
+        let mut m = [[0.0; 3]; 3];
         let mut b = [0.0; 3];
         for i in 0..3 {
             for j in 0..3 {
-                a[i][j] = if i == j { 1.0 } else { 0.0 } - rows[i].g[j];
+                m[i][j] = if i == j { 1.0 } else { 0.0 } - rows[i].g[j];
             }
             b[i] = rows[i].c;
         }
-        solve3(a, b)
+        solve3(m, b)
     }
 
-    fn step(&mut self, t_next: f64, u0: f64, gu: f64, v0: f64, gv: f64) -> Result<f64, String> {
-        let t_now = t_next - self.dt;
-        if t_now >= self.next_launch_s - 0.5 * self.dt {
-            self.launch(t_now);
-        }
-        let (p_top, p_bot) = self.piston.predict();
+    /// Predicts the bodies and returns every closure and position of the step as affine
+    /// functions of `(F_a, F_bs, F_b)`. Piston bottom carries -F_a; bit top carries
+    /// F_a + F_bs, bit bottom -F_b; the string's bottom -F_bs.
+    fn predict(&mut self, u0: f64, gu: f64, v0: f64, gv: f64) -> StepAffine {
+        let (_, p_bot) = self.piston.predict();
         let (b_top, b_bot) = self.bit.predict();
-        let _ = p_top;
         let rp = self.piston.velocity_per_displacement();
         let rb = self.bit.velocity_per_displacement();
-        // Positions as affine functions of (F_a, F_bs, F_b). Piston bottom carries -F_a; bit
-        // top carries F_a + F_bs, bit bottom -F_b; the string's bottom -F_bs.
-        let body_u = |e: &EndResponse, f_a_top: f64, f_bs_top: f64, f_b_bot: f64| Affine {
+        let body_u = |e: &EndResponse| Affine {
             c: e.u0,
-            g: [e.c_top * f_a_top, e.c_top * f_bs_top, e.c_bot * f_b_bot],
+            g: [e.c_top, e.c_top, -e.c_bot],
         };
         // Piston: its only load is -F_a on the bottom node.
         let u_p = Affine {
             c: p_bot.u0,
             g: [-p_bot.c_bot, 0.0, 0.0],
         };
-        let u_bt = body_u(&b_top, 1.0, 1.0, -1.0);
-        let u_bb = body_u(&b_bot, 1.0, 1.0, -1.0);
+        let u_bt = body_u(&b_top);
+        let u_bb = body_u(&b_bot);
         let vel = |u: &Affine, e: &EndResponse, r: f64| Affine {
             c: e.v0,
             g: [r * u.g[0], r * u.g[1], r * u.g[2]],
@@ -583,91 +944,134 @@ impl ContactModel {
             g: [0.0, -gv, 0.0],
         };
         let mut d_pb = Affine::combine(1.0, &u_p, -1.0, &u_bt);
-        d_pb.c -= self.spec.piston_bit.gap_m;
-        let dv_pb = Affine::combine(1.0, &v_p, -1.0, &v_bt);
+        d_pb.c -= self.piston_bit.gap_m;
         let mut d_bs = Affine::combine(1.0, &u_s, -1.0, &u_bt);
         d_bs.c -= self.bit_string.as_ref().map_or(0.0, |l| l.gap_m);
-        let dv_bs = Affine::combine(1.0, &v_s, -1.0, &v_bt);
+        StepAffine {
+            d_pb,
+            dv_pb: Affine::combine(1.0, &v_p, -1.0, &v_bt),
+            d_bs,
+            dv_bs: Affine::combine(1.0, &v_s, -1.0, &v_bt),
+            w: u_bb,
+            u_s,
+        }
+    }
 
-        // Active-set Newton from the previous branches.
+    /// Active-set Newton from the previous branches (`None` if it does not settle).
+    fn solve_active_set(&mut self, a: &StepAffine) -> Option<([f64; 3], Pieces)> {
         let mut p = self.pieces;
-        let mut found = None;
         for _ in 0..8 {
             self.stats.iterations += 1;
-            let Some(f) = self.solve_pieces(p, &d_pb, &dv_pb, &d_bs, &dv_bs, &u_bb) else {
-                break;
-            };
-            let q = self.pieces_at(&f, &d_pb, &dv_pb, &d_bs, &dv_bs, &u_bb);
+            let f = self.solve_pieces(p, a)?;
+            let q = self.pieces_at(&f, a);
             if q == p {
-                found = Some((f, p));
-                break;
+                return Some((f, p));
             }
             p = q;
         }
-        if found.is_none() {
-            self.stats.fallbacks += 1;
-            let mut best: Option<([f64; 3], Pieces, f64)> = None;
-            for pb in [false, true] {
-                for bs in [false, true] {
-                    if bs && self.bit_string.as_ref().is_none() {
+        None
+    }
+
+    /// Every branch combination; the one whose forces satisfy the true piecewise laws.
+    fn solve_exhaustive(
+        &mut self,
+        a: &StepAffine,
+        t_next: f64,
+    ) -> Result<([f64; 3], Pieces), String> {
+        self.stats.fallbacks += 1;
+        let mut best: Option<([f64; 3], Pieces, f64)> = None;
+        for pb in [false, true] {
+            for bs in [false, true] {
+                if (bs && self.bit_string.is_none()) || (pb && self.striker) {
+                    continue;
+                }
+                for rock in [RockPiece::Open, RockPiece::Unloading, RockPiece::Loading] {
+                    if self.striker && rock != RockPiece::Open {
                         continue;
                     }
-                    for rock in [RockPiece::Open, RockPiece::Unloading, RockPiece::Loading] {
-                        let p = Pieces { pb, bs, rock };
-                        let Some(f) = self.solve_pieces(p, &d_pb, &dv_pb, &d_bs, &dv_bs, &u_bb)
-                        else {
-                            continue;
-                        };
-                        // Residual of the true (piecewise) laws at f.
-                        let r = [
-                            f[0] - contact_force(&self.spec.piston_bit, d_pb.at(&f), dv_pb.at(&f)),
-                            f[1] - self
-                                .bit_string
-                                .as_ref()
-                                .map_or(0.0, |l| contact_force(l, d_bs.at(&f), dv_bs.at(&f))),
-                            f[2] - self.rock.force(u_bb.at(&f)),
-                        ];
-                        let scale = 1.0 + f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-                        let res = r.iter().fold(0.0f64, |m, x| m.max(x.abs())) / scale;
-                        if best.as_ref().is_none_or(|b| res < b.2) {
-                            best = Some((f, p, res));
-                        }
+                    let p = Pieces { pb, bs, rock };
+                    let Some(f) = self.solve_pieces(p, a) else {
+                        continue;
+                    };
+                    let res = self.law_residual(&f, a);
+                    if best.as_ref().is_none_or(|b| res < b.2) {
+                        best = Some((f, p, res));
                     }
-                }
-            }
-            match best {
-                Some((f, p, res)) if res < 1e-9 => found = Some((f, p)),
-                Some((_, _, res)) => {
-                    return Err(ContactError::NoSolution {
-                        time_s: t_next,
-                        what: format!("smallest relative residual {res:e}"),
-                    }
-                    .to_string())
-                }
-                None => {
-                    return Err(ContactError::NoSolution {
-                        time_s: t_next,
-                        what: "every branch system is singular".into(),
-                    }
-                    .to_string())
                 }
             }
         }
-        let Some((mut f, p)) = found else {
-            return Err("unreachable: no contact state".into());
+        match best {
+            Some((f, p, res)) if res < 1e-9 => Ok((f, p)),
+            Some((_, _, res)) => Err(ContactError::NoSolution {
+                time_s: t_next,
+                what: format!("smallest relative residual {res:e}"),
+            }
+            .to_string()),
+            None => Err(ContactError::NoSolution {
+                time_s: t_next,
+                what: "every branch system is singular".into(),
+            }
+            .to_string()),
+        }
+    }
+
+    /// Relative residual of the true (piecewise) laws at `f`.
+    fn law_residual(&self, f: &[f64; 3], a: &StepAffine) -> f64 {
+        let rock = if self.striker {
+            0.0
+        } else {
+            self.rock.force(a.w.at(f))
+        };
+        let pb = if self.striker {
+            0.0
+        } else {
+            contact_force(&self.piston_bit, a.d_pb.at(f), a.dv_pb.at(f))
+        };
+        let r = [
+            f[0] - pb,
+            f[1] - self
+                .bit_string
+                .as_ref()
+                .map_or(0.0, |l| contact_force(l, a.d_bs.at(f), a.dv_bs.at(f))),
+            f[2] - rock,
+        ];
+        let scale = 1.0 + f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        r.iter().fold(0.0f64, |m, x| m.max(x.abs())) / scale
+    }
+
+    fn step(&mut self, t_next: f64, u0: f64, gu: f64, v0: f64, gv: f64) -> Result<f64, String> {
+        let t_now = t_next - self.dt;
+        if t_now >= self.next_launch_s - 0.5 * self.dt {
+            self.launch(t_now);
+        }
+        let a = self.predict(u0, gu, v0, gv);
+        let (mut f, p) = match self.solve_active_set(&a) {
+            Some(found) => found,
+            None => self.solve_exhaustive(&a, t_next)?,
         };
         // The paper's net force: F_bs = max(F_b - F_a, 0), not acting back on the bit.
         let f_bit_top = f[0] + f[1];
         if self.bit_string.is_none() {
             f[1] = (f[2] - f[0]).max(0.0);
         }
-        // Commit.
         self.piston.commit(0.0, -f[0]);
         self.bit.commit(f_bit_top, -f[2]);
-        let (dpb, w, us) = (d_pb.at(&f), u_bb.at(&f), u_s.at(&f));
+        self.commit_ledger(&f, &a);
+        self.record_events(&f, t_next);
+        self.f = f;
+        self.pieces = p;
+        self.t = t_next;
+        self.stats.steps += 1;
+        self.publish();
+        Ok(-f[1])
+    }
+
+    /// Books the step's trapezoidal work and the blow's figures, and accepts the positions.
+    fn commit_ledger(&mut self, f: &[f64; 3], a: &StepAffine) {
+        let (dpb, w, us) = (a.d_pb.at(f), a.w.at(f), a.u_s.at(f));
         // no bit-string spring with the net force (its "closure" is not defined)
         let dbs = if self.bit_string.is_some() {
-            d_bs.at(&f)
+            a.d_bs.at(f)
         } else {
             0.0
         };
@@ -688,43 +1092,42 @@ impl ContactModel {
         self.blow.peak_string_force_n = self.blow.peak_string_force_n.max(f[1]);
         self.blow.peak_rock_force_n = self.blow.peak_rock_force_n.max(f[2]);
         self.blow.peak_piston_bit_force_n = self.blow.peak_piston_bit_force_n.max(f[0]);
-        self.rock.commit(w);
-        // Events.
-        let was = [self.f[0] > 0.0, self.f[1] > 0.0, self.f[2] > 0.0];
-        let now = [f[0] > 0.0, f[1] > 0.0, f[2] > 0.0];
-        {
-            let mut m = self.monitor.borrow_mut();
-            for (i, iface) in [
-                Interface::PistonBit,
-                Interface::BitString,
-                Interface::BitRock,
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                if was[i] != now[i] {
-                    self.stats.transitions[i] += 1;
-                    if m.record_events {
-                        m.events.push(ContactEvent {
-                            t_s: t_next,
-                            interface: iface,
-                            closed: now[i],
-                        });
-                    }
-                }
-            }
+        if !self.striker {
+            self.rock.commit(w);
         }
-        self.f = f;
-        self.pieces = p;
         self.d_pb = dpb;
         self.d_bs = dbs;
         self.w = w;
         self.u_s = us;
-        self.t = t_next;
-        self.stats.steps += 1;
-        let st = self.state();
-        self.monitor.borrow_mut().latest = st;
-        Ok(-f[1])
+    }
+
+    /// Counts the openings and closings of the step and records them as events.
+    fn record_events(&mut self, f: &[f64; 3], t_next: f64) {
+        let was = [self.f[0] > 0.0, self.f[1] > 0.0, self.f[2] > 0.0];
+        let now = [f[0] > 0.0, f[1] > 0.0, f[2] > 0.0];
+        let mut m = self.monitor.borrow_mut();
+        for (i, iface) in [
+            Interface::PistonBit,
+            Interface::BitString,
+            Interface::BitRock,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if was[i] != now[i] {
+                self.stats.transitions[i] += 1;
+                if now[i] {
+                    self.blow.closings[i] += 1;
+                }
+                if m.record_events {
+                    m.events.push(ContactEvent {
+                        t_s: t_next,
+                        interface: iface,
+                        closed: now[i],
+                    });
+                }
+            }
+        }
     }
 }
 
@@ -737,8 +1140,7 @@ impl BottomLoad for ContactModel {
             if t_next_s == 0.0 && gu == 0.0 && gv == 0.0 {
                 self.u_s = u0;
                 self.launch(0.0);
-                let st = self.state();
-                self.monitor.borrow_mut().latest = st;
+                self.publish();
                 return Ok(0.0);
             }
         }

@@ -58,10 +58,17 @@ impl BodySpec {
 /// A unilateral (compression-only) penalty contact:
 /// `F = max(0, k delta + c d(delta)/dt)` while `delta > 0`, else `F = 0`, with the closure
 /// `delta = (approach of the two faces) - gap`. The damping term never pulls.
+///
+/// With `derived` set (the default of a scenario that gives no stiffness where both sides are
+/// rods), `k` is not a parameter: the model takes the two half-elements that meet at the
+/// interface in series, `k = 2 / (h_1/(E_1 A_1) + h_2/(E_2 A_2))` (docs/physics.md §7.6,
+/// [`rod_on_rod_stiffness_n_m`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactLaw {
-    /// Contact stiffness in N/m (> 0).
+    /// Contact stiffness in N/m (> 0; not used when `derived`).
     pub stiffness_n_m: f64,
+    /// Whether the stiffness is derived from the two rods' meshes (rod on rod only).
+    pub derived: bool,
     /// Initial gap in m (>= 0).
     pub gap_m: f64,
     /// Contact damping in N s/m (>= 0).
@@ -108,23 +115,44 @@ pub enum StringLoad {
     /// blows the bit is put back at rest on the hole bottom at each launch (the feed force that
     /// does this is not modelled); its leftover energy is counted as removed.
     NetForce,
+    /// The piston strikes the string's bottom end directly (no bit, no rock), through this
+    /// unilateral contact: the piston (striker) stands below the string's bottom face and is
+    /// launched upwards (along -x) at the impact velocity. `bit`, `piston_bit` and `rock` of
+    /// the [`ContactSpec`] are not used (the scenario reader fills them with the piston, this
+    /// law and an untouched elastic rock).
+    Striker(ContactLaw),
 }
 
 impl StringLoad {
-    /// The bit-string contact law (`None` for the paper's net force).
+    /// The law of the contact that loads the string: bit-string, or striker-string (`None`
+    /// for the paper's net force).
     pub fn contact(&self) -> Option<&ContactLaw> {
         match self {
-            StringLoad::Contact(l) => Some(l),
+            StringLoad::Contact(l) | StringLoad::Striker(l) => Some(l),
             StringLoad::NetForce => None,
         }
     }
-    /// The scenario name: `"contact"` or `"net_force"`.
+    /// The scenario name: `"contact"`, `"net_force"` or `"striker"`.
     pub fn name(&self) -> &'static str {
         match self {
             StringLoad::Contact(_) => "contact",
             StringLoad::NetForce => "net_force",
+            StringLoad::Striker(_) => "striker",
         }
     }
+    /// Whether the piston strikes the string directly.
+    pub fn is_striker(&self) -> bool {
+        matches!(self, StringLoad::Striker(_))
+    }
+}
+
+/// The stiffness of the rod-on-rod contact law (docs/physics.md §7.6): the two half-elements
+/// that meet at the interface in series, `k = 2 / (h_1/(E_1 A_1) + h_2/(E_2 A_2))`, in N/m,
+/// from each side's axial stiffness `E A` (N) and end element length `h` (m). Equal rods give
+/// the element stiffness `E A / h`; the spring's time constant between two impedances,
+/// `tau = Z_1 Z_2 / ((Z_1 + Z_2) k)`, is then `h / (2 a)`, half an element's transit time.
+pub fn rod_on_rod_stiffness_n_m(ea_1_n: f64, h_1_m: f64, ea_2_n: f64, h_2_m: f64) -> f64 {
+    2.0 / (h_1_m / ea_1_n + h_2_m / ea_2_n)
 }
 
 /// The whole piston-bit-rock model.
@@ -173,9 +201,14 @@ impl BodySpec {
 impl ContactLaw {
     /// One-line description.
     pub fn describe(&self) -> String {
+        let k = if self.derived {
+            "k derived from the two rods' meshes (rod on rod, docs/physics.md §7.6)".to_string()
+        } else {
+            format!("k = {:e} N/m", self.stiffness_n_m)
+        };
         format!(
-            "k = {:e} N/m, gap {} m, damping {} N s/m",
-            self.stiffness_n_m, self.gap_m, self.damping_n_s_m
+            "{k}, gap {} m, damping {} N s/m",
+            self.gap_m, self.damping_n_s_m
         )
     }
 }
@@ -184,6 +217,19 @@ impl ContactSpec {
     /// Lines describing the model (for `dthsim check`).
     pub fn describe(&self) -> Vec<String> {
         let r = &self.rock;
+        if let StringLoad::Striker(l) = &self.string_load {
+            return vec![
+                format!(
+                    "striker (the piston strikes the string's bottom end, no bit, no rock): {}, launched upwards at {} m/s every {} s (kinetic energy {:.1} J, momentum {:.2} N s)",
+                    self.piston.describe(),
+                    self.impact_velocity_m_s,
+                    self.period_s,
+                    0.5 * self.piston.mass_kg() * self.impact_velocity_m_s.powi(2),
+                    self.piston.mass_kg() * self.impact_velocity_m_s
+                ),
+                format!("striker-string contact: {}", l.describe()),
+            ];
+        }
         vec![
             format!(
                 "piston: {}, launched at {} m/s every {} s (kinetic energy {:.1} J, momentum {:.2} N s)",
@@ -201,6 +247,7 @@ impl ContactSpec {
                     l.describe()
                 ),
                 StringLoad::NetForce => "string load: \"net_force\", the paper's max(F_b - F_a, 0), one-way".into(),
+                StringLoad::Striker(_) => unreachable!("described above"),
             },
             format!(
                 "rock: Lundberg bilinear, k1 = {:e} N/m, k2 = {:e} N/m (k2/k1 = {:.4}), stand-off {} m",
@@ -278,8 +325,19 @@ impl BodySpec {
 }
 
 impl ContactLaw {
-    fn validate(&self, key: &str) -> Result<(), ContactError> {
-        positive(&format!("{key}.stiffness_n_m"), self.stiffness_n_m, "N/m")?;
+    /// `rods`: whether both sides of the interface are rods (the derived law needs that).
+    fn validate(&self, key: &str, rods: bool) -> Result<(), ContactError> {
+        if self.derived {
+            if !rods {
+                return Err(ContactError::invalid(
+                    format!("{key}.stiffness_n_m"),
+                    "(missing)",
+                    "required where a side is a rigid mass (it may be left out only between two rods: the stiffness is then derived from their meshes)",
+                ));
+            }
+        } else {
+            positive(&format!("{key}.stiffness_n_m"), self.stiffness_n_m, "N/m")?;
+        }
         non_negative(&format!("{key}.gap_m"), self.gap_m, "m")?;
         non_negative(&format!("{key}.damping_n_s_m"), self.damping_n_s_m, "N s/m")
     }
@@ -288,11 +346,22 @@ impl ContactLaw {
 impl ContactSpec {
     /// Checks every parameter; the key paths are those of the scenario's `[contact]` table.
     pub fn validate(&self) -> Result<(), ContactError> {
+        let rod = |b: &BodySpec| matches!(b, BodySpec::Rod { .. });
         self.piston.validate("contact.piston")?;
+        if let StringLoad::Striker(law) = &self.string_load {
+            law.validate("contact.piston_string", rod(&self.piston))?;
+            positive(
+                "contact.impact_velocity_m_s",
+                self.impact_velocity_m_s,
+                "m/s",
+            )?;
+            return positive("contact.period_s", self.period_s, "s");
+        }
         self.bit.validate("contact.bit")?;
-        self.piston_bit.validate("contact.piston_bit")?;
+        self.piston_bit
+            .validate("contact.piston_bit", rod(&self.piston) && rod(&self.bit))?;
         if let StringLoad::Contact(law) = &self.string_load {
-            law.validate("contact.bit_string")?;
+            law.validate("contact.bit_string", rod(&self.bit))?;
         }
         let r = &self.rock;
         positive(

@@ -206,6 +206,26 @@ pub(crate) static TOPICS: [TopicSpec; TOPIC_COUNT] = [
             ),
             number("depth_drilled_m", "permanent depth drilled, metres"),
             number("blow", "index of the current blow, 1-based"),
+            number(
+                "energy_in_j",
+                "total ledger: launches' kinetic energy plus other work on the string, joules",
+            ),
+            number(
+                "energy_stored_j",
+                "total ledger: kinetic, strain, spring and rock energy of string and train, joules",
+            ),
+            number(
+                "energy_removed_j",
+                "total ledger: energy removed by the return strokes, joules",
+            ),
+            number(
+                "energy_dissipated_j",
+                "total ledger: string damping, rock and contact losses, joules",
+            ),
+            number(
+                "energy_residual_j",
+                "total ledger: stored + removed + dissipated - in, joules",
+            ),
         ],
     },
 ];

@@ -648,6 +648,11 @@ impl McapSink {
             .and_then(|_| j.number("penetration_m", c.penetration_m))
             .and_then(|_| j.number("depth_drilled_m", c.depth_drilled_m))
             .and_then(|_| j.number("blow", c.blow))
+            .and_then(|_| j.number("energy_in_j", c.energy_in_j))
+            .and_then(|_| j.number("energy_stored_j", c.energy_stored_j))
+            .and_then(|_| j.number("energy_removed_j", c.energy_removed_j))
+            .and_then(|_| j.number("energy_dissipated_j", c.energy_dissipated_j))
+            .and_then(|_| j.number("energy_residual_j", c.energy_residual_j))
             .map_err(|e| self.out.non_finite(topic, e))?;
         self.out.write(topic, t_ns, self.json.end())
     }

@@ -227,6 +227,16 @@ pub struct ContactSample {
     pub depth_drilled_m: f64,
     /// Index of the current blow, 1-based.
     pub blow: f64,
+    /// Total ledger (`crate::contact::TotalLedger`): energy in, J.
+    pub energy_in_j: f64,
+    /// Total ledger: stored, J.
+    pub energy_stored_j: f64,
+    /// Total ledger: removed by the return strokes, J.
+    pub energy_removed_j: f64,
+    /// Total ledger: dissipated, J.
+    pub energy_dissipated_j: f64,
+    /// Total ledger: residual, J.
+    pub energy_residual_j: f64,
 }
 
 /// Severity of a `/log` event (maps onto `foxglove.Log.Level`).

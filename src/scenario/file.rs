@@ -195,17 +195,20 @@ pub struct ContactFile {
     pub period_s: Option<f64>,
     /// `[contact.piston]`.
     pub piston: ContactBodyFile,
-    /// `[contact.bit]`.
-    pub bit: ContactBodyFile,
-    /// `[contact.piston_bit]`.
-    pub piston_bit: ContactLawFile,
-    /// How the string is loaded: `"contact"` (default: through `[contact.bit_string]`) or
-    /// `"net_force"` (the paper's `max(F_b - F_a, 0)`, one-way).
+    /// `[contact.bit]` (not with `string_load = "striker"`).
+    pub bit: Option<ContactBodyFile>,
+    /// `[contact.piston_bit]` (not with `string_load = "striker"`).
+    pub piston_bit: Option<ContactLawFile>,
+    /// How the string is loaded: `"contact"` (default: through `[contact.bit_string]`),
+    /// `"net_force"` (the paper's `max(F_b - F_a, 0)`, one-way) or `"striker"` (the piston
+    /// strikes the string's bottom through `[contact.piston_string]`; no bit, no rock).
     pub string_load: Option<String>,
     /// `[contact.bit_string]` (required with `string_load = "contact"`, not used otherwise).
     pub bit_string: Option<ContactLawFile>,
-    /// `[contact.rock]`.
-    pub rock: RockFile,
+    /// `[contact.piston_string]` (with `string_load = "striker"` only).
+    pub piston_string: Option<ContactLawFile>,
+    /// `[contact.rock]` (not with `string_load = "striker"`).
+    pub rock: Option<RockFile>,
 }
 
 /// `[contact.piston]` / `[contact.bit]`: `kind = "rigid"` (`mass_kg`) or `"rod"` (`length_m`,
@@ -233,8 +236,8 @@ pub struct ContactBodyFile {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactLawFile {
-    /// Stiffness in N/m (> 0).
-    pub stiffness_n_m: f64,
+    /// Stiffness in N/m (> 0); may be left out between two rods (derived from their meshes).
+    pub stiffness_n_m: Option<f64>,
     /// Initial gap in m (>= 0, default 0).
     pub gap_m: Option<f64>,
     /// Damping in N s/m (>= 0, default 0; never pulls).

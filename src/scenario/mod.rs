@@ -930,48 +930,82 @@ fn contact_spec(
 ) -> Result<crate::contact::ContactSpec, ScenarioError> {
     use crate::contact::{ContactError, ContactLaw, ContactSpec, RockLaw, StringLoad};
     let law = |l: &file::ContactLawFile| ContactLaw {
-        stiffness_n_m: l.stiffness_n_m,
+        stiffness_n_m: l.stiffness_n_m.unwrap_or(0.0),
+        derived: l.stiffness_n_m.is_none(),
         gap_m: l.gap_m.unwrap_or(0.0),
         damping_n_s_m: l.damping_n_s_m.unwrap_or(0.0),
     };
-    let string_load = match f.string_load.as_deref().unwrap_or("contact") {
+    let mode = f.string_load.as_deref().unwrap_or("contact");
+    let unused = |key: &str, present: bool, why: &str| {
+        if present {
+            Err(c.err(key, "(table)", why))
+        } else {
+            Ok(())
+        }
+    };
+    let required = |key: &str, why: &str| c.err(key, "(missing)", why);
+    if mode != "striker" {
+        unused("contact.piston_string", f.piston_string.is_some(), "only used with contact.string_load = \"striker\"; remove the table")?;
+    }
+    let string_load = match mode {
         "contact" => StringLoad::Contact(law(f.bit_string.as_ref().ok_or_else(|| {
-            c.err(
-                "contact.bit_string",
-                "(missing)",
-                "a [contact.bit_string] table is required with contact.string_load = \"contact\" (the default)",
-            )
+            required("contact.bit_string", "a [contact.bit_string] table is required with contact.string_load = \"contact\" (the default)")
         })?)),
         "net_force" => {
-            if f.bit_string.is_some() {
-                return Err(c.err(
-                    "contact.bit_string",
-                    "(table)",
-                    "not used with contact.string_load = \"net_force\" (the string carries max(F_b - F_a, 0)); remove the table",
-                ));
-            }
+            unused("contact.bit_string", f.bit_string.is_some(), "not used with contact.string_load = \"net_force\" (the string carries max(F_b - F_a, 0)); remove the table")?;
             StringLoad::NetForce
+        }
+        "striker" => {
+            let why = "not used with contact.string_load = \"striker\" (the piston strikes the string directly: no bit, no rock); remove the table";
+            unused("contact.bit", f.bit.is_some(), why)?;
+            unused("contact.piston_bit", f.piston_bit.is_some(), why)?;
+            unused("contact.bit_string", f.bit_string.is_some(), why)?;
+            unused("contact.rock", f.rock.is_some(), why)?;
+            StringLoad::Striker(law(f.piston_string.as_ref().ok_or_else(|| {
+                required("contact.piston_string", "a [contact.piston_string] table is required with contact.string_load = \"striker\"")
+            })?))
         }
         other => {
             return Err(c.unknown(
                 "contact.string_load",
                 other,
-                "must be \"contact\" (through the bit-string contact) or \"net_force\" (the paper's max(F_b - F_a, 0))",
+                "must be \"contact\" (through the bit-string contact), \"net_force\" (the paper's max(F_b - F_a, 0)) or \"striker\" (the piston strikes the string directly)",
             ))
         }
     };
-    let spec = ContactSpec {
-        piston: contact_body(c, "contact.piston", &f.piston)?,
-        bit: contact_body(c, "contact.bit", &f.bit)?,
-        piston_bit: law(&f.piston_bit),
-        string_load,
-        rock: RockLaw {
-            loading_stiffness_n_m: f.rock.loading_stiffness_n_m,
-            unloading_stiffness_n_m: f.rock.unloading_stiffness_n_m,
-            gap_m: f.rock.gap_m.unwrap_or(0.0),
-        },
-        impact_velocity_m_s: f.impact_velocity_m_s,
-        period_s: f.period_s.unwrap_or(0.05),
+    let piston = contact_body(c, "contact.piston", &f.piston)?;
+    let spec = if let StringLoad::Striker(l) = string_load {
+        // bit, piston-bit and rock are not used by the striker (crate::contact::StringLoad)
+        ContactSpec {
+            piston,
+            bit: piston,
+            piston_bit: l,
+            string_load,
+            rock: RockLaw {
+                loading_stiffness_n_m: 1.0,
+                unloading_stiffness_n_m: 1.0,
+                gap_m: 0.0,
+            },
+            impact_velocity_m_s: f.impact_velocity_m_s,
+            period_s: f.period_s.unwrap_or(0.05),
+        }
+    } else {
+        let bit = f.bit.as_ref().ok_or_else(|| required("contact.bit", "a [contact.bit] table is required"))?;
+        let pb = f.piston_bit.as_ref().ok_or_else(|| required("contact.piston_bit", "a [contact.piston_bit] table is required"))?;
+        let rock = f.rock.as_ref().ok_or_else(|| required("contact.rock", "a [contact.rock] table is required"))?;
+        ContactSpec {
+            piston,
+            bit: contact_body(c, "contact.bit", bit)?,
+            piston_bit: law(pb),
+            string_load,
+            rock: RockLaw {
+                loading_stiffness_n_m: rock.loading_stiffness_n_m,
+                unloading_stiffness_n_m: rock.unloading_stiffness_n_m,
+                gap_m: rock.gap_m.unwrap_or(0.0),
+            },
+            impact_velocity_m_s: f.impact_velocity_m_s,
+            period_s: f.period_s.unwrap_or(0.05),
+        }
     };
     spec.validate().map_err(|e| match e {
         ContactError::Invalid {
