@@ -23,6 +23,35 @@ use super::spec::ContactSpec;
 /// contact mode from about 1.7 to 5.5 rad per step).
 pub const ROD_STIFFNESS_FACTOR: f64 = 10.0;
 
+/// Elements over an elastic striker's length that resolve its pulse to 0.5 % in plateau and
+/// duration against de Saint-Venant's closed form, with the string's bottom elements of the
+/// same size and the Courant number `1/sqrt(2)` (measured, tests/striker.rs: 24, 48 and 96
+/// elements give a duration of +0.74, +1.05 and +0.27 % and a plateau of +0.29, -0.25 and
+/// -0.02 %; docs/physics.md §7.6).
+pub const STRIKER_ELEMENTS: f64 = 96.0;
+
+/// For an elastic striker on the string: the largest element size (of the striker and of the
+/// string's bottom) and the largest step that [`STRIKER_ELEMENTS`] asks for, `(h, dt)` in m
+/// and s (`None` for a rigid striker or another train).
+pub fn striker_advice(spec: &ContactSpec) -> Option<(f64, f64)> {
+    if !spec.string_load.is_striker() {
+        return None;
+    }
+    match spec.piston {
+        super::spec::BodySpec::Rod {
+            length_m,
+            density_kg_m3,
+            youngs_modulus_pa,
+            ..
+        } => {
+            let h = length_m / STRIKER_ELEMENTS;
+            let a = (youngs_modulus_pa / density_kg_m3).sqrt();
+            Some((h, h / (std::f64::consts::SQRT_2 * a)))
+        }
+        super::spec::BodySpec::Rigid { .. } => None,
+    }
+}
+
 /// The warnings about the contacts' resolution at step `dt_s` (empty if resolved or if the
 /// model cannot be built: its error is reported elsewhere); the rigid-body criterion only with
 /// `include_rigid` (`run` checks that one before it starts).
@@ -99,6 +128,14 @@ pub fn check_lines(spec: &ContactSpec, dt_s: f64, end: Option<StringEnd>) -> Vec
             }
         }
         Err(e) => out.push(format!("warning: the contact model cannot be built: {e}")),
+    }
+    if let Some((h, dt_max)) = striker_advice(spec) {
+        let h_string = end.map_or(f64::INFINITY, |e| e.element_m);
+        let met = dt_s <= dt_max * (1.0 + 1e-9) && h_string <= h * (1.0 + 1e-9);
+        out.push(format!(
+            "striker pulse: for plateau and duration within 0.5 % use {STRIKER_ELEMENTS} elements over the striker: dt <= {dt_max:.5e} s and the string's bottom elements h <= {h:.5e} m (now dt = {dt_s:.5e} s, h = {h_string:.5e} m): {}",
+            if met { "met" } else { "NOT met" }
+        ));
     }
     out.extend(
         resolution_warnings(spec, dt_s, end, true)

@@ -79,7 +79,7 @@ mod rock;
 pub mod spec;
 
 pub use error::ContactError;
-pub use check::{check_lines, resolution_warnings};
+pub use check::{check_lines, resolution_warnings, striker_advice};
 pub use model::{
     BlowSummary, ContactEvent, ContactLedger, ContactModel, ContactMonitor, ContactState,
     ContactStats, Interface, MonitorHandle, StringEnd, StringEnergy, TotalLedger,
