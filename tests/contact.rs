@@ -716,3 +716,62 @@ fn calibrate_refuses_a_contact_the_run_cannot_resolve() {
         "{e}"
     );
 }
+
+/// The chattering configuration: the striker of scenarios/contact-striker.toml with
+/// k = 1e13 N/m (44 times the rod-on-rod law at the advised mesh). `check` warns that the step
+/// does not resolve the rod contact; `run` warns the same on stderr and in /log before it
+/// starts, and after the blow that the contact chattered (more than MAX_CLOSINGS_PER_BLOW
+/// closings in a blow). The default law (stiffness left out) warns of neither.
+#[test]
+fn a_chattering_rod_contact_warns_in_check_and_run() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let preset = std::fs::read_to_string(root.join("scenarios/contact-striker.toml")).unwrap();
+    let dir = std::env::temp_dir().join(format!("dthsim-chatter-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stiff = preset.replacen(
+        "gap_m = 0.0                 # launched",
+        "stiffness_n_m = 1.0e13\ngap_m = 0.0                 # launched",
+        1,
+    );
+    assert_ne!(stiff, preset);
+    let exe = env!("CARGO_BIN_EXE_dthsim");
+    for (name, text, chatters) in [("stiff", &stiff, true), ("default", &preset, false)] {
+        let file = dir.join(format!("{name}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let check = std::process::Command::new(exe)
+            .arg("check")
+            .arg(&file)
+            .output()
+            .unwrap();
+        let out = String::from_utf8_lossy(&check.stdout).to_string();
+        let unresolved = "warning: the striker-string contact (rod on rod) has k = 1e13 N/m";
+        assert_eq!(out.contains(unresolved), chatters, "{name}: check says\n{out}");
+        let mcap = dir.join(format!("{name}.mcap"));
+        let run = std::process::Command::new(exe)
+            .arg("run")
+            .arg(&file)
+            .arg("-o")
+            .arg(&mcap)
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{name}: {run:?}");
+        let err = String::from_utf8_lossy(&run.stderr).to_string();
+        let said = String::from_utf8_lossy(&run.stdout).to_string() + &err;
+        let chatter = "the striker-string contact closed";
+        assert_eq!(err.contains(&unresolved[9..]), chatters, "{name}: stderr\n{err}");
+        assert_eq!(err.contains(chatter), chatters, "{name}: stderr\n{err}");
+        let bytes = std::fs::read(&mcap).unwrap();
+        let mut log = String::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            if m.channel.topic == "/log" {
+                log.push_str(&String::from_utf8_lossy(&m.data));
+                log.push('\n');
+            }
+        }
+        assert_eq!(log.contains(&unresolved[9..]), chatters, "{name}: /log");
+        assert_eq!(log.contains(chatter), chatters, "{name}: /log");
+        eprintln!("{name}: {}", said.lines().filter(|l| l.contains("warning") || l.contains("total energy")).collect::<Vec<_>>().join("\n"));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -669,16 +669,21 @@ pub fn run(
     if let Some(m) = contact.as_mut() {
         m.monitor().borrow_mut().record_events = false;
         let last = m.finish_blow();
+        for w in m.monitor().borrow_mut().warnings.drain(..) {
+            eprintln!("warning: {w}");
+            let _ = sink.log(last.end_s, LogLevel::Warning, &w);
+        }
         if last.index > 0 {
             // like the failure log above: a write error here resurfaces in `finish`
             let _ = sink.log(last.end_s, LogLevel::Info, &blow_message(&last));
         }
         let st = m.stats();
         contact_summary = Some(format!(
-            "contact model (string load \"{}\"): {} blows; transitions piston-bit {}, bit-string {}, bit-rock {}; active-set iterations {}, fallbacks {}\nlast blow ({}): piston {:.2} J, into string {:.2} J, into rock {:.2} J, rebound {:.2} J, peak bit-string force {:.4e} N, string impulse {:.4e} N s, depth drilled {:.4e} m",
+            "contact model (string load \"{}\"): {} blows; transitions piston-bit {}, {} {}, bit-rock {}; active-set iterations {}, fallbacks {}\nlast blow ({}): piston {:.2} J, into string {:.2} J, into rock {:.2} J, rebound {:.2} J, peak {} force {:.4e} N, string impulse {:.4e} N s, depth drilled {:.4e} m",
             m.spec().string_load.name(),
             last.index,
             st.transitions[0],
+            m.interface_name(1),
             st.transitions[1],
             st.transitions[2],
             st.iterations,
@@ -692,6 +697,7 @@ pub fn run(
             last.string_energy_j,
             last.rock_energy_j,
             last.rebound_energy_j,
+            m.interface_name(1),
             last.peak_string_force_n,
             last.string_impulse_n_s,
             last.depth_m

@@ -759,18 +759,6 @@ impl ContactModel {
             return;
         }
         let mut m = self.monitor.borrow_mut();
-        for (i, &n) in b.closings.iter().enumerate() {
-            if n > MAX_CLOSINGS_PER_BLOW {
-                self.stats.chattering_blows[i] += 1;
-                if self.stats.chattering_blows[i] == 1 {
-                    m.warnings.push(format!(
-                        "the {} contact closed {n} times in blow {} (more than {MAX_CLOSINGS_PER_BLOW}: it chatters; a resolved impact closes once): check its stiffness against the step (dthsim check) or whether the bodies really meet again and again",
-                        self.interface_name(i),
-                        b.index
-                    ));
-                }
-            }
-        }
         if self.keep_blows {
             self.finished.push(b);
         }
@@ -1049,6 +1037,11 @@ impl ContactModel {
             Some(found) => found,
             None => self.solve_exhaustive(&a, t_next)?,
         };
+        if self.striker {
+            // idle interfaces: exactly zero (the elimination leaves round-off there)
+            f[0] = 0.0;
+            f[2] = 0.0;
+        }
         // The paper's net force: F_bs = max(F_b - F_a, 0), not acting back on the bit.
         let f_bit_top = f[0] + f[1];
         if self.bit_string.is_none() {
@@ -1118,6 +1111,17 @@ impl ContactModel {
                 self.stats.transitions[i] += 1;
                 if now[i] {
                     self.blow.closings[i] += 1;
+                    if self.blow.closings[i] == MAX_CLOSINGS_PER_BLOW + 1 {
+                        self.stats.chattering_blows[i] += 1;
+                        if self.stats.chattering_blows[i] == 1 {
+                            m.warnings.push(format!(
+                                "the {} contact closed {} times in blow {} by t = {t_next:.7} s (more than {MAX_CLOSINGS_PER_BLOW}: it chatters; a resolved impact closes once): check its stiffness against the step (dthsim check) or whether the bodies really meet again and again",
+                                self.interface_name(i),
+                                MAX_CLOSINGS_PER_BLOW + 1,
+                                self.blow.index
+                            ));
+                        }
+                    }
                 }
                 if m.record_events {
                     m.events.push(ContactEvent {
