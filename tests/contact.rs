@@ -745,7 +745,11 @@ fn a_chattering_rod_contact_warns_in_check_and_run() {
             .unwrap();
         let out = String::from_utf8_lossy(&check.stdout).to_string();
         let unresolved = "warning: the striker-string contact (rod on rod) has k = 1e13 N/m";
-        assert_eq!(out.contains(unresolved), chatters, "{name}: check says\n{out}");
+        assert_eq!(
+            out.contains(unresolved),
+            chatters,
+            "{name}: check says\n{out}"
+        );
         let mcap = dir.join(format!("{name}.mcap"));
         let run = std::process::Command::new(exe)
             .arg("run")
@@ -758,7 +762,11 @@ fn a_chattering_rod_contact_warns_in_check_and_run() {
         let err = String::from_utf8_lossy(&run.stderr).to_string();
         let said = String::from_utf8_lossy(&run.stdout).to_string() + &err;
         let chatter = "the striker-string contact closed";
-        assert_eq!(err.contains(&unresolved[9..]), chatters, "{name}: stderr\n{err}");
+        assert_eq!(
+            err.contains(&unresolved[9..]),
+            chatters,
+            "{name}: stderr\n{err}"
+        );
         assert_eq!(err.contains(chatter), chatters, "{name}: stderr\n{err}");
         let bytes = std::fs::read(&mcap).unwrap();
         let mut log = String::new();
@@ -771,7 +779,13 @@ fn a_chattering_rod_contact_warns_in_check_and_run() {
         }
         assert_eq!(log.contains(&unresolved[9..]), chatters, "{name}: /log");
         assert_eq!(log.contains(chatter), chatters, "{name}: /log");
-        eprintln!("{name}: {}", said.lines().filter(|l| l.contains("warning") || l.contains("total energy")).collect::<Vec<_>>().join("\n"));
+        eprintln!(
+            "{name}: {}",
+            said.lines()
+                .filter(|l| l.contains("warning") || l.contains("total energy"))
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

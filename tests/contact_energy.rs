@@ -96,11 +96,22 @@ fn total_energy_residual_of_100_elastic_blows_is_below_1e_minus_6_of_the_work() 
     let blows = m.finish_blow().index;
     let l = obs.last;
     eprintln!("{blows} blows, {} samples: {}", obs.samples, l.line());
-    eprintln!("largest relative residual over the samples: {:.3e}", obs.worst);
+    eprintln!(
+        "largest relative residual over the samples: {:.3e}",
+        obs.worst
+    );
     eprintln!("train residual {:.3e} J", m.ledger().train_residual_j());
     assert_eq!(blows, 100);
     // the ledger is not trivially zero: energy went everywhere
-    assert!(l.work_in_j > 100.0 * 0.5 * 12.0 * 7.2 * 7.2 * 0.99, "{}", l.line());
+    assert!(
+        l.work_in_j > 100.0 * 0.5 * 12.0 * 7.2 * 7.2 * 0.99,
+        "{}",
+        l.line()
+    );
     assert!(l.removed_j > 0.0 && l.stored_j > 0.0);
-    assert!(obs.worst <= 1e-6, "largest relative residual {:e}", obs.worst);
+    assert!(
+        obs.worst <= 1e-6,
+        "largest relative residual {:e}",
+        obs.worst
+    );
 }

@@ -1,7 +1,7 @@
 //! A piston striking the string's bottom end directly (`contact.string_load = "striker"`,
 //! scenarios/contact-striker.toml), default contact law (rod on rod, derived from the meshes),
 //! automatic mesh and step (what `dthsim check` advises), against the closed form of an
-//! impact between two elastic rods (docs/physics.md §7.7, wave reflection at the impedance
+//! impact between two elastic rods (docs/physics.md §7.3, wave reflection at the impedance
 //! step): plateau `F = Z_s Z v / (Z_s + Z)` for `2 L_s / a`, after which the striker moves at
 //! `v (Z - Z_s) / (Z_s + Z)` back (at rest for `Z_s = Z`; `v / 3` back for `Z_s = Z / 2`).
 //!
@@ -48,7 +48,8 @@ fn crossing(f: &[(f64, f64)], i: usize, level: f64) -> f64 {
 }
 
 fn run(area_factor: f64) -> Pulse {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/contact-striker.toml");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/contact-striker.toml");
     let text = std::fs::read_to_string(&path).expect("the preset exists");
     let a_s = 0.0057 * area_factor;
     let text = text.replacen(
@@ -65,10 +66,15 @@ fn run(area_factor: f64) -> Pulse {
     assert!(case.plan.dt_s <= dt_max && end.element_m <= h_max * (1.0 + 1e-12));
     let lines = dthsim::contact::check_lines(&c, case.plan.dt_s, Some(end));
     assert!(
-        lines.iter().any(|l| l.starts_with("striker pulse:") && l.ends_with(": met")),
+        lines
+            .iter()
+            .any(|l| l.starts_with("striker pulse:") && l.ends_with(": met")),
         "{lines:?}"
     );
-    let mut m = case.contact_model().expect("model").expect("a contact case");
+    let mut m = case
+        .contact_model()
+        .expect("model")
+        .expect("a contact case");
     let spec = case.run_spec(&RunSettings {
         duration_s: s.integration.duration_s.expect("the preset's duration"),
         sample_every: 1,
@@ -77,7 +83,8 @@ fn run(area_factor: f64) -> Pulse {
         field_stride: 1,
     });
     let mut obs = Force(Vec::new());
-    case.simulate_with(&spec, Some(&mut m), &mut obs, None).expect("run");
+    case.simulate_with(&spec, Some(&mut m), &mut obs, None)
+        .expect("run");
     let (rho, e) = (7850.0f64, 2.06e11f64);
     let a = (e / rho).sqrt();
     let string_z = 0.0057 * (e * rho).sqrt();
@@ -88,8 +95,12 @@ fn run(area_factor: f64) -> Pulse {
     // overshoot)
     let plateau_cf = striker_z * string_z / (striker_z + string_z) * V;
     let half = 0.5 * plateau_cf;
-    let up = (1..f.len()).find(|&i| f[i].1.abs() >= half).expect("a pulse");
-    let down = (up..f.len()).find(|&i| f[i].1.abs() < half).expect("the pulse ends");
+    let up = (1..f.len())
+        .find(|&i| f[i].1.abs() >= half)
+        .expect("a pulse");
+    let down = (up..f.len())
+        .find(|&i| f[i].1.abs() < half)
+        .expect("the pulse ends");
     let (t_up, t_down) = (crossing(f, up, half), crossing(f, down, half));
     let duration = t_down - t_up;
     // the plateau: mean over the middle half of the pulse
@@ -136,7 +147,11 @@ fn check(p: &Pulse, label: &str) {
         p.closings
     );
     assert!(e_f.abs() <= 0.005, "{label}: plateau {:+.3} %", 100.0 * e_f);
-    assert!(e_t.abs() <= 0.005, "{label}: duration {:+.3} %", 100.0 * e_t);
+    assert!(
+        e_t.abs() <= 0.005,
+        "{label}: duration {:+.3} %",
+        100.0 * e_t
+    );
     assert!(
         (p.striker_velocity_m_s - v_after_cf).abs() <= 0.01 * V,
         "{label}: striker leaves at {} m/s, closed form {v_after_cf} m/s",

@@ -321,13 +321,11 @@ impl Case {
                 simulate_driven(model, spec, None, Forcing::Coupled(m), observer, stop)
             }
             (CaseForcing::Contact(c), None) => {
-                let mut m = self
-                    .build_contact(c)
-                    .map_err(|e| SolverError::BottomLoad {
-                        time_s: 0.0,
-                        step: 0,
-                        message: e.to_string(),
-                    })?;
+                let mut m = self.build_contact(c).map_err(|e| SolverError::BottomLoad {
+                    time_s: 0.0,
+                    step: 0,
+                    message: e.to_string(),
+                })?;
                 m.set_keep_blows(false);
                 simulate_driven(model, spec, None, Forcing::Coupled(&mut m), observer, stop)
             }

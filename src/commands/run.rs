@@ -233,7 +233,10 @@ impl Observer for McapObserver<'_> {
                 dissipated_j: s.dissipated_j,
                 work_j: s.work_j,
             });
-            let worst = self.total.map_or(0.0, |t| t.1).max(total.relative_residual());
+            let worst = self
+                .total
+                .map_or(0.0, |t| t.1)
+                .max(total.relative_residual());
             self.total = Some((total, worst));
             for e in m.events.drain(..) {
                 let msg = format!(
@@ -759,7 +762,10 @@ pub fn run(
         ));
         stat_pairs.push(("contact_blows".into(), last.index.to_string()));
         if let Some((t, worst)) = &total_ledger {
-            stat_pairs.push(("contact_total_energy_in_j".into(), format!("{:e}", t.work_in_j)));
+            stat_pairs.push((
+                "contact_total_energy_in_j".into(),
+                format!("{:e}", t.work_in_j),
+            ));
             stat_pairs.push((
                 "contact_total_energy_residual_j".into(),
                 format!("{:e}", t.residual_j),

@@ -5,7 +5,7 @@
 //! - Between two rods (the string is one): a penalty spring `k` between the end nodes of the
 //!   two meshes adds a mode of frequency `sqrt(k / mu)` with `mu` of the order of the end
 //!   elements' mass. The rod-on-rod law `k_rod = 2 / (h_1/(E_1 A_1) + h_2/(E_2 A_2))`
-//!   (docs/physics.md §7.6) puts that mode at the meshes' own highest frequencies (about
+//!   (docs/physics.md §7.2) puts that mode at the meshes' own highest frequencies (about
 //!   `sqrt(3) / dt` at the Courant number `1/sqrt(2)`); a spring [`ROD_STIFFNESS_FACTOR`] times
 //!   stiffer puts it at `omega dt > 5`, a period below 1.2 steps, which average acceleration
 //!   neither resolves nor damps: the force rings and the contact chatters. Where the law is
@@ -27,7 +27,7 @@ pub const ROD_STIFFNESS_FACTOR: f64 = 10.0;
 /// duration against de Saint-Venant's closed form, with the string's bottom elements of the
 /// same size and the Courant number `1/sqrt(2)` (measured, tests/striker.rs: 24, 48 and 96
 /// elements give a duration of +0.74, +1.05 and +0.27 % and a plateau of +0.29, -0.25 and
-/// -0.02 %; docs/physics.md §7.6).
+/// -0.02 %; docs/physics.md §7.2).
 pub const STRIKER_ELEMENTS: f64 = 96.0;
 
 /// For an elastic striker on the string: the largest element size (of the striker and of the
@@ -113,10 +113,7 @@ pub fn check_lines(spec: &ContactSpec, dt_s: f64, end: Option<StringEnd>) -> Vec
             if let Some(k) = k_s {
                 parts.push(format!("{string_side} {k:.4e} N/m"));
             }
-            out.push(format!(
-                "contact stiffnesses in use: {}",
-                parts.join(", ")
-            ));
+            out.push(format!("contact stiffnesses in use: {}", parts.join(", ")));
             match m.suggested_max_dt_s() {
                 Some(dt_max) => out.push(format!(
                     "contact time step: dt = {dt_s:.4e} s, at most {dt_max:.4e} s for 50 steps per half period of the stiffest rigid-body contact: {}",

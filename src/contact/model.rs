@@ -211,8 +211,11 @@ impl ContactLedger {
             self.string_work_j
         };
         let work_in_j = self.launched_j + other + from_outside;
-        let stored_j =
-            string.kinetic_j + string.strain_j + self.bodies_j + self.springs_j + self.rock_stored_j;
+        let stored_j = string.kinetic_j
+            + string.strain_j
+            + self.bodies_j
+            + self.springs_j
+            + self.rock_stored_j;
         let dissipated_j = string.dissipated_j
             + (self.rock_work_j - self.rock_stored_j)
             + (self.contact_work_j - self.springs_j);
@@ -452,11 +455,7 @@ impl ContactModel {
     }
 
     /// [`ContactModel::new`] knowing the string's bottom element (for the derived law).
-    pub fn for_string(
-        spec: &ContactSpec,
-        dt_s: f64,
-        end: StringEnd,
-    ) -> Result<Self, ContactError> {
+    pub fn for_string(spec: &ContactSpec, dt_s: f64, end: StringEnd) -> Result<Self, ContactError> {
         Self::build(spec, dt_s, Some(end))
     }
 
@@ -480,9 +479,15 @@ impl ContactModel {
             let idle = super::spec::BodySpec::Rigid {
                 mass_kg: spec.piston.mass_kg(),
             };
-            (body(&idle, "contact.piston")?, body(&spec.piston, "contact.piston")?)
+            (
+                body(&idle, "contact.piston")?,
+                body(&spec.piston, "contact.piston")?,
+            )
         } else {
-            (body(&spec.piston, "contact.piston")?, body(&spec.bit, "contact.bit")?)
+            (
+                body(&spec.piston, "contact.piston")?,
+                body(&spec.bit, "contact.bit")?,
+            )
         };
         let string_side = end.map(|e| (e.axial_stiffness_n, e.element_m));
         let piston_bit = if striker {
@@ -497,7 +502,11 @@ impl ContactModel {
             })?
         };
         let piston_bit = ContactLaw {
-            stiffness_n_m: if striker { 0.0 } else { piston_bit.stiffness_n_m },
+            stiffness_n_m: if striker {
+                0.0
+            } else {
+                piston_bit.stiffness_n_m
+            },
             derived: false,
             ..piston_bit
         };
@@ -640,7 +649,12 @@ impl ContactModel {
         let (pu, pv, bu, bv) = if self.striker {
             (self.bit.u[0], self.bit.v[0], 0.0, 0.0)
         } else {
-            (self.piston.u[pn], self.piston.v[pn], self.bit.u[0], self.bit.v[0])
+            (
+                self.piston.u[pn],
+                self.piston.v[pn],
+                self.bit.u[0],
+                self.bit.v[0],
+            )
         };
         ContactState {
             t_s: self.t,

@@ -61,7 +61,7 @@ impl BodySpec {
 ///
 /// With `derived` set (the default of a scenario that gives no stiffness where both sides are
 /// rods), `k` is not a parameter: the model takes the two half-elements that meet at the
-/// interface in series, `k = 2 / (h_1/(E_1 A_1) + h_2/(E_2 A_2))` (docs/physics.md §7.6,
+/// interface in series, `k = 2 / (h_1/(E_1 A_1) + h_2/(E_2 A_2))` (docs/physics.md §7.2,
 /// [`rod_on_rod_stiffness_n_m`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactLaw {
@@ -146,7 +146,7 @@ impl StringLoad {
     }
 }
 
-/// The stiffness of the rod-on-rod contact law (docs/physics.md §7.6): the two half-elements
+/// The stiffness of the rod-on-rod contact law (docs/physics.md §7.2): the two half-elements
 /// that meet at the interface in series, `k = 2 / (h_1/(E_1 A_1) + h_2/(E_2 A_2))`, in N/m,
 /// from each side's axial stiffness `E A` (N) and end element length `h` (m). Equal rods give
 /// the element stiffness `E A / h`; the spring's time constant between two impedances,
@@ -202,7 +202,7 @@ impl ContactLaw {
     /// One-line description.
     pub fn describe(&self) -> String {
         let k = if self.derived {
-            "k derived from the two rods' meshes (rod on rod, docs/physics.md §7.6)".to_string()
+            "k derived from the two rods' meshes (rod on rod, docs/physics.md §7.2)".to_string()
         } else {
             format!("k = {:e} N/m", self.stiffness_n_m)
         };

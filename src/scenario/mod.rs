@@ -945,7 +945,11 @@ fn contact_spec(
     };
     let required = |key: &str, why: &str| c.err(key, "(missing)", why);
     if mode != "striker" {
-        unused("contact.piston_string", f.piston_string.is_some(), "only used with contact.string_load = \"striker\"; remove the table")?;
+        unused(
+            "contact.piston_string",
+            f.piston_string.is_some(),
+            "only used with contact.string_load = \"striker\"; remove the table",
+        )?;
     }
     let string_load = match mode {
         "contact" => StringLoad::Contact(law(f.bit_string.as_ref().ok_or_else(|| {
@@ -990,9 +994,20 @@ fn contact_spec(
             period_s: f.period_s.unwrap_or(0.05),
         }
     } else {
-        let bit = f.bit.as_ref().ok_or_else(|| required("contact.bit", "a [contact.bit] table is required"))?;
-        let pb = f.piston_bit.as_ref().ok_or_else(|| required("contact.piston_bit", "a [contact.piston_bit] table is required"))?;
-        let rock = f.rock.as_ref().ok_or_else(|| required("contact.rock", "a [contact.rock] table is required"))?;
+        let bit = f
+            .bit
+            .as_ref()
+            .ok_or_else(|| required("contact.bit", "a [contact.bit] table is required"))?;
+        let pb = f.piston_bit.as_ref().ok_or_else(|| {
+            required(
+                "contact.piston_bit",
+                "a [contact.piston_bit] table is required",
+            )
+        })?;
+        let rock = f
+            .rock
+            .as_ref()
+            .ok_or_else(|| required("contact.rock", "a [contact.rock] table is required"))?;
         ContactSpec {
             piston,
             bit: contact_body(c, "contact.bit", bit)?,
