@@ -123,7 +123,7 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
     let w = &mut out;
     check_string(w, s);
     check_discretisation(w, s, &case);
-    check_boundaries(w, s, &case.plan);
+    check_boundaries(w, s, &case.plan, &case.model);
     check_damping_and_integration(w, s);
     check_frequencies(w, s, &case);
     Ok(out)
@@ -223,7 +223,12 @@ fn check_discretisation(w: &mut String, s: &Scenario, case: &Case) {
 }
 
 /// `check`: the top and bottom boundaries (the excitation or the contact model).
-fn check_boundaries(w: &mut String, s: &Scenario, plan: &crate::discretisation::Plan) {
+fn check_boundaries(
+    w: &mut String,
+    s: &Scenario,
+    plan: &crate::discretisation::Plan,
+    model: &FeModel,
+) {
     match &s.contact {
         None => {
             let _ = writeln!(
@@ -244,25 +249,12 @@ fn check_boundaries(w: &mut String, s: &Scenario, plan: &crate::discretisation::
             for line in c.describe() {
                 let _ = writeln!(w, "contact {line}");
             }
-            match crate::contact::ContactModel::new(c, plan.dt_s)
-                .ok()
-                .and_then(|m| m.suggested_max_dt_s())
-            {
-                Some(dt_max) => {
-                    let _ = writeln!(
-                        w,
-                        "contact time step: dt = {:.4e} s, at most {dt_max:.4e} s for 50 steps per half period of the stiffest contact: {}",
-                        plan.dt_s,
-                        if plan.dt_s <= dt_max { "met" } else { "NOT met" }
-                    );
-                }
-                None => {
-                    let _ = writeln!(
-                        w,
-                        "contact time step: dt = {:.4e} s (elastic bodies: their meshes follow dt)",
-                        plan.dt_s
-                    );
-                }
+            for line in crate::contact::check_lines(
+                c,
+                plan.dt_s,
+                crate::contact::StringEnd::of_model(model),
+            ) {
+                let _ = writeln!(w, "{line}");
             }
             let _ = writeln!(
                 w,

@@ -202,6 +202,8 @@ struct McapObserver<'a> {
     contact: Option<crate::contact::MonitorHandle>,
     /// The CSV tables (`--csv`, `[output] csv`).
     csv: Option<&'a mut CsvRecorder>,
+    /// The total energy ledger at the last sample, and its largest relative residual.
+    total: Option<(crate::contact::TotalLedger, f64)>,
 }
 
 impl McapObserver<'_> {
@@ -217,9 +219,26 @@ impl McapObserver<'_> {
     fn contact_sample(
         &mut self,
         handle: &crate::contact::MonitorHandle,
-        t_s: f64,
+        s: &Sample,
     ) -> Result<(), String> {
+        let t_s = s.t_s;
         let mut m = handle.borrow_mut();
+        for w in m.warnings.drain(..) {
+            eprintln!("warning: {w}");
+            let r = self.sink.log(t_s, LogLevel::Warning, &w);
+            self.keep(r)?;
+        }
+        let total = m.ledger.total(&crate::contact::StringEnergy {
+            kinetic_j: s.kinetic_relative_j + s.kinetic_rigid_j,
+            strain_j: s.strain_j,
+            dissipated_j: s.dissipated_j,
+            work_j: s.work_j,
+        });
+        let worst = self
+            .total
+            .map_or(0.0, |t| t.1)
+            .max(total.relative_residual());
+        self.total = Some((total, worst));
         for e in m.events.drain(..) {
             let msg = format!(
                 "{} contact {} at t = {:.7} s",
@@ -254,6 +273,11 @@ impl McapObserver<'_> {
                 penetration_m: c.penetration_m,
                 depth_drilled_m: c.depth_drilled_m,
                 blow: c.blow as f64,
+                energy_in_j: total.work_in_j,
+                energy_stored_j: total.stored_j,
+                energy_removed_j: total.removed_j,
+                energy_dissipated_j: total.dissipated_j,
+                energy_residual_j: total.residual_j,
             },
         );
         self.keep(r)
@@ -276,7 +300,7 @@ impl Observer for McapObserver<'_> {
         }
         // --- contact model (issue 6): events, per-blow figures, /contact ---
         if let Some(handle) = self.contact.clone() {
-            self.contact_sample(&handle, s.t_s)?;
+            self.contact_sample(&handle, s)?;
         }
         // --- end contact model ---
         let sink = &mut *self.sink;
@@ -548,19 +572,19 @@ fn contact_model(
         return Ok(None);
     };
     let dt = case.plan.dt_s;
-    let mut m = crate::contact::ContactModel::new(c, dt)
-        .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
-    if let Some(dt_max) = m.suggested_max_dt_s() {
-        if dt > dt_max {
-            sink.log(
-                0.0,
-                LogLevel::Warning,
-                &format!(
-                    "dt = {dt:e} s resolves the stiffest contact with fewer than 50 steps per half period; use integration.dt_s <= {dt_max:e} s"
-                ),
-            )
+    let end = crate::contact::StringEnd::of_model(&case.model);
+    let mut m = match end {
+        Some(e) => crate::contact::ContactModel::for_string(c, dt, e),
+        None => crate::contact::ContactModel::new(c, dt),
+    }
+    .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
+    // stderr: the rod contacts (the rigid-body criterion was printed with the estimate)
+    for w in crate::contact::resolution_warnings(c, dt, end, false) {
+        eprintln!("warning: {w}");
+    }
+    for w in crate::contact::resolution_warnings(c, dt, end, true) {
+        sink.log(0.0, LogLevel::Warning, &w)
             .map_err(CommandError::Output)?;
-        }
     }
     m.monitor().borrow_mut().record_events = true;
     m.set_keep_blows(false);
@@ -651,9 +675,14 @@ fn finish_contact(
     csv: Option<&mut CsvRecorder>,
     stat_pairs: &mut Vec<(String, String)>,
     opts: &RunOptions,
+    total_ledger: Option<&(crate::contact::TotalLedger, f64)>,
 ) -> Result<String, CommandError> {
     m.monitor().borrow_mut().record_events = false;
     let last = m.finish_blow();
+    for w in m.monitor().borrow_mut().warnings.drain(..) {
+        eprintln!("warning: {w}");
+        let _ = sink.log(last.end_s, LogLevel::Warning, &w);
+    }
     if last.index > 0 {
         // like the failure log: a write error here resurfaces in `finish`
         let _ = sink.log(last.end_s, LogLevel::Info, &blow_message(&last));
@@ -663,10 +692,11 @@ fn finish_contact(
     }
     let st = m.stats();
     let mut summary = format!(
-        "contact model (string load \"{}\"): {} blows; transitions piston-bit {}, bit-string {}, bit-rock {}; active-set iterations {}, fallbacks {}\nlast blow ({}): piston {:.2} J, into string {:.2} J, into rock {:.2} J, rebound {:.2} J, peak bit-string force {:.4e} N, string impulse {:.4e} N s, depth drilled {:.4e} m",
+        "contact model (string load \"{}\"): {} blows; transitions piston-bit {}, {} {}, bit-rock {}; active-set iterations {}, fallbacks {}\nlast blow ({}): piston {:.2} J, into string {:.2} J, into rock {:.2} J, rebound {:.2} J, peak {} force {:.4e} N, string impulse {:.4e} N s, depth drilled {:.4e} m",
         m.spec().string_load.name(),
         last.index,
         st.transitions[0],
+        m.interface_name(1),
         st.transitions[1],
         st.transitions[2],
         st.iterations,
@@ -680,6 +710,7 @@ fn finish_contact(
         last.string_energy_j,
         last.rock_energy_j,
         last.rebound_energy_j,
+        m.interface_name(1),
         last.peak_string_force_n,
         last.string_impulse_n_s,
         last.depth_m
@@ -695,6 +726,22 @@ fn finish_contact(
         100.0 * rel,
         last.piston_energy_j
     ));
+    if let Some((t, worst)) = total_ledger {
+        let _ = sink.log(last.end_s, LogLevel::Info, &t.line());
+        summary.push('\n');
+        summary.push_str(&t.line());
+        summary.push_str(&format!(" (largest over the samples {worst:.2e})"));
+    }
+    for (i, n) in st.chattering_blows.iter().enumerate() {
+        if *n > 0 {
+            summary.push_str(&format!(
+                "\nwarning: the {} contact chattered (more than {} closings) in {n} of {} blows",
+                m.interface_name(i),
+                crate::contact::MAX_CLOSINGS_PER_BLOW,
+                last.index
+            ));
+        }
+    }
     if rel > CONTACT_LEDGER_TOLERANCE && last.index > 0 {
         let w = format!("the contact model created {created:.2} J in the last blow ({:+.1} % of the piston's energy): the run is not energy-consistent", 100.0 * rel);
         if opts.progress {
@@ -720,6 +767,23 @@ fn finish_contact(
         st.launches_in_contact.to_string(),
     ));
     stat_pairs.push(("contact_blows".into(), last.index.to_string()));
+    if let Some((t, worst)) = total_ledger {
+        stat_pairs.push((
+            "contact_total_energy_in_j".into(),
+            format!("{:e}", t.work_in_j),
+        ));
+        stat_pairs.push((
+            "contact_total_energy_residual_j".into(),
+            format!("{:e}", t.residual_j),
+        ));
+        stat_pairs.push((
+            "contact_total_energy_max_relative_residual".into(),
+            format!("{worst:e}"),
+        ));
+    }
+    for (name, n) in names.iter().zip(st.chattering_blows) {
+        stat_pairs.push((format!("contact_chattering_blows_{name}"), n.to_string()));
+    }
     stat_pairs.push(("depth_drilled_m".into(), format!("{:e}", last.depth_m)));
     Ok(summary)
 }
@@ -914,10 +978,12 @@ pub fn run(
         error: None,
         contact: contact.as_ref().map(|m| m.monitor()),
         csv: csv.as_mut(),
+        total: None,
     };
     let result = case.simulate_with(&spec, contact.as_mut(), &mut obs, stop);
     // --- end contact model ---
     let write_error = obs.error.take();
+    let total_ledger = obs.total;
     drop(obs);
     let wall_s = t0.elapsed().as_secs_f64();
     let (status, stats, failure) = outcome(result, &mut sink, &case, &s);
@@ -936,6 +1002,7 @@ pub fn run(
             csv.as_mut(),
             &mut stat_pairs,
             opts,
+            total_ledger.as_ref(),
         )?),
         None => None,
     };
