@@ -36,14 +36,11 @@ sample_rate_hz = 1000.0
 field_rate_hz = 10.0
 "#;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dthsim"))
-}
+mod common;
+use common::{bin, run};
 
 fn tmp_dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dthsim-robustness-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("robustness")
 }
 
 fn write(name: &str, text: &str) -> PathBuf {
@@ -52,43 +49,12 @@ fn write(name: &str, text: &str) -> PathBuf {
     p
 }
 
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = bin().args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
 type Meta = BTreeMap<String, BTreeMap<String, String>>;
 
 /// Per-channel counts from the summary and all metadata records of a finished MCAP file.
 fn read_mcap(path: &Path) -> (BTreeMap<String, u64>, Meta) {
-    let bytes = std::fs::read(path).unwrap();
-    let summary = mcap::Summary::read(&bytes)
-        .unwrap()
-        .expect("a finished file has a summary");
-    let stats = summary.stats.as_ref().expect("statistics");
-    let counts = summary
-        .channels
-        .iter()
-        .map(|(id, ch)| {
-            (
-                ch.topic.clone(),
-                *stats.channel_message_counts.get(id).unwrap_or(&0),
-            )
-        })
-        .collect();
-    let meta = summary
-        .metadata_indexes
-        .iter()
-        .map(|idx| {
-            let m = mcap::read::metadata(&bytes, idx).unwrap();
-            (m.name.clone(), m.metadata.clone())
-        })
-        .collect();
-    (counts, meta)
+    let (counts, meta) = common::read_mcap(path);
+    (counts, meta.into_iter().collect())
 }
 
 /// Last log time in seconds of the messages on `topic` (reads every message: the file must be

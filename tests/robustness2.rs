@@ -27,9 +27,8 @@ sample_rate_hz = 1000.0
 field_rate_hz = 10.0
 "#;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dthsim"))
-}
+mod common;
+use common::bin;
 
 fn case_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir()

@@ -4,14 +4,11 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dthsim"))
-}
+mod common;
+use common::{bin, read_mcap, run};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dthsim-run-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    common::temp_dir("run-cli").join(name)
 }
 
 /// A small, fast scenario: 20 m string, 40 elements, Rayleigh damping (physical formulation),
@@ -52,39 +49,6 @@ fn fxhash(s: &str) -> u64 {
     s.bytes().fold(0xcbf29ce484222325u64, |h, b| {
         (h ^ b as u64).wrapping_mul(0x100000001b3)
     })
-}
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = bin().args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-type Counts = std::collections::BTreeMap<String, u64>;
-type Meta = Vec<(String, std::collections::BTreeMap<String, String>)>;
-
-fn read_mcap(path: &Path) -> (Counts, Meta) {
-    let bytes = std::fs::read(path).unwrap();
-    let summary = mcap::Summary::read(&bytes)
-        .unwrap()
-        .expect("summary present");
-    let stats = summary.stats.as_ref().expect("statistics");
-    let mut counts = std::collections::BTreeMap::new();
-    for (id, ch) in &summary.channels {
-        counts.insert(
-            ch.topic.clone(),
-            *stats.channel_message_counts.get(id).unwrap_or(&0),
-        );
-    }
-    let mut meta = vec![];
-    for idx in &summary.metadata_indexes {
-        let m = mcap::read::metadata(&bytes, idx).unwrap();
-        meta.push((m.name.clone(), m.metadata.clone()));
-    }
-    (counts, meta)
 }
 
 #[test]

@@ -2,7 +2,6 @@
 //! what is allowed, exit code 2, and no panic. Runs the real binary.
 
 use std::path::PathBuf;
-use std::process::Command;
 
 const GOOD: &str = r#"
 name = "t"
@@ -19,24 +18,13 @@ kind = "modal"
 ratio = 0.001
 "#;
 
+mod common;
+use common::run;
+
 fn write(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dthsim-scenario-errors-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(format!("{name}.toml"));
+    let p = common::temp_dir("scenario-errors").join(format!("{name}.toml"));
     std::fs::write(&p, text).unwrap();
     p
-}
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_dthsim"))
-        .args(args)
-        .output()
-        .expect("binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

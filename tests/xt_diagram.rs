@@ -4,19 +4,15 @@
 //! the MCAP file (mcap + serde_json, not the program's reader).
 
 use std::path::PathBuf;
-use std::process::Command;
+
+mod common;
 
 fn dthsim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_dthsim"))
-        .args(args)
-        .output()
-        .expect("dthsim runs")
+    common::bin().args(args).output().expect("dthsim runs")
 }
 
 fn temp() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dthsim-xt-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("xt")
 }
 
 #[test]

@@ -1,0 +1,64 @@
+//! Helpers shared by the integration tests that run the real binary: spawning `dthsim`,
+//! per-process temporary folders and reading back a finished MCAP file (with the `mcap`
+//! crate, not the program's own reader). Each test file uses a part of them.
+
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Per-channel message counts by topic.
+pub type Counts = BTreeMap<String, u64>;
+/// Metadata records in file order: `(name, key -> value)`.
+pub type MetaRecords = Vec<(String, BTreeMap<String, String>)>;
+
+/// The `dthsim` binary built for the tests.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dthsim"))
+}
+
+/// Runs `dthsim args...` to the end: `(exit code or -1 if killed, stdout, stderr)`.
+pub fn run(args: &[&str]) -> (i32, String, String) {
+    let out = bin().args(args).output().expect("the dthsim binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `$TMP/dthsim-<tag>-<pid>`, created (one folder per test binary and process).
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dthsim-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Per-channel counts from the summary and every metadata record of a finished MCAP file.
+pub fn read_mcap(path: &Path) -> (Counts, MetaRecords) {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a finished file has a summary");
+    let stats = summary.stats.as_ref().expect("statistics");
+    let counts = summary
+        .channels
+        .iter()
+        .map(|(id, ch)| {
+            (
+                ch.topic.clone(),
+                *stats.channel_message_counts.get(id).unwrap_or(&0),
+            )
+        })
+        .collect();
+    let meta = summary
+        .metadata_indexes
+        .iter()
+        .map(|idx| {
+            let m = mcap::read::metadata(&bytes, idx).unwrap();
+            (m.name.clone(), m.metadata.clone())
+        })
+        .collect();
+    (counts, meta)
+}
