@@ -3,7 +3,32 @@
 //! The physics is that of Bu, Li, Sun and Xia, *Arithmetic solution for the axial vibration of
 //! drill string coupling with a down-the-hole hammer in rock drilling*, J. Vibration and Control
 //! 22(13), 2016: a free-free elastic rod (Eq. 1) struck at its bottom by a periodic impulse
-//! (Eq. 22). The crate keeps model, excitation, method, driver and output apart.
+//! (Eq. 22). The physics and numerics the code relies on are in `docs/physics.md`.
+//!
+//! # Structure
+//!
+//! The modules follow the path from a scenario file to a result:
+//!
+//! * **input**: [`scenario`] parses and validates a TOML file into domain types (one function
+//!   per table); [`excitation`] holds the force histories and their Fourier series.
+//! * **case**: [`case`] is the one place where a [`scenario::Scenario`] becomes something
+//!   runnable (`Case::from_scenario`: the discretisation plan of [`discretisation`], the FE
+//!   model, the forcing — prescribed history or contact model — and the probes). Every command
+//!   and study builds its run through it; [`run`] is the one-call API.
+//! * **model**: [`model`] (sections, mesh, element matrices, assembly, the damping model),
+//!   [`modal`] (FE and exact modes), [`contact`] (the piston-bit-rock model).
+//! * **solver**: [`solver`] integrates in time; the integration method is one enum,
+//!   [`solver::Method`], from the scenario to the kernel, and the stepper's kernel is one enum.
+//!   [`analytic`] holds the analytic modal solutions the solver is checked against.
+//! * **studies**: [`sweep`], [`validation`], [`plan`] with [`fatigue`], and [`optim`] (the
+//!   minimiser of `calibrate`) run many cases, each through [`case`].
+//! * **output**: [`output`] writes MCAP files (Foxglove), safe output files, the x-t diagram and
+//!   the live stream.
+//! * **commands**: [`commands`] holds one module per subcommand (what the CLI prints, as library
+//!   functions); `main.rs` is only the clap parser. Nothing below the command layer imports it.
+//!
+//! [`reference`] holds the reference problems (the paper's rod and pulse, d'Alembert's
+//! half-sine) shared by the unit tests, the integration tests and the benches.
 
 pub mod analytic;
 pub mod case;
