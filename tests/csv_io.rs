@@ -361,6 +361,15 @@ fn bad_cell_is_named_by_file_row_column_and_value() {
             && err.contains("\"1 000\""),
         "{err}"
     );
+    // the README's example message, verbatim
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let shown = "pulse.csv: row 3: column 2 (force_n) = \"1 000\": must be a finite number";
+    assert!(err.contains(shown), "{err}");
+    assert!(
+        readme.contains(&format!("error: {shown}")),
+        "README must show: {shown}"
+    );
     assert!(!err.contains("panicked"), "{err}");
 }
 

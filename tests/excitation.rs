@@ -413,7 +413,9 @@ fn report_files() {
     assert_eq!(row1[0], 1.0);
     assert!((row1[4] - report.series.amplitude_n(1)).abs() < 1e-9);
     // the phase in degrees, as the screen shows it
-    let h1 = report.harmonic(1).unwrap_or_else(|| panic!("no harmonic 1"));
+    let h1 = report
+        .harmonic(1)
+        .unwrap_or_else(|| panic!("no harmonic 1"));
     assert_eq!(row1[5], h1.phase_rad.to_degrees());
     let svg = dir.join("pulse.svg");
     write_pulse_plot(&exc, 1000, &svg).unwrap_or_else(|e| panic!("{e}"));

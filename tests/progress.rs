@@ -41,7 +41,10 @@ fn plain_lines_when_stderr_is_not_a_terminal() {
     assert_eq!(o.status.code(), Some(0), "{stderr}");
 
     // --- the setup stages, in order, with their sizes ---
-    let stages: Vec<&str> = stderr.lines().filter(|l| l.starts_with("setup [")).collect();
+    let stages: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("setup ["))
+        .collect();
     let expect = [
         ("scenario \"", "elements"),
         ("model: ", " DOF"),
@@ -54,7 +57,10 @@ fn plain_lines_when_stderr_is_not_a_terminal() {
     }
     let model = stages[1];
     let dofs = number_after(model, "nodes, ").unwrap();
-    assert!(stdout.contains(&format!("x {dofs} DOF")), "{model}\n{stdout}");
+    assert!(
+        stdout.contains(&format!("x {dofs} DOF")),
+        "{model}\n{stdout}"
+    );
 
     // --- the progress lines: every tenth, in order, ending at 100 % ---
     let lines: Vec<&str> = stderr
@@ -83,7 +89,9 @@ fn plain_lines_when_stderr_is_not_a_terminal() {
     // clock reads, so they agree to a few per cent; 15 % leaves room for a loaded machine.
     let last = lines.last().unwrap();
     let rate = number_after(last, "), loop ").and(number_after(
-        last.split(", ").find(|p| p.contains("ms simulated per wall s")).unwrap(),
+        last.split(", ")
+            .find(|p| p.contains("ms simulated per wall s"))
+            .unwrap(),
         "",
     ));
     let rate_ms_per_s = rate.expect(last);
@@ -103,4 +111,53 @@ fn plain_lines_when_stderr_is_not_a_terminal() {
         );
         assert!(!l.contains("sim-ms/s"), "{l}");
     }
+}
+
+/// The setup lines the README shows ("## Terminal output") are those of the command it names,
+/// but for the wall-clock times in brackets.
+#[test]
+fn readme_setup_excerpt_is_what_run_prints() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = std::env::temp_dir().join(format!(
+        "dthsim-progress-readme-{}.mcap",
+        std::process::id()
+    ));
+    let o = bin()
+        .current_dir(root)
+        .args([
+            "run",
+            "scenarios/paper-l4-60m.toml",
+            "--duration",
+            "0.2",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    let untimed = |l: &str| -> Option<String> {
+        let rest = l.strip_prefix("setup [")?;
+        Some(rest[rest.find("]: ")? + 3..].to_string())
+    };
+    let readme = std::fs::read_to_string(format!("{root}/README.md")).unwrap();
+    let shown: Vec<String> = readme.lines().filter_map(untimed).collect();
+    let printed: Vec<String> = stderr.lines().filter_map(untimed).collect();
+    assert_eq!(shown.len(), 4, "README setup lines: {shown:?}");
+    assert_eq!(
+        shown, printed,
+        "README.md (## Terminal output) differs from what run prints"
+    );
+    // and its estimate line, up to the machine-dependent wall time
+    let cut = |l: &str| l.split(" wall time ~").next().map(str::to_string);
+    let shown = readme
+        .lines()
+        .find(|l| l.starts_with("estimate for "))
+        .and_then(cut);
+    let printed = stderr
+        .lines()
+        .find(|l| l.starts_with("estimate for "))
+        .and_then(cut);
+    assert!(shown.is_some());
+    assert_eq!(shown, printed);
 }

@@ -385,7 +385,9 @@ fn assert_failed_run(code: i32, stderr: &str, out: &Path, dt: f64) -> (f64, u64,
     assert!(
         stderr.lines().all(|l| l.starts_with("error:")
             || l.starts_with("warning:")
-            || l.starts_with("estimate ")),
+            || l.starts_with("estimate ")
+            || l.starts_with("setup [")
+            || l.starts_with("progress: ")),
         "{stderr}"
     );
     assert!(stderr.contains("likely cause"), "{stderr}");

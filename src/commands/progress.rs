@@ -110,8 +110,9 @@ impl Progress {
                 "setup [{:.1} s]: {what}",
                 self.t_setup.elapsed().as_secs_f64()
             );
+            // before the loop's first step the bar has not been drawn: a plain line
             match &self.mode {
-                Mode::Bar(b) => b.println(msg),
+                Mode::Bar(b) if self.loop_start.is_some() => b.println(msg),
                 _ => eprintln!("{msg}"),
             }
         }

@@ -787,15 +787,6 @@ fn build_case(
     progress: &Progress,
     stop: Option<&StopFlag>,
 ) -> Result<(Case, crate::solver::RunSpec), CommandError> {
-    progress.stage(&format!(
-        "scenario \"{}\": string {} m; plan {:.0} elements, dt = {:.4e} s ({}), {:.0} steps; building the mesh and the matrices",
-        s.name,
-        s.string.length_m(),
-        est.elements,
-        plan.dt_s,
-        plan.method_name,
-        est.steps
-    ));
     // the one path from scenario to run (the model is built only after the estimate passed)
     let case = Case::with_plan(s, plan);
     stopped(stop)?;
@@ -811,6 +802,14 @@ fn build_case(
         file: s.file.clone(),
         source,
     })?;
+    progress.stage(&format!(
+        "scenario \"{}\": string {} m, dt = {:.4e} s ({}), {:.0} steps",
+        s.name,
+        s.string.length_m(),
+        case.plan.dt_s,
+        case.plan.method_name,
+        est.steps
+    ));
     progress.stage(&format!(
         "model: {} elements (longest {:.4e} m), {} nodes, {} DOF, {} probes; samples every {} steps, field snapshots ({} points) every {} steps",
         model.mesh().element_count(),
@@ -896,7 +895,12 @@ pub fn run(
     let mut sink =
         McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;
     attach_live(&mut sink, live, opts, stop);
-    log_setup(&mut sink, &case.plan.warnings, energy.as_ref(), energy_warning.as_deref())?;
+    log_setup(
+        &mut sink,
+        &case.plan.warnings,
+        energy.as_ref(),
+        energy_warning.as_deref(),
+    )?;
     // --- contact model (issue 6): the bottom force comes from the piston-bit-rock model ---
     let mut contact = contact_model(&case, &mut sink)?;
     let mut csv = csv_files

@@ -290,11 +290,7 @@ pub fn write_spectrum_csv(series: &FourierSeries, path: &Path) -> Result<(), Exc
             "0,0,{:e},0,{:e},{}",
             series.a0,
             series.a0.abs(),
-            if series.a0 < 0.0 {
-                180.0
-            } else {
-                0.0
-            }
+            if series.a0 < 0.0 { 180.0 } else { 0.0 }
         )?;
         for (k, (&a, &b)) in series.a.iter().zip(&series.b).enumerate() {
             let n = k + 1;

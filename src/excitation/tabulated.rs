@@ -93,7 +93,7 @@ pub fn parse_force_table(text: &str, csv: &Path) -> Result<Vec<(f64, f64)>, Exci
                 row,
                 format!(
                     "{:?}: expected 2 columns (time_s, force_n) separated by {sep}, found {}",
-                    cells,
+                    cells.join(if delimiter == b';' { ";" } else { "," }),
                     record.len()
                 ),
             ));

@@ -3,7 +3,7 @@
 //! optional Goodman mean-stress correction) and Palmgren-Miner damage (to be folded into
 //! `docs/physics.md`, section "Fatigue"; the paper has no fatigue equations).
 //!
-//! - [`rainflow`]: reversals and cycles `(range, mean, count = 1 or 1/2)` of a stress history.
+//! - [`mod@rainflow`]: reversals and cycles `(range, mean, count = 1 or 1/2)` of a stress history.
 //! - [`SnCurve`]: `N(Δσ)`, the cycles to failure at a stress range, from a curve the user gives
 //!   (no built-in default); [`SnCurve::dnv_b1_in_air`] is a named example from a standard.
 //! - [`miner_damage`]: `D = sum_j n_j / N(Δσ_j)`; [`damage_per_hour`].

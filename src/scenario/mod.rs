@@ -1,4 +1,4 @@
-//! Scenario files: the serde boundary. A TOML file is parsed once ([`file`]) and validated
+//! Scenario files: the serde boundary. A TOML file is parsed once ([`mod@file`]) and validated
 //! into the domain types below; nothing downstream re-checks them.
 //!
 //! Every user error is a one-line [`ScenarioError`] naming the file, the key path, the value
