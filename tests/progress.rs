@@ -46,7 +46,7 @@ fn plain_lines_when_stderr_is_not_a_terminal() {
         .filter(|l| l.starts_with("setup ["))
         .collect();
     let expect = [
-        ("scenario \"", "elements"),
+        ("scenario \"", " steps"),
         ("model: ", " DOF"),
         ("modal basis: ", "modes"),
         ("done; the time loop runs", ""),

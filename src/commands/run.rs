@@ -879,11 +879,12 @@ pub fn run(
     est.check(duration, opts.yes)?;
     let contact_warning = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)?;
     stopped(stop)?;
+    // an address that cannot be bound is bad input: before the setup display
+    let live = start_live(opts)?;
     let mut progress = Progress::new(duration, opts.progress);
     let (case, spec) = build_case(&s, plan, duration, &est, &progress, stop)?;
     let path = pending.path().to_path_buf();
     let (info, layout) = run_info(&s, &case, &spec, duration);
-    let live = start_live(opts)?;
     let warnings: Vec<&String> = case
         .plan
         .warnings
