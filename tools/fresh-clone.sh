@@ -14,6 +14,7 @@
 # Environment:
 #   FRESH_CLONE_MAIN_ARGS  extra arguments appended to the main job (CI shortens it, e.g.
 #                          "--duration 0.5 -o out/ci.mcap --counts-json out/ci.counts.json")
+#   FRESH_CLONE_DRY_RUN=1  print the commands read from the README instead of running them
 #   CARGO_INSTALL_ROOT     where `cargo install` puts the binary (default here: target/fresh-
 #                          install inside the clone, so nothing outside it is touched); its bin/
 #                          is put first on PATH, and `dthsim` must then be found there
@@ -27,7 +28,7 @@ here=0
 source_repo=""
 case "${1:-}" in
   --here) here=1 ;;
-  -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+  -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
   "") source_repo="$(cd "$(dirname "$0")/.." && pwd)" ;;
   *) source_repo="$1" ;;
 esac
@@ -55,8 +56,13 @@ block_after() {
   ' "$readme"
 }
 
-install_cmd="$(grep -o '`cargo install --path \.`' "$readme" | head -n 1 | tr -d '`')"
-[ -n "$install_cmd" ] || { echo "fresh-clone: README.md names no \`cargo install --path .\`" >&2; exit 1; }
+install_cmd="$(grep -oE '`cargo install (--locked )?--path \.`' "$readme" | head -n 1 | tr -d '`')"
+[ -n "$install_cmd" ] || { echo "fresh-clone: README.md names no \`cargo install [--locked] --path .\`" >&2; exit 1; }
+case "$install_cmd" in *--locked*) ;; *)
+  # without --locked, cargo install ignores Cargo.lock: it resolves the newest versions and
+  # builds them a second time (measured: 339 packages re-locked, faer/nalgebra/toml newer)
+  echo "fresh-clone: warning: the README's \`$install_cmd\` ignores Cargo.lock (add --locked)" >&2 ;;
+esac
 mapfile -t two < <(block_after "## Two commands")
 if [ "${#two[@]}" -ne 2 ]; then
   echo "fresh-clone: expected the 2 commands of \"## Two commands\" in README.md, found ${#two[@]}:" >&2
@@ -78,6 +84,7 @@ export PATH="$CARGO_INSTALL_ROOT/bin:$PATH"
 step() {
   local name="$1"; shift
   echo "== $name: $*"
+  if [ "${FRESH_CLONE_DRY_RUN:-0}" = 1 ]; then return 0; fi
   local t0=$SECONDS
   eval "$@"
   echo "== $name: done in $((SECONDS - t0)) s"
@@ -85,11 +92,12 @@ step() {
 
 step "install (README, Install)" "$install_cmd"
 found="$(command -v dthsim || true)"
-if [ "$found" != "$CARGO_INSTALL_ROOT/bin/dthsim" ]; then
+if [ "${FRESH_CLONE_DRY_RUN:-0}" != 1 ] && [ "$found" != "$CARGO_INSTALL_ROOT/bin/dthsim" ]; then
   echo "fresh-clone: after the install, dthsim on PATH is '$found', not $CARGO_INSTALL_ROOT/bin/dthsim" >&2
   exit 1
 fi
 step "the installed binary runs an example as written" "dthsim check scenarios/paper-l1-128m.toml > /dev/null"
 step "main job (README, Two commands)" "$main_cmd ${FRESH_CLONE_MAIN_ARGS:-}"
 step "tests (README, Two commands)" "$test_cmd"
+if [ "${FRESH_CLONE_DRY_RUN:-0}" = 1 ]; then echo "== fresh clone: dry run, nothing was run"; exit 0; fi
 echo "== fresh clone: the README's install, main job and tests passed in $(pwd)"
