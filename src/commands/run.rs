@@ -851,15 +851,6 @@ fn build_case(
     progress: &Progress,
     stop: Option<&StopFlag>,
 ) -> Result<(Case, crate::solver::RunSpec), CommandError> {
-    progress.stage(&format!(
-        "scenario \"{}\": string {} m; plan {:.0} elements, dt = {:.4e} s ({}), {:.0} steps; building the mesh and the matrices",
-        s.name,
-        s.string.length_m(),
-        est.elements,
-        plan.dt_s,
-        plan.method_name,
-        est.steps
-    ));
     // the one path from scenario to run (the model is built only after the estimate passed)
     let case = Case::with_plan(s, plan);
     stopped(stop)?;
@@ -875,6 +866,14 @@ fn build_case(
         file: s.file.clone(),
         source,
     })?;
+    progress.stage(&format!(
+        "scenario \"{}\": string {} m, dt = {:.4e} s ({}), {:.0} steps",
+        s.name,
+        s.string.length_m(),
+        case.plan.dt_s,
+        case.plan.method_name,
+        est.steps
+    ));
     progress.stage(&format!(
         "model: {} elements (longest {:.4e} m), {} nodes, {} DOF, {} probes; samples every {} steps, field snapshots ({} points) every {} steps",
         model.mesh().element_count(),
@@ -944,11 +943,12 @@ pub fn run(
     est.check(duration, opts.yes)?;
     let contact_warning = super::estimate::check_contact(&s, &plan, opts.allow_unresolved)?;
     stopped(stop)?;
+    // an address that cannot be bound is bad input: before the setup display
+    let live = start_live(opts)?;
     let mut progress = Progress::new(duration, opts.progress);
     let (case, spec) = build_case(&s, plan, duration, &est, &progress, stop)?;
     let path = pending.path().to_path_buf();
     let (info, layout) = run_info(&s, &case, &spec, duration);
-    let live = start_live(opts)?;
     let warnings: Vec<&String> = case
         .plan
         .warnings
@@ -960,7 +960,12 @@ pub fn run(
     let mut sink =
         McapSink::create_pending(pending, &info, &layout).map_err(CommandError::Output)?;
     attach_live(&mut sink, live, opts, stop);
-    log_setup(&mut sink, &case.plan.warnings, energy.as_ref(), energy_warning.as_deref())?;
+    log_setup(
+        &mut sink,
+        &case.plan.warnings,
+        energy.as_ref(),
+        energy_warning.as_deref(),
+    )?;
     // --- contact model (issue 6): the bottom force comes from the piston-bit-rock model ---
     let mut contact = contact_model(&case, &mut sink)?;
     let mut csv = csv_files
