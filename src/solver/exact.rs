@@ -100,6 +100,8 @@ struct ModeC {
     g: f64,
     w2: f64,
     c: f64,
+    /// `1 / Im(r1)` (pairs).
+    inv_im: f64,
 }
 
 /// The modal damping `c_j` of each mode, or an error naming the damping that is not
@@ -198,6 +200,7 @@ fn mode_constants(
             g,
             w2,
             c: cj,
+            inv_im: if kind == Kind::Pair { 1.0 / r1.im } else { 0.0 },
         });
     }
     Ok(out)
@@ -380,7 +383,7 @@ fn advance_mode(
 fn displacement_velocity(m: &ModeC, y1: C, y2: C) -> (f64, f64) {
     match m.kind {
         Kind::Double0 => (y1.re, y2.re),
-        Kind::Pair => (y1.im / m.r1.im, (m.r1 * y1).im / m.r1.im),
+        Kind::Pair => (y1.im * m.inv_im, (m.r1 * y1).im * m.inv_im),
         Kind::Real => {
             let d = m.r1 - m.r2;
             (((y1 - y2) / d).re, ((m.r1 * y1 - m.r2 * y2) / d).re)
@@ -459,9 +462,8 @@ impl FreeMap {
         for (j, m) in modes.iter().enumerate() {
             match m.kind {
                 Kind::Pair => {
-                    let y = self.e1[j] * y1[j] + self.d1[j];
-                    y1[j] = y;
-                    y2[j] = y.conj();
+                    // y2 = conj(y1) is never read for a pair.
+                    y1[j] = self.e1[j] * y1[j] + self.d1[j];
                 }
                 Kind::Real => {
                     y1[j] = self.e1[j] * y1[j] + self.d1[j];
@@ -627,8 +629,21 @@ struct Output {
 }
 
 impl Output {
+    /// `a . b` with four independent partial sums (so the loop vectorises; deterministic: the
+    /// order of the additions depends only on the length).
+    #[inline]
     fn dot(a: &[f64], b: &[f64]) -> f64 {
-        a.iter().zip(b).map(|(x, y)| x * y).sum()
+        let n = a.len().min(b.len());
+        let (a, b) = (&a[..n], &b[..n]);
+        let lanes = n / 4 * 4;
+        let mut acc = [0.0f64; 4];
+        for (x, y) in a[..lanes].chunks_exact(4).zip(b[..lanes].chunks_exact(4)) {
+            for l in 0..4 {
+                acc[l] += x[l] * y[l];
+            }
+        }
+        let tail: f64 = a[lanes..].iter().zip(&b[lanes..]).map(|(x, y)| x * y).sum();
+        (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
     }
 
     /// Emits the sample (and the field frame) at `t` from the state `(y1, y2)`.
