@@ -245,6 +245,7 @@ fn factorial(k: usize) -> f64 {
 
 /// Scaled moments for `z = r h`: `jm[i] = h^{-(i+1)} int_0^h s^i e^{r s} ds` and
 /// `im[i][k] = h^{-(i+k+2)} int_0^h s^i s^{k+1} phi_{k+1}(r s) ds`, `i, k <= deg`.
+#[allow(clippy::needless_range_loop)]
 fn moments(z: C, deg: usize, jm: &mut [C; NK], im: &mut [[C; NK]; NK]) {
     if z.norm() <= SERIES_RADIUS {
         for i in 0..=deg {
@@ -287,6 +288,7 @@ fn moments(z: C, deg: usize, jm: &mut [C; NK], im: &mut [[C; NK]; NK]) {
 
 /// Integration of one channel `y' = r y + P(s)` over `h` (and, when `phat` is not empty, the
 /// integral `int_0^h phat(s) y(s) ds`). Returns `(y(h), integral)`.
+#[allow(clippy::too_many_arguments)]
 fn channel(
     r: C,
     y0: C,
@@ -929,8 +931,8 @@ fn run_loop(
                     shift_into(cf, t_cur - a, &mut shifted);
                     let len = cf.len();
                     for (j, m) in out.modes.iter().enumerate() {
-                        for k in 0..len {
-                            ws.phat[k] = m.b * shifted[k];
+                        for (k, &sk) in shifted.iter().enumerate().take(len) {
+                            ws.phat[k] = m.b * sk;
                             ws.p[k] = ws.phat[k];
                         }
                         ws.p[0] += m.g;
