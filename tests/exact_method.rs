@@ -274,3 +274,41 @@ fn newmark_converges_to_it_as_dt_squared() {
         );
     }
 }
+
+#[test]
+fn unsupported_runs_get_a_clear_error() {
+    let exact = "method = \"exact\"\ndt_s = 1e-5";
+    let cases = [
+        (
+            "kind = \"half_sine\"\namplitude_n = 1e5\nduration_s = 4e-4\nperiod_s = 0.05",
+            "kind = \"modal\"\nratio = 0.02",
+            "elements = 20",
+            "not piecewise polynomial",
+        ),
+        (
+            SMOOTH,
+            "kind = \"viscous\"\nc_n_s_m2 = 100.0",
+            "elements = 20\nmass = \"lumped\"",
+            "is not proportional",
+        ),
+    ];
+    for (excitation, damping, mesh, want) in cases {
+        let case = Case::from_scenario(&scenario(excitation, damping, mesh, exact)).expect("case");
+        let spec = case.run_spec(&RunSettings {
+            duration_s: 0.01,
+            sample_every: 10,
+            field_every: 0,
+            dense_from_s: f64::INFINITY,
+            field_stride: 1,
+        });
+        let msg = case
+            .simulate(&spec, &mut Collect::default(), None)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            msg.contains("integration.method = \"exact\"") && msg.contains(want),
+            "{msg}"
+        );
+    }
+}
