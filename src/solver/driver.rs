@@ -6,6 +6,8 @@ use std::time::Instant;
 
 use thiserror::Error;
 
+use super::extrema::{ExtremaTracker, ModalParts};
+pub use super::extrema::{EnvelopeRecord, ExtremaRecord};
 use super::jump::Jumper;
 use super::stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
 use super::tridiag::Tri;
@@ -233,6 +235,24 @@ pub trait Observer {
     fn field(&mut self, f: &FieldFrame) -> Result<(), String>;
     /// Progress notification (simulated time), at most every sample.
     fn progress(&mut self, _t_s: f64) {}
+    /// The blow period over which to report probe extrema exact to the step
+    /// ([`ExtremaRecord`], [`Observer::extrema`]); `None` (the default): none.
+    fn extrema_period_s(&self) -> Option<f64> {
+        None
+    }
+    /// One blow period's probe extrema, exact to the integration step (written before the
+    /// first sample of the next period, and at the end of the run for the last period).
+    fn extrema(&mut self, _e: &ExtremaRecord) -> Result<(), String> {
+        Ok(())
+    }
+    /// Whether to collect the stress envelope at the field nodes ([`Observer::envelope`]).
+    fn wants_envelope(&self) -> bool {
+        false
+    }
+    /// The envelope over the run's field snapshots, at the end of the run.
+    fn envelope(&mut self, _e: &EnvelopeRecord) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Cooperative stop request (set from a signal handler).
@@ -271,6 +291,11 @@ pub struct RunStats {
     pub interrupted: bool,
     /// Simulated time reached, s.
     pub t_end_s: f64,
+    /// Blow periods whose probe extrema were tracked (0: not asked for); then
+    /// `peak_probe_stress_pa` is exact to the step.
+    pub extrema_periods: u64,
+    /// Steps evaluated inside jumped intervals to make the extrema exact.
+    pub extrema_refined_steps: u64,
 }
 
 /// How to turn the state into physical output.
@@ -634,250 +659,305 @@ pub fn simulate_engine(
     model: &FeModel,
     spec: &RunSpec,
     modes: Option<&FeModes>,
-    mut forcing: Forcing<'_>,
+    forcing: Forcing<'_>,
     observer: &mut dyn Observer,
     stop: Option<&StopFlag>,
     opts: &EngineOptions,
 ) -> Result<RunStats, SolverError> {
-    let t_setup = Instant::now();
-    let probes = check_spec(model, spec)?;
-    let dt = spec.dt_s;
+    let mut sim = Simulation::new(model, spec, modes, forcing, &*observer, opts)?;
+    match sim.run(observer, stop)? {
+        StopReason::Finished | StopReason::Interrupted => Ok(sim.stats),
+        StopReason::GuardFailed(e) => Err(e),
+    }
+}
+
+/// What the engine built: the system, how to reconstruct output, the formulation's name.
+struct Built {
+    sys: LinearSystem,
+    recon: Reconstruct,
+    formulation: &'static str,
+}
+
+/// The modal functionals: bottom node, top node, per probe (displacement, stress), per field
+/// node (displacement, stress).
+fn modal_functionals(
+    model: &FeModel,
+    probes: &[ProbeAt],
+    fnodes: &[usize],
+    node_dof: &[Option<usize>],
+) -> Vec<crate::modal::pencil::Functional> {
     let mesh = model.mesh();
-    let n = model.dof_count();
-    let nn = mesh.node_count();
-    let ne = mesh.element_count();
+    let (nn, ne) = (mesh.node_count(), mesh.element_count());
     let elements = mesh.elements();
-    let node_dof: Vec<Option<usize>> = (0..nn).map(|i| model.pattern().dof_of_node(i)).collect();
-    let fnodes = if spec.field_every > 0 {
-        field_nodes(nn, spec.field_stride)
-    } else {
-        Vec::new()
+    let node =
+        |i: usize, w: f64| -> Vec<(usize, f64)> { node_dof[i].map(|d| vec![(d, w)]).unwrap_or_default() };
+    let elem_stress = |e: usize, w: f64| -> Vec<(usize, f64)> {
+        let el = &elements[e];
+        let g = w * el.youngs_modulus_pa / el.length_m;
+        let mut v = node(e + 1, g);
+        v.extend(node(e, -g));
+        v
     };
-    // Rigid-body weights w = M 1 (for U = w.u / m), free top only.
-    let total_mass = model.total_mass_kg();
-    let modal_damping = use_modal(model, spec, &forcing, opts);
-
-    let (sys, recon, formulation) = if let Some(md) = modal_damping {
-        // Functionals: bottom node, top node, per probe (displacement, stress), per field node
-        // (displacement, stress).
-        let node = |i: usize, w: f64| -> Vec<(usize, f64)> {
-            node_dof[i].map(|d| vec![(d, w)]).unwrap_or_default()
-        };
-        let elem_stress = |e: usize, w: f64| -> Vec<(usize, f64)> {
-            let el = &elements[e];
-            let g = w * el.youngs_modulus_pa / el.length_m;
-            let mut v = node(e + 1, g);
-            v.extend(node(e, -g));
-            v
-        };
-        let mut funs: Vec<crate::modal::pencil::Functional> = vec![node(nn - 1, 1.0), node(0, 1.0)];
-        for p in &probes {
-            let mut u = node(p.n0, 1.0 - p.xi);
-            u.extend(node(p.n0 + 1, p.xi));
-            funs.push(u);
-            let mut s = Vec::new();
-            for &(e, w) in &p.stress {
-                if w != 0.0 {
-                    s.extend(elem_stress(e, w));
-                }
-            }
-            funs.push(s);
-        }
-        for &i in &fnodes {
-            funs.push(node(i, 1.0));
-            funs.push(match i {
-                0 => elem_stress(0, 1.0),
-                i if i == ne => elem_stress(ne - 1, 1.0),
-                i => {
-                    let mut s = elem_stress(i - 1, 0.5);
-                    s.extend(elem_stress(i, 0.5));
-                    s
-                }
-            });
-        }
-        let rows = match modes {
-            Some(m) if m.count() == n => {
-                let phi = m.shapes();
-                let mut rows = vec![0.0; funs.len() * n];
-                for (f, fun) in funs.iter().enumerate() {
-                    for j in 0..n {
-                        rows[f * n + j] = fun.iter().map(|&(d, w)| w * phi[(d, j)]).sum();
-                    }
-                }
-                ModalRows::from_parts(m.omega_rad_s().to_vec(), m.rigid_body(), rows)
-            }
-            _ => crate::modal::pencil::modal_rows(model, &funs)?,
-        };
-        let nm = rows.count();
-        let w = rows.omega_rad_s();
-        let mut c = Tri::zeros(nm);
-        let mut k = Tri::zeros(nm);
-        for (j, &wj) in w.iter().enumerate() {
-            k.diag[j] = wj * wj;
-            c.diag[j] = md.of(wj, Some(j) == rows.rigid_body());
-        }
-        // A top dashpot is not diagonal in modal coordinates: with modal damping it is left out
-        // (as before); with other damping the physical formulation is used.
-        let m = Tri {
-            diag: vec![1.0; nm],
-            off: vec![0.0; nm.saturating_sub(1)],
-        };
-        let sys = LinearSystem {
-            b: rows.row(0).to_vec(),
-            f_const: rows.row(1).iter().map(|p| p * spec.feed_force_n).collect(),
-            m,
-            c,
-            k,
-        };
-        (
-            sys,
-            Reconstruct::Rows {
-                rows,
-                probe_base: 2,
-                field_base: 2 + 2 * probes.len(),
-            },
-            "modal",
-        )
-    } else {
-        let m_phys = Tri::from_csr(model.mass());
-        let k_phys = Tri::from_csr(model.stiffness());
-        let mut c_phys = match spec.damping {
-            Damping::None | Damping::Modal { .. } => Tri::zeros(n),
-            Damping::Rayleigh {
-                alpha_per_s,
-                beta_s,
-            } => Tri::combine(alpha_per_s, &m_phys, beta_s, &k_phys),
-            Damping::Viscous { c_n_s_m2 } => {
-                // C = (c / (rho S)) M_consistent, element by element (rho S may vary).
-                let mut c = Tri::zeros(n);
-                for (e, el) in mesh.elements().iter().enumerate() {
-                    let s = c_n_s_m2 * el.length_m / 6.0;
-                    let (a, b) = (
-                        model.pattern().dof_of_node(e),
-                        model.pattern().dof_of_node(e + 1),
-                    );
-                    if let Some(a) = a {
-                        c.diag[a] += 2.0 * s;
-                    }
-                    if let Some(b) = b {
-                        c.diag[b] += 2.0 * s;
-                    }
-                    if let (Some(a), Some(_)) = (a, b) {
-                        c.off[a] += s;
-                    }
-                }
-                c
-            }
-        };
-        if let TopBoundary::Spring { damping_n_s_m, .. } = model.top() {
-            if let Some(d) = model.pattern().dof_of_node(0) {
-                c_phys.diag[d] += damping_n_s_m;
+    let mut funs: Vec<crate::modal::pencil::Functional> = vec![node(nn - 1, 1.0), node(0, 1.0)];
+    for p in probes {
+        let mut u = node(p.n0, 1.0 - p.xi);
+        u.extend(node(p.n0 + 1, p.xi));
+        funs.push(u);
+        let mut s = Vec::new();
+        for &(e, w) in &p.stress {
+            if w != 0.0 {
+                s.extend(elem_stress(e, w));
             }
         }
-        let mut b_phys = vec![0.0; n];
-        b_phys[model.bottom_dof()] = 1.0;
-        let mut f_phys = vec![0.0; n];
-        if let Some(d) = model.pattern().dof_of_node(0) {
-            f_phys[d] += spec.feed_force_n;
-        }
-        let rigid_w = model.has_rigid_body_mode().then(|| {
-            let ones = vec![1.0; n];
-            let mut w = vec![0.0; n];
-            m_phys.mul_into(&ones, &mut w);
-            w
+        funs.push(s);
+    }
+    for &i in fnodes {
+        funs.push(node(i, 1.0));
+        funs.push(match i {
+            0 => elem_stress(0, 1.0),
+            i if i == ne => elem_stress(ne - 1, 1.0),
+            i => {
+                let mut s = elem_stress(i - 1, 0.5);
+                s.extend(elem_stress(i, 0.5));
+                s
+            }
         });
-        (
-            LinearSystem {
-                m: m_phys,
-                c: c_phys,
-                k: k_phys,
-                b: b_phys,
-                f_const: f_phys,
-            },
-            Reconstruct::Physical { rigid_w },
-            "physical",
-        )
-    };
-    let has_rigid = model.has_rigid_body_mode();
-    let newmark = spec.method.alpha_m == 0.0 && spec.method.alpha_f == 0.0;
-    let steps_total = (spec.duration_s / dt).round() as u64;
-    let sample_every = spec.sample_every.max(1);
-    let jumper = (matches!(recon, Reconstruct::Rows { .. })
-        && opts.jumps
-        && newmark
-        && matches!(forcing, Forcing::Prescribed(_)))
-    .then(|| {
-        let max_jump = sample_every.min(steps_total.max(1));
-        Jumper::new(
-            &sys.k.diag,
-            &sys.c.diag,
-            &sys.f_const,
-            spec.method.beta,
-            spec.method.gamma,
-            dt,
-            max_jump,
-            sample_every,
-        )
-    });
-    let mut stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
-    // A prescribed force is sampled at the step times as the mean of its one-sided limits:
-    // at a jump (the paper's pulse starts at F(0+) = -22 kN) the trapezoidal rule then keeps
-    // its second-order impulse, dt (F(t-) + F(t+)) / 2 over the two intervals that share the
-    // step; elsewhere the mean equals F(t) to O(delta) at a kink and O(delta²) where smooth.
-    // delta: 1e-10 of a step, but at least a few ulps of t so that t +- delta differ from t.
-    let sampled = |f: &(dyn Fn(f64) -> f64 + Sync), t: f64| {
-        let delta = (1e-10 * dt).max(8.0 * f64::EPSILON * t.abs());
-        0.5 * (f(t - delta) + f(t + delta))
-    };
-    let force0 = match &mut forcing {
-        Forcing::Prescribed(f) => sampled(*f, 0.0),
-        Forcing::Coupled(load) => {
-            load.solve(0.0, 0.0, 0.0, 0.0, 0.0)
-                .map_err(|message| SolverError::BottomLoad {
-                    time_s: 0.0,
-                    step: 0,
-                    message,
-                })?
+    }
+    funs
+}
+
+/// The modal system (`M = I`, diagonal `C`, `K`) and its output rows.
+fn modal_system(
+    model: &FeModel,
+    spec: &RunSpec,
+    modes: Option<&FeModes>,
+    funs: &[crate::modal::pencil::Functional],
+    probe_count: usize,
+    md: ModalDamping,
+) -> Result<Built, SolverError> {
+    let n = model.dof_count();
+    let rows = match modes {
+        Some(m) if m.count() == n => {
+            let phi = m.shapes();
+            let mut rows = vec![0.0; funs.len() * n];
+            for (f, fun) in funs.iter().enumerate() {
+                for j in 0..n {
+                    rows[f * n + j] = fun.iter().map(|&(d, w)| w * phi[(d, j)]).sum();
+                }
+            }
+            ModalRows::from_parts(m.omega_rad_s().to_vec(), m.rigid_body(), rows)
         }
+        _ => crate::modal::pencil::modal_rows(model, funs)?,
     };
-    let mut st: State = stepper.rest(force0).map_err(|_| SolverError::Singular)?;
-    let setup_s = t_setup.elapsed().as_secs_f64();
+    let nm = rows.count();
+    let w = rows.omega_rad_s();
+    let mut c = Tri::zeros(nm);
+    let mut k = Tri::zeros(nm);
+    for (j, &wj) in w.iter().enumerate() {
+        k.diag[j] = wj * wj;
+        c.diag[j] = md.of(wj, Some(j) == rows.rigid_body());
+    }
+    // A top dashpot is not diagonal in modal coordinates: with modal damping it is left out
+    // (as before); with other damping the physical formulation is used.
+    let m = Tri {
+        diag: vec![1.0; nm],
+        off: vec![0.0; nm.saturating_sub(1)],
+    };
+    let sys = LinearSystem {
+        b: rows.row(0).to_vec(),
+        f_const: rows.row(1).iter().map(|p| p * spec.feed_force_n).collect(),
+        m,
+        c,
+        k,
+    };
+    Ok(Built {
+        sys,
+        recon: Reconstruct::Rows {
+            rows,
+            probe_base: 2,
+            field_base: 2 + 2 * probe_count,
+        },
+        formulation: "modal",
+    })
+}
 
-    // Output buffers (allocated once).
-    let mut sample = Sample {
-        probe_u_m: vec![0.0; probes.len()],
-        probe_v_m_s: vec![0.0; probes.len()],
-        probe_stress_pa: vec![0.0; probes.len()],
-        ..Default::default()
-    };
-    let nf = fnodes.len();
-    let mut frame = FieldFrame {
-        node_index: fnodes,
-        u_rel_m: vec![0.0; nf],
-        v_rel_m_s: vec![0.0; nf],
-        stress_pa: vec![0.0; nf],
-        ..Default::default()
-    };
-    let mut stats = RunStats {
-        dofs: n,
-        formulation: formulation.into(),
-        setup_s,
-        ..Default::default()
-    };
-    let mut energy_scale: f64 = 0.0;
-    // The energy budget: the largest |work| put in so far (a passive system never holds more).
-    let mut work_scale: f64 = 0.0;
+/// Viscous damping `C = (c / (rho S)) M_consistent`, element by element (`rho S` may vary).
+fn viscous_damping(model: &FeModel, c_n_s_m2: f64) -> Tri {
+    let mut c = Tri::zeros(model.dof_count());
+    for (e, el) in model.mesh().elements().iter().enumerate() {
+        let s = c_n_s_m2 * el.length_m / 6.0;
+        let (a, b) = (
+            model.pattern().dof_of_node(e),
+            model.pattern().dof_of_node(e + 1),
+        );
+        if let Some(a) = a {
+            c.diag[a] += 2.0 * s;
+        }
+        if let Some(b) = b {
+            c.diag[b] += 2.0 * s;
+        }
+        if let (Some(a), Some(_)) = (a, b) {
+            c.off[a] += s;
+        }
+    }
+    c
+}
 
-    let t_loop = Instant::now();
-    let mut emit = |st: &State,
-                    stepper: &Stepper,
-                    observer: &mut dyn Observer,
-                    stats: &mut RunStats,
-                    field: bool|
-     -> Result<(), SolverError> {
-        let sys = stepper.system();
-        // Rigid-body motion and energies (modal: M = I and K diagonal, one pass).
-        let (kin_total, strain) = match &recon {
+/// The physical (tridiagonal) system.
+fn physical_system(model: &FeModel, spec: &RunSpec) -> Built {
+    let n = model.dof_count();
+    let m_phys = Tri::from_csr(model.mass());
+    let k_phys = Tri::from_csr(model.stiffness());
+    let mut c_phys = match spec.damping {
+        Damping::None | Damping::Modal { .. } => Tri::zeros(n),
+        Damping::Rayleigh {
+            alpha_per_s,
+            beta_s,
+        } => Tri::combine(alpha_per_s, &m_phys, beta_s, &k_phys),
+        Damping::Viscous { c_n_s_m2 } => viscous_damping(model, c_n_s_m2),
+    };
+    if let TopBoundary::Spring { damping_n_s_m, .. } = model.top() {
+        if let Some(d) = model.pattern().dof_of_node(0) {
+            c_phys.diag[d] += damping_n_s_m;
+        }
+    }
+    let mut b_phys = vec![0.0; n];
+    b_phys[model.bottom_dof()] = 1.0;
+    let mut f_phys = vec![0.0; n];
+    if let Some(d) = model.pattern().dof_of_node(0) {
+        f_phys[d] += spec.feed_force_n;
+    }
+    let rigid_w = model.has_rigid_body_mode().then(|| {
+        let ones = vec![1.0; n];
+        let mut w = vec![0.0; n];
+        m_phys.mul_into(&ones, &mut w);
+        w
+    });
+    Built {
+        sys: LinearSystem {
+            m: m_phys,
+            c: c_phys,
+            k: k_phys,
+            b: b_phys,
+            f_const: f_phys,
+        },
+        recon: Reconstruct::Physical { rigid_w },
+        formulation: "physical",
+    }
+}
+
+/// A prescribed force is sampled at the step times as the mean of its one-sided limits:
+/// at a jump (the paper's pulse starts at F(0+) = -22 kN) the trapezoidal rule then keeps
+/// its second-order impulse, dt (F(t-) + F(t+)) / 2 over the two intervals that share the
+/// step; elsewhere the mean equals F(t) to O(delta) at a kink and O(delta²) where smooth.
+/// delta: 1e-10 of a step, but at least a few ulps of t so that t +- delta differ from t.
+fn sampled(f: &(dyn Fn(f64) -> f64 + Sync), t: f64, dt: f64) -> f64 {
+    let delta = (1e-10 * dt).max(8.0 * f64::EPSILON * t.abs());
+    0.5 * (f(t - delta) + f(t + delta))
+}
+
+/// The output cadence of a run.
+struct Clock {
+    steps_total: u64,
+    sample_every: u64,
+    field_every: u64,
+    dense_step: u64,
+    dense_from_s: f64,
+}
+
+impl Clock {
+    fn new(spec: &RunSpec) -> Self {
+        let dt = spec.dt_s;
+        // The first step at or after `dense_from_s`.
+        let dense_step = if spec.dense_from_s.is_finite() {
+            let mut kd = (spec.dense_from_s / dt).floor().max(0.0) as u64;
+            while (kd as f64) * dt < spec.dense_from_s {
+                kd += 1;
+            }
+            while kd > 0 && ((kd - 1) as f64) * dt >= spec.dense_from_s {
+                kd -= 1;
+            }
+            kd
+        } else {
+            u64::MAX
+        };
+        Self {
+            steps_total: (spec.duration_s / dt).round() as u64,
+            sample_every: spec.sample_every.max(1),
+            field_every: spec.field_every,
+            dense_step,
+            dense_from_s: spec.dense_from_s,
+        }
+    }
+
+    /// The next step at which output is due after step `s`.
+    fn next_event(&self, s: u64) -> u64 {
+        let mut e = (s / self.sample_every + 1) * self.sample_every;
+        if let Some(q) = s.checked_div(self.field_every) {
+            e = e.min((q + 1) * self.field_every);
+        }
+        e.min(self.steps_total)
+            .min(self.dense_step.max(s + 1))
+    }
+
+    /// (sample due, field due) at the state's step.
+    fn due(&self, st: &State) -> (bool, bool) {
+        let s_due = st.step.is_multiple_of(self.sample_every) || st.t >= self.dense_from_s;
+        let f_due = self.field_every > 0 && st.step.is_multiple_of(self.field_every);
+        (s_due, f_due)
+    }
+}
+
+/// Turns the state into output: samples, field frames, energies, extrema and the envelope.
+struct Output<'m> {
+    recon: Reconstruct,
+    probes: Vec<ProbeAt>,
+    node_dof: Vec<Option<usize>>,
+    elements: &'m [crate::model::mesh::Element],
+    nn: usize,
+    ne: usize,
+    total_mass: f64,
+    has_rigid: bool,
+    sample: Sample,
+    frame: FieldFrame,
+    energy_scale: f64,
+    /// The energy budget: the largest |work| put in so far (a passive system never holds
+    /// more).
+    work_scale: f64,
+    tracker: Option<ExtremaTracker>,
+    envelope: Option<EnvelopeRecord>,
+    /// Probe stresses at a step that is not sampled (extrema tracking).
+    stress: Vec<f64>,
+}
+
+impl Output<'_> {
+    fn value_at(&self, node: usize, x: &[f64]) -> f64 {
+        self.node_dof[node].map_or(0.0, |d| x[d])
+    }
+
+    /// Stress at probe `k` from the physical displacements.
+    fn physical_probe_stress(&self, k: usize, u: &[f64]) -> f64 {
+        let p = &self.probes[k];
+        let (u0, u1) = (self.value_at(p.n0, u), self.value_at(p.n0 + 1, u));
+        let mut sigma = 0.0;
+        for &(e, w) in &p.stress {
+            if w != 0.0 {
+                let el = &self.elements[e];
+                let du = if e == p.n0 {
+                    u1 - u0
+                } else {
+                    self.value_at(e + 1, u) - self.value_at(e, u)
+                };
+                sigma += w * el.youngs_modulus_pa * du / el.length_m;
+            }
+        }
+        sigma
+    }
+
+    /// Kinetic (total) and strain energy.
+    fn energies(&self, st: &State, sys: &LinearSystem) -> (f64, f64) {
+        match &self.recon {
+            // Modal: M = I and K diagonal, one pass.
             Reconstruct::Rows { .. } => {
                 let (a, b) = diagonal_energies(&sys.k.diag, &st.u, &st.v);
                 (0.5 * a, 0.5 * b)
@@ -886,8 +966,13 @@ pub fn simulate_engine(
                 0.5 * sys.m.bilinear(&st.v, &st.v),
                 0.5 * sys.k.bilinear(&st.u, &st.u),
             ),
-        };
-        let (ur, vr, ar, p_mom) = match &recon {
+        }
+    }
+
+    /// Rigid-body displacement, velocity, acceleration and momentum.
+    fn rigid_motion(&self, st: &State) -> (f64, f64, f64, f64) {
+        let total_mass = self.total_mass;
+        match &self.recon {
             Reconstruct::Physical { rigid_w: Some(w) } => {
                 let dot = |x: &[f64]| dot4(w, x);
                 let p = dot(&st.v);
@@ -913,32 +998,22 @@ pub fn simulate_engine(
                 None => (0.0, 0.0, 0.0, 0.0),
             },
             _ => (0.0, 0.0, 0.0, 0.0),
-        };
-        // Probes.
-        let ub = match &recon {
+        }
+    }
+
+    /// The probe values of the sample; returns the bottom node's displacement.
+    fn probes_into(&mut self, st: &State, ur: f64, vr: f64) -> f64 {
+        match &self.recon {
             Reconstruct::Physical { .. } => {
-                let value_at =
-                    |node: usize, x: &[f64]| -> f64 { node_dof[node].map_or(0.0, |d| x[d]) };
-                for (k, p) in probes.iter().enumerate() {
-                    let (u0, u1) = (value_at(p.n0, &st.u), value_at(p.n0 + 1, &st.u));
-                    let (v0, v1) = (value_at(p.n0, &st.v), value_at(p.n0 + 1, &st.v));
-                    sample.probe_u_m[k] = (1.0 - p.xi) * u0 + p.xi * u1 - ur;
-                    sample.probe_v_m_s[k] = (1.0 - p.xi) * v0 + p.xi * v1 - vr;
-                    let mut sigma = 0.0;
-                    for &(e, w) in &p.stress {
-                        if w != 0.0 {
-                            let el = &elements[e];
-                            let du = if e == p.n0 {
-                                u1 - u0
-                            } else {
-                                value_at(e + 1, &st.u) - value_at(e, &st.u)
-                            };
-                            sigma += w * el.youngs_modulus_pa * du / el.length_m;
-                        }
-                    }
-                    sample.probe_stress_pa[k] = sigma;
+                for k in 0..self.probes.len() {
+                    let p = &self.probes[k];
+                    let (u0, u1) = (self.value_at(p.n0, &st.u), self.value_at(p.n0 + 1, &st.u));
+                    let (v0, v1) = (self.value_at(p.n0, &st.v), self.value_at(p.n0 + 1, &st.v));
+                    self.sample.probe_u_m[k] = (1.0 - p.xi) * u0 + p.xi * u1 - ur;
+                    self.sample.probe_v_m_s[k] = (1.0 - p.xi) * v0 + p.xi * v1 - vr;
+                    self.sample.probe_stress_pa[k] = self.physical_probe_stress(k, &st.u);
                 }
-                value_at(nn - 1, &st.u)
+                self.value_at(self.nn - 1, &st.u)
             }
             Reconstruct::Rows {
                 rows, probe_base, ..
@@ -948,211 +1023,555 @@ pub fn simulate_engine(
                     *probe_base,
                     &st.u,
                     &st.v,
-                    &mut sample.probe_u_m,
-                    &mut sample.probe_v_m_s,
-                    &mut sample.probe_stress_pa,
+                    &mut self.sample.probe_u_m,
+                    &mut self.sample.probe_v_m_s,
+                    &mut self.sample.probe_stress_pa,
                 );
-                for k in 0..probes.len() {
-                    sample.probe_u_m[k] -= ur;
-                    sample.probe_v_m_s[k] -= vr;
+                for k in 0..self.probes.len() {
+                    self.sample.probe_u_m[k] -= ur;
+                    self.sample.probe_v_m_s[k] -= vr;
                 }
                 dot4(rows.row(0), &st.u)
             }
+        }
+    }
+
+    /// The field frame's values.
+    fn field_into(&mut self, st: &State, ur: f64, vr: f64) {
+        self.frame.t_s = st.t;
+        match &self.recon {
+            Reconstruct::Physical { .. } => {
+                let ne = self.ne;
+                let (node_dof, elements) = (&self.node_dof, self.elements);
+                let value_at =
+                    |node: usize, x: &[f64]| -> f64 { node_dof[node].map_or(0.0, |d| x[d]) };
+                let elem_stress = |e: usize| -> f64 {
+                    let el = &elements[e];
+                    el.youngs_modulus_pa * (value_at(e + 1, &st.u) - value_at(e, &st.u))
+                        / el.length_m
+                };
+                let frame = &mut self.frame;
+                for j in 0..frame.node_index.len() {
+                    let i = frame.node_index[j];
+                    frame.u_rel_m[j] = value_at(i, &st.u) - ur;
+                    frame.v_rel_m_s[j] = value_at(i, &st.v) - vr;
+                    frame.stress_pa[j] = match i {
+                        0 => elem_stress(0),
+                        i if i == ne => elem_stress(ne - 1),
+                        i => 0.5 * (elem_stress(i - 1) + elem_stress(i)),
+                    };
+                }
+            }
+            Reconstruct::Rows {
+                rows, field_base, ..
+            } => {
+                pair_dots_into(
+                    rows,
+                    *field_base,
+                    &st.u,
+                    &st.v,
+                    &mut self.frame.u_rel_m,
+                    &mut self.frame.v_rel_m_s,
+                    &mut self.frame.stress_pa,
+                );
+                for j in 0..self.frame.node_index.len() {
+                    self.frame.u_rel_m[j] -= ur;
+                    self.frame.v_rel_m_s[j] -= vr;
+                }
+            }
+        }
+    }
+
+    /// Feeds the tracker the probe stresses `s` (the sample's, or `self.stress`) at the
+    /// state's step and delivers a finished period's record.
+    fn track(
+        &mut self,
+        step: u64,
+        jumped: u64,
+        from_sample: bool,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SolverError> {
+        let Some(tr) = self.tracker.as_mut() else {
+            return Ok(());
         };
-        for s in &sample.probe_stress_pa {
+        let s = if from_sample {
+            &self.sample.probe_stress_pa
+        } else {
+            &self.stress
+        };
+        tr.observe(step, s, jumped);
+        if let Some(rec) = tr.take_finished() {
+            observer.extrema(rec).map_err(SolverError::Observer)?;
+            tr.clear_finished();
+        }
+        Ok(())
+    }
+
+    /// A step that is not sampled: the probe stresses for the extrema alone.
+    fn track_step(
+        &mut self,
+        st: &State,
+        jumped: u64,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SolverError> {
+        if self.tracker.is_none() {
+            return Ok(());
+        }
+        match &self.recon {
+            Reconstruct::Physical { .. } => {
+                for k in 0..self.probes.len() {
+                    self.stress[k] = self.physical_probe_stress(k, &st.u);
+                }
+            }
+            Reconstruct::Rows {
+                rows, probe_base, ..
+            } => {
+                for k in 0..self.probes.len() {
+                    self.stress[k] = dot4(rows.row(probe_base + 2 * k + 1), &st.u);
+                }
+            }
+        }
+        self.track(st.step, jumped, false, observer)
+    }
+
+    /// Writes a sample (and a field frame when `field`) of the state.
+    fn emit(
+        &mut self,
+        st: &State,
+        sys: &LinearSystem,
+        observer: &mut dyn Observer,
+        stats: &mut RunStats,
+        field: bool,
+        jumped: u64,
+    ) -> Result<(), SolverError> {
+        let (kin_total, strain) = self.energies(st, sys);
+        let (ur, vr, ar, p_mom) = self.rigid_motion(st);
+        let ub = self.probes_into(st, ur, vr);
+        for s in &self.sample.probe_stress_pa {
             stats.peak_probe_stress_pa = stats.peak_probe_stress_pa.max(s.abs());
         }
+        let total_mass = self.total_mass;
         let kin_rigid = 0.5 * total_mass * vr * vr;
+        let sample = &mut self.sample;
         sample.t_s = st.t;
         sample.force_n = st.force;
         sample.bottom_u_rel_m = ub - ur;
         sample.rigid = [ur, vr, ar];
-        sample.kinetic_rigid_j = if has_rigid { kin_rigid } else { 0.0 };
+        sample.kinetic_rigid_j = if self.has_rigid { kin_rigid } else { 0.0 };
         sample.kinetic_relative_j = kin_total - sample.kinetic_rigid_j;
         sample.strain_j = strain;
         sample.dissipated_j = st.dissipated;
         sample.work_j = st.work;
         sample.residual_j = kin_total + strain + st.dissipated - st.work;
         sample.momentum_n_s = p_mom;
-        energy_scale = energy_scale.max(kin_total + strain).max(st.work.abs());
-        work_scale = work_scale.max(st.work.abs());
-        if work_scale > 0.0 {
-            stats.last_relative_residual = sample.residual_j.abs() / work_scale;
+        self.energy_scale = self
+            .energy_scale
+            .max(kin_total + strain)
+            .max(st.work.abs());
+        self.work_scale = self.work_scale.max(st.work.abs());
+        if self.work_scale > 0.0 {
+            stats.last_relative_residual = sample.residual_j.abs() / self.work_scale;
         }
-        if energy_scale > 0.0 {
+        if self.energy_scale > 0.0 {
             stats.max_relative_residual = stats
                 .max_relative_residual
-                .max(sample.residual_j.abs() / energy_scale);
+                .max(sample.residual_j.abs() / self.energy_scale);
         }
-        observer.sample(&sample).map_err(SolverError::Observer)?;
+        // A finished period's extrema go out before the sample (times never decrease).
+        self.track(st.step, jumped, true, observer)?;
+        observer.sample(&self.sample).map_err(SolverError::Observer)?;
         observer.progress(st.t);
         stats.samples += 1;
         if field {
-            frame.t_s = st.t;
-            match &recon {
-                Reconstruct::Physical { .. } => {
-                    let value_at =
-                        |node: usize, x: &[f64]| -> f64 { node_dof[node].map_or(0.0, |d| x[d]) };
-                    let elem_stress = |e: usize| -> f64 {
-                        let el = &elements[e];
-                        el.youngs_modulus_pa * (value_at(e + 1, &st.u) - value_at(e, &st.u))
-                            / el.length_m
-                    };
-                    for (j, &i) in frame.node_index.iter().enumerate() {
-                        frame.u_rel_m[j] = value_at(i, &st.u) - ur;
-                        frame.v_rel_m_s[j] = value_at(i, &st.v) - vr;
-                        frame.stress_pa[j] = match i {
-                            0 => elem_stress(0),
-                            i if i == ne => elem_stress(ne - 1),
-                            i => 0.5 * (elem_stress(i - 1) + elem_stress(i)),
-                        };
-                    }
-                }
-                Reconstruct::Rows {
-                    rows, field_base, ..
-                } => {
-                    pair_dots_into(
-                        rows,
-                        *field_base,
-                        &st.u,
-                        &st.v,
-                        &mut frame.u_rel_m,
-                        &mut frame.v_rel_m_s,
-                        &mut frame.stress_pa,
-                    );
-                    for j in 0..frame.node_index.len() {
-                        frame.u_rel_m[j] -= ur;
-                        frame.v_rel_m_s[j] -= vr;
-                    }
-                }
-            }
-            for s in &frame.stress_pa {
+            self.field_into(st, ur, vr);
+            for s in &self.frame.stress_pa {
                 stats.peak_field_stress_pa = stats.peak_field_stress_pa.max(s.abs());
             }
-            observer.field(&frame).map_err(SolverError::Observer)?;
+            if let Some(env) = self.envelope.as_mut() {
+                env.update(st.t, &self.frame.stress_pa);
+            }
+            observer.field(&self.frame).map_err(SolverError::Observer)?;
             stats.fields += 1;
         }
         Ok(())
-    };
+    }
+}
 
-    // The next step at which output is due after step `s`.
-    let dense_step = if spec.dense_from_s.is_finite() {
-        let mut kd = (spec.dense_from_s / dt).floor().max(0.0) as u64;
-        while (kd as f64) * dt < spec.dense_from_s {
-            kd += 1;
-        }
-        while kd > 0 && ((kd - 1) as f64) * dt >= spec.dense_from_s {
-            kd -= 1;
-        }
-        kd
-    } else {
-        u64::MAX
-    };
-    let next_event = |s: u64| -> u64 {
-        let mut e = (s / sample_every + 1) * sample_every;
-        if let Some(q) = s.checked_div(spec.field_every) {
-            e = e.min((q + 1) * spec.field_every);
-        }
-        e.min(steps_total).min(dense_step.max(s + 1))
-    };
+/// Why [`Simulation::run`] returned.
+#[derive(Debug)]
+pub enum StopReason {
+    /// The duration was reached.
+    Finished,
+    /// A stop request ended the loop early (`stats().interrupted`).
+    Interrupted,
+    /// A guard stopped the run: [`SolverError::NonFinite`] or [`SolverError::EnergyDrift`],
+    /// with the time, step and figures.
+    GuardFailed(SolverError),
+}
 
-    let rigid_mode = match &recon {
-        Reconstruct::Rows { rows, .. } => rows.rigid_body(),
-        Reconstruct::Physical { .. } => None,
+/// The solver as an executor: built once ([`Simulation::new`]: checks, system, modes,
+/// factorisation), then [`Simulation::run`] to the end or to a stop request; the statistics
+/// stay readable after any outcome.
+pub struct Simulation<'m, 'f> {
+    spec: &'m RunSpec,
+    forcing: Forcing<'f>,
+    stepper: Stepper,
+    jumper: Option<Jumper>,
+    st: State,
+    out: Output<'m>,
+    clock: Clock,
+    rigid_mode: Option<usize>,
+    /// The accelerations are stale after a jump (only a step needs them).
+    a_stale: bool,
+    started: bool,
+    stats: RunStats,
+}
+
+/// The extrema tracker a run needs (when the observer asks for extrema).
+fn tracker_for(
+    observer: &dyn Observer,
+    spec: &RunSpec,
+    recon: &Reconstruct,
+    sys: &LinearSystem,
+    jumps: bool,
+    probes: usize,
+    sample_every: u64,
+) -> Option<ExtremaTracker> {
+    let period = observer.extrema_period_s()?;
+    if !(period.is_finite() && period > 0.0) || probes == 0 {
+        return None;
+    }
+    let modal = match recon {
+        Reconstruct::Rows {
+            rows, probe_base, ..
+        } if jumps => Some(ModalParts {
+            stress_rows: (0..probes)
+                .map(|k| rows.row(probe_base + 2 * k + 1).to_vec())
+                .collect(),
+            k: sys.k.diag.clone(),
+            c: sys.c.diag.clone(),
+            f: sys.f_const.clone(),
+            beta: spec.method.beta,
+            gamma: spec.method.gamma,
+            max_jump: sample_every,
+        }),
+        _ => None,
     };
-    let mut a_stale = false;
-    emit(&st, &stepper, observer, &mut stats, spec.field_every > 0)?;
-    while st.step < steps_total {
-        if let Some(flag) = stop {
-            if flag.load(Ordering::Relaxed) {
-                stats.interrupted = true;
-                break;
+    Some(ExtremaTracker::new(period, spec.dt_s, probes, modal))
+}
+
+impl<'m, 'f> Simulation<'m, 'f> {
+    /// Checks `spec`, builds the system (modal or physical, [`EngineOptions`]) and the state at
+    /// rest. `observer` is asked which optional outputs (extrema, envelope) it wants.
+    pub fn new(
+        model: &'m FeModel,
+        spec: &'m RunSpec,
+        modes: Option<&FeModes>,
+        mut forcing: Forcing<'f>,
+        observer: &dyn Observer,
+        opts: &EngineOptions,
+    ) -> Result<Self, SolverError> {
+        let t_setup = Instant::now();
+        let probes = check_spec(model, spec)?;
+        let dt = spec.dt_s;
+        let mesh = model.mesh();
+        let n = model.dof_count();
+        let nn = mesh.node_count();
+        let node_dof: Vec<Option<usize>> =
+            (0..nn).map(|i| model.pattern().dof_of_node(i)).collect();
+        let fnodes = if spec.field_every > 0 {
+            field_nodes(nn, spec.field_stride)
+        } else {
+            Vec::new()
+        };
+        let Built {
+            sys,
+            recon,
+            formulation,
+        } = match use_modal(model, spec, &forcing, opts) {
+            Some(md) => {
+                let funs = modal_functionals(model, &probes, &fnodes, &node_dof);
+                modal_system(model, spec, modes, &funs, probes.len(), md)?
+            }
+            None => physical_system(model, spec),
+        };
+        let newmark = spec.method.alpha_m == 0.0 && spec.method.alpha_f == 0.0;
+        let clock = Clock::new(spec);
+        let jumper = (matches!(recon, Reconstruct::Rows { .. })
+            && opts.jumps
+            && newmark
+            && matches!(forcing, Forcing::Prescribed(_)))
+        .then(|| {
+            let max_jump = clock.sample_every.min(clock.steps_total.max(1));
+            Jumper::new(
+                &sys.k.diag,
+                &sys.c.diag,
+                &sys.f_const,
+                spec.method.beta,
+                spec.method.gamma,
+                dt,
+                max_jump,
+                clock.sample_every,
+            )
+        });
+        let tracker = tracker_for(
+            observer,
+            spec,
+            &recon,
+            &sys,
+            jumper.is_some(),
+            probes.len(),
+            clock.sample_every,
+        );
+        let envelope = (observer.wants_envelope() && !fnodes.is_empty())
+            .then(|| EnvelopeRecord::new(fnodes.clone()));
+        let stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
+        let force0 = match &mut forcing {
+            Forcing::Prescribed(f) => sampled(*f, 0.0, dt),
+            Forcing::Coupled(load) => {
+                load.solve(0.0, 0.0, 0.0, 0.0, 0.0)
+                    .map_err(|message| SolverError::BottomLoad {
+                        time_s: 0.0,
+                        step: 0,
+                        message,
+                    })?
+            }
+        };
+        let st: State = stepper.rest(force0).map_err(|_| SolverError::Singular)?;
+        let setup_s = t_setup.elapsed().as_secs_f64();
+        let rigid_mode = match &recon {
+            Reconstruct::Rows { rows, .. } => rows.rigid_body(),
+            Reconstruct::Physical { .. } => None,
+        };
+        // Output buffers (allocated once).
+        let np = probes.len();
+        let nf = fnodes.len();
+        let out = Output {
+            recon,
+            probes,
+            node_dof,
+            elements: mesh.elements(),
+            nn,
+            ne: mesh.element_count(),
+            total_mass: model.total_mass_kg(),
+            has_rigid: model.has_rigid_body_mode(),
+            sample: Sample {
+                probe_u_m: vec![0.0; np],
+                probe_v_m_s: vec![0.0; np],
+                probe_stress_pa: vec![0.0; np],
+                ..Default::default()
+            },
+            frame: FieldFrame {
+                node_index: fnodes,
+                u_rel_m: vec![0.0; nf],
+                v_rel_m_s: vec![0.0; nf],
+                stress_pa: vec![0.0; nf],
+                ..Default::default()
+            },
+            energy_scale: 0.0,
+            work_scale: 0.0,
+            tracker,
+            envelope,
+            stress: vec![0.0; np],
+        };
+        Ok(Self {
+            spec,
+            forcing,
+            stepper,
+            jumper,
+            st,
+            out,
+            clock,
+            rigid_mode,
+            a_stale: false,
+            started: false,
+            stats: RunStats {
+                dofs: n,
+                formulation: formulation.into(),
+                setup_s,
+                ..Default::default()
+            },
+        })
+    }
+
+    /// The statistics so far (also after a failure).
+    pub fn stats(&self) -> &RunStats {
+        &self.stats
+    }
+
+    /// Runs to the end of the duration or to a stop request; then writes the extrema of the
+    /// last (partial) period and the envelope.
+    pub fn run(
+        &mut self,
+        observer: &mut dyn Observer,
+        stop: Option<&StopFlag>,
+    ) -> Result<StopReason, SolverError> {
+        let t_loop = Instant::now();
+        if !self.started {
+            self.started = true;
+            let field = self.spec.field_every > 0;
+            self.out.emit(
+                &self.st,
+                self.stepper.system(),
+                observer,
+                &mut self.stats,
+                field,
+                0,
+            )?;
+        }
+        let reason = self.run_loop(observer, stop);
+        let stats = &mut self.stats;
+        stats.steps = self.st.step;
+        stats.loop_s += t_loop.elapsed().as_secs_f64();
+        if !matches!(reason, Ok(StopReason::Finished | StopReason::Interrupted)) {
+            return reason;
+        }
+        stats.t_end_s = self.st.t;
+        stats.ns_per_dof_step = if stats.steps > 0 {
+            stats.loop_s * 1e9 / (stats.steps as f64 * stats.dofs as f64)
+        } else {
+            0.0
+        };
+        if let Some(tr) = self.out.tracker.as_mut() {
+            tr.end(self.st.t);
+            if let Some(rec) = tr.take_finished() {
+                observer.extrema(rec).map_err(SolverError::Observer)?;
+                tr.clear_finished();
+            }
+            stats.peak_probe_stress_pa = stats.peak_probe_stress_pa.max(tr.peak_abs_pa);
+            stats.extrema_periods = tr.periods;
+            stats.extrema_refined_steps = tr.refined_steps;
+        }
+        if let Some(env) = self.out.envelope.as_mut() {
+            env.t_s = self.st.t;
+            observer.envelope(env).map_err(SolverError::Observer)?;
+        }
+        reason
+    }
+
+    fn run_loop(
+        &mut self,
+        observer: &mut dyn Observer,
+        stop: Option<&StopFlag>,
+    ) -> Result<StopReason, SolverError> {
+        while self.st.step < self.clock.steps_total {
+            if let Some(flag) = stop {
+                if flag.load(Ordering::Relaxed) {
+                    self.stats.interrupted = true;
+                    return Ok(StopReason::Interrupted);
+                }
+            }
+            let jumped = self.advance(observer)?;
+            let st = &self.st;
+            let (s_due, f_due) = self.clock.due(st);
+            if !(s_due || f_due || st.step == self.clock.steps_total) {
+                self.out.track_step(st, jumped, observer)?;
+                continue;
+            }
+            // Guard: a non-finite state stops the run with a clear message.
+            let probe = st.u[st.u.len() - 1] + st.v[st.v.len() - 1];
+            if !probe.is_finite() || !st.work.is_finite() {
+                return Ok(StopReason::GuardFailed(SolverError::NonFinite {
+                    time_s: st.t,
+                    step: st.step,
+                }));
+            }
+            let sys = self.stepper.system();
+            self.out
+                .emit(st, sys, observer, &mut self.stats, f_due, jumped)?;
+            if st.step >= ENERGY_GUARD_FROM_STEP && self.stats.last_relative_residual > ENERGY_GUARD
+            {
+                return Ok(StopReason::GuardFailed(SolverError::EnergyDrift {
+                    time_s: st.t,
+                    step: st.step,
+                    ratio: self.stats.last_relative_residual,
+                }));
             }
         }
-        match &mut forcing {
-            Forcing::Prescribed(f) => match &jumper {
-                Some(jumper) if st.force == 0.0 => {
-                    // Force-free run up to the next output: the force is zero at every step
-                    // time up to z (the stepped run samples it exactly there).
-                    let e = next_event(st.step);
-                    let mut z = st.step;
-                    let mut f_next = None;
-                    while z < e {
-                        let fz = sampled(*f, (z + 1) as f64 * dt);
-                        if fz != 0.0 {
-                            f_next = Some(fz);
-                            break;
-                        }
-                        z += 1;
-                    }
-                    if z > st.step {
-                        let (w, d) = jumper.jump(&mut st.u, &mut st.v, z - st.step);
-                        st.work += w;
-                        st.dissipated += d;
-                        st.step = z;
-                        st.t = z as f64 * dt;
-                        st.force = 0.0;
-                        // Accelerations by the equilibrium only when a step needs them (the
-                        // output needs the rigid-body mode's alone).
-                        if let Some(r) = rigid_mode {
-                            st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
-                        }
-                        a_stale = true;
-                    }
-                    if let Some(fz) = f_next {
-                        if a_stale {
-                            jumper.accel_into(&st.u, &st.v, &mut st.a);
-                            a_stale = false;
-                        }
-                        stepper.step(&mut st, fz);
-                    }
-                }
-                _ => {
-                    let t_next = (st.step + 1) as f64 * dt;
-                    stepper.step(&mut st, sampled(*f, t_next))
-                }
-            },
+        Ok(StopReason::Finished)
+    }
+
+    /// One step, or one exact jump over force-free steps up to the next output (or to the step
+    /// before the force acts again). Returns the length of a jump that ended at the new state
+    /// (0 after a step).
+    fn advance(&mut self, observer: &mut dyn Observer) -> Result<u64, SolverError> {
+        let dt = self.spec.dt_s;
+        let st = &mut self.st;
+        let f = match &mut self.forcing {
             Forcing::Coupled(load) => {
-                stepper
-                    .step_coupled(&mut st, *load)
+                self.stepper
+                    .step_coupled(st, *load)
                     .map_err(|message| SolverError::BottomLoad {
                         time_s: st.t,
                         step: st.step,
                         message,
-                    })?
+                    })?;
+                if let Some(t) = self.out.tracker.as_mut() {
+                    t.stepped();
+                }
+                return Ok(0);
             }
+            Forcing::Prescribed(f) => *f,
+        };
+        let jumper = match &self.jumper {
+            Some(j) if st.force == 0.0 => j,
+            _ => {
+                let t_next = (st.step + 1) as f64 * dt;
+                self.stepper.step(st, sampled(f, t_next, dt));
+                if let Some(t) = self.out.tracker.as_mut() {
+                    t.stepped();
+                }
+                return Ok(0);
+            }
+        };
+        // Force-free run up to the next output: the force is zero at every step time up to z
+        // (the stepped run samples it exactly there).
+        let e = self.clock.next_event(st.step);
+        let mut z = st.step;
+        let mut f_next = None;
+        while z < e {
+            let fz = sampled(f, (z + 1) as f64 * dt, dt);
+            if fz != 0.0 {
+                f_next = Some(fz);
+                break;
+            }
+            z += 1;
         }
-        let s_due = st.step.is_multiple_of(sample_every) || st.t >= spec.dense_from_s;
-        let f_due = spec.field_every > 0 && st.step.is_multiple_of(spec.field_every);
-        if s_due || f_due || st.step == steps_total {
-            // Guard: a non-finite state stops the run with a clear message.
-            let probe = st.u[st.u.len() - 1] + st.v[st.v.len() - 1];
-            if !probe.is_finite() || !st.work.is_finite() {
-                stats.steps = st.step;
-                return Err(SolverError::NonFinite {
-                    time_s: st.t,
-                    step: st.step,
-                });
+        let mut jumped = 0;
+        if z > st.step {
+            if let Some(t) = self.out.tracker.as_mut() {
+                t.before_jump(st.step, &st.u, &st.v);
             }
-            emit(&st, &stepper, observer, &mut stats, f_due)?;
-            if st.step >= ENERGY_GUARD_FROM_STEP && stats.last_relative_residual > ENERGY_GUARD {
-                return Err(SolverError::EnergyDrift {
-                    time_s: st.t,
-                    step: st.step,
-                    ratio: stats.last_relative_residual,
-                });
+            let (w, d) = jumper.jump(&mut st.u, &mut st.v, z - st.step);
+            jumped = z - st.step;
+            st.work += w;
+            st.dissipated += d;
+            st.step = z;
+            st.t = z as f64 * dt;
+            st.force = 0.0;
+            // Accelerations by the equilibrium only when a step needs them (the output needs
+            // the rigid-body mode's alone).
+            if let Some(r) = self.rigid_mode {
+                st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
             }
+            self.a_stale = true;
         }
+        if let Some(fz) = f_next {
+            if jumped > 0 {
+                self.out.track_step(st, jumped, observer)?;
+            }
+            if self.a_stale {
+                jumper.accel_into(&st.u, &st.v, &mut st.a);
+                self.a_stale = false;
+            }
+            self.stepper.step(st, fz);
+            if let Some(t) = self.out.tracker.as_mut() {
+                t.stepped();
+            }
+            jumped = 0;
+        }
+        Ok(jumped)
     }
-    stats.steps = st.step;
-    stats.t_end_s = st.t;
-    stats.loop_s = t_loop.elapsed().as_secs_f64();
-    stats.ns_per_dof_step = if stats.steps > 0 {
-        stats.loop_s * 1e9 / (stats.steps as f64 * n as f64)
-    } else {
-        0.0
-    };
-    Ok(stats)
 }
 
 /// For the row pairs `(first + 2 k, first + 2 k + 1)`, `k < pu.len()`: `pu[k] = row_a . u`,
@@ -1238,7 +1657,7 @@ fn dot4x2(a: &[f64], x: &[f64], y: &[f64]) -> (f64, f64) {
 /// (the probes' modal reconstruction, thousands of terms per sample, was a third of the time
 /// loop). Deterministic: the order of the additions depends only on the length.
 #[inline]
-fn dot4(a: &[f64], b: &[f64]) -> f64 {
+pub(super) fn dot4(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; 4];

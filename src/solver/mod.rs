@@ -34,6 +34,7 @@
 //! the kinetic energy splits exactly into `m V² / 2` and the relative part.
 
 mod driver;
+mod extrema;
 mod jump;
 mod kernels;
 pub mod stepper;
@@ -41,7 +42,8 @@ pub mod tridiag;
 
 pub use driver::{
     field_nodes, modal_setup_estimate, simulate, simulate_driven, simulate_engine,
-    simulate_with_modes, validate, EngineOptions, FieldFrame, Forcing, FormulationChoice, Observer,
+    simulate_with_modes, validate, EngineOptions, EnvelopeRecord, ExtremaRecord, FieldFrame, Forcing,
+    FormulationChoice, Observer, Simulation, StopReason,
     ProbeSpec, RunSpec, RunStats, Sample, SolverError, StopFlag, ENERGY_GUARD, MAX_MODAL_DOFS,
 };
 pub use stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
