@@ -191,6 +191,31 @@ struct McapObserver<'a> {
     error: Option<crate::output::OutputError>,
     /// The contact model's shared state (runs with `bottom.kind = "contact"`).
     contact: Option<crate::contact::MonitorHandle>,
+    /// Probe names (per-blow extrema log) and the run's envelope (summary, yield margins).
+    probe_names: Vec<String>,
+    envelope: Option<crate::solver::EnvelopeRecord>,
+}
+
+/// The per-blow extrema log line (exact to the integration step).
+fn extrema_message(e: &crate::solver::ExtremaRecord, names: &[String]) -> String {
+    let mut msg = format!(
+        "blow {} extrema over every step ({:.6} .. {:.6} s):",
+        e.period + 1,
+        e.period_start_s,
+        e.t_s
+    );
+    for p in 0..e.max_stress_pa.len() {
+        let name = names.get(p).map_or("?", |n| n.as_str());
+        msg.push_str(&format!(
+            " {name} max {:.4} MPa at {:.6} s, min {:.4} MPa at {:.6} s, p2p {:.4} MPa;",
+            e.max_stress_pa[p] * 1e-6,
+            e.t_max_s[p],
+            e.min_stress_pa[p] * 1e-6,
+            e.t_min_s[p],
+            (e.max_stress_pa[p] - e.min_stress_pa[p]) * 1e-6
+        ));
+    }
+    msg
 }
 
 impl McapObserver<'_> {
@@ -204,6 +229,44 @@ impl McapObserver<'_> {
 }
 
 impl Observer for McapObserver<'_> {
+    fn extrema_period_s(&self) -> Option<f64> {
+        // A run without a blow period: one record over the whole run.
+        Some(self.period_s.unwrap_or(f64::MAX))
+    }
+
+    fn extrema(&mut self, e: &crate::solver::ExtremaRecord) -> Result<(), String> {
+        let r = self.sink.write_extrema(&crate::output::ExtremaSample {
+            t_s: e.t_s,
+            period_start_s: e.period_start_s,
+            period: e.period,
+            max_stress_pa: &e.max_stress_pa,
+            min_stress_pa: &e.min_stress_pa,
+            t_max_s: &e.t_max_s,
+            t_min_s: &e.t_min_s,
+        });
+        self.keep(r)?;
+        let msg = extrema_message(e, &self.probe_names);
+        let r = self.sink.log(e.t_s, LogLevel::Info, &msg);
+        self.keep(r)
+    }
+
+    fn wants_envelope(&self) -> bool {
+        true
+    }
+
+    fn envelope(&mut self, e: &crate::solver::EnvelopeRecord) -> Result<(), String> {
+        let r = self.sink.write_envelope(&crate::output::EnvelopeSample {
+            t_s: e.t_s,
+            max_tension_pa: &e.max_tension_pa,
+            t_max_tension_s: &e.t_max_tension_s,
+            max_compression_pa: &e.max_compression_pa,
+            t_max_compression_s: &e.t_max_compression_s,
+            snapshots: e.snapshots,
+        });
+        self.envelope = Some(e.clone());
+        self.keep(r)
+    }
+
     fn sample(&mut self, s: &Sample) -> Result<(), String> {
         if let Some(t_period) = self.period_s {
             while self.next_blow as f64 * t_period <= s.t_s {
@@ -563,6 +626,8 @@ pub fn run(
         progress: bar.as_ref(),
         error: None,
         contact: contact.as_ref().map(|m| m.monitor()),
+        probe_names: spec.probes.iter().map(|p| p.name.clone()).collect(),
+        envelope: None,
     };
     if let Some(m) = contact.as_mut() {
         m.set_keep_blows(false);
@@ -765,8 +830,16 @@ pub fn summary(r: &RunReport) -> String {
     );
     let _ = writeln!(
         o,
-        "peak |stress|: probes {:.3} MPa, field snapshots {:.3} MPa",
+        "peak |stress|: probes {:.3} MPa{}, field snapshots {:.3} MPa",
         st.peak_probe_stress_pa / 1e6,
+        if st.extrema_periods > 0 {
+            format!(
+                " (every step, {} blow periods in /extrema; {} steps refined)",
+                st.extrema_periods, st.extrema_refined_steps
+            )
+        } else {
+            String::new()
+        },
         st.peak_field_stress_pa / 1e6
     );
     let _ = writeln!(

@@ -22,11 +22,13 @@ pub(crate) const TOPIC_RIGID: usize = 4;
 pub(crate) const TOPIC_SCENE: usize = 5;
 pub(crate) const TOPIC_LOG: usize = 6;
 pub(crate) const TOPIC_CONTACT: usize = 7;
-pub(crate) const TOPIC_COUNT: usize = 8;
+pub(crate) const TOPIC_EXTREMA: usize = 8;
+pub(crate) const TOPIC_ENVELOPE: usize = 9;
+pub(crate) const TOPIC_COUNT: usize = 10;
 
 /// Channels written only by some runs (`/contact`: runs with `bottom.kind = "contact"`); they
 /// appear in the message counts once written.
-pub(crate) const OPTIONAL_TOPICS: [usize; 1] = [TOPIC_CONTACT];
+pub(crate) const OPTIONAL_TOPICS: [usize; 3] = [TOPIC_CONTACT, TOPIC_EXTREMA, TOPIC_ENVELOPE];
 
 const fn number(name: &'static str, description: &'static str) -> FieldSpec {
     FieldSpec {
@@ -206,6 +208,49 @@ pub(crate) static TOPICS: [TopicSpec; TOPIC_COUNT] = [
             ),
             number("depth_drilled_m", "permanent depth drilled, metres"),
             number("blow", "index of the current blow, 1-based"),
+        ],
+    },
+    TopicSpec {
+        topic: "/extrema",
+        schema_name: "dthsim.Extrema",
+        encoding: TopicEncoding::Json,
+        fields: &[
+            number(
+                "t_s",
+                "end of the blow period (of the run, for the last partial period), seconds (equals the log time)",
+            ),
+            number("period_start_s", "start of the blow period, seconds"),
+            number("period", "index of the blow period, 0-based"),
+            array(
+                "max_stress_pa",
+                "largest axial stress per probe over every integration step of the period, pascals, tension positive",
+            ),
+            array(
+                "min_stress_pa",
+                "smallest axial stress per probe over every integration step of the period, pascals",
+            ),
+            array("t_max_s", "time of each maximum, seconds"),
+            array("t_min_s", "time of each minimum, seconds"),
+        ],
+    },
+    TopicSpec {
+        topic: "/envelope",
+        schema_name: "dthsim.Envelope",
+        encoding: TopicEncoding::Json,
+        fields: &[
+            T_S,
+            array("depth_m", "field node depth below the top of the string, metres"),
+            array(
+                "max_tension_pa",
+                "largest stress per field node over the run's field snapshots, pascals (<= 0: never in tension)",
+            ),
+            array("t_max_tension_s", "time of each max tension, seconds"),
+            array(
+                "max_compression_pa",
+                "largest compression per field node over the field snapshots, pascals, as a positive number",
+            ),
+            array("t_max_compression_s", "time of each max compression, seconds"),
+            number("snapshots", "number of field snapshots the envelope is taken over"),
         ],
     },
 ];

@@ -23,7 +23,7 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 
 use super::json::{
-    json_schema, JsonWriter, NonFinite, OPTIONAL_TOPICS, TOPICS, TOPIC_CONTACT, TOPIC_COUNT,
+    json_schema, JsonWriter, NonFinite, OPTIONAL_TOPICS, TOPICS, TOPIC_CONTACT, TOPIC_COUNT, TOPIC_ENVELOPE, TOPIC_EXTREMA,
     TOPIC_ENERGY, TOPIC_FIELD, TOPIC_FORCE, TOPIC_LOG, TOPIC_PROBES, TOPIC_RIGID, TOPIC_SCENE,
 };
 use super::scene::{SceneDrawer, DISPLAY_HEIGHT};
@@ -184,6 +184,42 @@ pub struct McapSink {
     proto: Vec<u8>,
     scene: SceneDrawer,
     log_msg: Log,
+}
+
+/// One blow period's probe extrema (`/extrema`), one value per probe in `Layout` order.
+#[derive(Debug, Clone, Copy)]
+pub struct ExtremaSample<'a> {
+    /// End of the period (of the run for the last, partial one), s.
+    pub t_s: f64,
+    /// Start of the period, s.
+    pub period_start_s: f64,
+    /// Index of the period, 0-based.
+    pub period: u64,
+    /// Largest stress per probe over every integration step of the period, Pa.
+    pub max_stress_pa: &'a [f64],
+    /// Smallest stress per probe, Pa.
+    pub min_stress_pa: &'a [f64],
+    /// Times of the maxima, s.
+    pub t_max_s: &'a [f64],
+    /// Times of the minima, s.
+    pub t_min_s: &'a [f64],
+}
+
+/// The stress envelope at the field nodes (`/envelope`), one value per node in `Layout` order.
+#[derive(Debug, Clone, Copy)]
+pub struct EnvelopeSample<'a> {
+    /// End of the run, s.
+    pub t_s: f64,
+    /// Largest stress per node, Pa.
+    pub max_tension_pa: &'a [f64],
+    /// Its time, s.
+    pub t_max_tension_s: &'a [f64],
+    /// Largest compression per node (positive), Pa.
+    pub max_compression_pa: &'a [f64],
+    /// Its time, s.
+    pub t_max_compression_s: &'a [f64],
+    /// Field snapshots taken.
+    pub snapshots: u64,
 }
 
 fn string_map(pairs: impl IntoIterator<Item = (String, String)>) -> BTreeMap<String, String> {
@@ -649,6 +685,57 @@ impl McapSink {
             .and_then(|_| j.number("depth_drilled_m", c.depth_drilled_m))
             .and_then(|_| j.number("blow", c.blow))
             .map_err(|e| self.out.non_finite(topic, e))?;
+        self.out.write(topic, t_ns, self.json.end())
+    }
+
+    /// Writes one `/extrema` message: one blow period's probe extrema, exact to the step
+    /// (one value per probe in each slice).
+    pub fn write_extrema(&mut self, e: &ExtremaSample) -> Result<(), OutputError> {
+        let topic = TOPIC_EXTREMA;
+        let t_ns = self.out.time_ns(topic, e.t_s)?;
+        for (field, len) in [
+            ("max_stress_pa", e.max_stress_pa.len()),
+            ("min_stress_pa", e.min_stress_pa.len()),
+            ("t_max_s", e.t_max_s.len()),
+            ("t_min_s", e.t_min_s.len()),
+        ] {
+            self.out.check_len(topic, field, self.n_probes, len)?;
+        }
+        let j = &mut self.json;
+        j.begin();
+        j.number("t_s", e.t_s)
+            .and_then(|_| j.number("period_start_s", e.period_start_s))
+            .and_then(|_| j.number("period", e.period as f64))
+            .and_then(|_| j.array("max_stress_pa", e.max_stress_pa))
+            .and_then(|_| j.array("min_stress_pa", e.min_stress_pa))
+            .and_then(|_| j.array("t_max_s", e.t_max_s))
+            .and_then(|_| j.array("t_min_s", e.t_min_s))
+            .map_err(|err| self.out.non_finite(topic, err))?;
+        self.out.write(topic, t_ns, self.json.end())
+    }
+
+    /// Writes the `/envelope` message (one value per field node in each slice).
+    pub fn write_envelope(&mut self, e: &EnvelopeSample) -> Result<(), OutputError> {
+        let topic = TOPIC_ENVELOPE;
+        let t_ns = self.out.time_ns(topic, e.t_s)?;
+        for (field, len) in [
+            ("max_tension_pa", e.max_tension_pa.len()),
+            ("t_max_tension_s", e.t_max_tension_s.len()),
+            ("max_compression_pa", e.max_compression_pa.len()),
+            ("t_max_compression_s", e.t_max_compression_s.len()),
+        ] {
+            self.out.check_len(topic, field, self.n_nodes, len)?;
+        }
+        let j = &mut self.json;
+        j.begin();
+        j.number("t_s", e.t_s)
+            .and_then(|_| j.array("depth_m", &self.node_depth_m))
+            .and_then(|_| j.array("max_tension_pa", e.max_tension_pa))
+            .and_then(|_| j.array("t_max_tension_s", e.t_max_tension_s))
+            .and_then(|_| j.array("max_compression_pa", e.max_compression_pa))
+            .and_then(|_| j.array("t_max_compression_s", e.t_max_compression_s))
+            .and_then(|_| j.number("snapshots", e.snapshots as f64))
+            .map_err(|err| self.out.non_finite(topic, err))?;
         self.out.write(topic, t_ns, self.json.end())
     }
 

@@ -28,6 +28,8 @@
 //! | `/scene` | protobuf `foxglove.SceneUpdate` | the string drawn vertically, coloured by stress, hammer and bit below it |
 //! | `/log` | protobuf `foxglove.Log` | events: blows, contact changes, warnings |
 //! | `/contact` | JSON | the piston-bit-rock model ([`ContactSample`]); only runs with `bottom.kind = "contact"` write it, and it enters the message counts once written |
+//! | `/extrema` | JSON | per blow period: `max_stress_pa[]`, `min_stress_pa[]`, `t_max_s[]`, `t_min_s[]` per probe, over every integration step ([`ExtremaSample`]) |
+//! | `/envelope` | JSON | at the end: max tension and max compression (with times) per field node over the field snapshots ([`EnvelopeSample`]) |
 //!
 //! Probe values are arrays rather than per-name properties so that the layout in
 //! `tools/foxglove/` works for any scenario (`/probes.stress_pa[0]` is the first probe); the
@@ -51,7 +53,7 @@ pub mod xt;
 
 use std::collections::BTreeMap;
 
-pub use mcap_sink::{McapSink, CHUNK_SIZE_BYTES, CHUNK_SPAN_NS};
+pub use mcap_sink::{EnvelopeSample, ExtremaSample, McapSink, CHUNK_SIZE_BYTES, CHUNK_SPAN_NS};
 
 /// `error: cause: cause ...` on one line (the mcap crate's I/O errors hide the OS reason in
 /// their source).

@@ -412,7 +412,7 @@ impl ExtremaTracker {
             }
         }
         if crosses {
-            self.refine_slot(slot_i, None);
+            self.refine_slot(slot_i, true);
             return;
         }
         if keep {
@@ -424,40 +424,42 @@ impl ExtremaTracker {
         }
     }
 
-    /// Refines the kept intervals that can still beat the extrema, best bound first.
+    /// Refines the kept intervals that can still beat the extrema, largest possible excess
+    /// first (all probes of an interval at once: one propagation, one row per probe).
     fn flush(&mut self) {
         let Some(r) = self.refiner.as_ref() else {
             return;
         };
         let used = r.used;
-        let probes = self.cur.max_stress_pa.len();
-        for p in 0..probes {
-            // Maxima: best upper bound first.
-            loop {
-                let r = self.refiner.as_ref().expect("refiner");
-                let best = (0..used)
-                    .filter(|&i| r.slots[i].hi[p] > self.cur.max_stress_pa[p])
-                    .max_by(|&a, &b| r.slots[a].hi[p].total_cmp(&r.slots[b].hi[p]));
-                let Some(i) = best else { break };
-                self.refine_slot(i, Some(p));
-            }
-            loop {
-                let r = self.refiner.as_ref().expect("refiner");
-                let best = (0..used)
-                    .filter(|&i| r.slots[i].lo[p] < self.cur.min_stress_pa[p])
-                    .min_by(|&a, &b| r.slots[a].lo[p].total_cmp(&r.slots[b].lo[p]));
-                let Some(i) = best else { break };
-                self.refine_slot(i, Some(p));
-            }
+        loop {
+            let r = self.refiner.as_ref().expect("refiner");
+            let c = &self.cur;
+            let excess = |i: usize| -> f64 {
+                let s = &r.slots[i];
+                let mut e = f64::NEG_INFINITY;
+                for p in 0..s.hi.len() {
+                    let scale = c.max_stress_pa[p].abs().max(c.min_stress_pa[p].abs()).max(1.0);
+                    e = e
+                        .max((s.hi[p] - c.max_stress_pa[p]) / scale)
+                        .max((c.min_stress_pa[p] - s.lo[p]) / scale);
+                }
+                e
+            };
+            let best = (0..used)
+                .map(|i| (i, excess(i)))
+                .filter(|&(_, e)| e > 0.0)
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            let Some((i, _)) = best else { break };
+            self.refine_slot(i, false);
         }
         if let Some(r) = self.refiner.as_mut() {
             r.used = 0;
         }
     }
 
-    /// Evaluates the interior steps of slot `i` for probe `only` (or every probe, rolling
-    /// periods as it goes); marks the slot done for those probes.
-    fn refine_slot(&mut self, i: usize, only: Option<usize>) {
+    /// Evaluates the interior steps of slot `i` for every probe; `roll`: the interval may
+    /// cross a period boundary (values are computed first, then the periods roll as they go).
+    fn refine_slot(&mut self, i: usize, roll: bool) {
         let Some(mut r) = self.refiner.take() else {
             return;
         };
@@ -468,40 +470,21 @@ impl ExtremaTracker {
         let mut vals = std::mem::take(&mut r.vals);
         for q in 1..m {
             r.step_work();
-            let t = (step + q) as f64 * self.dt;
-            match only {
-                Some(p) => {
-                    let x = super::driver::dot4(&r.rows[p], &r.wu);
-                    self.update(p, t, x);
-                }
-                // Values first: the period may roll inside the interval (which refines the
-                // other kept intervals).
-                None => {
-                    for p in 0..probes {
-                        vals[(q as usize - 1) * probes + p] = super::driver::dot4(&r.rows[p], &r.wu);
-                    }
-                }
+            for p in 0..probes {
+                vals[(q as usize - 1) * probes + p] = super::driver::dot4(&r.rows[p], &r.wu);
             }
         }
         let s = &mut r.slots[i];
-        match only {
-            Some(p) => {
-                s.hi[p] = f64::NEG_INFINITY;
-                s.lo[p] = f64::INFINITY;
-            }
-            None => {
-                s.hi.fill(f64::NEG_INFINITY);
-                s.lo.fill(f64::INFINITY);
-            }
-        }
+        s.hi.fill(f64::NEG_INFINITY);
+        s.lo.fill(f64::INFINITY);
         self.refiner = Some(r);
-        if only.is_none() {
-            for q in 1..m {
+        for q in 1..m {
+            if roll {
                 self.roll_to(step + q);
-                let t = (step + q) as f64 * self.dt;
-                for p in 0..probes {
-                    self.update(p, t, vals[(q as usize - 1) * probes + p]);
-                }
+            }
+            let t = (step + q) as f64 * self.dt;
+            for p in 0..probes {
+                self.update(p, t, vals[(q as usize - 1) * probes + p]);
             }
         }
         self.cur.refined_steps += m.saturating_sub(1);
