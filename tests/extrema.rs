@@ -1,0 +1,183 @@
+//! Per-blow probe extrema exact to the integration step (issue 17 item 1, `/extrema`).
+//!
+//! For each case two runs of the same scenario and engine: (A) the default probe rate (one
+//! sample every ~18 steps) with the extrema tracker on, (B) a sample at *every* step (the
+//! reference: its per-period max / min are taken here, from the samples, independently of the
+//! tracker). Both integrate the same Newmark recurrence (B jumps one step at a time), so the
+//! tracker's values must equal the reference's to the rounding of the recurrence (~1e-12
+//! relative); the assertion is the issue's 0.05 % of the period's probe p2p (max - min). The
+//! sparse samples of (A) alone miss by more than that in at least one case (shown and
+//! asserted, so the test can fail if the tracker fell back to the samples).
+//!
+//! Cases: the four paper lengths (T = 0.05 s), 97 m and 102.45 m with T = 0.04 s (f0 = 25 Hz),
+//! and the two-section string. Duration: 5 blow periods each (0.25 s, 0.2 s at T = 0.04 s), the
+//! first five blows of the build-up, where the pulse's reflections already overlap; the
+//! every-step reference run is the cost (the file runs in well under 60 s in release).
+
+use std::path::PathBuf;
+
+use dthsim::case::{Case, RunSettings};
+use dthsim::scenario::Scenario;
+use dthsim::solver::{ExtremaRecord, FieldFrame, Observer, Sample};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[derive(Default)]
+struct Collect {
+    period: Option<f64>,
+    extrema: Vec<ExtremaRecord>,
+    /// (t, stress per probe) of every sample.
+    samples: Vec<(f64, Vec<f64>)>,
+}
+
+impl Observer for Collect {
+    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        self.samples.push((s.t_s, s.probe_stress_pa.clone()));
+        Ok(())
+    }
+    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+        Ok(())
+    }
+    fn extrema_period_s(&self) -> Option<f64> {
+        self.period
+    }
+    fn extrema(&mut self, e: &ExtremaRecord) -> Result<(), String> {
+        self.extrema.push(e.clone());
+        Ok(())
+    }
+}
+
+/// Per-period (max, min) per probe of a sample list.
+fn per_period(samples: &[(f64, Vec<f64>)], period: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    for (t, s) in samples {
+        let k = (t / period + 1e-9).floor() as usize;
+        while out.len() <= k {
+            out.push(vec![(f64::NEG_INFINITY, f64::INFINITY); s.len()]);
+        }
+        for (p, &x) in s.iter().enumerate() {
+            out[k][p].0 = out[k][p].0.max(x);
+            out[k][p].1 = out[k][p].1.min(x);
+        }
+    }
+    out
+}
+
+/// Worst relative deviation of (max, min, p2p) against the reference, over periods and probes,
+/// relative to the reference's p2p of that period and probe.
+fn worst(a: &[Vec<(f64, f64)>], r: &[Vec<(f64, f64)>]) -> f64 {
+    let mut w: f64 = 0.0;
+    for (pa, pr) in a.iter().zip(r) {
+        for (&(xa, na), &(xr, nr)) in pa.iter().zip(pr) {
+            let scale = (xr - nr).abs().max(1.0);
+            w = w
+                .max((xa - xr).abs() / scale)
+                .max((na - nr).abs() / scale)
+                .max(((xa - na) - (xr - nr)).abs() / scale);
+        }
+    }
+    w
+}
+
+/// Returns (tracker vs every step, sparse samples vs every step).
+fn check(name: &str, text: &str, periods: f64) -> (f64, f64) {
+    let dir = std::env::temp_dir().join(format!("dthsim-extrema-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    let s = Scenario::load(&path).unwrap();
+    let case = Case::from_scenario(&s).unwrap();
+    let period = case.period_s().expect("periodic excitation");
+    let settings = |every: u64| RunSettings {
+        duration_s: periods * period,
+        sample_every: every,
+        field_every: 0,
+        dense_from_s: f64::INFINITY,
+        field_stride: 1,
+    };
+    let sparse_every = case.sample_every(None);
+    assert!(sparse_every > 10, "{name}: default probe stride {sparse_every}");
+    let mut a = Collect {
+        period: Some(period),
+        ..Default::default()
+    };
+    case.simulate(&case.run_spec(&settings(sparse_every)), &mut a, None)
+        .unwrap();
+    let mut b = Collect::default();
+    case.simulate(&case.run_spec(&settings(1)), &mut b, None)
+        .unwrap();
+    let reference = per_period(&b.samples, period);
+    let tracked: Vec<Vec<(f64, f64)>> = a
+        .extrema
+        .iter()
+        .map(|e| {
+            e.max_stress_pa
+                .iter()
+                .zip(&e.min_stress_pa)
+                .map(|(&x, &n)| (x, n))
+                .collect()
+        })
+        .collect();
+    assert_eq!(tracked.len(), reference.len(), "{name}: periods");
+    for (k, e) in a.extrema.iter().enumerate() {
+        assert_eq!(e.period, k as u64, "{name}");
+        for p in 0..e.max_stress_pa.len() {
+            // The times point at the extremum in the reference.
+            let at = |t: f64| {
+                b.samples
+                    .iter()
+                    .find(|(ts, _)| (ts - t).abs() < 1e-9)
+                    .map(|(_, s)| s[p])
+                    .unwrap()
+            };
+            let scale = (reference[k][p].0 - reference[k][p].1).abs().max(1.0);
+            assert!((at(e.t_max_s[p]) - e.max_stress_pa[p]).abs() <= 5e-4 * scale, "{name}");
+            assert!((at(e.t_min_s[p]) - e.min_stress_pa[p]).abs() <= 5e-4 * scale, "{name}");
+        }
+    }
+    let w_tracked = worst(&tracked, &reference);
+    let w_sparse = worst(&per_period(&a.samples, period), &reference);
+    println!(
+        "{name}: tracker vs every step {w_tracked:.3e}, sparse samples vs every step {w_sparse:.3e} (of the period p2p)"
+    );
+    assert!(w_tracked <= 5e-4, "{name}: {w_tracked:e}");
+    (w_tracked, w_sparse)
+}
+
+fn scenario_text(file: &str) -> String {
+    std::fs::read_to_string(root().join("scenarios").join(file)).unwrap()
+}
+
+/// The 128.07 m scenario at another length and T = 0.04 s.
+fn at_25_hz(length: &str) -> String {
+    let t = scenario_text("paper-l1-128m.toml");
+    let t = t.replace("length_m = 128.07 ", &format!("length_m = {length} "));
+    let t = t.replace("period_s = 0.05", "period_s = 0.04");
+    assert!(t.contains(&format!("length_m = {length} ")) && t.contains("period_s = 0.04"));
+    t
+}
+
+#[test]
+fn extrema_equal_every_step_sampling() {
+    let mut cases: Vec<(String, String, f64)> = [
+        "paper-l1-128m.toml",
+        "paper-l2-85m.toml",
+        "paper-l3-64m.toml",
+        "paper-l4-60m.toml",
+        "two-section-body.toml",
+    ]
+    .iter()
+    .map(|f| (f.to_string(), scenario_text(f), 5.0))
+    .collect();
+    cases.push(("97m-25hz".into(), at_25_hz("97.0"), 5.0));
+    cases.push(("102.45m-25hz".into(), at_25_hz("102.45"), 5.0));
+    let mut sparse_max: f64 = 0.0;
+    for (name, text, periods) in &cases {
+        let (_, sparse) = check(name, text, *periods);
+        sparse_max = sparse_max.max(sparse);
+    }
+    // The sparse samples alone do not meet the target: the tracker is what does.
+    assert!(sparse_max > 5e-4, "sparse samples already within 0.05 %: {sparse_max:e}");
+}
