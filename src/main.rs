@@ -144,6 +144,15 @@ enum Command {
         #[arg(long, short = 'o', default_value = "out/xt.svg")]
         output: PathBuf,
     },
+    /// Stress envelope along the string (max tension and max compression per field node over
+    /// the run's field snapshots, the `/envelope` message of a `dthsim run` file) as SVG.
+    Envelope {
+        /// MCAP file written by `dthsim run`.
+        file: PathBuf,
+        /// Output SVG.
+        #[arg(long, short = 'o', default_value = "out/envelope.svg")]
+        output: PathBuf,
+    },
     /// Steady-state or time-domain sweep from a sweep spec (TOML); CSV and SVG plots out.
     Sweep {
         /// Sweep spec file (TOML).
@@ -459,6 +468,14 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 );
                 return Err(CommandError::InterruptedBy(sig));
             }
+        }
+        Command::Envelope { file, output } => {
+            if output == std::path::Path::new("out/envelope.svg") {
+                std::fs::create_dir_all("out")
+                    .map_err(|e| CommandError::Io(format!("cannot create out/: {e}")))?;
+            }
+            let line = commands::envelope::envelope_command(&file, &output, follow)?;
+            outln!("{line}");
         }
         Command::Xt {
             file,
