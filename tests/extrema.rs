@@ -98,7 +98,10 @@ fn check(name: &str, text: &str, periods: f64) -> (f64, f64) {
         field_stride: 1,
     };
     let sparse_every = case.sample_every(None);
-    assert!(sparse_every > 10, "{name}: default probe stride {sparse_every}");
+    assert!(
+        sparse_every > 10,
+        "{name}: default probe stride {sparse_every}"
+    );
     let mut a = Collect {
         period: Some(period),
         ..Default::default()
@@ -133,8 +136,14 @@ fn check(name: &str, text: &str, periods: f64) -> (f64, f64) {
                     .unwrap()
             };
             let scale = (reference[k][p].0 - reference[k][p].1).abs().max(1.0);
-            assert!((at(e.t_max_s[p]) - e.max_stress_pa[p]).abs() <= 5e-4 * scale, "{name}");
-            assert!((at(e.t_min_s[p]) - e.min_stress_pa[p]).abs() <= 5e-4 * scale, "{name}");
+            assert!(
+                (at(e.t_max_s[p]) - e.max_stress_pa[p]).abs() <= 5e-4 * scale,
+                "{name}"
+            );
+            assert!(
+                (at(e.t_min_s[p]) - e.min_stress_pa[p]).abs() <= 5e-4 * scale,
+                "{name}"
+            );
         }
     }
     let w_tracked = worst(&tracked, &reference);
@@ -179,5 +188,8 @@ fn extrema_equal_every_step_sampling() {
         sparse_max = sparse_max.max(sparse);
     }
     // The sparse samples alone do not meet the target: the tracker is what does.
-    assert!(sparse_max > 5e-4, "sparse samples already within 0.05 %: {sparse_max:e}");
+    assert!(
+        sparse_max > 5e-4,
+        "sparse samples already within 0.05 %: {sparse_max:e}"
+    );
 }

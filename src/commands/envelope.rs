@@ -122,10 +122,11 @@ pub fn envelope_command(
     .map_err(CommandError::Io)?;
     pending.commit("envelope plot")?;
     let at_max = |v: &[f64]| {
-        let (i, s) = v
-            .iter()
-            .enumerate()
-            .fold((0, f64::NEG_INFINITY), |b, (i, &s)| if s > b.1 { (i, s) } else { b });
+        let (i, s) =
+            v.iter().enumerate().fold(
+                (0, f64::NEG_INFINITY),
+                |b, (i, &s)| if s > b.1 { (i, s) } else { b },
+            );
         (s, env.depth_m[i])
     };
     let (t, xt) = at_max(&env.max_tension_pa);

@@ -23,8 +23,9 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 
 use super::json::{
-    json_schema, JsonWriter, NonFinite, OPTIONAL_TOPICS, TOPICS, TOPIC_CONTACT, TOPIC_COUNT, TOPIC_ENVELOPE, TOPIC_EXTREMA,
-    TOPIC_ENERGY, TOPIC_FIELD, TOPIC_FORCE, TOPIC_LOG, TOPIC_PROBES, TOPIC_RIGID, TOPIC_SCENE,
+    json_schema, JsonWriter, NonFinite, OPTIONAL_TOPICS, TOPICS, TOPIC_CONTACT, TOPIC_COUNT,
+    TOPIC_ENERGY, TOPIC_ENVELOPE, TOPIC_EXTREMA, TOPIC_FIELD, TOPIC_FORCE, TOPIC_LOG, TOPIC_PROBES,
+    TOPIC_RIGID, TOPIC_SCENE,
 };
 use super::scene::{SceneDrawer, DISPLAY_HEIGHT};
 use super::{

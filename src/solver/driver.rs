@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use thiserror::Error;
 
-use super::extrema::{ExtremaTracker, ModalParts};
 pub use super::extrema::{EnvelopeRecord, ExtremaRecord};
+use super::extrema::{ExtremaTracker, ModalParts};
 use super::jump::Jumper;
 use super::stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
 use super::tridiag::Tri;
@@ -689,8 +689,9 @@ fn modal_functionals(
     let mesh = model.mesh();
     let (nn, ne) = (mesh.node_count(), mesh.element_count());
     let elements = mesh.elements();
-    let node =
-        |i: usize, w: f64| -> Vec<(usize, f64)> { node_dof[i].map(|d| vec![(d, w)]).unwrap_or_default() };
+    let node = |i: usize, w: f64| -> Vec<(usize, f64)> {
+        node_dof[i].map(|d| vec![(d, w)]).unwrap_or_default()
+    };
     let elem_stress = |e: usize, w: f64| -> Vec<(usize, f64)> {
         let el = &elements[e];
         let g = w * el.youngs_modulus_pa / el.length_m;
@@ -896,8 +897,7 @@ impl Clock {
         if let Some(q) = s.checked_div(self.field_every) {
             e = e.min((q + 1) * self.field_every);
         }
-        e.min(self.steps_total)
-            .min(self.dense_step.max(s + 1))
+        e.min(self.steps_total).min(self.dense_step.max(s + 1))
     }
 
     /// (sample due, field due) at the state's step.
@@ -1164,10 +1164,7 @@ impl Output<'_> {
         sample.work_j = st.work;
         sample.residual_j = kin_total + strain + st.dissipated - st.work;
         sample.momentum_n_s = p_mom;
-        self.energy_scale = self
-            .energy_scale
-            .max(kin_total + strain)
-            .max(st.work.abs());
+        self.energy_scale = self.energy_scale.max(kin_total + strain).max(st.work.abs());
         self.work_scale = self.work_scale.max(st.work.abs());
         if self.work_scale > 0.0 {
             stats.last_relative_residual = sample.residual_j.abs() / self.work_scale;
@@ -1179,7 +1176,9 @@ impl Output<'_> {
         }
         // A finished period's extrema go out before the sample (times never decrease).
         self.track(st.step, jumped, true, observer)?;
-        observer.sample(&self.sample).map_err(SolverError::Observer)?;
+        observer
+            .sample(&self.sample)
+            .map_err(SolverError::Observer)?;
         observer.progress(st.t);
         stats.samples += 1;
         if field {
@@ -1499,13 +1498,13 @@ impl<'m, 'f> Simulation<'m, 'f> {
         let st = &mut self.st;
         let f = match &mut self.forcing {
             Forcing::Coupled(load) => {
-                self.stepper
-                    .step_coupled(st, *load)
-                    .map_err(|message| SolverError::BottomLoad {
+                self.stepper.step_coupled(st, *load).map_err(|message| {
+                    SolverError::BottomLoad {
                         time_s: st.t,
                         step: st.step,
                         message,
-                    })?;
+                    }
+                })?;
                 if let Some(t) = self.out.tracker.as_mut() {
                     t.stepped();
                 }

@@ -272,7 +272,9 @@ impl ExtremaTracker {
     }
 
     fn period_of(&self, step: u64) -> u64 {
-        ((step as f64 * self.dt) / self.period_s + 1e-9).floor().max(0.0) as u64
+        ((step as f64 * self.dt) / self.period_s + 1e-9)
+            .floor()
+            .max(0.0) as u64
     }
 
     /// The finished period's record, if one finished with the last call.
@@ -438,7 +440,10 @@ impl ExtremaTracker {
                 let s = &r.slots[i];
                 let mut e = f64::NEG_INFINITY;
                 for p in 0..s.hi.len() {
-                    let scale = c.max_stress_pa[p].abs().max(c.min_stress_pa[p].abs()).max(1.0);
+                    let scale = c.max_stress_pa[p]
+                        .abs()
+                        .max(c.min_stress_pa[p].abs())
+                        .max(1.0);
                     e = e
                         .max((s.hi[p] - c.max_stress_pa[p]) / scale)
                         .max((c.min_stress_pa[p] - s.lo[p]) / scale);
@@ -509,7 +514,16 @@ impl Refiner {
         let mm = self.max_jump as f64;
         let dt = self.dt;
         for j in 0..self.maps.len() {
-            self.d[j] = mode_bound(&self.maps[j], self.k[j], self.c[j], self.f[j], u[j], v[j], mm, dt);
+            self.d[j] = mode_bound(
+                &self.maps[j],
+                self.k[j],
+                self.c[j],
+                self.f[j],
+                u[j],
+                v[j],
+                mm,
+                dt,
+            );
         }
         for p in 0..self.rows.len() {
             let mut s = 0.0;
