@@ -113,6 +113,10 @@ enum Command {
         /// summary reports the energy the blows created).
         #[arg(long)]
         allow_unresolved: bool,
+        /// Per-blow probe extrema exact to the integration step, in /extrema and the summary
+        /// (costs about 3.4x the loop's CPU with the modal engine's jumps; BENCHMARKS.md).
+        #[arg(long)]
+        exact_extrema: bool,
         /// With --live: allow an address other than loopback (prints a warning; the stream is
         /// not authenticated).
         #[arg(long, requires = "live")]
@@ -142,6 +146,15 @@ enum Command {
         to: f64,
         /// Output SVG.
         #[arg(long, short = 'o', default_value = commands::xt::DEFAULT_XT_OUTPUT)]
+        output: PathBuf,
+    },
+    /// Stress envelope along the string (max tension and max compression per field node over
+    /// the run's field snapshots, the `/envelope` message of a `dthsim run` file) as SVG.
+    Envelope {
+        /// MCAP file written by `dthsim run`.
+        file: PathBuf,
+        /// Output SVG.
+        #[arg(long, short = 'o', default_value = "out/envelope.svg")]
         output: PathBuf,
     },
     /// Steady-state or time-domain sweep from a sweep spec (TOML); CSV and SVG plots out.
@@ -325,6 +338,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             live_wait,
             yes,
             allow_unresolved,
+            exact_extrema,
             live_public,
         } => {
             let live = live
@@ -346,8 +360,17 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 follow_symlinks: follow,
                 yes,
                 allow_unresolved,
+                exact_extrema,
             };
             commands::signals::run_until_signalled(&s, &opts, print)?;
+        }
+        Command::Envelope { file, output } => {
+            if output == std::path::Path::new("out/envelope.svg") {
+                std::fs::create_dir_all("out")
+                    .map_err(|e| CommandError::Io(format!("cannot create out/: {e}")))?;
+            }
+            let line = commands::envelope::envelope_command(&file, &output, follow)?;
+            out!("{line}\n");
         }
         Command::Xt {
             file,

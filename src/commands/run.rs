@@ -51,6 +51,10 @@ pub struct RunOptions {
     /// Run a contact model whose stiffest contact the step does not resolve
     /// (`--allow-unresolved`); the summary then reports the energy the blows created.
     pub allow_unresolved: bool,
+    /// Track every probe's per-blow extrema exact to the integration step (`--exact-extrema`,
+    /// the `/extrema` channel). Off by default: with the modal engine's jumps it re-steps most
+    /// force-free intervals and costs about 3.4x the loop's CPU (BENCHMARKS.md).
+    pub exact_extrema: bool,
 }
 
 /// A stop requested during setup (before the loop, which checks the flag itself) ends the
@@ -204,6 +208,33 @@ struct McapObserver<'a> {
     csv: Option<&'a mut CsvRecorder>,
     /// The total energy ledger at the last sample, and its largest relative residual.
     total: Option<(crate::contact::TotalLedger, f64)>,
+    /// Probe names (per-blow extrema log) and the run's envelope (summary).
+    probe_names: Vec<String>,
+    envelope: Option<crate::solver::EnvelopeRecord>,
+    /// Track the per-blow extrema exact to the step (`--exact-extrema`).
+    exact_extrema: bool,
+}
+
+/// The per-blow extrema log line (exact to the integration step).
+fn extrema_message(e: &crate::solver::ExtremaRecord, names: &[String]) -> String {
+    let mut msg = format!(
+        "blow {} extrema over every step ({:.6} .. {:.6} s):",
+        e.period + 1,
+        e.period_start_s,
+        e.t_s
+    );
+    for p in 0..e.max_stress_pa.len() {
+        let name = names.get(p).map_or("?", |n| n.as_str());
+        msg.push_str(&format!(
+            " {name} max {:.4} MPa at {:.6} s, min {:.4} MPa at {:.6} s, p2p {:.4} MPa;",
+            e.max_stress_pa[p] * 1e-6,
+            e.t_max_s[p],
+            e.min_stress_pa[p] * 1e-6,
+            e.t_min_s[p],
+            (e.max_stress_pa[p] - e.min_stress_pa[p]) * 1e-6
+        ));
+    }
+    msg
 }
 
 impl McapObserver<'_> {
@@ -285,6 +316,45 @@ impl McapObserver<'_> {
 }
 
 impl Observer for McapObserver<'_> {
+    fn extrema_period_s(&self) -> Option<f64> {
+        // A run without a blow period: one record over the whole run.
+        self.exact_extrema
+            .then(|| self.period_s.unwrap_or(f64::MAX))
+    }
+
+    fn extrema(&mut self, e: &crate::solver::ExtremaRecord) -> Result<(), String> {
+        let r = self.sink.write_extrema(&crate::output::ExtremaSample {
+            t_s: e.t_s,
+            period_start_s: e.period_start_s,
+            period: e.period,
+            max_stress_pa: &e.max_stress_pa,
+            min_stress_pa: &e.min_stress_pa,
+            t_max_s: &e.t_max_s,
+            t_min_s: &e.t_min_s,
+        });
+        self.keep(r)?;
+        let msg = extrema_message(e, &self.probe_names);
+        let r = self.sink.log(e.t_s, LogLevel::Info, &msg);
+        self.keep(r)
+    }
+
+    fn wants_envelope(&self) -> bool {
+        true
+    }
+
+    fn envelope(&mut self, e: &crate::solver::EnvelopeRecord) -> Result<(), String> {
+        let r = self.sink.write_envelope(&crate::output::EnvelopeSample {
+            t_s: e.t_s,
+            max_tension_pa: &e.max_tension_pa,
+            t_max_tension_s: &e.t_max_tension_s,
+            max_compression_pa: &e.max_compression_pa,
+            t_max_compression_s: &e.t_max_compression_s,
+            snapshots: e.snapshots,
+        });
+        self.envelope = Some(e.clone());
+        self.keep(r)
+    }
+
     fn sample(&mut self, s: &Sample) -> Result<(), String> {
         if let Some(t_period) = self.period_s {
             while self.next_blow as f64 * t_period <= s.t_s {
@@ -984,6 +1054,9 @@ pub fn run(
         contact: contact.as_ref().map(|m| m.monitor()),
         csv: csv.as_mut(),
         total: None,
+        probe_names: case.probes.iter().map(|p| p.name.clone()).collect(),
+        envelope: None,
+        exact_extrema: opts.exact_extrema,
     };
     let result = case.simulate_with(&spec, contact.as_mut(), &mut obs, stop);
     // --- end contact model ---
@@ -1063,8 +1136,16 @@ pub fn summary(r: &RunReport) -> String {
     );
     let _ = writeln!(
         o,
-        "peak |stress|: probes {:.3} MPa, field snapshots {:.3} MPa",
+        "peak |stress|: probes {:.3} MPa{}, field snapshots {:.3} MPa",
         st.peak_probe_stress_pa / 1e6,
+        if st.extrema_periods > 0 {
+            format!(
+                " (every step, {} blow periods in /extrema; {} steps refined)",
+                st.extrema_periods, st.extrema_refined_steps
+            )
+        } else {
+            " (at the probe samples; --exact-extrema: every step)".to_string()
+        },
         st.peak_field_stress_pa / 1e6
     );
     let _ = writeln!(

@@ -35,6 +35,7 @@
 
 mod driver;
 pub mod exact;
+mod extrema;
 mod jump;
 mod kernels;
 pub mod stepper;
@@ -42,8 +43,9 @@ pub mod tridiag;
 
 pub use driver::{
     field_nodes, modal_setup_estimate, simulate, simulate_driven, simulate_engine,
-    simulate_with_modes, validate, EngineOptions, FieldFrame, Forcing, FormulationChoice, Observer,
-    ProbeSpec, RunSpec, RunStats, Sample, SolverError, StopFlag, ENERGY_GUARD, MAX_MODAL_DOFS,
+    simulate_with_modes, validate, EngineOptions, EnvelopeRecord, ExtremaRecord, FieldFrame,
+    Forcing, FormulationChoice, Observer, ProbeSpec, RunSpec, RunStats, Sample, Simulation,
+    SolverError, StopFlag, StopReason, ENERGY_GUARD, MAX_MODAL_DOFS,
 };
 pub use stepper::{AlphaParams, BottomLoad, LinearSystem, Method, State, Stepper};
 pub use tridiag::{Tri, TriLdl};
