@@ -193,6 +193,18 @@ enum Command {
         #[arg(long)]
         shard: Option<String>,
     },
+    /// Check the parts plan.part-K-of-N.csv of a sharded plan against the plan and merge them
+    /// into plan.csv (missing shards are named).
+    PlanMerge {
+        /// Plan file (TOML).
+        plan: PathBuf,
+        /// Number of shards N.
+        #[arg(long)]
+        shards: usize,
+        /// Folder of the parts and of plan.csv (default: output_dir of the plan).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Rewrite an MCAP file left unfinished by a crash (SIGKILL, power loss; also the
     /// `.NAME.dthsim-PID-K.partial` file a killed run leaves beside its output) into a valid
     /// indexed file with every complete chunk (at most 0.1 s of simulated time is lost).
@@ -271,6 +283,9 @@ fn run(cli: Cli) -> Result<(), CommandError> {
         }
         Command::Plan { plan, out, shard } => {
             out!("{}", commands::plan::plan(&plan, out, shard.as_deref())?);
+        }
+        Command::PlanMerge { plan, shards, out } => {
+            out!("{}", commands::plan::plan_merge(&plan, out, shards)?);
         }
         Command::Merge {
             spec,

@@ -213,3 +213,105 @@ fn special_file_as_spec_is_refused() {
         );
     }
 }
+
+/// `dthsim plan-merge`: the parts of `dthsim plan --shard K/3` merge into exactly the single
+/// run's `plan.csv`; a missing part is named; a tampered row (length changed) is refused with
+/// its file and line.
+#[test]
+fn plan_parts_merge_checked_against_the_plan() {
+    use std::process::Command;
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("dthsim-plan-merge-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = root.join("scenarios/plans/paper-pipe-6m-rods.toml");
+    let text = std::fs::read_to_string(&src)
+        .unwrap()
+        .replace("counts = [1, 33]", "counts = [1, 5]")
+        .replace("f0_step_hz = 0.25", "f0_step_hz = 6.0")
+        .replace(
+            "\"../string-with-hammer.toml\"",
+            &format!(
+                "{:?}",
+                root.join("scenarios/string-with-hammer.toml")
+                    .display()
+                    .to_string()
+            ),
+        );
+    let plan = dir.join("p.toml");
+    std::fs::write(&plan, text).unwrap();
+    let bin = env!("CARGO_BIN_EXE_dthsim");
+    let run = |args: &[&str]| Command::new(bin).args(args).output().unwrap();
+    let (p, whole, parts) = (plan.to_str().unwrap(), dir.join("whole"), dir.join("parts"));
+    assert!(run(&["plan", p, "--out", whole.to_str().unwrap()])
+        .status
+        .success());
+    for k in [1, 3] {
+        let o = run(&[
+            "plan",
+            p,
+            "--out",
+            parts.to_str().unwrap(),
+            "--shard",
+            &format!("{k}/3"),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let o = run(&[
+        "plan-merge",
+        p,
+        "--shards",
+        "3",
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("2/3") && !err.contains("1/3"),
+        "{err}"
+    );
+    assert!(run(&[
+        "plan",
+        p,
+        "--out",
+        parts.to_str().unwrap(),
+        "--shard",
+        "2/3"
+    ])
+    .status
+    .success());
+    let o = run(&[
+        "plan-merge",
+        p,
+        "--shards",
+        "3",
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(parts.join("plan.csv")).unwrap(),
+        std::fs::read_to_string(whole.join("plan.csv")).unwrap()
+    );
+    // tamper: the length of the first row of part 2
+    let part2 = parts.join("plan.part-2-of-3.csv");
+    let t = std::fs::read_to_string(&part2).unwrap();
+    let mut lines: Vec<String> = t.lines().map(String::from).collect();
+    let mut f: Vec<String> = lines[1].split(',').map(String::from).collect();
+    f[1] = format!("{}", f[1].parse::<f64>().unwrap() + 1e-9);
+    lines[1] = f.join(",");
+    std::fs::write(&part2, lines.join("\n") + "\n").unwrap();
+    let o = run(&[
+        "plan-merge",
+        p,
+        "--shards",
+        "3",
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("plan.part-2-of-3.csv") && err.contains("line 2"),
+        "{err}"
+    );
+}

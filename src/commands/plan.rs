@@ -70,3 +70,25 @@ pub fn plan(
         .map_err(|e| CommandError::Io(format!("cannot write {}: {e}", md.display())))?;
     Ok(text)
 }
+
+/// `dthsim plan-merge PLAN.toml --shards N`: checks the parts `plan.part-K-of-N.csv` in the
+/// plan's output folder (or `out_dir`) against the plan ([`crate::plan::merge`]) and writes
+/// `plan.csv`; the summary and the plot need the whole plan (`dthsim plan` without `--shard`).
+pub fn plan_merge(
+    path: &Path,
+    out_dir: Option<PathBuf>,
+    shards: usize,
+) -> Result<String, CommandError> {
+    let spec = PlanSpec::load(path).map_err(command_error)?;
+    let dir = out_dir.unwrap_or_else(|| spec.output_dir.clone());
+    let text = crate::plan::merge::merge_parts(&spec, &dir, shards).map_err(command_error)?;
+    let csv = dir.join("plan.csv");
+    std::fs::write(&csv, &text)
+        .map_err(|e| CommandError::Io(format!("cannot write {}: {e}", csv.display())))?;
+    Ok(format!(
+        "{}: {shards} part(s) checked against the plan ({} lengths), merged into {}\n",
+        spec.name,
+        spec.lengths.len(),
+        csv.display()
+    ))
+}

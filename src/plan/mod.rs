@@ -37,6 +37,7 @@
 
 pub mod continuum;
 pub mod evaluate;
+pub mod merge;
 pub mod output;
 pub mod spec;
 pub mod time_domain;
