@@ -303,211 +303,273 @@ impl ExcitationSpec {
                 tau_s,
                 period_s,
                 positive_part_only,
-            } => {
-                let period = ctx.positive("period_s", *period_s)?;
-                if !(tau_s.is_finite() && *tau_s > 0.0 && *tau_s < period) {
-                    return Err(ctx.invalid(
-                        ctx.key("tau_s"),
-                        tau_s,
-                        format!("must be > 0 and < period_s = {period}"),
-                    ));
-                }
-                let coeffs = ctx.coefficients("coefficients", coefficients)?;
-                let printed = coeffs == PAPER_COEFFICIENTS;
-                let mut pp = PiecewisePolynomial {
-                    period_s: Some(period),
-                    pieces: vec![single_piece(*tau_s, coeffs)],
-                };
-                if *positive_part_only {
-                    pp = pp.positive_part();
-                }
-                let description =
-                    format!(
-                    "paper fitted pulse (Eq. 22), degree-{} polynomial ({}), tau = {} ms, {}, {}",
-                    coefficients.len() - 1,
-                    if printed { "printed coefficients" } else { "custom coefficients" },
-                    tau_s * 1e3,
-                    period_text(Some(period)),
-                    if *positive_part_only { "positive part only" } else { "as printed" },
-                );
-                Ok(Excitation::new(
-                    History::Piecewise(pp),
-                    description,
-                    Some(PAPER_A0_PRINTED_N),
-                ))
-            }
+            } => build_paper(ctx, coefficients, tau_s, period_s, positive_part_only),
             ExcitationSpec::PiecewisePolynomial {
                 pieces,
                 period_s,
                 positive_part_only,
-            } => {
-                if pieces.is_empty() {
-                    return Err(ctx.invalid(ctx.key("pieces"), "[]", "needs at least one piece"));
-                }
-                let mut out = Vec::with_capacity(pieces.len());
-                let mut previous_end = 0.0;
-                for (i, p) in pieces.iter().enumerate() {
-                    let name = |field: &str| format!("pieces[{i}].{field}");
-                    let t0 = ctx.non_negative(&name("t_start_s"), p.t_start_s)?;
-                    if t0 < previous_end {
-                        return Err(ctx.invalid(
-                            ctx.key(&name("t_start_s")),
-                            t0,
-                            format!("must be >= the previous piece's t_end_s = {previous_end} (pieces in increasing, non-overlapping order)"),
-                        ));
-                    }
-                    let t1 = ctx.finite(&name("t_end_s"), p.t_end_s)?;
-                    if t1 <= t0 {
-                        return Err(ctx.invalid(
-                            ctx.key(&name("t_end_s")),
-                            t1,
-                            format!("must be > t_start_s = {t0}"),
-                        ));
-                    }
-                    previous_end = t1;
-                    out.push(PolyPiece {
-                        t_start_s: t0,
-                        t_end_s: t1,
-                        coeffs: ctx.coefficients(&name("coefficients"), &p.coefficients)?,
-                    });
-                }
-                let period = ctx.period(*period_s, previous_end)?;
-                let mut pp = PiecewisePolynomial {
-                    period_s: period,
-                    pieces: out,
-                };
-                if *positive_part_only {
-                    pp = pp.positive_part();
-                }
-                let description = format!(
-                    "piecewise polynomial, {} piece(s) up to degree {}, {}{}",
-                    pp.pieces.len(),
-                    pp.max_degree(),
-                    period_text(period),
-                    if *positive_part_only {
-                        ", positive part only"
-                    } else {
-                        ""
-                    },
-                );
-                Ok(Excitation::new(History::Piecewise(pp), description, None))
-            }
+            } => build_piecewise_polynomial(ctx, pieces, period_s, positive_part_only),
             ExcitationSpec::HalfSine {
                 amplitude_n,
                 duration_s,
                 period_s,
-            } => {
-                let a = ctx.finite("amplitude_n", *amplitude_n)?;
-                let d = ctx.positive("duration_s", *duration_s)?;
-                let period = ctx.period(*period_s, d)?;
-                let description = format!(
-                    "half-sine pulse, {} kN for {} ms, {}",
-                    a * 1e-3,
-                    d * 1e3,
-                    period_text(period)
-                );
-                Ok(Excitation::new(
-                    History::HalfSine {
-                        amplitude_n: a,
-                        duration_s: d,
-                        period_s: period,
-                    },
-                    description,
-                    None,
-                ))
-            }
+            } => build_half_sine(ctx, amplitude_n, duration_s, period_s),
             ExcitationSpec::Rectangular {
                 amplitude_n,
                 duration_s,
                 period_s,
-            } => {
-                let a = ctx.finite("amplitude_n", *amplitude_n)?;
-                let d = ctx.positive("duration_s", *duration_s)?;
-                let period = ctx.period(*period_s, d)?;
-                let pp = PiecewisePolynomial {
-                    period_s: period,
-                    pieces: vec![single_piece(d, vec![a])],
-                };
-                let description = format!(
-                    "rectangular pulse, {} kN for {} ms, {}",
-                    a * 1e-3,
-                    d * 1e3,
-                    period_text(period)
-                );
-                Ok(Excitation::new(History::Piecewise(pp), description, None))
-            }
+            } => build_rectangular(ctx, amplitude_n, duration_s, period_s),
             ExcitationSpec::Trapezoidal {
                 amplitude_n,
                 rise_s,
                 hold_s,
                 fall_s,
                 period_s,
-            } => {
-                let a = ctx.finite("amplitude_n", *amplitude_n)?;
-                let rise = ctx.non_negative("rise_s", *rise_s)?;
-                let hold = ctx.non_negative("hold_s", *hold_s)?;
-                let fall = ctx.non_negative("fall_s", *fall_s)?;
-                let total = rise + hold + fall;
-                if total <= 0.0 {
-                    return Err(ctx.invalid(
-                        ctx.key("rise_s + hold_s + fall_s"),
-                        total,
-                        "must be > 0",
-                    ));
-                }
-                let period = ctx.period(*period_s, total)?;
-                let mut pieces = Vec::with_capacity(3);
-                if rise > 0.0 {
-                    pieces.push(single_piece(rise, vec![0.0, a / rise]));
-                }
-                if hold > 0.0 {
-                    pieces.push(PolyPiece {
-                        t_start_s: rise,
-                        t_end_s: rise + hold,
-                        coeffs: vec![a],
-                    });
-                }
-                if fall > 0.0 {
-                    pieces.push(PolyPiece {
-                        t_start_s: rise + hold,
-                        t_end_s: total,
-                        coeffs: vec![a, -a / fall],
-                    });
-                }
-                let description = format!(
-                    "trapezoidal pulse, {} kN, rise {} ms, hold {} ms, fall {} ms, {}",
-                    a * 1e-3,
-                    rise * 1e3,
-                    hold * 1e3,
-                    fall * 1e3,
-                    period_text(period)
-                );
-                let pp = PiecewisePolynomial {
-                    period_s: period,
-                    pieces,
-                };
-                Ok(Excitation::new(History::Piecewise(pp), description, None))
-            }
+            } => build_trapezoidal(ctx, amplitude_n, rise_s, hold_s, fall_s, period_s),
             ExcitationSpec::Csv {
                 path,
                 periodic,
                 period_s,
-            } => {
-                let base = ctx.file.parent().unwrap_or_else(|| Path::new(""));
-                let csv = base.join(path);
-                let text = crate::scenario::bounds::read_text_capped(
-                    &csv,
-                    crate::scenario::bounds::MAX_CSV_BYTES,
-                )
-                .map_err(|source| ExcitationError::CsvRead {
-                    file: ctx.file.to_path_buf(),
-                    key: ctx.key("path"),
-                    csv: csv.clone(),
-                    source,
-                })?;
-                let rows = parse_force_table(&text, &csv)?;
-                if *periodic && rows.len() > crate::scenario::bounds::MAX_PERIODIC_CSV_ROWS {
-                    return Err(ctx.invalid(
+            } => build_csv(ctx, path, periodic, period_s),
+            ExcitationSpec::Fourier { harmonics, of } => build_fourier(ctx, harmonics, of),
+        }
+    }
+}
+
+/// [`ExcitationSpec::build`] of `kind = "paper"`.
+#[allow(clippy::too_many_arguments)]
+fn build_paper(
+    ctx: &SpecContext,
+    coefficients: &[f64],
+    tau_s: &f64,
+    period_s: &f64,
+    positive_part_only: &bool,
+) -> Result<Excitation, ExcitationError> {
+    let period = ctx.positive("period_s", *period_s)?;
+    if !(tau_s.is_finite() && *tau_s > 0.0 && *tau_s < period) {
+        return Err(ctx.invalid(
+            ctx.key("tau_s"),
+            tau_s,
+            format!("must be > 0 and < period_s = {period}"),
+        ));
+    }
+    let coeffs = ctx.coefficients("coefficients", coefficients)?;
+    let printed = coeffs == PAPER_COEFFICIENTS;
+    let mut pp = PiecewisePolynomial {
+        period_s: Some(period),
+        pieces: vec![single_piece(*tau_s, coeffs)],
+    };
+    if *positive_part_only {
+        pp = pp.positive_part();
+    }
+    let description = format!(
+        "paper fitted pulse (Eq. 22), degree-{} polynomial ({}), tau = {} ms, {}, {}",
+        coefficients.len() - 1,
+        if printed {
+            "printed coefficients"
+        } else {
+            "custom coefficients"
+        },
+        tau_s * 1e3,
+        period_text(Some(period)),
+        if *positive_part_only {
+            "positive part only"
+        } else {
+            "as printed"
+        },
+    );
+    Ok(Excitation::new(
+        History::Piecewise(pp),
+        description,
+        Some(PAPER_A0_PRINTED_N),
+    ))
+}
+
+/// [`ExcitationSpec::build`] of `kind = "piecewise_polynomial"`.
+#[allow(clippy::too_many_arguments)]
+fn build_piecewise_polynomial(
+    ctx: &SpecContext,
+    pieces: &[PieceSpec],
+    period_s: &Option<f64>,
+    positive_part_only: &bool,
+) -> Result<Excitation, ExcitationError> {
+    if pieces.is_empty() {
+        return Err(ctx.invalid(ctx.key("pieces"), "[]", "needs at least one piece"));
+    }
+    let mut out = Vec::with_capacity(pieces.len());
+    let mut previous_end = 0.0;
+    for (i, p) in pieces.iter().enumerate() {
+        let name = |field: &str| format!("pieces[{i}].{field}");
+        let t0 = ctx.non_negative(&name("t_start_s"), p.t_start_s)?;
+        if t0 < previous_end {
+            return Err(ctx.invalid(
+                            ctx.key(&name("t_start_s")),
+                            t0,
+                            format!("must be >= the previous piece's t_end_s = {previous_end} (pieces in increasing, non-overlapping order)"),
+                        ));
+        }
+        let t1 = ctx.finite(&name("t_end_s"), p.t_end_s)?;
+        if t1 <= t0 {
+            return Err(ctx.invalid(
+                ctx.key(&name("t_end_s")),
+                t1,
+                format!("must be > t_start_s = {t0}"),
+            ));
+        }
+        previous_end = t1;
+        out.push(PolyPiece {
+            t_start_s: t0,
+            t_end_s: t1,
+            coeffs: ctx.coefficients(&name("coefficients"), &p.coefficients)?,
+        });
+    }
+    let period = ctx.period(*period_s, previous_end)?;
+    let mut pp = PiecewisePolynomial {
+        period_s: period,
+        pieces: out,
+    };
+    if *positive_part_only {
+        pp = pp.positive_part();
+    }
+    let description = format!(
+        "piecewise polynomial, {} piece(s) up to degree {}, {}{}",
+        pp.pieces.len(),
+        pp.max_degree(),
+        period_text(period),
+        if *positive_part_only {
+            ", positive part only"
+        } else {
+            ""
+        },
+    );
+    Ok(Excitation::new(History::Piecewise(pp), description, None))
+}
+
+/// [`ExcitationSpec::build`] of `kind = "half_sine"`.
+#[allow(clippy::too_many_arguments)]
+fn build_half_sine(
+    ctx: &SpecContext,
+    amplitude_n: &f64,
+    duration_s: &f64,
+    period_s: &Option<f64>,
+) -> Result<Excitation, ExcitationError> {
+    let a = ctx.finite("amplitude_n", *amplitude_n)?;
+    let d = ctx.positive("duration_s", *duration_s)?;
+    let period = ctx.period(*period_s, d)?;
+    let description = format!(
+        "half-sine pulse, {} kN for {} ms, {}",
+        a * 1e-3,
+        d * 1e3,
+        period_text(period)
+    );
+    Ok(Excitation::new(
+        History::HalfSine {
+            amplitude_n: a,
+            duration_s: d,
+            period_s: period,
+        },
+        description,
+        None,
+    ))
+}
+
+/// [`ExcitationSpec::build`] of `kind = "rectangular"`.
+#[allow(clippy::too_many_arguments)]
+fn build_rectangular(
+    ctx: &SpecContext,
+    amplitude_n: &f64,
+    duration_s: &f64,
+    period_s: &Option<f64>,
+) -> Result<Excitation, ExcitationError> {
+    let a = ctx.finite("amplitude_n", *amplitude_n)?;
+    let d = ctx.positive("duration_s", *duration_s)?;
+    let period = ctx.period(*period_s, d)?;
+    let pp = PiecewisePolynomial {
+        period_s: period,
+        pieces: vec![single_piece(d, vec![a])],
+    };
+    let description = format!(
+        "rectangular pulse, {} kN for {} ms, {}",
+        a * 1e-3,
+        d * 1e3,
+        period_text(period)
+    );
+    Ok(Excitation::new(History::Piecewise(pp), description, None))
+}
+
+/// [`ExcitationSpec::build`] of `kind = "trapezoidal"`.
+#[allow(clippy::too_many_arguments)]
+fn build_trapezoidal(
+    ctx: &SpecContext,
+    amplitude_n: &f64,
+    rise_s: &f64,
+    hold_s: &f64,
+    fall_s: &f64,
+    period_s: &Option<f64>,
+) -> Result<Excitation, ExcitationError> {
+    let a = ctx.finite("amplitude_n", *amplitude_n)?;
+    let rise = ctx.non_negative("rise_s", *rise_s)?;
+    let hold = ctx.non_negative("hold_s", *hold_s)?;
+    let fall = ctx.non_negative("fall_s", *fall_s)?;
+    let total = rise + hold + fall;
+    if total <= 0.0 {
+        return Err(ctx.invalid(ctx.key("rise_s + hold_s + fall_s"), total, "must be > 0"));
+    }
+    let period = ctx.period(*period_s, total)?;
+    let mut pieces = Vec::with_capacity(3);
+    if rise > 0.0 {
+        pieces.push(single_piece(rise, vec![0.0, a / rise]));
+    }
+    if hold > 0.0 {
+        pieces.push(PolyPiece {
+            t_start_s: rise,
+            t_end_s: rise + hold,
+            coeffs: vec![a],
+        });
+    }
+    if fall > 0.0 {
+        pieces.push(PolyPiece {
+            t_start_s: rise + hold,
+            t_end_s: total,
+            coeffs: vec![a, -a / fall],
+        });
+    }
+    let description = format!(
+        "trapezoidal pulse, {} kN, rise {} ms, hold {} ms, fall {} ms, {}",
+        a * 1e-3,
+        rise * 1e3,
+        hold * 1e3,
+        fall * 1e3,
+        period_text(period)
+    );
+    let pp = PiecewisePolynomial {
+        period_s: period,
+        pieces,
+    };
+    Ok(Excitation::new(History::Piecewise(pp), description, None))
+}
+
+/// [`ExcitationSpec::build`] of `kind = "csv"`.
+#[allow(clippy::too_many_arguments)]
+fn build_csv(
+    ctx: &SpecContext,
+    path: &Path,
+    periodic: &bool,
+    period_s: &Option<f64>,
+) -> Result<Excitation, ExcitationError> {
+    let base = ctx.file.parent().unwrap_or_else(|| Path::new(""));
+    let csv = base.join(path);
+    let text =
+        crate::scenario::bounds::read_text_capped(&csv, crate::scenario::bounds::MAX_CSV_BYTES)
+            .map_err(|source| ExcitationError::CsvRead {
+                file: ctx.file.to_path_buf(),
+                key: ctx.key("path"),
+                csv: csv.clone(),
+                source,
+            })?;
+    let rows = parse_force_table(&text, &csv)?;
+    if *periodic && rows.len() > crate::scenario::bounds::MAX_PERIODIC_CSV_ROWS {
+        return Err(ctx.invalid(
                         ctx.key("path"),
                         csv.display(),
                         format!(
@@ -516,69 +578,73 @@ impl ExcitationSpec {
                             crate::scenario::bounds::MAX_PERIODIC_CSV_ROWS
                         ),
                     ));
-                }
-                let last = rows.last().map_or(0.0, |r| r.0);
-                let period = match (periodic, period_s) {
-                    (false, None) => None,
-                    (false, Some(t)) => {
-                        return Err(ctx.invalid(
-                            ctx.key("period_s"),
-                            t,
-                            "is only allowed with periodic = true",
-                        ))
-                    }
-                    (true, given) => ctx.period(Some(given.unwrap_or(last)), last)?,
-                };
-                let pp = linear_interpolant(&rows, period);
-                let description = format!(
-                    "tabulated CSV {} ({} rows, linear interpolation, {} ms), {}",
-                    csv.display(),
-                    rows.len(),
-                    last * 1e3,
-                    period_text(period)
-                );
-                Ok(Excitation::new(History::Piecewise(pp), description, None))
-            }
-            ExcitationSpec::Fourier { harmonics, of } => {
-                let harmonics = usize::try_from(*harmonics)
-                    .ok()
-                    .filter(|n| (1..=MAX_HARMONICS).contains(n))
-                    .ok_or_else(|| {
-                        ctx.invalid(
-                            ctx.key("harmonics"),
-                            harmonics,
-                            format!("must be an integer >= 1 and <= {MAX_HARMONICS}"),
-                        )
-                    })?;
-                let of_prefix = ctx.key("of");
-                let inner_ctx = SpecContext {
-                    file: ctx.file,
-                    key_prefix: &of_prefix,
-                };
-                let inner = of.build(&inner_ctx)?;
-                if inner.period_s().is_none() {
-                    return Err(ctx.invalid(
-                        of_prefix,
-                        inner.describe(),
-                        "must be periodic (set period_s, or periodic = true for a CSV)",
-                    ));
-                }
-                let series = inner.fourier(harmonics)?;
-                let description = format!(
-                    "Fourier synthesis (Eq. 23a), {harmonics} harmonics, of: {}",
-                    inner.describe()
-                );
-                Ok(Excitation::new(
-                    History::Synthesis {
-                        series,
-                        pulse_duration_s: inner.pulse_duration_s(),
-                    },
-                    description,
-                    inner.a0_printed_in_paper_n(),
-                ))
-            }
-        }
     }
+    let last = rows.last().map_or(0.0, |r| r.0);
+    let period = match (periodic, period_s) {
+        (false, None) => None,
+        (false, Some(t)) => {
+            return Err(ctx.invalid(
+                ctx.key("period_s"),
+                t,
+                "is only allowed with periodic = true",
+            ))
+        }
+        (true, given) => ctx.period(Some(given.unwrap_or(last)), last)?,
+    };
+    let pp = linear_interpolant(&rows, period);
+    let description = format!(
+        "tabulated CSV {} ({} rows, linear interpolation, {} ms), {}",
+        csv.display(),
+        rows.len(),
+        last * 1e3,
+        period_text(period)
+    );
+    Ok(Excitation::new(History::Piecewise(pp), description, None))
+}
+
+/// [`ExcitationSpec::build`] of `kind = "fourier"`.
+#[allow(clippy::too_many_arguments)]
+fn build_fourier(
+    ctx: &SpecContext,
+    harmonics: &i64,
+    of: &ExcitationSpec,
+) -> Result<Excitation, ExcitationError> {
+    let harmonics = usize::try_from(*harmonics)
+        .ok()
+        .filter(|n| (1..=MAX_HARMONICS).contains(n))
+        .ok_or_else(|| {
+            ctx.invalid(
+                ctx.key("harmonics"),
+                harmonics,
+                format!("must be an integer >= 1 and <= {MAX_HARMONICS}"),
+            )
+        })?;
+    let of_prefix = ctx.key("of");
+    let inner_ctx = SpecContext {
+        file: ctx.file,
+        key_prefix: &of_prefix,
+    };
+    let inner = of.build(&inner_ctx)?;
+    if inner.period_s().is_none() {
+        return Err(ctx.invalid(
+            of_prefix,
+            inner.describe(),
+            "must be periodic (set period_s, or periodic = true for a CSV)",
+        ));
+    }
+    let series = inner.fourier(harmonics)?;
+    let description = format!(
+        "Fourier synthesis (Eq. 23a), {harmonics} harmonics, of: {}",
+        inner.describe()
+    );
+    Ok(Excitation::new(
+        History::Synthesis {
+            series,
+            pulse_duration_s: inner.pulse_duration_s(),
+        },
+        description,
+        inner.a0_printed_in_paper_n(),
+    ))
 }
 
 #[cfg(test)]

@@ -12,7 +12,9 @@
 # 4. failure handling: submits the time-domain sweep in 4 shards held, releases tasks 1, 2, 4,
 #    cancels task 3 (scancel JOBID_3), shows the afterok merge job can never run, runs the merge
 #    job anyway (afterany) and checks it fails naming the missing part 3, resubmits index 3
-#    alone (submit.sh --array 3) and checks its merge job gives the identical CSV.
+#    alone (submit.sh --array 3) and checks its merge job gives the identical CSV;
+# 5. a sharded plan (6 rod counts): `submit.sh --plan` (plan-array.sbatch, 3 tasks) and its
+#    plan-merge job; the merged plan.csv is byte-identical to the unsharded plan.
 #
 # The time-domain reference runs with one thread, like the array tasks (--cpus-per-task=1):
 # time-domain cases are bit-identical at equal thread counts only (issue 15 item 10); the
@@ -122,4 +124,17 @@ for j in "$re_array" "$re_merge"; do wait_job "$j"; expect_completed "$j"; done
 cat out/slurm/dthsim-merge-"$re_merge".out
 cmp "$td_csv" "$work/time-domain.ref.csv"
 echo "after resubmitting index 3 alone: merged CSV byte-identical to the unsharded run"
+echo "== a sharded plan (dthsim plan --shard K/3 as a job array, then plan-merge after afterok)"
+plan_dir=$(realpath "$work")/plan
+mkdir -p "$plan_dir"
+sed -e 's/^counts = \[1, 33\]/counts = [1, 6]/' -e 's/^f0_step_hz = 0.25/f0_step_hz = 6.0/' \
+  -e "s|^scenario = \"../string-with-hammer.toml\"|scenario = \"$(realpath scenarios/string-with-hammer.toml)\"|" \
+  -e "s|^output_dir = .*|output_dir = \"$plan_dir/parts\"|" \
+  scenarios/plans/paper-pipe-6m-rods.toml >"$plan_dir/plan.toml"
+RAYON_NUM_THREADS=1 "$DTHSIM" plan "$plan_dir/plan.toml" --out "$plan_dir/ref" >/dev/null
+read -r p_array p_merge < <(submit --plan "$plan_dir/plan.toml" 3 --cpus-per-task 1)
+for j in "$p_array" "$p_merge"; do wait_job "$j"; expect_completed "$j"; done
+cat out/slurm/dthsim-plan-merge-"$p_merge".out
+cmp "$plan_dir/parts/plan.csv" "$plan_dir/ref/plan.csv"
+echo "plan: merged CSV of 3 array tasks byte-identical to the unsharded plan"
 echo "== Slurm CI passed in $(( $(date +%s) - t_start )) s"

@@ -2,6 +2,11 @@
 # Submits a sharded `dthsim sweep` as a Slurm job array and its merge job after it:
 #
 #   tools/slurm/submit.sh SPEC N [--array LIST] [--cpus-per-task C] [--time T] [--mem M] [--hold]
+#   tools/slurm/submit.sh --plan PLAN N [same options]
+#
+# With --plan: the array `plan-array.sbatch PLAN N` (task K: `dthsim plan PLAN --shard K/N`) and
+# a merge job `dthsim plan-merge PLAN --shards N` after it (afterok), which checks every part
+# against the plan and names missing shards.
 #
 # - the array `sweep-array.sbatch SPEC N` with --array=LIST (default 1-N): task K computes
 #   shard K/N; give --array 3 (or 2,5) to recompute only those shards after a failure;
@@ -17,6 +22,8 @@ usage() {
   echo "usage: $0 SPEC N [--array LIST] [--cpus-per-task C] [--time T] [--mem M] [--hold]" >&2
   exit 2
 }
+kind=sweep
+if [ "${1:-}" = --plan ]; then kind=plan; shift; fi
 [ $# -ge 2 ] || usage
 spec=$1
 shards=$2
@@ -34,9 +41,16 @@ while [ $# -gt 0 ]; do
   esac
 done
 mkdir -p out/slurm
-array_id=$(sbatch --parsable --array="$array" "${opts[@]}" "$here/sweep-array.sbatch" "$spec" "$shards")
-array_id=${array_id%%;*}
-merge_id=$(sbatch --parsable --dependency=afterok:"$array_id" "$here/merge.sbatch" "$spec" "$shards")
+if [ "$kind" = plan ]; then
+  array_id=$(sbatch --parsable --array="$array" "${opts[@]}" "$here/plan-array.sbatch" "$spec" "$shards")
+  array_id=${array_id%%;*}
+  merge_id=$(sbatch --parsable --dependency=afterok:"$array_id" --job-name=dthsim-plan-merge \
+    --output=out/slurm/%x-%j.out --wrap="exec \"${DTHSIM:-dthsim}\" plan-merge \"$spec\" --shards $shards")
+else
+  array_id=$(sbatch --parsable --array="$array" "${opts[@]}" "$here/sweep-array.sbatch" "$spec" "$shards")
+  array_id=${array_id%%;*}
+  merge_id=$(sbatch --parsable --dependency=afterok:"$array_id" "$here/merge.sbatch" "$spec" "$shards")
+fi
 merge_id=${merge_id%%;*}
 echo "submitted: array job $array_id (--array=$array of $shards shards of $spec), merge job $merge_id (afterok)"
 echo "$array_id $merge_id"
