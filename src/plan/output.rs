@@ -234,12 +234,8 @@ fn io(path: &Path, e: impl std::fmt::Display) -> PlanError {
     }
 }
 
-/// The SVG plot: stress (MPa) and damage at each length against depth, flagged lengths shaded.
-pub fn write_plot(spec: &PlanSpec, t: &PlanTable, path: &Path) -> Result<(), PlanError> {
-    use plotters::prelude::*;
-    if t.rows.is_empty() {
-        return Err(io(path, "no rows"));
-    }
+/// The plot's axes: lengths `x0..x1`, stress `floor..y_max` (MPa, log), damage `d_lo..d_hi`.
+fn plot_ranges(spec: &PlanSpec, t: &PlanTable) -> (f64, f64, f64, f64, f64, f64) {
     let x0 = t.rows[0].length_m - spec.rod_length_m;
     let x1 = t.rows[t.rows.len() - 1].length_m + spec.rod_length_m;
     // lower edge: half the smallest plotted stress (log axis), at least 1 kPa
@@ -267,6 +263,16 @@ pub fn write_plot(spec: &PlanSpec, t: &PlanTable, path: &Path) -> Result<(), Pla
         .collect();
     let d_hi = dmg.iter().copied().fold(1e-12, f64::max) * 3.0;
     let d_lo = dmg.iter().copied().fold(d_hi, f64::min).max(d_hi * 1e-12) / 3.0;
+    (x0, x1, floor, y_max, d_lo, d_hi)
+}
+
+/// The SVG plot: stress (MPa) and damage at each length against depth, flagged lengths shaded.
+pub fn write_plot(spec: &PlanSpec, t: &PlanTable, path: &Path) -> Result<(), PlanError> {
+    use plotters::prelude::*;
+    if t.rows.is_empty() {
+        return Err(io(path, "no rows"));
+    }
+    let (x0, x1, floor, y_max, d_lo, d_hi) = plot_ranges(spec, t);
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
         let root = SVGBackend::new(path, (1400, 900)).into_drawing_area();
         root.fill(&WHITE)?;

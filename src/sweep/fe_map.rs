@@ -210,6 +210,54 @@ pub fn evaluate(
     Ok((r, st.elements))
 }
 
+/// The mean response to the constant force `a0` at `bottom`: inertia-relieved (free top: the
+/// rigid-body acceleration `a0 / m` taken off as `M 1 a0 / m`, the top node held, the mean
+/// shift removed) or static.
+#[allow(clippy::too_many_arguments)]
+fn static_mean(
+    k: &Tri,
+    bottom: usize,
+    a0: f64,
+    free: bool,
+    m_one: &[f64],
+    mass_kg: f64,
+    length_m: f64,
+) -> Result<Vec<f64>, SweepError> {
+    let n = k.diag.len();
+    let mut rhs: Vec<f64> = vec![0.0; n];
+    rhs[bottom] = a0;
+    if free {
+        for (r, mo) in rhs.iter_mut().zip(m_one) {
+            *r -= a0 * mo / mass_kg;
+        }
+    }
+    let mut sub: Vec<C64> = k.off.iter().map(|&v| C64::new(v, 0.0)).collect();
+    let mut sup = sub.clone();
+    let mut diag: Vec<C64> = k.diag.iter().map(|&v| C64::new(v, 0.0)).collect();
+    let mut b: Vec<C64> = rhs.iter().map(|&v| C64::new(v, 0.0)).collect();
+    if free {
+        // fix the top node (stresses do not depend on which point is held)
+        diag[0] = C64::new(1.0, 0.0);
+        sup[0] = C64::new(0.0, 0.0);
+        sub[0] = C64::new(0.0, 0.0);
+        b[0] = C64::new(0.0, 0.0);
+    }
+    let mut sup2 = vec![C64::new(0.0, 0.0); n];
+    if !solve_tridiagonal(&mut sub, &mut diag, &mut sup, &mut sup2, &mut b) {
+        return Err(SweepError::invalid(
+            "static system",
+            length_m,
+            "a non-singular stiffness",
+        ));
+    }
+    let mut u: Vec<f64> = b.iter().map(|z| z.re).collect();
+    if free {
+        let shift = u.iter().zip(m_one).map(|(a, b)| a * b).sum::<f64>() / mass_kg;
+        u.iter_mut().for_each(|x| *x -= shift);
+    }
+    Ok(u)
+}
+
 /// The steady-state series of the scenario's FE model at total length `length_m` for the
 /// force series `series` (see the module docs).
 pub fn steady_series(
@@ -270,40 +318,7 @@ pub fn steady_series(
     };
 
     // Mean: the inertia-relieved static response to a0 (free top) or the static one.
-    let mean_u: Vec<f64> = {
-        let mut rhs: Vec<f64> = vec![0.0; n];
-        rhs[out.bottom] = series.a0;
-        if free {
-            for (r, mo) in rhs.iter_mut().zip(&m_one) {
-                *r -= series.a0 * mo / mass_kg;
-            }
-        }
-        let mut sub: Vec<C64> = k.off.iter().map(|&v| C64::new(v, 0.0)).collect();
-        let mut sup = sub.clone();
-        let mut diag: Vec<C64> = k.diag.iter().map(|&v| C64::new(v, 0.0)).collect();
-        let mut b: Vec<C64> = rhs.iter().map(|&v| C64::new(v, 0.0)).collect();
-        if free {
-            // fix the top node (stresses do not depend on which point is held)
-            diag[0] = C64::new(1.0, 0.0);
-            sup[0] = C64::new(0.0, 0.0);
-            sub[0] = C64::new(0.0, 0.0);
-            b[0] = C64::new(0.0, 0.0);
-        }
-        let mut sup2 = vec![C64::new(0.0, 0.0); n];
-        if !solve_tridiagonal(&mut sub, &mut diag, &mut sup, &mut sup2, &mut b) {
-            return Err(SweepError::invalid(
-                "static system",
-                length_m,
-                "a non-singular stiffness",
-            ));
-        }
-        let mut u: Vec<f64> = b.iter().map(|z| z.re).collect();
-        if free {
-            let shift = u.iter().zip(&m_one).map(|(a, b)| a * b).sum::<f64>() / mass_kg;
-            u.iter_mut().for_each(|x| *x -= shift);
-        }
-        u
-    };
+    let mean_u = static_mean(&k, out.bottom, series.a0, free, &m_one, mass_kg, length_m)?;
     let mean_c: Vec<C64> = mean_u.iter().map(|&x| C64::new(x, 0.0)).collect();
     let real_of = |f: &Functional| apply(f, &mean_c).re;
 
