@@ -86,6 +86,143 @@ fn resident() -> (f64, f64) {
 type ShardModel<'a> =
     Box<dyn Fn(std::ops::Range<usize>) -> Result<(f64, f64, f64), SweepError> + 'a>;
 
+/// The shard model of an analytic sweep (one map per f0, measured here).
+fn analytic_model<'a>(
+    spec: &'a SweepSpec,
+    settings: &crate::sweep::MapSettings,
+    lengths_m: &[f64],
+    frequencies_hz: &[f64],
+    (base_rss, threads): (f64, usize),
+    derivation: &mut String,
+) -> Result<ShardModel<'a>, SweepError> {
+    let rows_bytes = move |cases: usize| 2.0 * cases as f64 * (row_bytes(spec) as f64 + 64.0);
+    let mib = |b: f64| b / (1024.0 * 1024.0);
+    let (zeta, rod) = analytic_inputs(&spec.scenario)?;
+    let t0 = Instant::now();
+    let series = series_at(&spec.scenario, frequencies_hz[0], settings.harmonics)?;
+    let map = HystereticMap::new(&rod, &series, zeta, settings)?;
+    let t_map = t0.elapsed().as_secs_f64();
+    let mut ws = map.workspace();
+    map.evaluate(lengths_m[0], &mut ws)?; // warm-up
+    let k = lengths_m.len().min(8);
+    let t1 = Instant::now();
+    for i in 0..k {
+        map.evaluate(lengths_m[i * lengths_m.len() / k], &mut ws)?;
+    }
+    let t_case = t1.elapsed().as_secs_f64() / k as f64;
+    let (n, s) = (settings.harmonics as f64, map.samples_per_period() as f64);
+    let map_bytes = n * 16.0 + s * 20.0;
+    let ws_bytes = (4.0 * n + s) * 16.0;
+    let nl = lengths_m.len();
+    let _ = write!(
+        *derivation,
+        "measured here: one f0's map built in {:.3} ms, {k} lengths evaluated in {:.3} ms each; \
+         shard CPU = f0 values x build + cases x case; memory = resident size at start ({:.1} MiB) \
+         + {:.2} MiB per f0 map + {:.2} MiB per thread + the rows twice (<= {} bytes each)",
+        t_map * 1e3,
+        t_case * 1e3,
+        mib(base_rss),
+        mib(map_bytes),
+        mib(ws_bytes),
+        row_bytes(spec)
+    );
+    Ok(Box::new(move |r: std::ops::Range<usize>| {
+        if r.is_empty() {
+            return Ok((0.0, base_rss, 0.0));
+        }
+        let nf = (r.end - 1) / nl - r.start / nl + 1;
+        let cpu = nf as f64 * t_map + r.len() as f64 * t_case;
+        let mem = base_rss
+            + nf as f64 * map_bytes
+            + threads.min(r.len()) as f64 * ws_bytes
+            + rows_bytes(r.len());
+        Ok((cpu, mem, t_case + t_map))
+    }))
+}
+
+/// The shard model of an FE frequency-domain sweep (cost per metre of string, measured here).
+fn fe_model<'a>(
+    spec: &'a SweepSpec,
+    settings: &crate::sweep::MapSettings,
+    lengths_m: &[f64],
+    frequencies_hz: &[f64],
+    (base_rss, threads): (f64, usize),
+    derivation: &mut String,
+) -> Result<ShardModel<'a>, SweepError> {
+    let rows_bytes = move |cases: usize| 2.0 * cases as f64 * (row_bytes(spec) as f64 + 64.0);
+    let mib = |b: f64| b / (1024.0 * 1024.0);
+    let series = series_at(&spec.scenario, frequencies_hz[0], settings.harmonics)?;
+    let k = lengths_m.len().min(8);
+    let (mut t_sum, mut l_sum, mut el_sum) = (0.0, 0.0, 0.0);
+    for i in 0..k {
+        let l = lengths_m[i * lengths_m.len() / k];
+        let t = Instant::now();
+        let (_, elements) =
+            super::fe_map::evaluate(&spec.scenario, l, frequencies_hz[0], &series, settings)?;
+        t_sum += t.elapsed().as_secs_f64();
+        l_sum += l;
+        el_sum += elements as f64;
+    }
+    let per_m = t_sum / l_sum;
+    let el_per_m = el_sum / l_sum;
+    let n = settings.harmonics as f64;
+    let p = settings.string_points as f64;
+    let _ = write!(
+        *derivation,
+        "measured here: {k} lengths spread over the sweep evaluated in {:.3} ms on average \
+         ({:.3} ms per metre of string, cost ~ elements x harmonics, elements ~ length); \
+         memory = resident size at start ({:.1} MiB) + per thread (string points + 2) x harmonics \
+         phasors and ~12 complex values per element + the rows twice (<= {} bytes each)",
+        t_sum / k as f64 * 1e3,
+        per_m * 1e3,
+        mib(base_rss),
+        row_bytes(spec)
+    );
+    let lengths = lengths_m.to_vec();
+    let nl = lengths.len();
+    Ok(Box::new(move |r: std::ops::Range<usize>| {
+        let (mut cpu, mut worst, mut longest) = (0.0f64, 0.0f64, 0.0f64);
+        for case in r.clone() {
+            let l = lengths[case % nl];
+            cpu += per_m * l;
+            worst = worst.max(per_m * l);
+            longest = longest.max(l);
+        }
+        let ws = (p + 2.0) * n * 16.0 + 12.0 * 16.0 * el_per_m * longest;
+        let mem = base_rss + threads.min(r.len().max(1)) as f64 * ws + rows_bytes(r.len());
+        Ok((cpu, mem, worst))
+    }))
+}
+
+/// The estimate of each shard (`only` one, or all `count`) from the shard model.
+fn shard_estimates(
+    model: &ShardModel,
+    count: usize,
+    only: Option<usize>,
+    total: usize,
+    threads: usize,
+) -> Result<Vec<ShardEstimate>, SweepError> {
+    let indices: Vec<usize> = match only {
+        Some(k) => vec![k],
+        None => (1..=count).collect(),
+    };
+    let mut shards = Vec::with_capacity(indices.len());
+    for index in indices {
+        let r = Shard { index, count }.range(total);
+        let cases = r.len();
+        let (cpu_s, memory_bytes, worst) = model(r)?;
+        let wall_s = (cpu_s / threads.min(cases.max(1)) as f64).max(worst);
+        shards.push(ShardEstimate {
+            index,
+            cases,
+            cpu_s,
+            wall_s,
+            memory_bytes,
+        });
+    }
+    Ok(shards)
+}
+
 /// Estimates the sweep in `count` shards (only shard `only` if given) for `threads` threads
 /// per shard. Computes a few cases to measure their cost; writes nothing.
 pub fn estimate(
@@ -105,101 +242,26 @@ pub fn estimate(
             settings,
             lengths_m,
             frequencies_hz,
-        } => {
-            let (zeta, rod) = analytic_inputs(&spec.scenario)?;
-            let t0 = Instant::now();
-            let series = series_at(&spec.scenario, frequencies_hz[0], settings.harmonics)?;
-            let map = HystereticMap::new(&rod, &series, zeta, settings)?;
-            let t_map = t0.elapsed().as_secs_f64();
-            let mut ws = map.workspace();
-            map.evaluate(lengths_m[0], &mut ws)?; // warm-up
-            let k = lengths_m.len().min(8);
-            let t1 = Instant::now();
-            for i in 0..k {
-                map.evaluate(lengths_m[i * lengths_m.len() / k], &mut ws)?;
-            }
-            let t_case = t1.elapsed().as_secs_f64() / k as f64;
-            let (n, s) = (settings.harmonics as f64, map.samples_per_period() as f64);
-            let map_bytes = n * 16.0 + s * 20.0;
-            let ws_bytes = (4.0 * n + s) * 16.0;
-            let nl = lengths_m.len();
-            let _ = write!(
-                derivation,
-                "measured here: one f0's map built in {:.3} ms, {k} lengths evaluated in {:.3} ms each; \
-                 shard CPU = f0 values x build + cases x case; memory = resident size at start ({:.1} MiB) \
-                 + {:.2} MiB per f0 map + {:.2} MiB per thread + the rows twice (<= {} bytes each)",
-                t_map * 1e3,
-                t_case * 1e3,
-                mib(base_rss),
-                mib(map_bytes),
-                mib(ws_bytes),
-                row_bytes(spec)
-            );
-            Box::new(move |r: std::ops::Range<usize>| {
-                if r.is_empty() {
-                    return Ok((0.0, base_rss, 0.0));
-                }
-                let nf = (r.end - 1) / nl - r.start / nl + 1;
-                let cpu = nf as f64 * t_map + r.len() as f64 * t_case;
-                let mem = base_rss
-                    + nf as f64 * map_bytes
-                    + threads.min(r.len()) as f64 * ws_bytes
-                    + rows_bytes(r.len());
-                Ok((cpu, mem, t_case + t_map))
-            })
-        }
+        } => analytic_model(
+            spec,
+            settings,
+            lengths_m,
+            frequencies_hz,
+            (base_rss, threads),
+            &mut derivation,
+        )?,
         Method::FeFrequency {
             settings,
             lengths_m,
             frequencies_hz,
-        } => {
-            let series = series_at(&spec.scenario, frequencies_hz[0], settings.harmonics)?;
-            let k = lengths_m.len().min(8);
-            let (mut t_sum, mut l_sum, mut el_sum) = (0.0, 0.0, 0.0);
-            for i in 0..k {
-                let l = lengths_m[i * lengths_m.len() / k];
-                let t = Instant::now();
-                let (_, elements) = super::fe_map::evaluate(
-                    &spec.scenario,
-                    l,
-                    frequencies_hz[0],
-                    &series,
-                    settings,
-                )?;
-                t_sum += t.elapsed().as_secs_f64();
-                l_sum += l;
-                el_sum += elements as f64;
-            }
-            let per_m = t_sum / l_sum;
-            let el_per_m = el_sum / l_sum;
-            let n = settings.harmonics as f64;
-            let p = settings.string_points as f64;
-            let _ = write!(
-                derivation,
-                "measured here: {k} lengths spread over the sweep evaluated in {:.3} ms on average \
-                 ({:.3} ms per metre of string, cost ~ elements x harmonics, elements ~ length); \
-                 memory = resident size at start ({:.1} MiB) + per thread (string points + 2) x harmonics \
-                 phasors and ~12 complex values per element + the rows twice (<= {} bytes each)",
-                t_sum / k as f64 * 1e3,
-                per_m * 1e3,
-                mib(base_rss),
-                row_bytes(spec)
-            );
-            let lengths = lengths_m.clone();
-            let nl = lengths.len();
-            Box::new(move |r: std::ops::Range<usize>| {
-                let (mut cpu, mut worst, mut longest) = (0.0f64, 0.0f64, 0.0f64);
-                for case in r.clone() {
-                    let l = lengths[case % nl];
-                    cpu += per_m * l;
-                    worst = worst.max(per_m * l);
-                    longest = longest.max(l);
-                }
-                let ws = (p + 2.0) * n * 16.0 + 12.0 * 16.0 * el_per_m * longest;
-                let mem = base_rss + threads.min(r.len().max(1)) as f64 * ws + rows_bytes(r.len());
-                Ok((cpu, mem, worst))
-            })
-        }
+        } => fe_model(
+            spec,
+            settings,
+            lengths_m,
+            frequencies_hz,
+            (base_rss, threads),
+            &mut derivation,
+        )?,
         Method::TimeDomain {
             parameters,
             duration_s,
@@ -294,24 +356,7 @@ pub fn estimate(
             })
         }
     };
-    let indices: Vec<usize> = match only {
-        Some(k) => vec![k],
-        None => (1..=count).collect(),
-    };
-    let mut shards = Vec::with_capacity(indices.len());
-    for index in indices {
-        let r = Shard { index, count }.range(total);
-        let cases = r.len();
-        let (cpu_s, memory_bytes, worst) = model(r)?;
-        let wall_s = (cpu_s / threads.min(cases.max(1)) as f64).max(worst);
-        shards.push(ShardEstimate {
-            index,
-            cases,
-            cpu_s,
-            wall_s,
-            memory_bytes,
-        });
-    }
+    let shards = shard_estimates(&model, count, only, total, threads)?;
     Ok(Estimate {
         count,
         threads,
