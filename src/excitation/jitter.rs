@@ -267,14 +267,14 @@ impl BlowTimingFile {
             };
         if contact {
             return Err(bad(
-                "seed".into(),
+                "seed",
                 "(table)".into(),
                 "[blow_timing] drives a prescribed force only; with a [contact] model it is not implemented (remove the table)".into(),
             ));
         }
         let Some(period) = excitation.period_s() else {
             return Err(bad(
-                "seed".into(),
+                "seed",
                 "(table)".into(),
                 "needs a periodic excitation (set excitation.period_s)".into(),
             ));
@@ -283,7 +283,7 @@ impl BlowTimingFile {
             excitation.history(),
             super::history::History::Synthesis { .. }
         ) {
-            return Err(bad("seed".into(), "(table)".into(), "needs a train of pulses; a kind = \"fourier\" synthesis is not one (use the pulse itself)".into()));
+            return Err(bad("seed", "(table)".into(), "needs a train of pulses; a kind = \"fourier\" synthesis is not one (use the pulse itself)".into()));
         }
         let seed = match self.seed {
             Some(s) if s >= 0 => s as u64,
@@ -368,7 +368,7 @@ impl JitteredTrain {
         // The grid spacing is kept >= period / 10 (see `BlowSchedule`), and the jitter is at
         // most a quarter period: a bound on the count before anything is allocated.
         let bound = (duration_s.max(0.0) / (0.1 * period)).ceil() + 30.0;
-        if !(bound <= MAX_BLOWS as f64) {
+        if bound.is_nan() || bound > MAX_BLOWS as f64 {
             return Err(format!(
                 "blow timing: a run of {duration_s} s may need {bound:.3e} blows, more than {MAX_BLOWS}; shorten the run"
             ));

@@ -86,7 +86,7 @@ fn check_part(
         for (name, f) in COLUMNS.iter().zip(&fields) {
             let text_column = matches!(*name, "verdict" | "rests_on" | "nominal_safe");
             let optional = name.starts_with("run_") || name.starts_with("window_");
-            if !text_column && !(optional && f.is_empty()) && f.parse::<f64>().is_err() {
+            if !(text_column || optional && f.is_empty()) && f.parse::<f64>().is_err() {
                 return Err(bad(path, format!("{key}, {name}"), (*f).into(), "a number"));
             }
         }

@@ -94,7 +94,7 @@ pub fn run_at(spec: &PlanSpec, l: f64) -> Result<RunFigures, PlanError> {
     let sample_every = case.sample_every(None);
     let field_every = case.field_every();
     let steps = duration / case.plan.dt_s;
-    if !(steps / sample_every as f64 <= MAX_SAMPLES) {
+    if (steps / sample_every as f64).is_nan() || steps / sample_every as f64 > MAX_SAMPLES {
         return Err(PlanError::Invalid {
             file: spec.file.clone(),
             key: "time_domain.rod_counts".into(),
