@@ -743,6 +743,11 @@ fn sweep_reports_steady_work_and_energy_limited_bound() {
         );
     }
     assert!((work[0] - 4670.0).abs() < 10.0, "128.07 m: {} J", work[0]);
+    // the figures README.md quotes ("Resonance map and sweeps")
+    assert_eq!(
+        format!("{:.0} J, {:.0} MPa", work[0], bound[0] * 1e-6),
+        "4672 J, 444 MPa"
+    );
     assert!(bound[0] < ptp[0] * 0.3);
 }
 
