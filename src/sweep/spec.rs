@@ -326,216 +326,12 @@ impl SweepSpec {
             ));
         }
         let method_name = raw.method.as_deref().unwrap_or("analytic");
-        let not_here = |key: &str, given: bool, why: &str| {
-            if given {
-                Err(err(key, "(given)".into(), why))
-            } else {
-                Ok(())
-            }
-        };
         let method = match method_name {
             "analytic" | "fe_frequency" => {
-                let fe = method_name == "fe_frequency";
-                not_here("parameters", !raw.parameters.is_empty(), "only with method = \"time_domain\" (the analytic and fe_frequency sweeps take [lengths] and [frequencies])")?;
-                not_here(
-                    "duration_s",
-                    raw.duration_s.is_some(),
-                    "only with method = \"time_domain\"",
-                )?;
-                let uniform = scenario.string.as_uniform();
-                if uniform.is_none() && !fe {
-                    return Err(err("scenario", format!("\"{}\"", raw.scenario), "the analytic sweep needs a uniform string (one section, or identical sections); method = \"fe_frequency\" takes any string"));
-                }
-                match scenario.damping {
-                    Damping::Modal { ratio } if ratio > 0.0 => {}
-                    Damping::Rayleigh { .. } if fe => {}
-                    _ if fe => {
-                        return Err(err(
-                            "scenario",
-                            format!("\"{}\"", raw.scenario),
-                            "the fe_frequency sweep needs [damping] kind = \"modal\" with ratio > 0 (hysteretic stiffness) or kind = \"rayleigh\"",
-                        ))
-                    }
-                    _ => {
-                        return Err(err(
-                            "scenario",
-                            format!("\"{}\"", raw.scenario),
-                            "the analytic sweep needs [damping] kind = \"modal\" with ratio > 0 (hysteretic closed form)",
-                        ))
-                    }
-                }
-                let period = scenario.excitation.period_s().ok_or_else(|| {
-                    err(
-                        "scenario",
-                        format!("\"{}\"", raw.scenario),
-                        "the analytic sweep needs a periodic excitation",
-                    )
-                })?;
-                let lengths_m = match raw.lengths {
-                    Some(RangeFile(k)) => range(
-                        &err,
-                        [
-                            "lengths.start_m",
-                            "lengths.stop_m",
-                            "lengths.step_m",
-                            "lengths.values_m",
-                        ],
-                        k.start_m,
-                        k.stop_m,
-                        k.step_m,
-                        k.values_m,
-                        "m",
-                    )?,
-                    None => vec![scenario.string.length_m()],
-                };
-                let frequencies_hz = match raw.frequencies {
-                    Some(RangeFile(k)) => range(
-                        &err,
-                        [
-                            "frequencies.start_hz",
-                            "frequencies.stop_hz",
-                            "frequencies.step_hz",
-                            "frequencies.values_hz",
-                        ],
-                        k.start_hz,
-                        k.stop_hz,
-                        k.step_hz,
-                        k.values_hz,
-                        "Hz",
-                    )?,
-                    None => vec![1.0 / period],
-                };
-                if frequencies_hz.iter().any(|&f| f != 1.0 / period)
-                    && scenario.excitation.as_piecewise_polynomial().is_none()
-                {
-                    return Err(err(
-                        "frequencies",
-                        format!("{frequencies_hz:?}"),
-                        "other impact frequencies need a piecewise-polynomial excitation (paper, polynomial or tabulated)",
-                    ));
-                }
-                if let Some(pp) = scenario.excitation.as_piecewise_polynomial() {
-                    let end = pp.pieces.iter().map(|p| p.t_end_s).fold(0.0, f64::max);
-                    if let Some(f) = frequencies_hz.iter().find(|&&f| f * end > 1.0) {
-                        return Err(err(
-                            "frequencies",
-                            f.to_string(),
-                            &format!("every f0 must be <= {} Hz: the period 1/f0 must hold the whole pulse ({end} s)", 1.0 / end),
-                        ));
-                    }
-                }
-                let harmonics = raw.harmonics.unwrap_or(1000);
-                if !(1..=200_000).contains(&harmonics) {
-                    return Err(err(
-                        "harmonics",
-                        harmonics.to_string(),
-                        "must be an integer in 1..=200000",
-                    ));
-                }
-                let string_points = raw.string_points.unwrap_or(16);
-                if !(1..=10_000).contains(&string_points) {
-                    return Err(err(
-                        "string_points",
-                        string_points.to_string(),
-                        "must be an integer in 1..=10000",
-                    ));
-                }
-                if let Some(s) = raw.samples_per_period {
-                    if !s.is_power_of_two() || s <= 2 * harmonics || s > 1 << 24 {
-                        return Err(err(
-                            "samples_per_period",
-                            s.to_string(),
-                            &format!(
-                                "must be a power of two > 2 x harmonics = {} and <= 16777216",
-                                2 * harmonics
-                            ),
-                        ));
-                    }
-                }
-                if lengths_m.len().saturating_mul(frequencies_hz.len()) > MAX_CASES {
-                    return Err(err(
-                        "lengths",
-                        lengths_m.len().to_string(),
-                        &format!("lengths x frequencies must be <= {MAX_CASES} cases"),
-                    ));
-                }
-                let settings = MapSettings {
-                    harmonics,
-                    depth_fraction,
-                    string_points,
-                    samples_per_period: raw.samples_per_period,
-                };
-                if fe {
-                    Method::FeFrequency {
-                        settings,
-                        lengths_m,
-                        frequencies_hz,
-                    }
-                } else {
-                    Method::Analytic {
-                        settings,
-                        lengths_m,
-                        frequencies_hz,
-                    }
-                }
+                steady_method(&raw, &scenario, file, dir, depth_fraction, method_name)?
             }
             "time_domain" => {
-                for (key, given) in [
-                    ("lengths", raw.lengths.is_some()),
-                    ("frequencies", raw.frequencies.is_some()),
-                    ("harmonics", raw.harmonics.is_some()),
-                    ("string_points", raw.string_points.is_some()),
-                    ("samples_per_period", raw.samples_per_period.is_some()),
-                ] {
-                    not_here(key, given, "only with method = \"analytic\" (sweep lengths and periods with [[parameters]] keys string.sections[0].length_m, excitation.period_s)")?;
-                }
-                if raw.parameters.is_empty() {
-                    return Err(err(
-                        "parameters",
-                        "[]".into(),
-                        "time_domain needs at least one [[parameters]] table (key and values)",
-                    ));
-                }
-                let mut parameters = Vec::new();
-                let mut count: usize = 1;
-                for (i, p) in raw.parameters.iter().enumerate() {
-                    let k = |name: &str| format!("parameters[{i}].{name}");
-                    let values = parameter_values(&err, &k, p)?;
-                    count = count.saturating_mul(values.len());
-                    parameters.push(Parameter {
-                        key: p.key.clone(),
-                        values,
-                    });
-                }
-                if count > MAX_CASES {
-                    return Err(err(
-                        "parameters",
-                        count.to_string(),
-                        &format!("at most {MAX_CASES} cases"),
-                    ));
-                }
-                let duration_s = raw
-                    .duration_s
-                    .or(scenario.integration.duration_s)
-                    .ok_or_else(|| {
-                        err(
-                            "duration_s",
-                            "(missing)".into(),
-                            "required (s) unless the scenario sets integration.duration_s",
-                        )
-                    })?;
-                if !(duration_s.is_finite() && duration_s > 0.0) {
-                    return Err(err(
-                        "duration_s",
-                        duration_s.to_string(),
-                        "must be a finite duration > 0 (s)",
-                    ));
-                }
-                Method::TimeDomain {
-                    parameters,
-                    duration_s,
-                    depth_fraction,
-                }
+                time_domain_method(&raw, &scenario, file, dir, depth_fraction, method_name)?
             }
             other => {
                 return Err(err(
@@ -657,4 +453,255 @@ fn parameter_values(
             "give values = [...] or start, stop and step (not both)",
         )),
     }
+}
+
+/// The `method` of a sweep file ([`SweepSpec::from_toml`]).
+#[allow(unused_variables)]
+fn steady_method(
+    raw: &SweepFile,
+    scenario: &Scenario,
+    file: &Path,
+    dir: &Path,
+    depth_fraction: f64,
+    method_name: &str,
+) -> Result<Method, SweepError> {
+    let err = |key: &str, value: String, allowed: &str| SweepError::Spec {
+        file: file.to_path_buf(),
+        key: key.into(),
+        value,
+        allowed: allowed.into(),
+    };
+    let not_here = |key: &str, given: bool, why: &str| {
+        if given {
+            Err(err(key, "(given)".into(), why))
+        } else {
+            Ok(())
+        }
+    };
+
+    let fe = method_name == "fe_frequency";
+    not_here("parameters", !raw.parameters.is_empty(), "only with method = \"time_domain\" (the analytic and fe_frequency sweeps take [lengths] and [frequencies])")?;
+    not_here(
+        "duration_s",
+        raw.duration_s.is_some(),
+        "only with method = \"time_domain\"",
+    )?;
+    let uniform = scenario.string.as_uniform();
+    if uniform.is_none() && !fe {
+        return Err(err("scenario", format!("\"{}\"", raw.scenario), "the analytic sweep needs a uniform string (one section, or identical sections); method = \"fe_frequency\" takes any string"));
+    }
+    match scenario.damping {
+            Damping::Modal { ratio } if ratio > 0.0 => {}
+            Damping::Rayleigh { .. } if fe => {}
+            _ if fe => {
+                return Err(err(
+                    "scenario",
+                    format!("\"{}\"", raw.scenario),
+                    "the fe_frequency sweep needs [damping] kind = \"modal\" with ratio > 0 (hysteretic stiffness) or kind = \"rayleigh\"",
+                ))
+            }
+            _ => {
+                return Err(err(
+                    "scenario",
+                    format!("\"{}\"", raw.scenario),
+                    "the analytic sweep needs [damping] kind = \"modal\" with ratio > 0 (hysteretic closed form)",
+                ))
+            }
+        }
+    let period = scenario.excitation.period_s().ok_or_else(|| {
+        err(
+            "scenario",
+            format!("\"{}\"", raw.scenario),
+            "the analytic sweep needs a periodic excitation",
+        )
+    })?;
+    let lengths_m = match &raw.lengths {
+        Some(RangeFile(k)) => range(
+            &err,
+            [
+                "lengths.start_m",
+                "lengths.stop_m",
+                "lengths.step_m",
+                "lengths.values_m",
+            ],
+            k.start_m,
+            k.stop_m,
+            k.step_m,
+            k.values_m.clone(),
+            "m",
+        )?,
+        None => vec![scenario.string.length_m()],
+    };
+    let frequencies_hz = match &raw.frequencies {
+        Some(RangeFile(k)) => range(
+            &err,
+            [
+                "frequencies.start_hz",
+                "frequencies.stop_hz",
+                "frequencies.step_hz",
+                "frequencies.values_hz",
+            ],
+            k.start_hz,
+            k.stop_hz,
+            k.step_hz,
+            k.values_hz.clone(),
+            "Hz",
+        )?,
+        None => vec![1.0 / period],
+    };
+    if frequencies_hz.iter().any(|&f| f != 1.0 / period)
+        && scenario.excitation.as_piecewise_polynomial().is_none()
+    {
+        return Err(err(
+                "frequencies",
+                format!("{frequencies_hz:?}"),
+                "other impact frequencies need a piecewise-polynomial excitation (paper, polynomial or tabulated)",
+            ));
+    }
+    if let Some(pp) = scenario.excitation.as_piecewise_polynomial() {
+        let end = pp.pieces.iter().map(|p| p.t_end_s).fold(0.0, f64::max);
+        if let Some(f) = frequencies_hz.iter().find(|&&f| f * end > 1.0) {
+            return Err(err(
+                    "frequencies",
+                    f.to_string(),
+                    &format!("every f0 must be <= {} Hz: the period 1/f0 must hold the whole pulse ({end} s)", 1.0 / end),
+                ));
+        }
+    }
+    let harmonics = raw.harmonics.unwrap_or(1000);
+    if !(1..=200_000).contains(&harmonics) {
+        return Err(err(
+            "harmonics",
+            harmonics.to_string(),
+            "must be an integer in 1..=200000",
+        ));
+    }
+    let string_points = raw.string_points.unwrap_or(16);
+    if !(1..=10_000).contains(&string_points) {
+        return Err(err(
+            "string_points",
+            string_points.to_string(),
+            "must be an integer in 1..=10000",
+        ));
+    }
+    if let Some(s) = raw.samples_per_period {
+        if !s.is_power_of_two() || s <= 2 * harmonics || s > 1 << 24 {
+            return Err(err(
+                "samples_per_period",
+                s.to_string(),
+                &format!(
+                    "must be a power of two > 2 x harmonics = {} and <= 16777216",
+                    2 * harmonics
+                ),
+            ));
+        }
+    }
+    if lengths_m.len().saturating_mul(frequencies_hz.len()) > MAX_CASES {
+        return Err(err(
+            "lengths",
+            lengths_m.len().to_string(),
+            &format!("lengths x frequencies must be <= {MAX_CASES} cases"),
+        ));
+    }
+    let settings = MapSettings {
+        harmonics,
+        depth_fraction,
+        string_points,
+        samples_per_period: raw.samples_per_period,
+    };
+    Ok(if fe {
+        Method::FeFrequency {
+            settings,
+            lengths_m,
+            frequencies_hz,
+        }
+    } else {
+        Method::Analytic {
+            settings,
+            lengths_m,
+            frequencies_hz,
+        }
+    })
+}
+
+/// The `method` of a sweep file ([`SweepSpec::from_toml`]).
+#[allow(unused_variables)]
+fn time_domain_method(
+    raw: &SweepFile,
+    scenario: &Scenario,
+    file: &Path,
+    dir: &Path,
+    depth_fraction: f64,
+    method_name: &str,
+) -> Result<Method, SweepError> {
+    let err = |key: &str, value: String, allowed: &str| SweepError::Spec {
+        file: file.to_path_buf(),
+        key: key.into(),
+        value,
+        allowed: allowed.into(),
+    };
+    let not_here = |key: &str, given: bool, why: &str| {
+        if given {
+            Err(err(key, "(given)".into(), why))
+        } else {
+            Ok(())
+        }
+    };
+
+    for (key, given) in [
+        ("lengths", raw.lengths.is_some()),
+        ("frequencies", raw.frequencies.is_some()),
+        ("harmonics", raw.harmonics.is_some()),
+        ("string_points", raw.string_points.is_some()),
+        ("samples_per_period", raw.samples_per_period.is_some()),
+    ] {
+        not_here(key, given, "only with method = \"analytic\" (sweep lengths and periods with [[parameters]] keys string.sections[0].length_m, excitation.period_s)")?;
+    }
+    if raw.parameters.is_empty() {
+        return Err(err(
+            "parameters",
+            "[]".into(),
+            "time_domain needs at least one [[parameters]] table (key and values)",
+        ));
+    }
+    let mut parameters = Vec::new();
+    let mut count: usize = 1;
+    for (i, p) in raw.parameters.iter().enumerate() {
+        let k = |name: &str| format!("parameters[{i}].{name}");
+        let values = parameter_values(&err, &k, p)?;
+        count = count.saturating_mul(values.len());
+        parameters.push(Parameter {
+            key: p.key.clone(),
+            values,
+        });
+    }
+    if count > MAX_CASES {
+        return Err(err(
+            "parameters",
+            count.to_string(),
+            &format!("at most {MAX_CASES} cases"),
+        ));
+    }
+    let duration_s = raw
+        .duration_s
+        .or(scenario.integration.duration_s)
+        .ok_or_else(|| {
+            err(
+                "duration_s",
+                "(missing)".into(),
+                "required (s) unless the scenario sets integration.duration_s",
+            )
+        })?;
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        return Err(err(
+            "duration_s",
+            duration_s.to_string(),
+            "must be a finite duration > 0 (s)",
+        ));
+    }
+    Ok(Method::TimeDomain {
+        parameters,
+        duration_s,
+        depth_fraction,
+    })
 }
