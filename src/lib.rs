@@ -30,6 +30,8 @@
 //! [`reference`] holds the reference problems (the paper's rod and pulse, d'Alembert's
 //! half-sine) shared by the unit tests, the integration tests and the benches.
 
+#![warn(clippy::too_many_lines)]
+
 pub mod analytic;
 pub mod case;
 pub mod commands;

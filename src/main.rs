@@ -1,5 +1,7 @@
 //! The `dthsim` command-line interface.
 
+#![warn(clippy::too_many_lines)]
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 

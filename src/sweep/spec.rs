@@ -328,11 +328,9 @@ impl SweepSpec {
         let method_name = raw.method.as_deref().unwrap_or("analytic");
         let method = match method_name {
             "analytic" | "fe_frequency" => {
-                steady_method(&raw, &scenario, file, dir, depth_fraction, method_name)?
+                steady_method(&raw, &scenario, file, depth_fraction, method_name)?
             }
-            "time_domain" => {
-                time_domain_method(&raw, &scenario, file, dir, depth_fraction, method_name)?
-            }
+            "time_domain" => time_domain_method(&raw, &scenario, file, depth_fraction)?,
             other => {
                 return Err(err(
                     "method",
@@ -456,12 +454,10 @@ fn parameter_values(
 }
 
 /// The `method` of a sweep file ([`SweepSpec::from_toml`]).
-#[allow(unused_variables)]
 fn steady_method(
     raw: &SweepFile,
     scenario: &Scenario,
     file: &Path,
-    dir: &Path,
     depth_fraction: f64,
     method_name: &str,
 ) -> Result<Method, SweepError> {
@@ -515,59 +511,7 @@ fn steady_method(
             "the analytic sweep needs a periodic excitation",
         )
     })?;
-    let lengths_m = match &raw.lengths {
-        Some(RangeFile(k)) => range(
-            &err,
-            [
-                "lengths.start_m",
-                "lengths.stop_m",
-                "lengths.step_m",
-                "lengths.values_m",
-            ],
-            k.start_m,
-            k.stop_m,
-            k.step_m,
-            k.values_m.clone(),
-            "m",
-        )?,
-        None => vec![scenario.string.length_m()],
-    };
-    let frequencies_hz = match &raw.frequencies {
-        Some(RangeFile(k)) => range(
-            &err,
-            [
-                "frequencies.start_hz",
-                "frequencies.stop_hz",
-                "frequencies.step_hz",
-                "frequencies.values_hz",
-            ],
-            k.start_hz,
-            k.stop_hz,
-            k.step_hz,
-            k.values_hz.clone(),
-            "Hz",
-        )?,
-        None => vec![1.0 / period],
-    };
-    if frequencies_hz.iter().any(|&f| f != 1.0 / period)
-        && scenario.excitation.as_piecewise_polynomial().is_none()
-    {
-        return Err(err(
-                "frequencies",
-                format!("{frequencies_hz:?}"),
-                "other impact frequencies need a piecewise-polynomial excitation (paper, polynomial or tabulated)",
-            ));
-    }
-    if let Some(pp) = scenario.excitation.as_piecewise_polynomial() {
-        let end = pp.pieces.iter().map(|p| p.t_end_s).fold(0.0, f64::max);
-        if let Some(f) = frequencies_hz.iter().find(|&&f| f * end > 1.0) {
-            return Err(err(
-                    "frequencies",
-                    f.to_string(),
-                    &format!("every f0 must be <= {} Hz: the period 1/f0 must hold the whole pulse ({end} s)", 1.0 / end),
-                ));
-        }
-    }
+    let (lengths_m, frequencies_hz) = steady_grid(raw, scenario, file, period)?;
     let harmonics = raw.harmonics.unwrap_or(1000);
     if !(1..=200_000).contains(&harmonics) {
         return Err(err(
@@ -624,15 +568,82 @@ fn steady_method(
     })
 }
 
-/// The `method` of a sweep file ([`SweepSpec::from_toml`]).
-#[allow(unused_variables)]
+/// The lengths and impact frequencies of an analytic or fe_frequency sweep
+/// ([`steady_method`]), checked against the scenario's excitation.
+fn steady_grid(
+    raw: &SweepFile,
+    scenario: &Scenario,
+    file: &Path,
+    period: f64,
+) -> Result<(Vec<f64>, Vec<f64>), SweepError> {
+    let err = |key: &str, value: String, allowed: &str| SweepError::Spec {
+        file: file.to_path_buf(),
+        key: key.into(),
+        value,
+        allowed: allowed.into(),
+    };
+    let lengths_m = match &raw.lengths {
+        Some(RangeFile(k)) => range(
+            &err,
+            [
+                "lengths.start_m",
+                "lengths.stop_m",
+                "lengths.step_m",
+                "lengths.values_m",
+            ],
+            k.start_m,
+            k.stop_m,
+            k.step_m,
+            k.values_m.clone(),
+            "m",
+        )?,
+        None => vec![scenario.string.length_m()],
+    };
+    let frequencies_hz = match &raw.frequencies {
+        Some(RangeFile(k)) => range(
+            &err,
+            [
+                "frequencies.start_hz",
+                "frequencies.stop_hz",
+                "frequencies.step_hz",
+                "frequencies.values_hz",
+            ],
+            k.start_hz,
+            k.stop_hz,
+            k.step_hz,
+            k.values_hz.clone(),
+            "Hz",
+        )?,
+        None => vec![1.0 / period],
+    };
+    if frequencies_hz.iter().any(|&f| f != 1.0 / period)
+        && scenario.excitation.as_piecewise_polynomial().is_none()
+    {
+        return Err(err(
+                "frequencies",
+                format!("{frequencies_hz:?}"),
+                "other impact frequencies need a piecewise-polynomial excitation (paper, polynomial or tabulated)",
+            ));
+    }
+    if let Some(pp) = scenario.excitation.as_piecewise_polynomial() {
+        let end = pp.pieces.iter().map(|p| p.t_end_s).fold(0.0, f64::max);
+        if let Some(f) = frequencies_hz.iter().find(|&&f| f * end > 1.0) {
+            return Err(err(
+                    "frequencies",
+                    f.to_string(),
+                    &format!("every f0 must be <= {} Hz: the period 1/f0 must hold the whole pulse ({end} s)", 1.0 / end),
+                ));
+        }
+    }
+    Ok((lengths_m, frequencies_hz))
+}
+
+/// The time-domain `method` of a sweep file ([`SweepSpec::from_toml`]).
 fn time_domain_method(
     raw: &SweepFile,
     scenario: &Scenario,
     file: &Path,
-    dir: &Path,
     depth_fraction: f64,
-    method_name: &str,
 ) -> Result<Method, SweepError> {
     let err = |key: &str, value: String, allowed: &str| SweepError::Spec {
         file: file.to_path_buf(),
