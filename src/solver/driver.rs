@@ -377,7 +377,7 @@ fn check_spec(model: &FeModel, spec: &RunSpec) -> Result<Vec<ProbeAt>, SolverErr
             max: MAX_MODAL_DOFS,
         });
     }
-    let explicit = spec.method.beta == 0.0;
+    let explicit = spec.method.method.is_explicit();
     if explicit && model.mass_kind() != crate::model::MassMatrix::Lumped {
         return Err(SolverError::ExplicitNeedsLumped {
             mass: model.mass_kind().name().into(),
@@ -629,7 +629,7 @@ fn use_modal(
     if opts.formulation == FormulationChoice::Modal {
         return Some(md);
     }
-    let newmark = spec.method.alpha_m == 0.0 && spec.method.alpha_f == 0.0;
+    let newmark = spec.method.is_newmark();
     let Forcing::Prescribed(f) = forcing else {
         return None;
     };
@@ -1305,7 +1305,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
             }
             None => physical_system(model, spec),
         };
-        let newmark = spec.method.alpha_m == 0.0 && spec.method.alpha_f == 0.0;
+        let newmark = spec.method.is_newmark();
         let clock = Clock::new(spec);
         let jumper = (matches!(recon, Reconstruct::Rows { .. })
             && opts.jumps

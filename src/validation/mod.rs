@@ -470,7 +470,7 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
 
     let (stress_ref, disp_ref, ma_modes) = references(&inp, model, &modes)?;
     // The warped FE steady state is the exact steady state of the average acceleration method.
-    let aa = plan.method.beta == 0.25 && plan.method.gamma == 0.5 && plan.method.alpha_m == 0.0;
+    let aa = plan.method.method == crate::solver::Method::AverageAcceleration;
     let warp = aa.then_some(plan.dt_s);
 
     // The last period of the time-domain run (dense samples, every step).
