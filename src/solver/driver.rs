@@ -325,7 +325,7 @@ enum Reconstruct {
 }
 
 /// Probe interpolation: element and local coordinate.
-struct ProbeAt {
+pub(super) struct ProbeAt {
     n0: usize,
     xi: f64,
     /// Element stress weights (see `Mesh::stress_weights`).
@@ -335,7 +335,7 @@ struct ProbeAt {
 /// Checks a run specification against a model before anything is written: time step,
 /// duration, probes on the string, explicit method with lumped mass, and the critical step of
 /// conditionally stable methods. Returns the probe locations.
-fn check_spec(model: &FeModel, spec: &RunSpec) -> Result<Vec<ProbeAt>, SolverError> {
+pub(super) fn check_spec(model: &FeModel, spec: &RunSpec) -> Result<Vec<ProbeAt>, SolverError> {
     let dt = spec.dt_s;
     if !(dt.is_finite() && dt > 0.0) {
         return Err(SolverError::BadTimeStep { dt_s: dt });
@@ -691,7 +691,7 @@ struct Built {
 
 /// The modal functionals: bottom node, top node, per probe (displacement, stress), per field
 /// node (displacement, stress).
-fn modal_functionals(
+pub(super) fn modal_functionals(
     model: &FeModel,
     probes: &[ProbeAt],
     fnodes: &[usize],

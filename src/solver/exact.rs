@@ -554,65 +554,20 @@ fn shift_into(c: &[f64], d: f64, out: &mut [f64; NK]) {
     }
 }
 
-/// The functionals the output needs (the same as the Newmark engine's, so the MCAP channels
-/// are the same): bottom node, top node, per probe (displacement, stress), per field node
-/// (displacement, stress).
+/// The functionals of the run (bottom, top, per probe, per field node): the modal engine's
+/// (`super::driver::modal_functionals`), so both formulations read the same quantities.
 fn functionals(
     model: &FeModel,
     spec: &RunSpec,
     fnodes: &[usize],
 ) -> Result<Vec<Functional>, SolverError> {
-    let mesh = model.mesh();
-    let (nn, ne, elements) = (mesh.node_count(), mesh.element_count(), mesh.elements());
-    let node = |i: usize, w: f64| -> Functional {
-        model
-            .pattern()
-            .dof_of_node(i)
-            .map(|d| vec![(d, w)])
-            .unwrap_or_default()
-    };
-    let elem_stress = |e: usize, w: f64| -> Functional {
-        let el = &elements[e];
-        let g = w * el.youngs_modulus_pa / el.length_m;
-        let mut v = node(e + 1, g);
-        v.extend(node(e, -g));
-        v
-    };
-    let mut funs: Vec<Functional> = vec![node(nn - 1, 1.0), node(0, 1.0)];
-    for p in &spec.probes {
-        let outside = || SolverError::ProbeOutside {
-            name: p.name.clone(),
-            depth_m: p.depth_m,
-            length_m: mesh.length_m(),
-        };
-        let (e, xi) = mesh.locate(p.depth_m).ok_or_else(outside)?;
-        let mut u = node(e, 1.0 - xi);
-        u.extend(node(e + 1, xi));
-        funs.push(u);
-        let weights = mesh
-            .stress_weights(p.depth_m)
-            .unwrap_or([(e, 1.0), (e, 0.0)]);
-        let mut s = Vec::new();
-        for &(el, w) in &weights {
-            if w != 0.0 {
-                s.extend(elem_stress(el, w));
-            }
-        }
-        funs.push(s);
-    }
-    for &i in fnodes {
-        funs.push(node(i, 1.0));
-        funs.push(match i {
-            0 => elem_stress(0, 1.0),
-            i if i == ne => elem_stress(ne - 1, 1.0),
-            i => {
-                let mut s = elem_stress(i - 1, 0.5);
-                s.extend(elem_stress(i, 0.5));
-                s
-            }
-        });
-    }
-    Ok(funs)
+    let probes = super::driver::check_spec(model, spec)?;
+    let node_dof: Vec<Option<usize>> = (0..model.mesh().node_count())
+        .map(|i| model.pattern().dof_of_node(i))
+        .collect();
+    Ok(super::driver::modal_functionals(
+        model, &probes, fnodes, &node_dof,
+    ))
 }
 
 /// Modal state, output buffers and the energy bookkeeping of an exact run.
