@@ -98,3 +98,116 @@ fn envelope_equals_the_snapshots_and_plots() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("none.mcap"));
     assert!(!dir.join("bad.svg").exists());
 }
+
+/// `string.sections[i].yield_strength_pa` (issue 18 item 3): the summary's margin of each
+/// section is its yield strength over the largest |stress| of `/envelope` at the section's
+/// field nodes (recomputed here from the file), a margin below 1 warns on stderr and in `/log`,
+/// and a bad value is refused naming its key.
+#[test]
+fn yield_margins_come_from_the_envelope() {
+    let dir = std::env::temp_dir().join(format!("dthsim-yield-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(root().join("scenarios/two-section-body.toml")).unwrap();
+    // pipe (0-100 m): 900 MPa; hammer body (100-101 m): 1 MPa, certainly exceeded
+    let mut k = 0;
+    let with_yield: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("youngs_modulus_pa") {
+                k += 1;
+                let y = if k == 1 { "9e8" } else { "1e6" };
+                format!("{l}\nyield_strength_pa = {y}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    assert_eq!(k, 2);
+    let scenario = dir.join("two.toml");
+    std::fs::write(&scenario, &with_yield).unwrap();
+    let out = dir.join("two.mcap");
+    let bin = env!("CARGO_BIN_EXE_dthsim");
+    let r = Command::new(bin)
+        .args(["run", scenario.to_str().unwrap(), "--duration", "0.1", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{stderr}");
+    let buf = std::fs::read(&out).unwrap();
+    let env = &messages(&buf, "/envelope")[0];
+    let (depth, ten, comp) = (
+        arr(env, "depth_m"),
+        arr(env, "max_tension_pa"),
+        arr(env, "max_compression_pa"),
+    );
+    let worst = |a: f64, b: f64| {
+        (0..depth.len())
+            .filter(|&i| depth[i] >= a - 1e-9 && depth[i] <= b + 1e-9)
+            .map(|i| ten[i].max(comp[i]))
+            .fold(0.0f64, f64::max)
+    };
+    for (i, (a, b, y)) in [(0.0, 100.0, 9e8), (100.0, 101.0, 1e6)].iter().enumerate() {
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("yield margin of section {i} ")))
+            .unwrap_or_else(|| panic!("no margin line for section {i}: {stdout}"));
+        let printed: f64 = line
+            .split(" = ")
+            .nth(1)
+            .and_then(|t| t.split_whitespace().next())
+            .unwrap()
+            .parse()
+            .unwrap();
+        let margin = y / worst(*a, *b);
+        // printed with 3 decimals
+        assert!(
+            (printed - margin).abs() <= 5e-4 * 1.0001,
+            "{line}: {margin}"
+        );
+        assert_eq!(line.ends_with("EXCEEDED"), margin < 1.0, "{line}");
+    }
+    assert!(
+        stderr.contains("warning: section 1 (100.00-101.00 m) exceeds its yield strength"),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains("section 0 (0.00-100.00 m) exceeds"),
+        "{stderr}"
+    );
+    let logs: Vec<String> = mcap::MessageStream::new(&buf)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/log")
+        .map(|m| {
+            <foxglove::schemas::Log as foxglove::Decode>::decode(&m.data[..])
+                .unwrap()
+                .message
+        })
+        .collect();
+    assert!(
+        logs.iter()
+            .any(|m| m.contains("exceeds its yield strength")),
+        "{logs:?}"
+    );
+    // a bad value: refused before any file, naming file, key and value
+    std::fs::write(
+        &scenario,
+        with_yield.replace("yield_strength_pa = 1e6", "yield_strength_pa = -5"),
+    )
+    .unwrap();
+    let bad_out = dir.join("bad.mcap");
+    let r = Command::new(bin)
+        .args(["run", scenario.to_str().unwrap(), "-o"])
+        .arg(&bad_out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("two.toml") && stderr.contains("string.sections[1].yield_strength_pa = -5"),
+        "{stderr}"
+    );
+    assert!(!bad_out.exists());
+}

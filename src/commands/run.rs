@@ -149,6 +149,8 @@ pub struct RunReport {
     pub peak_rss_kib: Option<u64>,
     /// For contact runs: the model's counters and its last blow, as printed.
     pub contact_summary: Option<String>,
+    /// Where sections declare `yield_strength_pa`: the margin of each, as printed.
+    pub yield_summary: Option<String>,
 }
 
 fn usage(flag: &str, value: impl std::fmt::Display, allowed: &str) -> CommandError {
@@ -1062,6 +1064,7 @@ pub fn run(
     // --- end contact model ---
     let write_error = obs.error.take();
     let total_ledger = obs.total;
+    let envelope = obs.envelope.take();
     drop(obs);
     let wall_s = t0.elapsed().as_secs_f64();
     let (status, stats, failure) = outcome(result, &mut sink, &case, &s);
@@ -1085,6 +1088,9 @@ pub fn run(
         None => None,
     };
     // --- end contact model ---
+    let yield_summary = envelope
+        .as_ref()
+        .and_then(|e| yield_margins(&s, &case, e, &mut sink, &mut stat_pairs, opts));
     let counts = sink
         .finish(&status, &stat_pairs)
         .map_err(CommandError::Output)?;
@@ -1106,7 +1112,64 @@ pub fn run(
         plan: case.plan.clone(),
         peak_rss_kib: peak,
         contact_summary,
+        yield_summary,
     })
+}
+
+/// The yield margin of every section that declares `yield_strength_pa` (issue 18 item 3):
+/// yield strength over the largest |stress| of the run's envelope at the section's field nodes
+/// (tension or compression, over the field snapshots: `/envelope`). A margin below 1 is a
+/// warning on stderr and in `/log`. Returns the summary lines, `None` if no section declares one.
+fn yield_margins(
+    s: &Scenario,
+    case: &Case,
+    env: &crate::solver::EnvelopeRecord,
+    sink: &mut McapSink,
+    stat_pairs: &mut Vec<(String, String)>,
+    opts: &RunOptions,
+) -> Option<String> {
+    let sections = s.string.sections();
+    if s.yield_strength_pa.iter().all(Option::is_none)
+        || s.yield_strength_pa.len() != sections.len()
+    {
+        return None;
+    }
+    let nodes = case.model.mesh().nodes_m();
+    let mut lines = Vec::new();
+    let mut top = 0.0;
+    for (i, (sec, y)) in sections.iter().zip(&s.yield_strength_pa).enumerate() {
+        let bottom = top + sec.length_m;
+        // nodes on the section, its two ends included (a shared end belongs to both)
+        let tol = 1e-9 * s.string.length_m();
+        let worst = env
+            .node_index
+            .iter()
+            .enumerate()
+            .filter(|&(_, &n)| nodes[n] >= top - tol && nodes[n] <= bottom + tol)
+            .map(|(k, _)| env.max_tension_pa[k].max(env.max_compression_pa[k]))
+            .fold(0.0f64, f64::max);
+        let name = format!("section {i} ({top:.2}-{bottom:.2} m)");
+        top = bottom;
+        let Some(y) = *y else { continue };
+        let margin = y / worst;
+        let mut line = format!(
+            "yield margin of {name}: yield {:.1} MPa / max |stress| {:.3} MPa = {margin:.3} (envelope over {} field snapshots; the stress between snapshots is not seen: raise [output] field_rate_hz)",
+            y / 1e6,
+            worst / 1e6,
+            env.snapshots
+        );
+        stat_pairs.push((format!("yield_margin_section_{i}"), format!("{margin:e}")));
+        if margin < 1.0 {
+            let w = format!("{name} exceeds its yield strength: max |stress| {:.3} MPa > yield {:.1} MPa (margin {margin:.3})", worst / 1e6, y / 1e6);
+            if opts.progress {
+                eprintln!("warning: {w}");
+            }
+            let _ = sink.log(env.t_s, LogLevel::Warning, &w);
+            line.push_str(" EXCEEDED");
+        }
+        lines.push(line);
+    }
+    Some(lines.join("\n"))
 }
 
 /// The summary printed at the end of a run.
@@ -1165,6 +1228,9 @@ pub fn summary(r: &RunReport) -> String {
     }
     if let Some(c) = &r.contact_summary {
         let _ = writeln!(o, "{c}");
+    }
+    if let Some(y) = &r.yield_summary {
+        let _ = writeln!(o, "{y}");
     }
     o
 }

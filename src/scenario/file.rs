@@ -83,6 +83,9 @@ pub struct SectionFile {
     pub density_kg_m3: f64,
     /// Young's modulus in Pa (> 0).
     pub youngs_modulus_pa: f64,
+    /// Optional yield strength in Pa (> 0): `run` reports the margin yield / max |stress| of
+    /// the section and warns when it is below 1.
+    pub yield_strength_pa: Option<f64>,
 }
 
 /// `[mesh]`: `elements` or `element_size_m` (not both); both absent = automatic choice.

@@ -110,6 +110,9 @@ pub struct Scenario {
     pub input_files: Vec<PathBuf>,
     /// The hammer's blow energy, J (`[hammer]`), `None` when not declared.
     pub blow_energy_j: Option<f64>,
+    /// Yield strength per section (top to bottom, as `string.sections`), Pa; `None` where the
+    /// section gives none (`string.sections[i].yield_strength_pa`).
+    pub yield_strength_pa: Vec<Option<f64>>,
     /// Blow-timing variability of the prescribed force (`[blow_timing]`), `None` = regular.
     pub blow_timing: Option<crate::excitation::jitter::JitterSpec>,
 }
@@ -383,6 +386,7 @@ fn section(c: &Check, i: usize, s: &SectionFile) -> Result<Section, ScenarioErro
 fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
     let c = Check { file };
     let (string, n_sections) = drill_string(&c, &raw.string)?;
+    let yield_strength_pa = yield_strengths(&c, &raw.string)?;
     let length = string.length_m();
     let mesh = mesh_choice(&c, &raw.mesh, n_sections, length)?;
     let (top, feed_force_n) = top_boundary(&c, &raw.top)?;
@@ -423,6 +427,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         input_files,
         blow_energy_j,
         blow_timing,
+        yield_strength_pa,
     };
     check_automatic_mesh(&scenario, file)?;
     Ok(scenario)
@@ -467,6 +472,19 @@ fn drill_string(c: &Check, raw: &file::StringFile) -> Result<(DrillString, usize
     let string = DrillString::new(sections)
         .ok_or_else(|| c.err("string.sections", "[]", "at least one section is required"))?;
     Ok((string, n_sections))
+}
+
+/// `string.sections[i].yield_strength_pa` (optional, finite and > 0).
+fn yield_strengths(c: &Check, raw: &file::StringFile) -> Result<Vec<Option<f64>>, ScenarioError> {
+    raw.sections
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            s.yield_strength_pa
+                .map(|y| c.positive(&format!("string.sections[{i}].yield_strength_pa"), y, "Pa"))
+                .transpose()
+        })
+        .collect()
 }
 
 /// `[mesh]`.
