@@ -5,25 +5,12 @@
 //! cell is named by file, row, column and value.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dthsim"))
-}
+mod common;
+use common::run;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dthsim-csv-io-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
-}
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = bin().args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    common::temp_dir("csv-io").join(name)
 }
 
 /// A small periodic scenario (physical formulation, 2 ms period so a short run has blows).
@@ -380,8 +367,8 @@ fn sigint_finishes_the_tables_with_the_mcap_file() {
     let sc = small("csvint", "", "");
     let mcap = tmp("csvint.mcap");
     let dir = tmp("csvint-tables");
-    let child = bin()
-        .args([
+    let o = common::run_then_signal(
+        &[
             "run",
             sc.to_str().unwrap(),
             "-o",
@@ -391,18 +378,10 @@ fn sigint_finishes_the_tables_with_the_mcap_file() {
             "--duration",
             "100000",
             "--yes",
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let st = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let o = child.wait_with_output().unwrap();
+        ],
+        "INT",
+        1500,
+    );
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{stderr}");
     let (mh, mrows) = export(&mcap, "/probes");

@@ -8,7 +8,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use dthsim::excitation::tabulated::parse_force_table;
 use dthsim::excitation::ExcitationError;
@@ -531,8 +530,8 @@ fn failed_run_statistics_count_the_steps_taken() {
 fn sigterm_leaves_a_finished_file_marked_interrupted() {
     let sc = write("term.toml", BASE);
     let out = tmp_dir().join("term.mcap");
-    let child = bin()
-        .args([
+    let o = common::run_then_signal(
+        &[
             "run",
             sc.to_str().unwrap(),
             "-o",
@@ -540,18 +539,10 @@ fn sigterm_leaves_a_finished_file_marked_interrupted() {
             "--duration",
             "100000",
             "--yes",
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let st = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let o = child.wait_with_output().unwrap();
+        ],
+        "TERM",
+        1500,
+    );
     let stderr = String::from_utf8_lossy(&o.stderr);
     let stdout = String::from_utf8_lossy(&o.stdout);
     // 128 + 15: the shell convention for a process ended by SIGTERM (issue 19, item 10).

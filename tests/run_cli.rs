@@ -2,7 +2,6 @@
 //! and bad input rejected before any file is created.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 mod common;
 use common::{bin, read_mcap, run};
@@ -130,8 +129,8 @@ fn peak_memory_does_not_grow_with_duration() {
 fn sigint_leaves_a_finished_file_marked_interrupted() {
     let sc = small("");
     let out = tmp("int.mcap");
-    let child = bin()
-        .args([
+    let o = common::run_then_signal(
+        &[
             "run",
             sc.to_str().unwrap(),
             "-o",
@@ -139,19 +138,10 @@ fn sigint_leaves_a_finished_file_marked_interrupted() {
             "--duration",
             "100000",
             "--yes",
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    // SIGINT via kill(1): the binary must stop the loop and finish the file.
-    let st = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let o = child.wait_with_output().unwrap();
+        ],
+        "INT",
+        1500,
+    );
     let stderr = String::from_utf8_lossy(&o.stderr);
     // 128 + 2: the shell convention for a process ended by SIGINT (issue 19, item 10).
     assert_eq!(o.status.code(), Some(130), "{stderr}");

@@ -28,6 +28,24 @@ pub fn run(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// Starts `dthsim args...`, sends it `signal` (as `kill -SIGNAL`, e.g. "INT") after `after_ms`
+/// milliseconds, and waits for it to end: its exit status and captured output.
+pub fn run_then_signal(args: &[&str], signal: &str, after_ms: u64) -> std::process::Output {
+    let child = bin()
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the dthsim binary starts");
+    std::thread::sleep(std::time::Duration::from_millis(after_ms));
+    let st = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(st.success(), "kill -{signal} failed");
+    child.wait_with_output().expect("the run ends")
+}
+
 /// `$TMP/dthsim-<tag>-<pid>`, created (one folder per test binary and process).
 pub fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("dthsim-{tag}-{}", std::process::id()));
