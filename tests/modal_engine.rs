@@ -421,7 +421,8 @@ fn modal_rayleigh_equals_the_physical_formulation() {
             assert_eq!(sa.formulation, "modal");
             assert_eq!(sb.formulation, "physical");
             let diffs = channel_differences(&a, &b);
-            // Strain energy is the one channel weighted by K: a basis error e = |Phi^T M Phi - I|
+            // Strain energy is the one channel weighted by K, and it has two error sources. The
+            // modal side: a basis error e = |Phi^T M Phi - I|
             // couples low and high modes in Phi^T K Phi at e lambda_max, against the strain of
             // the low modes that carry the response (~ lambda_1): bound 10 e lambda_max /
             // lambda_1, from this basis' measured e.
@@ -429,7 +430,26 @@ fn modal_rayleigh_equals_the_physical_formulation() {
             let (orth, _) = orthonormality_and_residual(&model, &modes);
             let w = modes.omega_rad_s();
             let first = usize::from(modes.rigid_body().is_some());
-            let strain_tol = 10.0 * orth.max(f64::EPSILON) * (w[w.len() - 1] / w[first]).powi(2);
+            let basis_tol = 10.0 * orth.max(f64::EPSILON) * (w[w.len() - 1] / w[first]).powi(2);
+            // The physical side holds absolute displacements (rigid drift U under the feed):
+            // each step rounds every DOF at eps |u|, so after `steps` steps an element's
+            // difference is off by at most 2 steps eps u_max (worst case, linear growth), and
+            // |dS| <= d sum k_e |du_e| <= d sqrt(sum k_e) sqrt(2 S) (Cauchy-Schwarz).
+            let u_max = b
+                .samples
+                .iter()
+                .map(|x| x.rigid[0].abs() + x.bottom_u_rel_m.abs())
+                .fold(0.0f64, f64::max);
+            let k_sum: f64 = model
+                .mesh()
+                .elements()
+                .iter()
+                .map(|e| e.axial_stiffness_n / e.length_m)
+                .sum();
+            let s_max = b.samples.iter().map(|x| x.strain_j).fold(0.0f64, f64::max);
+            let d = 2.0 * sb.steps as f64 * f64::EPSILON * u_max;
+            let physical_tol = d * (2.0 * k_sum * s_max).sqrt() / s_max;
+            let strain_tol = basis_tol + physical_tol;
             let worst = diffs
                 .iter()
                 .filter(|c| c.0 != "strain")
@@ -473,4 +493,77 @@ fn a_top_dashpot_keeps_the_physical_formulation() {
         opts,
     );
     assert_eq!(s.formulation, "physical");
+}
+
+/// The closed-form discrete-cosine basis of a uniform chain (`FeModes::compute` and the run's
+/// rows take it) against the general Sturm + twisted-factorisation path on the same model.
+#[test]
+fn uniform_closed_form_equals_the_general_path() {
+    for (top, mass, elements) in [
+        (TopBoundary::Free, MassMatrix::Mixed, 3148),
+        (TopBoundary::Free, MassMatrix::Consistent, 400),
+        (TopBoundary::Fixed, MassMatrix::Lumped, 400),
+    ] {
+        let model = FeModel::new(
+            Mesh::build(
+                &DrillString::uniform(paper(128.07)),
+                MeshResolution::Elements(elements),
+            ),
+            mass,
+            top,
+        );
+        let n = model.dof_count();
+        let mut general = vec![0.0; n * n];
+        let (w_gen, rigid_gen) =
+            dthsim::modal::pencil::for_each_mode_general(&model, |j, _, phi| {
+                general[j * n..(j + 1) * n].copy_from_slice(phi);
+            })
+            .unwrap();
+        let mut closed = vec![0.0; n * n];
+        let (w_cf, rigid_cf) = dthsim::modal::pencil::for_each_mode(&model, |j, _, phi| {
+            closed[j * n..(j + 1) * n].copy_from_slice(phi);
+        })
+        .unwrap();
+        assert_eq!(rigid_gen, rigid_cf);
+        // The general path brackets to 2 eps relative, but its counts come from the explicitly
+        // formed K - sigma M, whose diagonal carries an absolute rounding of eps |K_ii|: its
+        // eigenvalues are exact to about eps lambda_max absolute (Weyl), i.e. eps
+        // lambda_max / lambda_j relative for the low modes of a fine mesh. The closed form is
+        // exact to a few ulps (checked against a 40-digit bisection of the same f64 matrices:
+        // 3.9e-16 and 5.2e-16 for modes 1 and 2 of the 3148-element mixed mesh).
+        let lam_max = w_cf[n - 1].powi(2);
+        let mut eig: f64 = 0.0;
+        let mut worst = 0;
+        let mut vec_err: f64 = 0.0;
+        for j in 0..n {
+            if Some(j) == rigid_cf {
+                assert_eq!(w_cf[j], 0.0);
+                continue;
+            }
+            let (a, b) = (w_cf[j].powi(2), w_gen[j].powi(2));
+            let e = (a - b).abs() / b;
+            if e > eig {
+                eig = e;
+                worst = j;
+            }
+            assert!(
+                (a - b).abs() <= 1e-12 * b + 4.0 * f64::EPSILON * lam_max,
+                "{top:?} {mass:?} mode {j}: {a} vs {b}"
+            );
+            let (a, b) = (&closed[j * n..(j + 1) * n], &general[j * n..(j + 1) * n]);
+            let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let d = a
+                .iter()
+                .zip(b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            vec_err = vec_err.max(d / scale);
+        }
+        println!(
+            "{top:?} {mass:?} n={n}: eigenvalues {eig:.1e} relative (worst mode {worst}), \
+             vectors {vec_err:.1e}"
+        );
+        // The general path's vector error along a neighbour is about eps lambda_max / gap
+        // (pencil.rs): at 3148 elements the lowest gaps are ~1e-7 lambda_max, so ~1e-9.
+        assert!(vec_err < 1e-8, "{vec_err}");
+    }
 }

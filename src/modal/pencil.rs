@@ -23,8 +23,13 @@
 //! Only the requested linear functionals of each mode are kept (a probe's interpolated
 //! displacement, an element's stress, a node's value): `rows x n` numbers, never the `n x n`
 //! matrix. The dense reference path ([`super::fe::FeModes::compute_dense`]) is `O(n³)`.
+//!
+//! A mesh of identical elements with a free or fixed top has discrete-cosine (sine) modes in
+//! closed form ([`super::uniform`]); [`for_each_mode`] and [`modal_rows`] use them there, at
+//! `O(rows x n)` cost, and [`for_each_mode_general`] is the general path for every model.
 
 use super::sturm::Tridiagonal;
+use super::uniform::UniformChain;
 use super::ModalError;
 use crate::model::FeModel;
 
@@ -98,9 +103,12 @@ fn pencil(model: &FeModel) -> (Tridiagonal, Tridiagonal) {
 }
 
 /// Sturm counts of eight shifts at once by the pivot recurrence of
-/// [`super::sturm::count_below`] (`d_i = t_i - e_{i-1}² / d_{i-1}`): one division per pivot, and
-/// high relative accuracy for the low eigenvalues (the minors' recurrence is accurate only to
-/// about `eps lambda_max`, so it narrows brackets to 1e-6 relative and this one finishes).
+/// [`super::sturm::count_below`] (`d_i = t_i - e_{i-1}² / d_{i-1}`): one division per pivot (the
+/// minors' recurrence narrows brackets to 1e-6 relative and this one finishes). Both count the
+/// explicitly formed `K - sigma M`, whose diagonal carries a rounding of `eps |K_ii|`, so the
+/// eigenvalues are exact to about `eps lambda_max` absolute: measured 7.6e-11 relative for the
+/// lowest elastic mode of a 3148-element free chain, whose closed form ([`super::uniform`]) is
+/// exact to 4e-16 (`tests/modal_engine.rs`).
 #[inline]
 fn counts_below_ldl(k: &Tridiagonal, m: &Tridiagonal, sigma: &[f64; LANES]) -> [usize; LANES] {
     let n = k.diag.len();
@@ -428,6 +436,26 @@ pub fn for_each_mode(
     model: &FeModel,
     mut sink: impl FnMut(usize, f64, &[f64]),
 ) -> Result<(Vec<f64>, Option<usize>), ModalError> {
+    let Some(u) = UniformChain::of(model) else {
+        return for_each_mode_general(model, sink);
+    };
+    let n = u.count();
+    let mut phi = vec![0.0; n];
+    let mut omega = Vec::with_capacity(n);
+    for j in 0..n {
+        u.mode_into(j, &mut phi);
+        omega.push(u.omega(j));
+        sink(j, omega[j], &phi);
+    }
+    Ok((omega, model.has_rigid_body_mode().then_some(0)))
+}
+
+/// [`for_each_mode`] by Sturm bisection and the twisted factorisation, for any chain (the
+/// closed form of a uniform chain is checked against it in the tests).
+pub fn for_each_mode_general(
+    model: &FeModel,
+    mut sink: impl FnMut(usize, f64, &[f64]),
+) -> Result<(Vec<f64>, Option<usize>), ModalError> {
     let (k, m) = pencil(model);
     let n = k.diag.len();
     if m.diag.iter().any(|&d| !(d > 0.0 && d.is_finite())) {
@@ -500,6 +528,21 @@ pub fn for_each_mode(
 /// The complete basis with only the given functionals of each mode kept.
 pub fn modal_rows(model: &FeModel, functionals: &[Functional]) -> Result<ModalRows, ModalError> {
     let n = model.dof_count();
+    if let Some(u) = UniformChain::of(model) {
+        let mut rows = vec![0.0; functionals.len() * n];
+        let omega: Vec<f64> = (0..n).map(|j| u.omega(j)).collect();
+        for (f, fun) in functionals.iter().enumerate() {
+            for (j, r) in rows[f * n..(f + 1) * n].iter_mut().enumerate() {
+                *r = u.functional(j, fun);
+            }
+        }
+        return Ok(ModalRows {
+            omega_rad_s: omega,
+            rigid_body: model.has_rigid_body_mode().then_some(0),
+            rows,
+            n_rows: functionals.len(),
+        });
+    }
     let mut rows = vec![0.0; functionals.len() * n];
     let (omega, rigid) = for_each_mode(model, |j, _, phi| {
         for (f, fun) in functionals.iter().enumerate() {

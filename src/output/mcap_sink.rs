@@ -43,6 +43,11 @@ pub const CHUNK_SIZE_BYTES: u64 = 4 * 1024 * 1024;
 /// [`CHUNK_SIZE_BYTES`] of messages if those come first.
 pub const CHUNK_SPAN_NS: u64 = 100_000_000;
 
+/// zstd level of the chunks: level 1 ("fast") compresses the main job's 140 MB of messages in
+/// about half the CPU time of the library default (3), for a file a few per cent larger
+/// (BENCHMARKS.md).
+const ZSTD_LEVEL: u32 = 1;
+
 /// Buffer between the MCAP writer and the file.
 const FILE_BUFFER_BYTES: usize = 256 * 1024;
 
@@ -510,6 +515,7 @@ impl McapSink {
         })?;
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
             .chunk_size(Some(CHUNK_SIZE_BYTES))
             .compression_threads(0)
             .profile("")

@@ -1076,7 +1076,7 @@ impl Output<'_> {
             Reconstruct::Rows {
                 rows, field_base, ..
             } => {
-                pair_dots_into(
+                par_pair_dots_into(
                     rows,
                     *field_base,
                     &st.u,
@@ -1604,82 +1604,52 @@ fn pair_dots_into(
     }
 }
 
-/// `(v . v, sum k u²)` in one pass (lanes as [`dot4`]).
+/// Rows per half below which [`par_pair_dots_into`] stays on one thread (a half of 64 rows of
+/// 3000 modes is about 1.5 MB of rows: long enough to outweigh a fork-join of a few
+/// microseconds).
+const PAR_MIN_ROWS: usize = 64;
+
+/// [`pair_dots_into`] split in two halves run by `rayon::join` (a field snapshot streams
+/// `2 x nodes x modes` rows from memory: 22.7 MB for the main job's 451 nodes of 3149 modes,
+/// bound by one core's memory bandwidth). Each output is the same dot product either way, so
+/// the values are bit-identical to the serial call.
+fn par_pair_dots_into(
+    rows: &ModalRows,
+    first: usize,
+    u: &[f64],
+    v: &[f64],
+    pu: &mut [f64],
+    pv: &mut [f64],
+    ps: &mut [f64],
+) {
+    let k = pu.len();
+    if k < 2 * PAR_MIN_ROWS {
+        return pair_dots_into(rows, first, u, v, pu, pv, ps);
+    }
+    let mid = k / 2;
+    let (pu0, pu1) = pu.split_at_mut(mid);
+    let (pv0, pv1) = pv.split_at_mut(mid);
+    let (ps0, ps1) = ps.split_at_mut(mid);
+    rayon::join(
+        || pair_dots_into(rows, first, u, v, pu0, pv0, ps0),
+        || pair_dots_into(rows, first + 2 * mid, u, v, pu1, pv1, ps1),
+    );
+}
+
+/// `(v . v, sum k u²)` in one pass ([`super::dots`]).
 #[inline]
 fn diagonal_energies(k: &[f64], u: &[f64], v: &[f64]) -> (f64, f64) {
-    let n = k.len().min(u.len()).min(v.len());
-    let (k, u, v) = (&k[..n], &u[..n], &v[..n]);
-    let mut p = [0.0f64; 4];
-    let mut q = [0.0f64; 4];
-    let lanes = n / 4 * 4;
-    for ((a, b), c) in k[..lanes]
-        .chunks_exact(4)
-        .zip(u[..lanes].chunks_exact(4))
-        .zip(v[..lanes].chunks_exact(4))
-    {
-        for l in 0..4 {
-            p[l] += c[l] * c[l];
-            q[l] += a[l] * b[l] * b[l];
-        }
-    }
-    let (mut tp, mut tq) = (0.0, 0.0);
-    for i in lanes..n {
-        tp += v[i] * v[i];
-        tq += k[i] * u[i] * u[i];
-    }
-    (
-        (p[0] + p[1]) + (p[2] + p[3]) + tp,
-        (q[0] + q[1]) + (q[2] + q[3]) + tq,
-    )
+    super::dots::energies(k, u, v)
 }
 
-/// `(a . x, a . y)` in one pass over `a` (lanes as [`dot4`]).
+/// `(a . x, a . y)` in one pass over `a` ([`super::dots`]).
 #[inline]
 fn dot4x2(a: &[f64], x: &[f64], y: &[f64]) -> (f64, f64) {
-    let n = a.len().min(x.len()).min(y.len());
-    let (a, x, y) = (&a[..n], &x[..n], &y[..n]);
-    let mut p = [0.0f64; 4];
-    let mut q = [0.0f64; 4];
-    let lanes = n / 4 * 4;
-    for ((r, s), t) in a[..lanes]
-        .chunks_exact(4)
-        .zip(x[..lanes].chunks_exact(4))
-        .zip(y[..lanes].chunks_exact(4))
-    {
-        for l in 0..4 {
-            p[l] += r[l] * s[l];
-            q[l] += r[l] * t[l];
-        }
-    }
-    let (mut tp, mut tq) = (0.0, 0.0);
-    for i in lanes..n {
-        tp += a[i] * x[i];
-        tq += a[i] * y[i];
-    }
-    (
-        (p[0] + p[1]) + (p[2] + p[3]) + tp,
-        (q[0] + q[1]) + (q[2] + q[3]) + tq,
-    )
+    super::dots::dot2(a, x, y)
 }
 
-/// `a . b` with four independent partial sums (lanes `i mod 4`), added pairwise at the end, so
-/// the loop vectorises; a single running sum would chain every addition on the previous one
-/// (the probes' modal reconstruction, thousands of terms per sample, was a third of the time
-/// loop). Deterministic: the order of the additions depends only on the length.
+/// `a . b` ([`super::dots`]: sixteen partial sums, reproducible bit for bit).
 #[inline]
 pub(super) fn dot4(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 4];
-    let lanes = n / 4 * 4;
-    for (x, y) in a[..lanes].chunks_exact(4).zip(b[..lanes].chunks_exact(4)) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    let mut tail = 0.0;
-    for (x, y) in a[lanes..].iter().zip(&b[lanes..]) {
-        tail += x * y;
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    super::dots::dot(a, b)
 }

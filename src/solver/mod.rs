@@ -33,6 +33,7 @@
 //! displacement is the mass-weighted mean `U = 1^T M u / m`; the relative motion is `u - U` and
 //! the kinetic energy splits exactly into `m V² / 2` and the relative part.
 
+mod dots;
 mod driver;
 pub mod exact;
 mod extrema;
