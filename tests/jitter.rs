@@ -431,3 +431,325 @@ field_rate_hz = 20.0
         }
     }
 }
+
+// ---- [blow_timing] with a contact model (the piston's launches, docs/physics.md §3.1) ----
+
+mod contact {
+    use std::collections::BTreeMap;
+    use std::path::{Path, PathBuf};
+    use std::process::Command;
+
+    use dthsim::excitation::jitter::{BlowSchedule, JitterSpec};
+
+    const DT: f64 = 4e-6;
+    const V0: f64 = 7.2;
+    const PISTON_KG: f64 = 12.0;
+
+    fn dir() -> PathBuf {
+        let d = std::env::temp_dir().join(format!("dthsim-jitter-contact-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// A 30 m string under the paper's one-way net force of the calibrated piston-bit-rock
+    /// train of `scenarios/contact-paper-128m-net-force.toml`, blow period `period_s`, with the
+    /// given `[blow_timing]` text (written to `file`, the scenario name is the same for all).
+    fn scenario(file: &str, period_s: f64, blow_timing: &str) -> PathBuf {
+        let text = format!(
+            r#"name = "jitter-contact"
+[[string.sections]]
+length_m = 30.0
+area_m2 = 0.0057
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.06e11
+[mesh]
+elements = 60
+mass = "mixed"
+[top]
+kind = "free"
+[bottom]
+kind = "contact"
+[damping]
+kind = "modal"
+ratio = 0.01
+[integration]
+dt_s = {DT:e}
+[output]
+sample_rate_hz = 2000.0
+field_rate_hz = 20.0
+[contact]
+impact_velocity_m_s = {V0}
+period_s = {period_s}
+string_load = "net_force"
+[contact.piston]
+kind = "rigid"
+mass_kg = {PISTON_KG}
+[contact.bit]
+kind = "rigid"
+mass_kg = 13.289
+[contact.piston_bit]
+stiffness_n_m = 1.1641e9
+gap_m = 0.0
+damping_n_s_m = 0.0
+[contact.rock]
+loading_stiffness_n_m = 5.9092e8
+unloading_stiffness_n_m = 1.2599e9
+gap_m = 0.0
+{blow_timing}
+"#
+        );
+        let d = dir().join(file);
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("jitter-contact.toml");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    /// Runs `dthsim run` for `duration` s with the CSV tables; returns every channel's
+    /// payloads and the rows of `blows.csv` (header, then columns by name).
+    struct Run {
+        channels: BTreeMap<String, Vec<(u64, Vec<u8>)>>,
+        blows_csv: String,
+    }
+
+    fn run(scenario: &Path, duration: f64) -> Run {
+        let d = scenario.parent().unwrap();
+        let out = d.join("out.mcap");
+        let csv = d.join("csv");
+        let o = Command::new(env!("CARGO_BIN_EXE_dthsim"))
+            .args([
+                "run",
+                scenario.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ])
+            .args(["--duration", &duration.to_string(), "--yes"])
+            .args(["--csv", csv.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bytes = std::fs::read(&out).unwrap();
+        let mut channels: BTreeMap<String, Vec<_>> = BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            channels
+                .entry(m.channel.topic.clone())
+                .or_default()
+                .push((m.log_time, m.data.into_owned()));
+        }
+        Run {
+            channels,
+            blows_csv: std::fs::read_to_string(csv.join("blows.csv")).unwrap(),
+        }
+    }
+
+    /// `(start_s, piston_energy_j)` of every blow of `blows.csv`.
+    fn launches(csv: &str) -> Vec<(f64, f64)> {
+        let mut lines = csv.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+        let (s, e) = (col("start_s"), col("piston_energy_j"));
+        lines
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[s].parse().unwrap(), f[e].parse().unwrap())
+            })
+            .collect()
+    }
+
+    fn table(seed: u64, spec: &JitterSpec) -> String {
+        format!(
+            "[blow_timing]\nseed = {seed}\nblow_time_std_s = {:e}\nperiod_walk_std_s = {:e}\namplitude_cv = {:e}\nf0_rate_hz_per_s = {:e}\n",
+            spec.time_jitter_s, spec.period_walk_s, spec.amplitude_scatter, spec.f0_drift_hz_per_s
+        )
+    }
+
+    const SPEC: JitterSpec = JitterSpec {
+        seed: 7,
+        time_jitter_s: 2e-3,
+        period_walk_s: 1e-4,
+        amplitude_scatter: 0.1,
+        f0_drift_hz_per_s: 0.5,
+    };
+
+    /// Same seed: the same payloads on every channel; another seed: other ones on the data
+    /// channels (the table reaches the contact model the solver integrates).
+    #[test]
+    fn same_seed_same_payloads() {
+        let a = run(&scenario("same-a", 0.05, &table(7, &SPEC)), 0.5);
+        let b = run(&scenario("same-b", 0.05, &table(7, &SPEC)), 0.5);
+        let c = run(&scenario("same-c", 0.05, &table(8, &SPEC)), 0.5);
+        for t in ["/contact", "/probes", "/force", "/energy"] {
+            assert!(
+                a.channels.contains_key(t),
+                "no {t} in {:?}",
+                a.channels.keys()
+            );
+            assert!(
+                a.channels[t] == b.channels[t],
+                "{t}: same seed, other payloads"
+            );
+            assert!(
+                a.channels[t] != c.channels[t],
+                "{t}: another seed, same payloads"
+            );
+        }
+        assert_eq!(a.blows_csv, b.blows_csv);
+        assert_ne!(a.blows_csv, c.blows_csv);
+    }
+
+    /// A table with every variability at zero launches at `k T` with `v0`: every channel
+    /// (the `/log` included) and the blow table are byte for byte the regular run's. (The
+    /// schedule's grid is a running sum of `1 / f0`, `k T` to within `k` roundings, far from
+    /// the half step at which a launch would move by a step.)
+    #[test]
+    fn zero_variability_is_the_regular_contact_run_exactly() {
+        let a = run(&scenario("zero-a", 0.05, "[blow_timing]\nseed = 3\n"), 0.5);
+        let d = run(&scenario("zero-d", 0.05, ""), 0.5);
+        assert_eq!(
+            a.channels.keys().collect::<Vec<_>>(),
+            d.channels.keys().collect::<Vec<_>>()
+        );
+        for (t, m) in &d.channels {
+            assert!(
+                a.channels[t] == *m,
+                "{t}: zero variability differs from the regular run"
+            );
+        }
+        assert_eq!(a.blows_csv, d.blows_csv);
+        assert_eq!(launches(&d.blows_csv).len(), 10);
+    }
+
+    /// The launches of `blows.csv` follow the generator: blow `k` at the step nearest
+    /// `max(t_k, 0)` for the first and `max(t_k, L_{k-1} + dt)` after (never before the
+    /// previous launch), at `v0 a_k` (kinetic energy `m (v0 a_k)^2 / 2`, to round-off). The
+    /// seed is chosen (from the generator alone) so that the first blow's time is negative
+    /// and two blows of the first ten come out of order: both bounds are exercised.
+    #[test]
+    fn launch_times_and_velocities_follow_the_schedule() {
+        let period = 0.05;
+        let spec = JitterSpec {
+            time_jitter_s: 0.25 * period,
+            ..SPEC
+        };
+        let seed = (0..100_000u64)
+            .find(|&s| {
+                let b: Vec<_> = BlowSchedule::new(JitterSpec { seed: s, ..spec }, 1.0 / period)
+                    .unwrap()
+                    .take(10)
+                    .collect();
+                b[0].time_s < 0.0 && b.windows(2).any(|w| w[1].time_s <= w[0].time_s)
+            })
+            .expect("a seed with a swapped pair");
+        let spec = JitterSpec { seed, ..spec };
+        let r = run(&scenario("sched", period, &table(seed, &spec)), 0.5);
+        let got = launches(&r.blows_csv);
+        let want: Vec<_> = BlowSchedule::new(spec, 1.0 / period)
+            .unwrap()
+            .take(got.len())
+            .collect();
+        assert!(got.len() >= 8, "{} blows", got.len());
+        let mut clamped = 0;
+        let mut previous: Option<f64> = None;
+        for (k, ((start, energy), b)) in got.iter().zip(&want).enumerate() {
+            let target = match previous {
+                None => b.time_s.max(0.0),
+                Some(p) => b.time_s.max(p + DT),
+            };
+            if target != b.time_s {
+                clamped += 1;
+            }
+            // the step grid: the launch is at the step within half a step of the target
+            assert!(
+                (start - target).abs() <= 0.5 * DT * (1.0 + 1e-6),
+                "blow {k}: launched at {start} s, schedule {} s, target {target} s",
+                b.time_s
+            );
+            let e = 0.5 * PISTON_KG * (V0 * b.amplitude).powi(2);
+            assert!(
+                (energy - e).abs() <= 1e-12 * e,
+                "blow {k}: piston energy {energy} J, schedule {e} J"
+            );
+            previous = Some(*start);
+        }
+        assert!(clamped >= 2, "bounds exercised {clamped} times");
+    }
+
+    /// The bounds of a contact scenario's table are those of its launch period
+    /// `contact.period_s` (named with the file, key and value); the table reaches the scenario.
+    #[test]
+    fn contact_bounds_follow_the_launch_period() {
+        let p = scenario(
+            "bad",
+            0.05,
+            "[blow_timing]\nseed = 1\nblow_time_std_s = 0.02\n",
+        );
+        let e = dthsim::scenario::Scenario::load(&p)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            e.contains("jitter-contact.toml")
+                && e.contains("blow_timing.blow_time_std_s = 2e-2")
+                && e.contains("contact.period_s"),
+            "{e}"
+        );
+        let ok = scenario("ok", 0.05, &table(7, &SPEC));
+        let s = dthsim::scenario::Scenario::load(&ok).unwrap();
+        assert!(s.contact.is_some());
+        assert_eq!(s.blow_timing, Some(SPEC));
+    }
+
+    /// `E[a^2]` of `a = max(0, 1 + s Z)`: `int_{-1/s}^{inf} (1 + s z)^2 phi(z) dz` by
+    /// 16-point Gauss-Legendre on 400 panels to `z = 12` (the tail beyond is < 1e-30).
+    fn mean_square_amplitude(s: f64) -> f64 {
+        let rule = dthsim::excitation::quadrature::GaussLegendre::new(16);
+        let phi = |z: f64| (-0.5 * z * z).exp() / (std::f64::consts::TAU).sqrt();
+        let (lo, hi) = (-1.0 / s, 12.0);
+        let h = (hi - lo) / 400.0;
+        (0..400)
+            .map(|j| {
+                let a = lo + j as f64 * h;
+                rule.integrate(a, a + h, |z| (1.0 + s * z).powi(2) * phi(z))
+            })
+            .sum()
+    }
+
+    /// Over 2000 blows (a 5 ms period for a short run) the mean impact energy of the piston is
+    /// `E0 E[a^2]` (`E0 = m v0^2 / 2`; `a_k` scales the velocity) within 4 standard errors of
+    /// the sample mean (sample standard deviation / sqrt(n): a false failure has probability
+    /// 6e-5, and the seed is fixed), and the regular `E0` is excluded by the same bar.
+    #[test]
+    fn mean_impact_energy_matches_its_expectation() {
+        let period = 0.005;
+        let cv = 0.3;
+        let spec = JitterSpec {
+            seed: 2026,
+            time_jitter_s: 2e-4,
+            period_walk_s: 0.0,
+            amplitude_scatter: cv,
+            f0_drift_hz_per_s: 0.0,
+        };
+        let r = run(&scenario("mean", period, &table(2026, &spec)), 10.0);
+        let e: Vec<f64> = launches(&r.blows_csv).iter().map(|x| x.1).collect();
+        let n = e.len() as f64;
+        assert!(e.len() >= 1990, "{} blows", e.len());
+        let mean = e.iter().sum::<f64>() / n;
+        let sd = (e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let se = sd / n.sqrt();
+        let e0 = 0.5 * PISTON_KG * V0 * V0;
+        let expected = e0 * mean_square_amplitude(cv);
+        println!(
+            "mean impact energy over {n} blows {mean:.3} J +- {se:.3} J, expected E0 E[a^2] = {expected:.3} J (E0 = {e0:.3} J), deviation {:.2} standard errors",
+            (mean - expected) / se
+        );
+        assert!(
+            (mean - expected).abs() <= 4.0 * se,
+            "{mean} vs {expected} +- {se}"
+        );
+        assert!(
+            (mean - e0).abs() > 4.0 * se,
+            "the scatter's energy gain is not resolved"
+        );
+    }
+}

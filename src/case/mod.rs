@@ -272,6 +272,7 @@ impl Case {
             Some(end) => ContactModel::for_string(c, self.plan.dt_s, end),
             None => ContactModel::new(c, self.plan.dt_s),
         }
+        .and_then(|m| m.with_blow_timing(self.scenario.blow_timing))
     }
 
     /// Integrates the case from rest for `spec`, driven as the scenario says: the prescribed

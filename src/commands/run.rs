@@ -649,6 +649,7 @@ fn contact_model(
         Some(e) => crate::contact::ContactModel::for_string(c, dt, e),
         None => crate::contact::ContactModel::new(c, dt),
     }
+    .and_then(|m| m.with_blow_timing(case.scenario.blow_timing))
     .map_err(|e| usage("scenario [contact]", e.to_string(), "a valid contact model"))?;
     // stderr: the rod contacts (the rigid-body criterion was printed with the estimate)
     for w in crate::contact::resolution_warnings(c, dt, end, false) {

@@ -16,6 +16,7 @@ use super::body::{Body, EndResponse};
 use super::rock::{Rock, RockPiece};
 use super::spec::{ContactLaw, ContactSpec};
 use super::ContactError;
+use crate::excitation::jitter::{Blow, BlowSchedule, JitterSpec};
 use crate::solver::BottomLoad;
 
 /// One of the three interfaces.
@@ -377,6 +378,8 @@ pub struct ContactModel {
     started: bool,
     blow: BlowSummary,
     next_launch_s: f64,
+    /// `[blow_timing]`: the schedule and its next blow (`None`: every `period_s`).
+    timing: Option<(BlowSchedule, Blow)>,
     ledger: ContactLedger,
     stats: ContactStats,
     monitor: MonitorHandle,
@@ -549,6 +552,7 @@ impl ContactModel {
             started: false,
             blow: BlowSummary::default(),
             next_launch_s: 0.0,
+            timing: None,
             ledger: ContactLedger {
                 two_way: spec.string_load.contact().is_some(),
                 ..Default::default()
@@ -791,17 +795,54 @@ impl ContactModel {
         }
     }
 
+    /// The model with the blow-timing variability `timing` (`[blow_timing]`,
+    /// `docs/physics.md` §3.1; `None`: unchanged, a launch every `period_s`). Blow `k` of the
+    /// [`BlowSchedule`] at `f0 = 1 / period_s` (the prescribed train's stream) is launched at
+    /// the step nearest its time `t_k`, at the impact velocity times its amplitude `a_k`; a
+    /// launch is never before `t = 0` nor less than one step after the previous launch (a
+    /// blow whose time comes earlier is launched one step after it). Must be called before
+    /// the first step.
+    pub fn with_blow_timing(mut self, timing: Option<JitterSpec>) -> Result<Self, ContactError> {
+        let Some(spec) = timing else {
+            return Ok(self);
+        };
+        if self.started {
+            return Err(ContactError::invalid(
+                "blow_timing",
+                "(table)",
+                "must be set before the first step",
+            ));
+        }
+        let mut schedule =
+            BlowSchedule::new(spec, 1.0 / self.spec.period_s).map_err(|(k, v, a)| {
+                ContactError::invalid(format!("blow_timing.{k}"), v, format!("must be {a}"))
+            })?;
+        let first = schedule.next().ok_or_else(|| {
+            ContactError::invalid("blow_timing", "(table)", "the schedule has no blow")
+        })?;
+        self.next_launch_s = first.time_s.max(0.0);
+        self.timing = Some((schedule, first));
+        Ok(self)
+    }
+
     /// Launches the next blow at time `t`: closes the previous blow, removes the piston's
     /// energy (return stroke), gives the rock fresh material, with the paper's net force puts
     /// the bit back at rest on the hole bottom, and places the piston with its bottom face on
     /// the bit's top face (closure `-gap`) moving at the impact velocity. The striker is
     /// placed with its top face on the string's bottom face (closure `-gap`), moving up.
+    /// With `[blow_timing]` the velocity is scaled by the blow's amplitude, and nothing
+    /// happens before the first blow's time (the call at `t = 0` of a schedule whose first
+    /// blow comes later).
     fn launch(&mut self, t: f64) {
+        if t < self.next_launch_s - 0.5 * self.dt {
+            return;
+        }
         if self.blow.index > 0 {
             let b = self.current_blow();
             self.push_blow(b);
         }
-        let v = self.spec.impact_velocity_m_s;
+        let v =
+            self.spec.impact_velocity_m_s * self.timing.as_ref().map_or(1.0, |(_, b)| b.amplitude);
         if self.striker {
             self.launch_striker(v);
         } else {
@@ -817,7 +858,22 @@ impl ContactModel {
             penetration_m: self.rock.w_p,
             ..Default::default()
         };
-        self.next_launch_s = self.blow.index as f64 * self.spec.period_s;
+        self.next_launch_s = self.next_launch(t);
+    }
+
+    /// The time of the launch after the one at `t`: `index * period_s`, or the schedule's next
+    /// blow, at least one step after `t`.
+    fn next_launch(&mut self, t: f64) -> f64 {
+        match self.timing.as_mut() {
+            None => self.blow.index as f64 * self.spec.period_s,
+            Some((schedule, pending)) => match schedule.next() {
+                Some(b) => {
+                    *pending = b;
+                    b.time_s.max(t + self.dt)
+                }
+                None => f64::INFINITY,
+            },
+        }
     }
 
     fn launch_piston(&mut self, v: f64) {

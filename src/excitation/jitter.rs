@@ -228,7 +228,8 @@ impl<P: Fn(f64) -> f64> JitteredForce<P> {
 pub const MAX_BLOWS: u64 = 4_000_000;
 
 /// The `[blow_timing]` table of a scenario file (serde boundary): the variability of the blows
-/// of a prescribed pulse train (`docs/physics.md` §3.1). Every key but `seed` defaults to 0.
+/// of a prescribed pulse train, or of the contact model's launches (`docs/physics.md` §3.1).
+/// Every key but `seed` defaults to 0.
 #[derive(Debug, Clone, Default, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BlowTimingFile {
@@ -249,14 +250,15 @@ pub struct BlowTimingFile {
 }
 
 impl BlowTimingFile {
-    /// Validates the table for a scenario driven by `excitation` (`contact`: the scenario has a
-    /// contact model, which this table does not drive). Errors name the file, key, value and
-    /// what is allowed.
+    /// Validates the table for a scenario driven by `excitation`, or, where the scenario has a
+    /// contact model, by its launches every `contact_period_s` (`contact.period_s`): the
+    /// table then jitters the piston's (striker's) launches and scatters its impact velocity
+    /// (`docs/physics.md` §3.1). Errors name the file, key, value and what is allowed.
     pub fn validate(
         &self,
         file: &std::path::Path,
         excitation: &super::Excitation,
-        contact: bool,
+        contact_period_s: Option<f64>,
     ) -> Result<JitterSpec, super::ExcitationError> {
         let bad =
             |key: &str, value: String, allowed: String| super::ExcitationError::InvalidValue {
@@ -265,26 +267,25 @@ impl BlowTimingFile {
                 value,
                 allowed,
             };
-        if contact {
-            return Err(bad(
-                "seed",
-                "(table)".into(),
-                "[blow_timing] drives a prescribed force only; with a [contact] model it is not implemented (remove the table)".into(),
-            ));
-        }
-        let Some(period) = excitation.period_s() else {
-            return Err(bad(
-                "seed",
-                "(table)".into(),
-                "needs a periodic excitation (set excitation.period_s)".into(),
-            ));
+        let (period, period_key) = match contact_period_s {
+            Some(p) => (p, "contact.period_s"),
+            None => {
+                let Some(p) = excitation.period_s() else {
+                    return Err(bad(
+                        "seed",
+                        "(table)".into(),
+                        "needs a periodic excitation (set excitation.period_s)".into(),
+                    ));
+                };
+                if matches!(
+                    excitation.history(),
+                    super::history::History::Synthesis { .. }
+                ) {
+                    return Err(bad("seed", "(table)".into(), "needs a train of pulses; a kind = \"fourier\" synthesis is not one (use the pulse itself)".into()));
+                }
+                (p, "excitation.period_s")
+            }
         };
-        if matches!(
-            excitation.history(),
-            super::history::History::Synthesis { .. }
-        ) {
-            return Err(bad("seed", "(table)".into(), "needs a train of pulses; a kind = \"fourier\" synthesis is not one (use the pulse itself)".into()));
-        }
         let seed = match self.seed {
             Some(s) if s >= 0 => s as u64,
             Some(s) => return Err(bad("seed", s.to_string(), "must be an integer >= 0".into())),
@@ -315,7 +316,7 @@ impl BlowTimingFile {
                 self.blow_time_std_s,
                 0.0,
                 0.25 * period,
-                "s; at most a quarter of the period excitation.period_s",
+                &format!("s; at most a quarter of the period {period_key}"),
             )?,
             period_walk_s: within(
                 "period_walk_std_s",
@@ -336,7 +337,7 @@ impl BlowTimingFile {
                 self.f0_rate_hz_per_s,
                 -f0,
                 f0,
-                "Hz/s; at most f0 = 1 / excitation.period_s per second",
+                &format!("Hz/s; at most f0 = 1 / {period_key} per second"),
             )?,
         })
     }

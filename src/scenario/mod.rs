@@ -113,7 +113,8 @@ pub struct Scenario {
     /// Yield strength per section (top to bottom, as `string.sections`), Pa; `None` where the
     /// section gives none (`string.sections[i].yield_strength_pa`).
     pub yield_strength_pa: Vec<Option<f64>>,
-    /// Blow-timing variability of the prescribed force (`[blow_timing]`), `None` = regular.
+    /// Blow-timing variability (`[blow_timing]`) of the prescribed force or of the contact
+    /// model's launches, `None` = regular.
     pub blow_timing: Option<crate::excitation::jitter::JitterSpec>,
 }
 
@@ -403,7 +404,7 @@ fn validate(raw: ScenarioFile, text: &str, file: &Path) -> Result<Scenario, Scen
         key_prefix: "excitation",
     })?;
     let blow_timing = match &raw.blow_timing {
-        Some(b) => Some(b.validate(file, &excitation, contact.is_some())?),
+        Some(b) => Some(b.validate(file, &excitation, contact.as_ref().map(|c| c.period_s))?),
         None => None,
     };
     let name = raw.name.clone().unwrap_or_else(|| {
