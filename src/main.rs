@@ -209,7 +209,7 @@ enum Command {
         shard: Option<String>,
     },
     /// Check the parts plan.part-K-of-N.csv of a sharded plan against the plan and merge them
-    /// into plan.csv (missing shards are named).
+    /// into plan.csv, plan.svg and summary.md (missing shards are named).
     PlanMerge {
         /// Plan file (TOML).
         plan: PathBuf,

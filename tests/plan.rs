@@ -620,3 +620,118 @@ fn time_domain_rod_count_outside_the_plan_is_refused() {
         "{e}"
     );
 }
+
+/// `dthsim plan-merge` writes the single run's outputs: the parts of `dthsim plan --shard K/3`
+/// merge into `plan.csv` byte for byte, and `plan.svg` and `summary.md` drawn from the merged
+/// rows equal the single run's; the only summary line that differs is the one naming the
+/// output files (their folder; there is no timing line). A `[time_domain]` row is included so
+/// its `run_*` columns take the way through the CSV too. Also in memory: the table parsed back
+/// from `to_csv` writes the same CSV and the same summary.
+#[test]
+fn plan_merge_writes_the_single_runs_summary_and_plot() {
+    use std::process::Command;
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("dthsim-plan-merge-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(plans_dir().join("paper-pipe-6m-rods.toml"))
+        .unwrap()
+        .replace("counts = [1, 33]", "counts = [1, 5]")
+        .replace("f0_step_hz = 0.25", "f0_step_hz = 6.0")
+        .replace(
+            "rate_of_penetration_m_h = 30.0",
+            "rate_of_penetration_m_h = 216000.0",
+        )
+        .replace(
+            "\"../string-with-hammer.toml\"",
+            &format!(
+                "{:?}",
+                root.join("scenarios/string-with-hammer.toml")
+                    .display()
+                    .to_string()
+            ),
+        )
+        + "\n[time_domain]\nrod_counts = [2]\n";
+    let plan = dir.join("p.toml");
+    std::fs::write(&plan, &text).unwrap();
+    let bin = env!("CARGO_BIN_EXE_dthsim");
+    let run = |args: &[&str]| {
+        let o = Command::new(bin).args(args).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let (p, whole, parts) = (plan.to_str().unwrap(), dir.join("whole"), dir.join("parts"));
+    run(&["plan", p, "--out", whole.to_str().unwrap()]);
+    for k in 1..=3 {
+        run(&[
+            "plan",
+            p,
+            "--out",
+            parts.to_str().unwrap(),
+            "--shard",
+            &format!("{k}/3"),
+        ]);
+    }
+    assert!(!parts.join("summary.md").exists() && !parts.join("plan.svg").exists());
+    let printed = run(&[
+        "plan-merge",
+        p,
+        "--shards",
+        "3",
+        "--out",
+        parts.to_str().unwrap(),
+    ]);
+    let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    let csv = read(&whole, "plan.csv");
+    assert!(
+        csv.lines().nth(2).unwrap().split(',').nth(33) != Some(""),
+        "the time-domain row"
+    );
+    assert_eq!(read(&parts, "plan.csv"), csv);
+    assert_eq!(read(&parts, "plan.svg"), read(&whole, "plan.svg"));
+    let (a, b) = (read(&whole, "summary.md"), read(&parts, "summary.md"));
+    assert!(printed.ends_with(&b), "plan-merge prints the summary");
+    let (wd, pd) = (whole.display().to_string(), parts.display().to_string());
+    let differing: Vec<(&str, &str)> = a.lines().zip(b.lines()).filter(|(x, y)| x != y).collect();
+    assert_eq!(a.lines().count(), b.lines().count());
+    assert_eq!(differing.len(), 1, "{differing:?}");
+    assert!(differing[0].0.starts_with("Files: ") && differing[0].0.contains(&wd));
+    assert_eq!(differing[0].0.replace(&wd, &pd), differing[0].1);
+    assert!(
+        a.contains("## Stays integrated in time"),
+        "the time-domain table"
+    );
+
+    let spec = PlanSpec::load(&plan).unwrap();
+    let table = run_plan(&spec).unwrap();
+    let text = dthsim::plan::output::to_csv(&spec, &table);
+    assert_eq!(text, csv);
+    let parsed = dthsim::plan::merge::table_from_csv(&spec, &plan, &text).unwrap();
+    assert_eq!(dthsim::plan::output::to_csv(&spec, &parsed), text);
+    let (c, s) = (Path::new("plan.csv"), Path::new("plan.svg"));
+    assert_eq!(
+        dthsim::plan::output::summary(&spec, &parsed, c, s),
+        dthsim::plan::output::summary(&spec, &table, c, s)
+    );
+    // a bad verdict is named with its file, line and column
+    let col = dthsim::plan::output::COLUMNS
+        .iter()
+        .position(|c| *c == "verdict")
+        .unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut f: Vec<String> = lines[2].split(',').map(String::from).collect();
+    f[col] = "fine".into();
+    lines[2] = f.join(",");
+    let e = dthsim::plan::merge::table_from_csv(&spec, &plan, &(lines.join("\n") + "\n"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("p.toml") && e.contains("line 3, verdict") && e.contains("fine"),
+        "{e}"
+    );
+}

@@ -59,21 +59,13 @@ pub fn plan(
             part.display()
         ));
     }
-    let csv = dir.join("plan.csv");
-    let svg = dir.join("plan.svg");
-    let md = dir.join("summary.md");
-    std::fs::write(&csv, output::to_csv(&spec, &table))
-        .map_err(|e| CommandError::Io(format!("cannot write {}: {e}", csv.display())))?;
-    output::write_plot(&spec, &table, &svg).map_err(command_error)?;
-    let text = output::summary(&spec, &table, &csv, &svg);
-    std::fs::write(&md, &text)
-        .map_err(|e| CommandError::Io(format!("cannot write {}: {e}", md.display())))?;
-    Ok(text)
+    output::write_outputs(&spec, &table, &output::to_csv(&spec, &table), &dir)
+        .map_err(command_error)
 }
 
 /// `dthsim plan-merge PLAN.toml --shards N`: checks the parts `plan.part-K-of-N.csv` in the
 /// plan's output folder (or `out_dir`) against the plan ([`crate::plan::merge`]) and writes
-/// `plan.csv`; the summary and the plot need the whole plan (`dthsim plan` without `--shard`).
+/// `plan.csv`, `plan.svg` and `summary.md` as `dthsim plan` does; returns the summary.
 pub fn plan_merge(
     path: &Path,
     out_dir: Option<PathBuf>,
@@ -82,13 +74,12 @@ pub fn plan_merge(
     let spec = PlanSpec::load(path).map_err(command_error)?;
     let dir = out_dir.unwrap_or_else(|| spec.output_dir.clone());
     let text = crate::plan::merge::merge_parts(&spec, &dir, shards).map_err(command_error)?;
-    let csv = dir.join("plan.csv");
-    std::fs::write(&csv, &text)
-        .map_err(|e| CommandError::Io(format!("cannot write {}: {e}", csv.display())))?;
+    let table = crate::plan::merge::table_from_csv(&spec, &dir.join("plan.csv"), &text)
+        .map_err(command_error)?;
+    let summary = output::write_outputs(&spec, &table, &text, &dir).map_err(command_error)?;
     Ok(format!(
-        "{}: {shards} part(s) checked against the plan ({} lengths), merged into {}\n",
+        "{}: {shards} part(s) checked against the plan ({} lengths), merged\n{summary}",
         spec.name,
         spec.lengths.len(),
-        csv.display()
     ))
 }

@@ -6,13 +6,22 @@
 //! equal to the spec's (the length written in shortest round-trip form, compared exactly), the
 //! same number of fields as the header, and every numeric field a number. The merged text
 //! equals the single run's `plan.csv` (`tests/plan.rs`).
+//!
+//! The summary and the plot are then drawn from the merged rows ([`table_from_csv`]): the CSV
+//! holds every figure they use, each written in shortest round-trip form (`{}` of an `f64`),
+//! so the parsed values are the single run's numbers exactly and `summary.md` and `plan.svg`
+//! equal the single run's (`tests/plan.rs`). Two figures of a row are not in the CSV and not
+//! used by either: the probe's peak |stress| and the bottom's peak-to-peak displacement of the
+//! steady state (NaN in the parsed rows), and the time-domain step count (0).
 
 use std::path::{Path, PathBuf};
 
+use super::evaluate::{PlanRow, PlanTable, Verdict};
 use super::output::COLUMNS;
 use super::spec::PlanSpec;
+use super::time_domain::RunFigures;
 use super::PlanError;
-use crate::sweep::Shard;
+use crate::sweep::{LengthResponse, Shard};
 
 /// Largest number of shards.
 pub const MAX_SHARDS: usize = 10_000;
@@ -137,4 +146,142 @@ pub fn merge_parts(spec: &PlanSpec, dir: &Path, shards: usize) -> Result<String,
         check_part(spec, &path, &text, range, &mut out)?;
     }
     Ok(out)
+}
+
+/// The verdict of its CSV text.
+fn verdict_of(text: &str) -> Option<Verdict> {
+    [
+        Verdict::Ok,
+        Verdict::NearResonance,
+        Verdict::EnergyLimited,
+        Verdict::AboveYield,
+    ]
+    .into_iter()
+    .find(|v| v.as_str() == text)
+}
+
+/// One row of a checked `plan.csv` (`line` for the errors), every field by its column name.
+fn row_from_fields(path: &Path, line: usize, fields: &[&str]) -> Result<PlanRow, PlanError> {
+    let field = |name: &str| {
+        let i = COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
+        fields.get(i).copied().unwrap_or("")
+    };
+    let num = |name: &str| {
+        field(name).parse::<f64>().map_err(|_| {
+            bad(
+                path,
+                format!("line {line}, {name}"),
+                field(name).into(),
+                "a number",
+            )
+        })
+    };
+    let opt = |name: &str| match field(name) {
+        "" => Ok(None),
+        _ => num(name).map(Some),
+    };
+    let int = |name: &str| {
+        field(name).parse::<usize>().map_err(|_| {
+            bad(
+                path,
+                format!("line {line}, {name}"),
+                field(name).into(),
+                "an integer >= 0",
+            )
+        })
+    };
+    let verdict = verdict_of(field("verdict")).ok_or_else(|| {
+        bad(
+            path,
+            format!("line {line}, verdict"),
+            field("verdict").into(),
+            "ok, near resonance, energy-limited or above yield",
+        )
+    })?;
+    let window = match (opt("window_lo_hz")?, opt("window_hi_hz")?) {
+        (Some(a), Some(b)) => Some((a, b)),
+        _ => None,
+    };
+    let run = match opt("run_duration_s")? {
+        None => None,
+        Some(duration_s) => Some(RunFigures {
+            duration_s,
+            probe_peak_pa: num("run_probe_peak_pa")?,
+            probe_ptp_pa: num("run_probe_ptp_pa")?,
+            string_peak_pa: num("run_string_peak_pa")?,
+            string_ptp_pa: num("run_string_ptp_pa")?,
+            steps: 0,
+        }),
+    };
+    let length_m = num("length_m")?;
+    Ok(PlanRow {
+        rod_count: int("rod_count")?,
+        length_m,
+        n: int("n")?,
+        i: int("i")?,
+        mode_frequency_hz: num("mode_frequency_hz")?,
+        detuning_zeta: num("detuning_zeta")?,
+        steady: LengthResponse {
+            length_m,
+            f0_hz: num("f0_hz")?,
+            depth_m: num("probe_depth_m")?,
+            peak_stress_pa: f64::NAN,
+            ptp_stress_pa: num("probe_ptp_stress_pa")?,
+            string_peak_stress_pa: num("string_peak_stress_pa")?,
+            string_ptp_stress_pa: num("string_ptp_stress_pa")?,
+            string_ptp_depth_m: num("string_ptp_depth_m")?,
+            bottom_ptp_displacement_m: f64::NAN,
+        },
+        steady_work_per_blow_j: num("steady_work_per_blow_j")?,
+        energy_factor: num("energy_factor")?,
+        tau_s: num("tau_s")?,
+        time_at_length_s: num("time_at_length_s")?,
+        buildup_factor: num("buildup_factor")?,
+        resonant_ptp_pa: num("resonant_ptp_pa")?,
+        reached_ptp_pa: num("reached_ptp_pa")?,
+        reached_peak_pa: num("reached_peak_pa")?,
+        energy_limited_ptp_pa: num("energy_limited_ptp_pa")?,
+        energy_limited_peak_pa: num("energy_limited_peak_pa")?,
+        continuum_ptp_pa: num("continuum_ptp_pa")?,
+        damage_per_hour: num("damage_per_hour")?,
+        damage_at_length: num("damage_at_length")?,
+        damage_at_length_energy_limited: num("damage_at_length_energy_limited")?,
+        window_hz: window,
+        safe_fraction: num("safe_fraction")?,
+        verdict,
+        run,
+    })
+}
+
+/// The plan's table from the text of a merged (checked) `plan.csv` at `path`: the rows the
+/// summary and the plot are drawn from (see the module doc for the two figures not in it).
+pub fn table_from_csv(spec: &PlanSpec, path: &Path, text: &str) -> Result<PlanTable, PlanError> {
+    let mut lines = text.lines();
+    if lines.next() != Some(COLUMNS.join(",").as_str()) {
+        return Err(bad(
+            path,
+            "line 1".into(),
+            "(header)".into(),
+            "the plan CSV header",
+        ));
+    }
+    let rows = lines
+        .enumerate()
+        .map(|(j, l)| {
+            let fields: Vec<&str> = l.split(',').collect();
+            if fields.len() != COLUMNS.len() {
+                return Err(bad(
+                    path,
+                    format!("line {}", j + 2),
+                    format!("{} fields", fields.len()),
+                    &format!("{} fields", COLUMNS.len()),
+                ));
+            }
+            row_from_fields(path, j + 2, &fields)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(PlanTable {
+        rows,
+        closed_form: spec.scenario.string.as_uniform().is_some(),
+    })
 }

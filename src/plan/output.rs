@@ -227,6 +227,24 @@ fn time_domain_summary(o: &mut String, t: &PlanTable) {
     }
 }
 
+/// Writes `plan.csv` (the text `csv`, [`to_csv`] of the table or the merged parts),
+/// `plan.svg` and `summary.md` of `t` into `dir`; returns the summary.
+pub fn write_outputs(
+    spec: &PlanSpec,
+    t: &PlanTable,
+    csv: &str,
+    dir: &Path,
+) -> Result<String, PlanError> {
+    let csv_path = dir.join("plan.csv");
+    let svg = dir.join("plan.svg");
+    let md = dir.join("summary.md");
+    std::fs::write(&csv_path, csv).map_err(|e| io(&csv_path, e))?;
+    write_plot(spec, t, &svg)?;
+    let text = summary(spec, t, &csv_path, &svg);
+    std::fs::write(&md, &text).map_err(|e| io(&md, e))?;
+    Ok(text)
+}
+
 fn io(path: &Path, e: impl std::fmt::Display) -> PlanError {
     PlanError::Io {
         path: path.to_path_buf(),
