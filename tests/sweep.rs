@@ -795,3 +795,109 @@ fn resonance_ranked_by_steady_stress() {
     }
     assert_eq!((rows[0][1], rows[0][2]), (1.0, 1.0), "128.07 m first");
 }
+
+/// The time-domain sweep's energy columns against `dthsim run` of the same case: the paper's
+/// pulse on 200 elements at 60 m and at the resonant 128.07 m for 0.2 s (4 blows).
+/// `last_period_work_j` equals the run's work per blow over its last period, the external work
+/// of `energy.csv` (every step sampled: `sample_rate_hz` above `1 / dt`) at the last step minus
+/// at the first step at or after `t_end - T`, the window the sweep uses. Tolerance: both
+/// integrate the same steps, but the sweep's sparse output lets the solver jump force-free
+/// stretches in closed form, so the accumulated work may differ by the rounding of the sums,
+/// `2 eps` per step of the largest |work| (`steps x 2.2e-16 x max |W|`, ~1e-9 J here).
+/// `energy_limited_ptp_stress_pa` is the probe's p2p times `sqrt(E_blow / W)` (311 J; reached at
+/// 128.07 m, where the last period's work already exceeds it) and is empty without `[hammer]`.
+#[test]
+fn time_domain_sweep_reports_last_period_work_as_the_run() {
+    let dir = std::env::temp_dir().join(format!("dthsim-sweep-work-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = std::fs::read_to_string(root().join("scenarios/paper-l4-60m.toml"))
+        .unwrap()
+        .replace(
+            "[mesh]",
+            "[output]\nsample_rate_hz = 1e7\n[mesh]\nelements = 200",
+        );
+    let no_hammer = base[..base.find("[hammer]").unwrap()].to_string();
+    std::fs::write(dir.join("l4.toml"), &base).unwrap();
+    std::fs::write(dir.join("l4-no-hammer.toml"), &no_hammer).unwrap();
+    let lengths = [60.0, 128.07];
+    let spec_text = |scenario: &str| {
+        format!(
+            "name = \"work\"\nscenario = \"{scenario}\"\nmethod = \"time_domain\"\nduration_s = 0.2\ndepth_fraction = 0.3\noutput = \"w.csv\"\n[[parameters]]\nkey = \"string.sections[0].length_m\"\nvalues = [60.0, 128.07]\n"
+        )
+    };
+    std::fs::write(dir.join("spec.toml"), spec_text("l4.toml")).unwrap();
+    std::fs::write(dir.join("spec-nh.toml"), spec_text("l4-no-hammer.toml")).unwrap();
+    let t = run_sweep(&SweepSpec::load(&dir.join("spec.toml")).unwrap(), None).unwrap();
+    let work = t.column("last_period_work_j").unwrap();
+    let ptp = t.column("ptp_stress_pa").unwrap();
+    let bound = t.column("energy_limited_ptp_stress_pa").unwrap();
+    let e_blow = 0.5 * 12.0 * 7.2 * 7.2;
+    for (j, &l) in lengths.iter().enumerate() {
+        let scen = dir.join(format!("run-{j}.toml"));
+        std::fs::write(
+            &scen,
+            base.replace("length_m = 60.0", &format!("length_m = {l:?}")),
+        )
+        .unwrap();
+        let csv = dir.join(format!("csv-{j}"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_dthsim"))
+            .args(["run", scen.to_str().unwrap(), "--duration", "0.2", "--yes"])
+            .args(["-o", dir.join(format!("run-{j}.mcap")).to_str().unwrap()])
+            .args(["--csv", csv.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(csv.join("energy.csv")).unwrap();
+        let mut lines = text.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let (ct, cw) = (
+            head.iter().position(|h| *h == "t_s").unwrap(),
+            head.iter().position(|h| *h == "external_work_j").unwrap(),
+        );
+        let rows: Vec<(f64, f64)> = lines
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[ct].parse().unwrap(), f[cw].parse().unwrap())
+            })
+            .collect();
+        let steps = t.column("steps").unwrap()[j];
+        assert_eq!(rows.len() as f64, steps + 1.0, "every step sampled");
+        let first = rows.iter().find(|r| r.0 >= 0.2 - 0.05).unwrap();
+        let last = rows.last().unwrap();
+        let run_work = last.1 - first.1;
+        let scale = rows.iter().fold(0.0f64, |m, r| m.max(r.1.abs()));
+        let tol = steps * 2.0 * f64::EPSILON * scale;
+        println!(
+            "{l} m: sweep last-period work {:.6} J, run {run_work:.6} J (difference {:.2e} J, tolerance {tol:.2e} J); p2p {:.2} MPa, energy-limited {:.2} MPa",
+            work[j],
+            work[j] - run_work,
+            ptp[j] * 1e-6,
+            bound[j] * 1e-6
+        );
+        assert!(
+            (work[j] - run_work).abs() <= tol,
+            "{l} m: {} vs {run_work}",
+            work[j]
+        );
+        assert!(run_work > 0.0);
+        let k = dthsim::analytic::energy::energy_limited_factor(e_blow, work[j]);
+        assert_eq!(bound[j], ptp[j] * k, "{l} m");
+    }
+    assert!(
+        work[1] > e_blow && bound[1] < ptp[1],
+        "the bound acts at 128.07 m"
+    );
+    assert!(work[0] < e_blow && bound[0] == ptp[0], "and not at 60 m");
+    let nh = run_sweep(&SweepSpec::load(&dir.join("spec-nh.toml")).unwrap(), None).unwrap();
+    assert_eq!(nh.column("last_period_work_j").unwrap(), work);
+    let idx = nh
+        .header
+        .iter()
+        .position(|h| h == "energy_limited_ptp_stress_pa")
+        .unwrap();
+    assert!(nh
+        .rows
+        .iter()
+        .all(|(_, r)| r.split(',').nth(idx - 1) == Some("")));
+}

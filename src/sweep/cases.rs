@@ -124,18 +124,7 @@ pub fn series_at(s: &Scenario, f0_hz: f64, harmonics: usize) -> Result<FourierSe
         .ok_or_else(|| SweepError::invalid("f0_hz", f0_hz, "a periodic excitation"))
 }
 
-/// Column names of the result rows of the time-domain method after the swept keys.
-pub const TIME_DOMAIN_COLUMNS: [&str; 9] = [
-    "length_m",
-    "f0_hz",
-    "depth_m",
-    "peak_stress_pa",
-    "ptp_stress_pa",
-    "bottom_ptp_displacement_m",
-    "steps",
-    "dt_s",
-    "elements",
-];
+pub use super::time_domain::TIME_DOMAIN_COLUMNS;
 
 /// The CSV header of the spec's sweep (the first column is `case`).
 pub fn columns(spec: &SweepSpec) -> Vec<String> {
@@ -329,22 +318,7 @@ pub fn run_sweep(spec: &SweepSpec, shard: Option<Shard>) -> Result<SweepTable, S
                             message,
                         }
                     })?;
-                    Ok((
-                        case,
-                        format!(
-                            "{},{},{},{},{},{},{},{},{},{}",
-                            values.join(","),
-                            r.length_m,
-                            r.f0_hz,
-                            r.depth_m,
-                            r.peak_stress_pa,
-                            r.ptp_stress_pa,
-                            r.bottom_ptp_displacement_m,
-                            r.steps,
-                            r.dt_s,
-                            r.elements
-                        ),
-                    ))
+                    Ok((case, format!("{},{}", values.join(","), r.csv_fields())))
                 })
                 .collect::<Result<_, SweepError>>()?;
             (header, rows)

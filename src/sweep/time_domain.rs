@@ -3,6 +3,16 @@
 //! by a [`SummaryObserver`] to peak and peak-to-peak values over the last impact period
 //! `[t_end - T, t_end]` (the steady state is approached as `e^{-zeta w_1 t}`; see docs/physics.md §6
 //! for the time it takes).
+//!
+//! Energy (`docs/physics.md` §8, as the steady-state methods' `steady_work_per_blow_j` and
+//! `energy_limited_string_ptp_pa`): `last_period_work_j` is the work the external forces (the
+//! bottom force, and a feed force if any) do on the string over the last period, the solver's
+//! work accumulator at the last sample minus its value at the first sample of the window (the
+//! first step at or after `t_end - T`: one period to within a step). Where the run has reached
+//! the steady state it is the steady work per blow; during the build-up it is less. Where the
+//! scenario declares the blow energy (`[hammer]`), `energy_limited_ptp_stress_pa` is the
+//! probe's peak-to-peak times `sqrt(E_blow / W)` when `W > E_blow` (else the value itself),
+//! [`crate::analytic::energy::energy_limited_factor`]; empty without a declared blow energy.
 
 use crate::analytic::peak_trough;
 use crate::case::{Case, RunSettings};
@@ -20,6 +30,8 @@ pub struct SummaryObserver {
     window_start_s: f64,
     stress_pa: Vec<f64>,
     bottom_m: Vec<f64>,
+    /// External work at the first and at the last sample of the window, J.
+    work_j: Option<(f64, f64)>,
 }
 
 impl SummaryObserver {
@@ -29,7 +41,14 @@ impl SummaryObserver {
             window_start_s,
             stress_pa: Vec::with_capacity(expected_samples),
             bottom_m: Vec::with_capacity(expected_samples),
+            work_j: None,
         }
+    }
+
+    /// External work on the string from the first to the last sample of the window, J (0
+    /// without samples).
+    pub fn window_work_j(&self) -> f64 {
+        self.work_j.map_or(0.0, |(a, b)| b - a)
     }
 
     /// `(peak |sigma|, peak-to-peak sigma)` at the first probe over the window, in pascals.
@@ -59,6 +78,8 @@ impl Observer for SummaryObserver {
             self.stress_pa
                 .push(s.probe_stress_pa.first().copied().unwrap_or(0.0));
             self.bottom_m.push(s.bottom_u_rel_m);
+            let first = self.work_j.map_or(s.work_j, |w| w.0);
+            self.work_j = Some((first, s.work_j));
         }
         Ok(())
     }
@@ -88,6 +109,48 @@ pub struct CaseSummary {
     pub dt_s: f64,
     /// Elements.
     pub elements: usize,
+    /// Work of the external forces on the string over the last period, J (module doc).
+    pub last_period_work_j: f64,
+    /// Energy-limited bound of the probe's peak-to-peak stress, Pa (`None`: the scenario
+    /// declares no blow energy).
+    pub energy_limited_ptp_stress_pa: Option<f64>,
+}
+
+/// Column names of the result rows of the time-domain method after the swept keys.
+pub const TIME_DOMAIN_COLUMNS: [&str; 11] = [
+    "length_m",
+    "f0_hz",
+    "depth_m",
+    "peak_stress_pa",
+    "ptp_stress_pa",
+    "bottom_ptp_displacement_m",
+    "steps",
+    "dt_s",
+    "elements",
+    "last_period_work_j",
+    "energy_limited_ptp_stress_pa",
+];
+
+impl CaseSummary {
+    /// The CSV fields of [`TIME_DOMAIN_COLUMNS`] (shortest round-trip numbers; the bound empty
+    /// without a declared blow energy).
+    pub fn csv_fields(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            self.length_m,
+            self.f0_hz,
+            self.depth_m,
+            self.peak_stress_pa,
+            self.ptp_stress_pa,
+            self.bottom_ptp_displacement_m,
+            self.steps,
+            self.dt_s,
+            self.elements,
+            self.last_period_work_j,
+            self.energy_limited_ptp_stress_pa
+                .map_or(String::new(), |v| v.to_string())
+        )
+    }
 }
 
 /// Integrates `s` for `duration_s` and summarises the last period at `depth_fraction * l`.
@@ -123,6 +186,7 @@ pub fn run_case(s: &Scenario, duration_s: f64, depth_fraction: f64) -> Result<Ca
         .simulate(&spec, &mut obs, None)
         .map_err(|e| e.to_string())?;
     let (peak, ptp) = obs.stress_summary();
+    let work = obs.window_work_j();
     Ok(CaseSummary {
         length_m: length,
         f0_hz: 1.0 / period,
@@ -133,6 +197,10 @@ pub fn run_case(s: &Scenario, duration_s: f64, depth_fraction: f64) -> Result<Ca
         steps: stats.steps,
         dt_s: plan.dt_s,
         elements: case.model.mesh().element_count(),
+        last_period_work_j: work,
+        energy_limited_ptp_stress_pa: s
+            .blow_energy_j
+            .map(|e| ptp * crate::analytic::energy::energy_limited_factor(e, work)),
     })
 }
 

@@ -224,7 +224,16 @@ pub fn check_row(spec: &SweepSpec, case: usize, fields: &[&str]) -> Result<(), S
                     fields[np + 7]
                 ));
             }
-            count(&names[np + 8], fields[np + 8])
+            count(&names[np + 8], fields[np + 8])?;
+            finite(&names[np + 9], fields[np + 9], false)?;
+            match (s.blow_energy_j, fields[np + 10]) {
+                (None, "") => Ok(()),
+                (Some(_), f) => finite(&names[np + 10], f, true).map(|_| ()),
+                (None, f) => Err(format!(
+                    "`{}` = {f} but the scenario declares no blow energy (expected empty)",
+                    names[np + 10]
+                )),
+            }
         }
     }
 }
