@@ -700,6 +700,95 @@ gap_m = 0.0
         assert_eq!(s.blow_timing, Some(SPEC));
     }
 
+    /// The striker (`string_load = "striker"`) takes the same schedule, in the library: a rigid
+    /// striker against a fixed string end (a wall) is launched at the schedule's steps at
+    /// `v0 a_k` (energy `m (v0 a_k)^2 / 2`); a schedule whose first blow comes after `t = 0`
+    /// launches nothing before it; a table set after the first step is refused.
+    #[test]
+    fn striker_launches_follow_the_schedule() {
+        use dthsim::contact::{
+            BodySpec, ContactLaw, ContactModel, ContactSpec, RockLaw, StringLoad,
+        };
+        use dthsim::solver::BottomLoad;
+        let law = ContactLaw {
+            stiffness_n_m: 1e9,
+            derived: false,
+            gap_m: 0.0,
+            damping_n_s_m: 0.0,
+        };
+        let piston = BodySpec::Rigid { mass_kg: 5.0 };
+        let c = ContactSpec {
+            piston,
+            bit: piston,
+            piston_bit: law,
+            string_load: StringLoad::Striker(law),
+            rock: RockLaw {
+                loading_stiffness_n_m: 1.0,
+                unloading_stiffness_n_m: 1.0,
+                gap_m: 0.0,
+            },
+            impact_velocity_m_s: 4.0,
+            period_s: 0.01,
+        };
+        let dt = 1e-6;
+        let spec = JitterSpec {
+            seed: 0,
+            time_jitter_s: 1e-3,
+            period_walk_s: 0.0,
+            amplitude_scatter: 0.2,
+            f0_drift_hz_per_s: 0.0,
+        };
+        // a seed whose first blow comes after t = 0
+        let seed = (0..1000u64)
+            .find(|&s| {
+                BlowSchedule::new(JitterSpec { seed: s, ..spec }, 100.0)
+                    .unwrap()
+                    .next()
+                    .unwrap()
+                    .time_s
+                    > 1e-4
+            })
+            .unwrap();
+        let spec = JitterSpec { seed, ..spec };
+        let mut m = ContactModel::new(&c, dt)
+            .unwrap()
+            .with_blow_timing(Some(spec))
+            .unwrap();
+        let want: Vec<_> = BlowSchedule::new(spec, 100.0).unwrap().take(12).collect();
+        m.solve(0.0, 0.0, 0.0, 0.0, 0.0).unwrap();
+        assert_eq!(m.state().blow, 0, "nothing launched before the first blow");
+        let steps = (0.1 / dt) as usize;
+        for n in 1..=steps {
+            m.solve(n as f64 * dt, 0.0, 0.0, 0.0, 0.0).unwrap();
+        }
+        m.finish_blow();
+        let got = m.blows();
+        assert!(got.len() >= 9, "{} blows", got.len());
+        let mut previous: Option<f64> = None;
+        for (b, w) in got.iter().zip(&want) {
+            let target = previous.map_or(w.time_s.max(0.0), |p| w.time_s.max(p + dt));
+            assert!(
+                (b.start_s - target).abs() <= 0.5 * dt * (1.0 + 1e-6),
+                "{b:?} vs {w:?}"
+            );
+            let e = 0.5 * 5.0 * (4.0 * w.amplitude).powi(2);
+            assert!((b.piston_energy_j - e).abs() <= 1e-12 * e, "{b:?} vs {e}");
+            previous = Some(b.start_s);
+        }
+        let mut started = ContactModel::new(&c, dt).unwrap();
+        started.solve(0.0, 0.0, 0.0, 0.0, 0.0).unwrap();
+        started.solve(dt, 0.0, 0.0, 0.0, 0.0).unwrap();
+        let e = started
+            .with_blow_timing(Some(spec))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("blow_timing") && e.contains("before the first step"),
+            "{e}"
+        );
+    }
+
     /// `E[a^2]` of `a = max(0, 1 + s Z)`: `int_{-1/s}^{inf} (1 + s z)^2 phi(z) dz` by
     /// 16-point Gauss-Legendre on 400 panels to `z = 12` (the tail beyond is < 1e-30).
     fn mean_square_amplitude(s: f64) -> f64 {
