@@ -889,7 +889,8 @@ fn time_domain_sweep_reports_last_period_work_as_the_run() {
         "the bound acts at 128.07 m"
     );
     assert!(work[0] < e_blow && bound[0] == ptp[0], "and not at 60 m");
-    let nh = run_sweep(&SweepSpec::load(&dir.join("spec-nh.toml")).unwrap(), None).unwrap();
+    let nh_spec = SweepSpec::load(&dir.join("spec-nh.toml")).unwrap();
+    let nh = run_sweep(&nh_spec, None).unwrap();
     assert_eq!(nh.column("last_period_work_j").unwrap(), work);
     let idx = nh
         .header
@@ -900,4 +901,32 @@ fn time_domain_sweep_reports_last_period_work_as_the_run() {
         .rows
         .iter()
         .all(|(_, r)| r.split(',').nth(idx - 1) == Some("")));
+    // the checked merge takes the new columns, and refuses a bound where no blow energy is
+    // declared (naming the column)
+    let parts: Vec<PathBuf> = (1..=2)
+        .map(|k| {
+            let p = dir.join(format!("nh-{k}.csv"));
+            run_sweep(&nh_spec, Some(Shard { index: k, count: 2 }))
+                .unwrap()
+                .write(&p)
+                .unwrap();
+            p
+        })
+        .collect();
+    assert_eq!(
+        dthsim::sweep::merge_checked(&nh_spec, &parts)
+            .unwrap()
+            .to_csv(),
+        nh.to_csv()
+    );
+    let text = std::fs::read_to_string(&parts[1]).unwrap();
+    std::fs::write(&parts[1], text.replace(",\n", ",1\n")).unwrap();
+    let e = dthsim::sweep::merge_checked(&nh_spec, &parts)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("energy_limited_ptp_stress_pa") && e.contains("no blow energy"),
+        "{e}"
+    );
 }
