@@ -71,6 +71,8 @@ impl Map {
 #[derive(Debug, Clone)]
 struct Level {
     steps: u64,
+    /// No constant load: every affine coefficient is zero ([`Level::unloaded`]).
+    unloaded: bool,
     huu: Vec<f64>,
     huv: Vec<f64>,
     hu1: Vec<f64>,
@@ -88,8 +90,9 @@ struct Level {
 impl Level {
     fn from_maps(steps: u64, maps: &[Map]) -> Self {
         let g = |f: &dyn Fn(&Map) -> f64| maps.iter().map(f).collect::<Vec<f64>>();
-        Self {
+        let mut level = Self {
             steps,
+            unloaded: false,
             huu: g(&|m| m.h[0][0]),
             huv: g(&|m| m.h[0][1]),
             hu1: g(&|m| m.h[0][2]),
@@ -102,12 +105,84 @@ impl Level {
             qvv: g(&|m| m.q[1][1]),
             qv1: g(&|m| 2.0 * m.q[1][2]),
             q11: g(&|m| m.q[2][2]),
-        }
+        };
+        level.unloaded = level.unloaded();
+        level
     }
 
-    /// Applies the jump to `(u, v)`; returns (work of the constant load, dissipation).
-    /// Lanes of four with independent partial sums, so the pass vectorises.
+    /// Whether the constant load is zero (no affine part): the pass then reads seven arrays
+    /// instead of twelve, with the same bits (the terms it leaves out are exact zeros).
+    fn unloaded(&self) -> bool {
+        [&self.hu1, &self.hv1, &self.qu1, &self.qv1, &self.q11]
+            .iter()
+            .all(|a| a.iter().all(|&x| x == 0.0))
+    }
+
+    /// Applies the jump to `(u, v)`; returns (work of the constant load, dissipation). The
+    /// same code compiled for the baseline target and with AVX2 (chosen at run time; no fused
+    /// multiply-add, so both give the same bits).
     fn apply(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the pass only reads and writes
+            // the slices it is given.
+            return unsafe { self.apply_avx2(u, v, f) };
+        }
+        self.apply_body(u, v, f)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn apply_avx2(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
+        self.apply_body(u, v, f)
+    }
+
+    #[inline(always)]
+    fn apply_body(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
+        if self.unloaded {
+            return (0.0, self.apply_unloaded(u, v));
+        }
+        self.apply_loaded(u, v, f)
+    }
+
+    /// [`Level::apply`] without the constant load: the dissipation.
+    #[inline(always)]
+    fn apply_unloaded(&self, u: &mut [f64], v: &mut [f64]) -> f64 {
+        let n = u.len();
+        let mut diss = [0.0f64; 4];
+        let lanes = n / 4 * 4;
+        {
+            let it = u[..lanes]
+                .chunks_exact_mut(4)
+                .zip(v[..lanes].chunks_exact_mut(4))
+                .zip(self.huu[..lanes].chunks_exact(4))
+                .zip(self.huv[..lanes].chunks_exact(4))
+                .zip(self.hvu[..lanes].chunks_exact(4))
+                .zip(self.hvv[..lanes].chunks_exact(4))
+                .zip(self.quu[..lanes].chunks_exact(4))
+                .zip(self.quv[..lanes].chunks_exact(4))
+                .zip(self.qvv[..lanes].chunks_exact(4));
+            for ((((((((u4, v4), a), b), e), g), p), q), s) in it {
+                for l in 0..4 {
+                    let (x, y) = (u4[l], v4[l]);
+                    diss[l] += x * (p[l] * x + q[l] * y) + y * (s[l] * y);
+                    u4[l] = a[l] * x + b[l] * y;
+                    v4[l] = e[l] * x + g[l] * y;
+                }
+            }
+        }
+        for i in lanes..n {
+            let (x, y) = (u[i], v[i]);
+            diss[0] += x * (self.quu[i] * x + self.quv[i] * y) + y * (self.qvv[i] * y);
+            u[i] = self.huu[i] * x + self.huv[i] * y;
+            v[i] = self.hvu[i] * x + self.hvv[i] * y;
+        }
+        (diss[0] + diss[1]) + (diss[2] + diss[3])
+    }
+
+    /// Lanes of four with independent partial sums, so the pass vectorises.
+    #[inline(always)]
+    fn apply_loaded(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
         let n = u.len();
         let mut work = [0.0f64; 4];
         let mut diss = [0.0f64; 4];
