@@ -7,7 +7,7 @@
 //! `~ 1e5 steps x 1e-16 x (energy / work) << 1e-6`.
 
 use dthsim::case::{Case, RunSettings};
-use dthsim::contact::{MonitorHandle, StringEnergy, TotalLedger};
+use dthsim::contact::{ContactRecord, StringEnergy, TotalLedger};
 use dthsim::solver::{FieldFrame, Observer, Sample};
 
 const SCENARIO: &str = r#"
@@ -47,16 +47,20 @@ loading_stiffness_n_m = 6.0e8
 unloading_stiffness_n_m = 6.0e8
 "#;
 
+/// The contact figures reach the observer through the loop (`Observer::contact`, just before
+/// the sample of the same step).
 struct Ledger {
-    monitor: MonitorHandle,
     worst: f64,
     last: TotalLedger,
+    /// Contact records and samples seen (one record per sample).
+    records: u64,
     samples: u64,
 }
 
 impl Observer for Ledger {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
-        let t = self.monitor.borrow().ledger.total(&StringEnergy {
+    fn contact(&mut self, s: &Sample, c: &ContactRecord<'_>) -> Result<(), String> {
+        assert_eq!(c.state.t_s, s.t_s, "the record is of the sample's step");
+        let t = c.ledger.total(&StringEnergy {
             kinetic_j: s.kinetic_relative_j + s.kinetic_rigid_j,
             strain_j: s.strain_j,
             dissipated_j: s.dissipated_j,
@@ -64,6 +68,10 @@ impl Observer for Ledger {
         });
         self.worst = self.worst.max(t.relative_residual());
         self.last = t;
+        self.records += 1;
+        Ok(())
+    }
+    fn sample(&mut self, _s: &Sample) -> Result<(), String> {
         self.samples += 1;
         Ok(())
     }
@@ -86,9 +94,9 @@ fn total_energy_residual_of_100_elastic_blows_is_below_1e_minus_6_of_the_work() 
         field_stride: 1,
     });
     let mut obs = Ledger {
-        monitor: m.monitor(),
         worst: 0.0,
         last: TotalLedger::default(),
+        records: 0,
         samples: 0,
     };
     case.simulate_with(&spec, Some(&mut m), &mut obs, None)
@@ -102,6 +110,8 @@ fn total_energy_residual_of_100_elastic_blows_is_below_1e_minus_6_of_the_work() 
     );
     eprintln!("train residual {:.3e} J", m.ledger().train_residual_j());
     assert_eq!(blows, 100);
+    // one record per sample: 0.5 s / (50 x 2e-6 s) = 5000 samples after the one at rest
+    assert_eq!((obs.records, obs.samples), (5001, 5001));
     // the ledger is not trivially zero: energy went everywhere
     assert!(
         l.work_in_j > 100.0 * 0.5 * 12.0 * 7.2 * 7.2 * 0.99,

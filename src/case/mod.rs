@@ -14,6 +14,7 @@
 //! Scenario --Case::from_scenario--> Case { plan, model, forcing, probes }
 //!     Case::run_spec(settings)           -> RunSpec (what to sample, for how long)
 //!     Case::simulate(&spec, obs, stop)   -> RunStats (prescribed or contact, as the scenario says)
+//!     Case::execute(&spec, contact, obs, stop) -> Execution { reason: StopReason, stats }
 //! ```
 
 use crate::contact::{ContactError, ContactModel, ContactSpec};
@@ -23,7 +24,8 @@ use crate::model::Damping;
 use crate::model::{FeModel, MassMatrix, Mesh, MeshResolution};
 use crate::scenario::{MethodChoice, Probe, Scenario};
 use crate::solver::{
-    simulate_driven, Forcing, Observer, ProbeSpec, RunSpec, RunStats, SolverError, StopFlag,
+    EngineOptions, Forcing, Observer, ProbeSpec, RunSpec, RunStats, Simulation, SolverError,
+    StopFlag, StopReason,
 };
 
 pub mod results;
@@ -121,6 +123,28 @@ pub struct RunSettings {
     pub dense_from_s: f64,
     /// Node stride of field snapshots (>= 1).
     pub field_stride: usize,
+}
+
+/// How a run of a case ended ([`Case::execute`]), with the statistics the simulation kept.
+#[derive(Debug)]
+pub struct Execution {
+    /// Why the loop returned ([`StopReason`]: finished, interrupted, a guard failed with its
+    /// figures), or the error that ended it (the setup, the observer or the contact model).
+    pub reason: Result<StopReason, SolverError>,
+    /// The statistics as the simulation kept them, also after a failure during the loop
+    /// (steps, simulated time, wall times, peaks up to the failure). A setup that failed
+    /// has run nothing: its statistics hold only the model's equations.
+    pub stats: RunStats,
+}
+
+impl Execution {
+    /// The statistics of a finished or interrupted run, else the error (a guard's included).
+    pub fn into_result(self) -> Result<RunStats, SolverError> {
+        match self.reason {
+            Ok(StopReason::Finished | StopReason::Interrupted) => Ok(self.stats),
+            Ok(StopReason::GuardFailed(e)) | Err(e) => Err(e),
+        }
+    }
 }
 
 /// Builds the FE model of a scenario for a given plan (the plan's mesh, mass matrix and the
@@ -295,8 +319,9 @@ impl Case {
             })
     }
 
-    /// Integrates the case with a contact model the caller holds (to read its monitor and
-    /// per-blow figures). A contact case given no model gets a fresh one; a prescribed case
+    /// Integrates the case with a contact model the caller holds (to read its per-blow figures
+    /// afterwards; its figures during the run reach `observer` through
+    /// [`Observer::contact`]). A contact case given no model gets a fresh one; a prescribed case
     /// ignores `contact`: the forcing is always the scenario's.
     pub fn simulate_with(
         &self,
@@ -305,10 +330,61 @@ impl Case {
         observer: &mut dyn Observer,
         stop: Option<&StopFlag>,
     ) -> Result<RunStats, SolverError> {
+        self.execute(spec, contact, observer, stop).into_result()
+    }
+
+    /// Runs the case as an executor: builds the [`Simulation`] for the scenario's forcing
+    /// (as [`Case::simulate_with`]), runs it to the end or to a stop request and returns its
+    /// [`StopReason`] with the statistics it kept, also after a failure.
+    /// `integration.method = "exact"` runs the exact integrator instead
+    /// ([`crate::solver::exact`]), which keeps no statistics after a failure: then they hold the
+    /// failure's step and time alone.
+    pub fn execute(
+        &self,
+        spec: &RunSpec,
+        contact: Option<&mut ContactModel>,
+        observer: &mut dyn Observer,
+        stop: Option<&StopFlag>,
+    ) -> Execution {
         let model = &self.model;
+        let failed = |e: SolverError| {
+            let (t_end_s, steps) = e.when().unwrap_or((0.0, 0));
+            Execution {
+                reason: Err(e),
+                stats: RunStats {
+                    steps,
+                    dofs: model.dof_count(),
+                    t_end_s,
+                    ..RunStats::default()
+                },
+            }
+        };
         if self.scenario.integration.method == MethodChoice::Exact {
-            return self.simulate_exact(spec, observer, stop);
+            return match self.simulate_exact(spec, observer, stop) {
+                Ok(stats) if stats.interrupted => Execution {
+                    reason: Ok(StopReason::Interrupted),
+                    stats,
+                },
+                Ok(stats) => Execution {
+                    reason: Ok(StopReason::Finished),
+                    stats,
+                },
+                Err(e) => failed(e),
+            };
         }
+        let run = |forcing: Forcing<'_>, observer: &mut dyn Observer| {
+            let opts = EngineOptions::default();
+            match Simulation::new(model, spec, None, forcing, observer, &opts) {
+                Ok(mut sim) => {
+                    let reason = sim.run(observer, stop);
+                    Execution {
+                        reason,
+                        stats: sim.stats().clone(),
+                    }
+                }
+                Err(e) => failed(e),
+            }
+        };
         match (&self.forcing, contact) {
             (CaseForcing::Prescribed(e), _) => {
                 // `[blow_timing]`: the jittered train of the pulse, scheduled before the loop
@@ -316,34 +392,32 @@ impl Case {
                     .scenario
                     .blow_timing
                     .map(|j| crate::excitation::jitter::JitteredTrain::new(j, e, spec.duration_s))
-                    .transpose()
-                    .map_err(|message| SolverError::BottomLoad {
-                        time_s: 0.0,
-                        step: 0,
-                        message,
-                    })?;
+                    .transpose();
+                let train = match train {
+                    Ok(t) => t,
+                    Err(message) => {
+                        return failed(SolverError::BottomLoad {
+                            time_s: 0.0,
+                            step: 0,
+                            message,
+                        })
+                    }
+                };
                 let force = |t: f64| train.as_ref().map_or_else(|| e.force(t), |j| j.force(t));
-                simulate_driven(
-                    model,
-                    spec,
-                    None,
-                    Forcing::Prescribed(&force),
-                    observer,
-                    stop,
-                )
+                run(Forcing::Prescribed(&force), observer)
             }
-            (CaseForcing::Contact(_), Some(m)) => {
-                simulate_driven(model, spec, None, Forcing::Coupled(m), observer, stop)
-            }
-            (CaseForcing::Contact(c), None) => {
-                let mut m = self.build_contact(c).map_err(|e| SolverError::BottomLoad {
+            (CaseForcing::Contact(_), Some(m)) => run(Forcing::Contact(m), observer),
+            (CaseForcing::Contact(c), None) => match self.build_contact(c) {
+                Ok(mut m) => {
+                    m.set_keep_blows(false);
+                    run(Forcing::Contact(&mut m), observer)
+                }
+                Err(e) => failed(SolverError::BottomLoad {
                     time_s: 0.0,
                     step: 0,
                     message: e.to_string(),
-                })?;
-                m.set_keep_blows(false);
-                simulate_driven(model, spec, None, Forcing::Coupled(&mut m), observer, stop)
-            }
+                }),
+            },
         }
     }
 

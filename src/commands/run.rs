@@ -11,11 +11,11 @@ use crate::output::{
     RunStatus,
 };
 use crate::scenario::Scenario;
-use crate::solver::{validate, FieldFrame, Observer, RunStats, Sample, StopFlag};
+use crate::solver::{validate, FieldFrame, Observer, RunStats, Sample, StopFlag, StopReason};
 
 use super::progress::Progress;
 use super::CommandError;
-use crate::case::{Case, CaseForcing, RunSettings};
+use crate::case::{Case, CaseForcing, Execution, RunSettings};
 
 pub use crate::case::{DEFAULT_DURATION_S, DEFAULT_FIELD_RATE_HZ, DEFAULT_SAMPLE_RATE_HZ};
 /// Energy a blow may create, relative to the piston's, before the run warns that it is not
@@ -204,8 +204,6 @@ struct McapObserver<'a> {
     setup_modal: String,
     setup_physical: String,
     error: Option<crate::output::OutputError>,
-    /// The contact model's shared state (runs with `bottom.kind = "contact"`).
-    contact: Option<crate::contact::MonitorHandle>,
     /// The CSV tables (`--csv`, `[output] csv`).
     csv: Option<&'a mut CsvRecorder>,
     /// The total energy ledger at the last sample, and its largest relative residual.
@@ -248,17 +246,33 @@ impl McapObserver<'_> {
         })
     }
 
+    /// The `blow N at t` log lines of the blows that started by `t_s` (once each).
+    fn blow_starts(&mut self, t_s: f64) -> Result<(), String> {
+        if let Some(t_period) = self.period_s {
+            while self.next_blow as f64 * t_period <= t_s {
+                let msg = format!(
+                    "blow {} at t = {:.6} s",
+                    self.next_blow + 1,
+                    self.next_blow as f64 * t_period
+                );
+                let r = self.sink.log(t_s, LogLevel::Info, &msg);
+                self.keep(r)?;
+                self.next_blow += 1;
+            }
+        }
+        Ok(())
+    }
+
     /// The contact model's events, per-blow figures and `/contact` message.
     fn contact_sample(
         &mut self,
-        handle: &crate::contact::MonitorHandle,
+        m: &crate::contact::ContactRecord<'_>,
         s: &Sample,
     ) -> Result<(), String> {
         let t_s = s.t_s;
-        let mut m = handle.borrow_mut();
-        for w in m.warnings.drain(..) {
+        for w in m.warnings {
             eprintln!("warning: {w}");
-            let r = self.sink.log(t_s, LogLevel::Warning, &w);
+            let r = self.sink.log(t_s, LogLevel::Warning, w);
             self.keep(r)?;
         }
         let total = m.ledger.total(&crate::contact::StringEnergy {
@@ -272,7 +286,7 @@ impl McapObserver<'_> {
             .map_or(0.0, |t| t.1)
             .max(total.relative_residual());
         self.total = Some((total, worst));
-        for e in m.events.drain(..) {
+        for e in m.events {
             let msg = format!(
                 "{} contact {} at t = {:.7} s",
                 e.interface.name(),
@@ -282,17 +296,16 @@ impl McapObserver<'_> {
             let r = self.sink.log(t_s, LogLevel::Info, &msg);
             self.keep(r)?;
         }
-        for b in m.blows.drain(..) {
-            let msg = blow_message(&b);
+        for b in m.blows {
+            let msg = blow_message(b);
             let r = self.sink.log(t_s, LogLevel::Info, &msg);
             self.keep(r)?;
             if let Some(c) = self.csv.as_deref_mut() {
-                let r = c.contact_blow(&b);
+                let r = c.contact_blow(b);
                 self.keep(r)?;
             }
         }
-        let c = m.latest;
-        drop(m);
+        let c = m.state;
         let r = self.sink.write_contact(
             t_s,
             &crate::output::ContactSample {
@@ -357,24 +370,15 @@ impl Observer for McapObserver<'_> {
         self.keep(r)
     }
 
+    /// Contact runs: the driver hands the model's figures over just before the sample (the
+    /// blow-start lines first, as in a run without contact).
+    fn contact(&mut self, s: &Sample, c: &crate::contact::ContactRecord<'_>) -> Result<(), String> {
+        self.blow_starts(s.t_s)?;
+        self.contact_sample(c, s)
+    }
+
     fn sample(&mut self, s: &Sample) -> Result<(), String> {
-        if let Some(t_period) = self.period_s {
-            while self.next_blow as f64 * t_period <= s.t_s {
-                let msg = format!(
-                    "blow {} at t = {:.6} s",
-                    self.next_blow + 1,
-                    self.next_blow as f64 * t_period
-                );
-                let r = self.sink.log(s.t_s, LogLevel::Info, &msg);
-                self.keep(r)?;
-                self.next_blow += 1;
-            }
-        }
-        // --- contact model (issue 6): events, per-blow figures, /contact ---
-        if let Some(handle) = self.contact.clone() {
-            self.contact_sample(&handle, s)?;
-        }
-        // --- end contact model ---
+        self.blow_starts(s.t_s)?;
         let sink = &mut *self.sink;
         let r = sink
             .write_probes(
@@ -658,42 +662,30 @@ fn contact_model(
         sink.log(0.0, LogLevel::Warning, &w)
             .map_err(CommandError::Output)?;
     }
-    m.monitor().borrow_mut().record_events = true;
+    m.set_record_events(true);
     m.set_keep_blows(false);
     Ok(Some(m))
 }
 
-/// The run's status, statistics and failure from the loop's result (a failure is logged).
+/// The run's status, statistics and failure from the simulation's stop reason (a failure is
+/// logged); the statistics are the simulation's own, also after a failure.
 fn outcome(
-    result: Result<RunStats, crate::solver::SolverError>,
+    run: Execution,
     sink: &mut McapSink,
-    case: &Case,
-    s: &Scenario,
 ) -> (RunStatus, RunStats, Option<crate::solver::SolverError>) {
-    match result {
-        Ok(stats) if stats.interrupted => (
+    let Execution { reason, stats } = run;
+    match reason {
+        Ok(StopReason::Finished) => (RunStatus::Complete, stats, None),
+        Ok(StopReason::Interrupted) => (
             RunStatus::Interrupted {
                 at_time_s: stats.t_end_s,
             },
             stats,
             None,
         ),
-        Ok(stats) => (RunStatus::Complete, stats, None),
-        Err(e) => {
-            let (at, step) = e.when().unwrap_or((0.0, 0));
+        Ok(StopReason::GuardFailed(e)) | Err(e) => {
+            let at = e.when().map_or(stats.t_end_s, |(t, _)| t);
             let _ = sink.log(at, LogLevel::Error, &e.to_string());
-            // The loop's own statistics are lost with the error; record what is known.
-            let stats = RunStats {
-                steps: step,
-                dofs: case.model.dof_count(),
-                formulation: if matches!(s.damping, crate::scenario::Damping::Modal { .. }) {
-                    "modal".into()
-                } else {
-                    "physical".into()
-                },
-                t_end_s: at,
-                ..RunStats::default()
-            };
             (
                 RunStatus::Failed {
                     at_time_s: at,
@@ -749,9 +741,9 @@ fn finish_contact(
     opts: &RunOptions,
     total_ledger: Option<&(crate::contact::TotalLedger, f64)>,
 ) -> Result<String, CommandError> {
-    m.monitor().borrow_mut().record_events = false;
+    m.set_record_events(false);
     let last = m.finish_blow();
-    for w in m.monitor().borrow_mut().warnings.drain(..) {
+    for w in m.take_warnings() {
         eprintln!("warning: {w}");
         let _ = sink.log(last.end_s, LogLevel::Warning, &w);
     }
@@ -1053,21 +1045,21 @@ pub fn run(
         setup_modal,
         setup_physical,
         error: None,
-        contact: contact.as_ref().map(|m| m.monitor()),
         csv: csv.as_mut(),
         total: None,
         probe_names: case.probes.iter().map(|p| p.name.clone()).collect(),
         envelope: None,
         exact_extrema: opts.exact_extrema,
     };
-    let result = case.simulate_with(&spec, contact.as_mut(), &mut obs, stop);
+    // the executor: its stop reason and its own statistics (also after a failure)
+    let execution = case.execute(&spec, contact.as_mut(), &mut obs, stop);
     // --- end contact model ---
     let write_error = obs.error.take();
     let total_ledger = obs.total;
     let envelope = obs.envelope.take();
     drop(obs);
     let wall_s = t0.elapsed().as_secs_f64();
-    let (status, stats, failure) = outcome(result, &mut sink, &case, &s);
+    let (status, stats, failure) = outcome(execution, &mut sink);
     progress.finish(stats.t_end_s);
     if let Some(e) = write_error {
         // The sink failed while writing (disk full, ...): report that error.

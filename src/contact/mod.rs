@@ -81,8 +81,7 @@ pub mod spec;
 pub use check::{check_lines, resolution_warnings, striker_advice};
 pub use error::ContactError;
 pub use model::{
-    BlowSummary, ContactEvent, ContactLedger, ContactModel, ContactMonitor, ContactState,
-    ContactStats, Interface, MonitorHandle, StringEnd, StringEnergy, TotalLedger,
-    MAX_CLOSINGS_PER_BLOW,
+    BlowSummary, ContactEvent, ContactLedger, ContactModel, ContactRecord, ContactState,
+    ContactStats, Interface, StringEnd, StringEnergy, TotalLedger, MAX_CLOSINGS_PER_BLOW,
 };
 pub use spec::{rod_on_rod_stiffness_n_m, BodySpec, ContactLaw, ContactSpec, RockLaw, StringLoad};

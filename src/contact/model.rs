@@ -9,9 +9,6 @@
 //! iterations, all 12 branch combinations are tried (the laws are monotone and the
 //! flexibilities positive definite, so exactly one is consistent).
 
-use std::cell::RefCell;
-use std::rc::Rc;
-
 use super::body::{Body, EndResponse};
 use super::rock::{Rock, RockPiece};
 use super::spec::{ContactLaw, ContactSpec};
@@ -142,25 +139,25 @@ pub struct ContactStats {
 /// rock and meets the string); more is contact chatter.
 pub const MAX_CLOSINGS_PER_BLOW: u64 = 4;
 
-/// What the model shares with an observer (the run command drains it at its cadence).
-#[derive(Debug, Clone, Default)]
-pub struct ContactMonitor {
+/// What the model hands to observers at a sample: the solver's loop builds it from the model
+/// ([`ContactModel::record`]) at its sample cadence, passes it to
+/// `crate::solver::Observer::contact` just before the sample, and then clears the model's
+/// buffers ([`ContactModel::clear_record`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ContactRecord<'a> {
     /// State at the end of the last step.
-    pub latest: ContactState,
-    /// Events since the last drain (recorded only when `record_events` is set).
-    pub events: Vec<ContactEvent>,
-    /// Blows finished since the last drain (recorded only when `record_events` is set).
-    pub blows: Vec<BlowSummary>,
+    pub state: ContactState,
     /// The train's energy ledger at the end of the last step.
     pub ledger: ContactLedger,
-    /// Warnings since the last drain (chatter; always recorded, once per interface).
-    pub warnings: Vec<String>,
-    /// Whether to record events and blows.
-    pub record_events: bool,
+    /// Openings and closings since the last record (recorded only with
+    /// [`ContactModel::set_record_events`]).
+    pub events: &'a [ContactEvent],
+    /// Blows finished since the last record (recorded only with
+    /// [`ContactModel::set_record_events`]).
+    pub blows: &'a [BlowSummary],
+    /// Warnings since the last record (chatter; always recorded, once per interface).
+    pub warnings: &'a [String],
 }
-
-/// Shared handle to a [`ContactMonitor`].
-pub type MonitorHandle = Rc<RefCell<ContactMonitor>>;
 
 /// Energy ledger (trapezoidal work of the contact forces, consistent with Newmark).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -379,7 +376,12 @@ pub struct ContactModel {
     next_launch_s: f64,
     ledger: ContactLedger,
     stats: ContactStats,
-    monitor: MonitorHandle,
+    /// Events, blows and warnings since the last record ([`ContactRecord`]).
+    events: Vec<ContactEvent>,
+    new_blows: Vec<BlowSummary>,
+    warnings: Vec<String>,
+    /// Whether to record events and blows for the observers.
+    record_events: bool,
     finished: Vec<BlowSummary>,
     keep_blows: bool,
 }
@@ -554,7 +556,10 @@ impl ContactModel {
                 ..Default::default()
             },
             stats: ContactStats::default(),
-            monitor: Rc::new(RefCell::new(ContactMonitor::default())),
+            events: Vec::new(),
+            new_blows: Vec::new(),
+            warnings: Vec::new(),
+            record_events: false,
             finished: Vec::new(),
             keep_blows: true,
         })
@@ -576,9 +581,33 @@ impl ContactModel {
     pub fn dt_s(&self) -> f64 {
         self.dt
     }
-    /// Shared monitor for observers.
-    pub fn monitor(&self) -> MonitorHandle {
-        self.monitor.clone()
+    /// Whether the openings, closings and finished blows are recorded for the observers
+    /// ([`ContactRecord::events`], [`ContactRecord::blows`]; default: no).
+    pub fn set_record_events(&mut self, record: bool) {
+        self.record_events = record;
+    }
+    /// The figures for the observers: the state and ledger at the end of the last step, and
+    /// the events, blows and warnings since the last [`ContactModel::clear_record`].
+    pub fn record(&self) -> ContactRecord<'_> {
+        let ledger = self.ledger();
+        ContactRecord {
+            state: self.state_with(ledger.bodies_j + ledger.springs_j + ledger.rock_stored_j),
+            ledger,
+            events: &self.events,
+            blows: &self.new_blows,
+            warnings: &self.warnings,
+        }
+    }
+    /// Forgets the events, blows and warnings handed out in the last record (the buffers keep
+    /// their capacity: no allocation in the time loop once warm).
+    pub fn clear_record(&mut self) {
+        self.events.clear();
+        self.new_blows.clear();
+        self.warnings.clear();
+    }
+    /// Takes the warnings not yet handed out (at the end of a run).
+    pub fn take_warnings(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.warnings)
     }
     /// Whether finished blows are also kept in [`ContactModel::blows`] (default: yes).
     pub fn set_keep_blows(&mut self, keep: bool) {
@@ -631,14 +660,6 @@ impl ContactModel {
         } else {
             (self.piston.nodes(), self.bit.nodes())
         }
-    }
-    /// Shares the state and the ledger with the monitor.
-    fn publish(&mut self) {
-        let l = self.ledger();
-        let st = self.state_with(l.bodies_j + l.springs_j + l.rock_stored_j);
-        let mut m = self.monitor.borrow_mut();
-        m.latest = st;
-        m.ledger = l;
     }
     /// State at the end of the last step.
     pub fn state(&self) -> ContactState {
@@ -772,12 +793,11 @@ impl ContactModel {
         if b.index == 0 {
             return;
         }
-        let mut m = self.monitor.borrow_mut();
         if self.keep_blows {
             self.finished.push(b);
         }
-        if m.record_events {
-            m.blows.push(b);
+        if self.record_events {
+            self.new_blows.push(b);
         }
     }
 
@@ -1069,7 +1089,6 @@ impl ContactModel {
         self.pieces = p;
         self.t = t_next;
         self.stats.steps += 1;
-        self.publish();
         Ok(-f[1])
     }
 
@@ -1112,7 +1131,6 @@ impl ContactModel {
     fn record_events(&mut self, f: &[f64; 3], t_next: f64) {
         let was = [self.f[0] > 0.0, self.f[1] > 0.0, self.f[2] > 0.0];
         let now = [f[0] > 0.0, f[1] > 0.0, f[2] > 0.0];
-        let mut m = self.monitor.borrow_mut();
         for (i, iface) in [
             Interface::PistonBit,
             Interface::BitString,
@@ -1128,7 +1146,7 @@ impl ContactModel {
                     if self.blow.closings[i] == MAX_CLOSINGS_PER_BLOW + 1 {
                         self.stats.chattering_blows[i] += 1;
                         if self.stats.chattering_blows[i] == 1 {
-                            m.warnings.push(format!(
+                            self.warnings.push(format!(
                                 "the {} contact closed {} times in blow {} by t = {t_next:.7} s (more than {MAX_CLOSINGS_PER_BLOW}: it chatters; a resolved impact closes once): check its stiffness against the step (dthsim check) or whether the bodies really meet again and again",
                                 self.interface_name(i),
                                 MAX_CLOSINGS_PER_BLOW + 1,
@@ -1137,8 +1155,8 @@ impl ContactModel {
                         }
                     }
                 }
-                if m.record_events {
-                    m.events.push(ContactEvent {
+                if self.record_events {
+                    self.events.push(ContactEvent {
                         t_s: t_next,
                         interface: iface,
                         closed: now[i],
@@ -1158,7 +1176,6 @@ impl BottomLoad for ContactModel {
             if t_next_s == 0.0 && gu == 0.0 && gv == 0.0 {
                 self.u_s = u0;
                 self.launch(0.0);
-                self.publish();
                 return Ok(0.0);
             }
         }

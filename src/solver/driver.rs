@@ -11,6 +11,7 @@ use super::extrema::{ExtremaTracker, ModalParts};
 use super::jump::Jumper;
 use super::stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
 use super::tridiag::Tri;
+use crate::contact::{ContactModel, ContactRecord};
 use crate::modal::pencil::{ModalRows, SetupEstimate};
 use crate::modal::{FeModes, ModalError};
 use crate::model::{FeModel, TopBoundary};
@@ -263,6 +264,13 @@ pub trait Observer {
     fn envelope(&mut self, _e: &EnvelopeRecord) -> Result<(), String> {
         Ok(())
     }
+    /// The contact model's figures ([`Forcing::Contact`]) at the sample cadence, just before
+    /// [`Observer::sample`] of the same sample `s` (whose string energies complete the
+    /// contact's energy ledger): state, ledger, and the events, blows and warnings since the
+    /// last call.
+    fn contact(&mut self, _s: &Sample, _c: &ContactRecord<'_>) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Cooperative stop request (set from a signal handler).
@@ -442,8 +450,34 @@ pub const ENERGY_GUARD_FROM_STEP: u64 = 1000;
 pub enum Forcing<'a> {
     /// A prescribed history `F(t)`.
     Prescribed(&'a (dyn Fn(f64) -> f64 + Sync)),
-    /// A motion-dependent load solved with each step (contact model).
+    /// A motion-dependent load solved with each step.
     Coupled(&'a mut dyn BottomLoad),
+    /// The piston-bit-rock contact model: coupled like [`Forcing::Coupled`], and its figures
+    /// go to [`Observer::contact`] at every sample.
+    Contact(&'a mut ContactModel),
+}
+
+impl Forcing<'_> {
+    /// The motion-dependent load, if the forcing is one.
+    fn coupled(&mut self) -> Option<&mut dyn BottomLoad> {
+        match self {
+            Forcing::Prescribed(_) => None,
+            Forcing::Coupled(load) => Some(&mut **load),
+            Forcing::Contact(m) => Some(&mut **m),
+        }
+    }
+
+    /// Hands the contact model's figures to the observer (before the sample `s`) and clears
+    /// its buffers; nothing for other forcings.
+    fn report(&mut self, s: &Sample, observer: &mut dyn Observer) -> Result<(), SolverError> {
+        if let Forcing::Contact(m) = self {
+            observer
+                .contact(s, &m.record())
+                .map_err(SolverError::Observer)?;
+            m.clear_record();
+        }
+        Ok(())
+    }
 }
 
 /// Integrates `model` from rest for `spec`. `force(t)` is the bottom force. Returns the stats;
@@ -674,8 +708,7 @@ pub fn simulate_engine(
     stop: Option<&StopFlag>,
     opts: &EngineOptions,
 ) -> Result<RunStats, SolverError> {
-    observer.formulation(use_modal(model, spec, &forcing, opts).is_some());
-    let mut sim = Simulation::new(model, spec, modes, forcing, &*observer, opts)?;
+    let mut sim = Simulation::new(model, spec, modes, forcing, observer, opts)?;
     match sim.run(observer, stop)? {
         StopReason::Finished | StopReason::Interrupted => Ok(sim.stats),
         StopReason::GuardFailed(e) => Err(e),
@@ -1146,10 +1179,12 @@ impl Output<'_> {
     }
 
     /// Writes a sample (and a field frame when `field`) of the state.
+    #[allow(clippy::too_many_arguments)] // the loop's disjoint parts, borrowed together
     fn emit(
         &mut self,
         st: &State,
         sys: &LinearSystem,
+        forcing: &mut Forcing<'_>,
         observer: &mut dyn Observer,
         stats: &mut RunStats,
         field: bool,
@@ -1187,6 +1222,7 @@ impl Output<'_> {
         }
         // A finished period's extrema go out before the sample (times never decrease).
         self.track(st.step, jumped, true, observer)?;
+        forcing.report(&self.sample, observer)?;
         observer
             .sample(&self.sample)
             .map_err(SolverError::Observer)?;
@@ -1272,15 +1308,17 @@ fn tracker_for(
 
 impl<'m, 'f> Simulation<'m, 'f> {
     /// Checks `spec`, builds the system (modal or physical, [`EngineOptions`]) and the state at
-    /// rest. `observer` is asked which optional outputs (extrema, envelope) it wants.
+    /// rest. `observer` is told the formulation before its setup ([`Observer::formulation`])
+    /// and asked which optional outputs (extrema, envelope) it wants.
     pub fn new(
         model: &'m FeModel,
         spec: &'m RunSpec,
         modes: Option<&FeModes>,
         mut forcing: Forcing<'f>,
-        observer: &dyn Observer,
+        observer: &mut dyn Observer,
         opts: &EngineOptions,
     ) -> Result<Self, SolverError> {
+        observer.formulation(use_modal(model, spec, &forcing, opts).is_some());
         let t_setup = Instant::now();
         let probes = check_spec(model, spec)?;
         let dt = spec.dt_s;
@@ -1338,14 +1376,14 @@ impl<'m, 'f> Simulation<'m, 'f> {
         let stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
         let force0 = match &mut forcing {
             Forcing::Prescribed(f) => sampled(*f, 0.0, dt),
-            Forcing::Coupled(load) => {
+            coupled => coupled.coupled().map_or(Ok(0.0), |load| {
                 load.solve(0.0, 0.0, 0.0, 0.0, 0.0)
                     .map_err(|message| SolverError::BottomLoad {
                         time_s: 0.0,
                         step: 0,
                         message,
-                    })?
-            }
+                    })
+            })?,
         };
         let st: State = stepper.rest(force0).map_err(|_| SolverError::Singular)?;
         let setup_s = t_setup.elapsed().as_secs_f64();
@@ -1423,6 +1461,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
             self.out.emit(
                 &self.st,
                 self.stepper.system(),
+                &mut self.forcing,
                 observer,
                 &mut self.stats,
                 field,
@@ -1433,10 +1472,10 @@ impl<'m, 'f> Simulation<'m, 'f> {
         let stats = &mut self.stats;
         stats.steps = self.st.step;
         stats.loop_s += t_loop.elapsed().as_secs_f64();
+        stats.t_end_s = self.st.t;
         if !matches!(reason, Ok(StopReason::Finished | StopReason::Interrupted)) {
             return reason;
         }
-        stats.t_end_s = self.st.t;
         stats.ns_per_dof_step = if stats.steps > 0 {
             stats.loop_s * 1e9 / (stats.steps as f64 * stats.dofs as f64)
         } else {
@@ -1487,8 +1526,15 @@ impl<'m, 'f> Simulation<'m, 'f> {
                 }));
             }
             let sys = self.stepper.system();
-            self.out
-                .emit(st, sys, observer, &mut self.stats, f_due, jumped)?;
+            self.out.emit(
+                st,
+                sys,
+                &mut self.forcing,
+                observer,
+                &mut self.stats,
+                f_due,
+                jumped,
+            )?;
             if st.step >= ENERGY_GUARD_FROM_STEP && self.stats.last_relative_residual > ENERGY_GUARD
             {
                 return Ok(StopReason::GuardFailed(SolverError::EnergyDrift {
@@ -1508,20 +1554,22 @@ impl<'m, 'f> Simulation<'m, 'f> {
         let dt = self.spec.dt_s;
         let st = &mut self.st;
         let f = match &mut self.forcing {
-            Forcing::Coupled(load) => {
-                self.stepper.step_coupled(st, *load).map_err(|message| {
-                    SolverError::BottomLoad {
-                        time_s: st.t,
-                        step: st.step,
-                        message,
-                    }
-                })?;
+            Forcing::Prescribed(f) => *f,
+            coupled => {
+                if let Some(load) = coupled.coupled() {
+                    self.stepper.step_coupled(st, load).map_err(|message| {
+                        SolverError::BottomLoad {
+                            time_s: st.t,
+                            step: st.step,
+                            message,
+                        }
+                    })?;
+                }
                 if let Some(t) = self.out.tracker.as_mut() {
                     t.stepped();
                 }
                 return Ok(0);
             }
-            Forcing::Prescribed(f) => *f,
         };
         let jumper = match &self.jumper {
             Some(j) if st.force == 0.0 => j,
