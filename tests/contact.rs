@@ -789,3 +789,144 @@ fn a_chattering_rod_contact_warns_in_check_and_run() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A contact scenario with an elastic bit (0.3 m of the string's section) whose bit-string
+/// stiffness is left out (derived, rod on rod); `bit_string` replaces that table.
+fn rod_bit_toml(bit_string: &str) -> String {
+    format!(
+        r#"
+[[string.sections]]
+length_m = 20.0
+area_m2 = 0.0057
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.06e11
+[bottom]
+kind = "contact"
+[damping]
+kind = "none"
+[integration]
+dt_s = 1.0e-6
+[contact]
+impact_velocity_m_s = 7.2
+[contact.piston]
+kind = "rigid"
+mass_kg = 12.0
+[contact.bit]
+kind = "rod"
+length_m = 0.3
+area_m2 = 0.0057
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.06e11
+[contact.piston_bit]
+stiffness_n_m = 1.0e9
+[contact.rock]
+loading_stiffness_n_m = 6.0e8
+unloading_stiffness_n_m = 1.2e9
+[contact.bit_string]
+{bit_string}
+"#
+    )
+}
+
+/// `calibrate` of a contact whose rod-on-rod stiffness is derived (no `stiffness_n_m`): it
+/// used to start the fit from `ln 0` and to score no pulse at all (the single blow had no
+/// string end to derive the law from). Now it resolves the law as the run does: the value
+/// equals the rod-on-rod formula of the bit's and the string's end elements (recomputed here
+/// from the meshes, to 1e-12: the same formula, only `h = L / n` rounded differently);
+/// `--no-fit` scores exactly what the scenario with that stiffness written out scores; a fit
+/// starts from it and ends finite and no worse than its start.
+#[test]
+fn calibrate_resolves_a_derived_rod_on_rod_stiffness() {
+    use dthsim::commands::calibrate::{calibrate, Fit};
+    let load = |text: &str, name: &str| {
+        dthsim::scenario::Scenario::from_toml(text, std::path::Path::new(name)).expect("valid")
+    };
+    let derived = load(&rod_bit_toml("gap_m = 0.0"), "derived.toml");
+    let scored = calibrate(&derived, 10, Fit::None).expect("a derived law is scored");
+    let [(key, k)] = scored.derived_stiffnesses[..] else {
+        panic!("one derived law: {:?}", scored.derived_stiffnesses)
+    };
+    assert_eq!(key, "contact.bit_string.stiffness_n_m");
+    // the formula from the two meshes
+    let case = dthsim::case::Case::from_scenario(&derived).expect("case");
+    let end = case.model.mesh().elements().last().expect("elements");
+    let model = case.contact_model().expect("model").expect("contact");
+    let bit_elements = (model.body_nodes().1 - 1) as f64;
+    let ea = 2.06e11 * 0.0057;
+    let k_formula =
+        dthsim::contact::rod_on_rod_stiffness_n_m(ea, 0.3 / bit_elements, ea, end.length_m);
+    assert!(
+        ((k - k_formula) / k_formula).abs() < 1e-12,
+        "{k:e} vs {k_formula:e}"
+    );
+    assert!(
+        scored.residual.is_finite() && scored.fitted.impulse_n_s > 0.0,
+        "{:?}",
+        scored.fitted
+    );
+    // written out, the same stiffness scores the same (the run's law, not another)
+    let explicit = load(
+        &rod_bit_toml(&format!("gap_m = 0.0\nstiffness_n_m = {k:e}")),
+        "explicit.toml",
+    );
+    let scored_explicit = calibrate(&explicit, 10, Fit::None).expect("explicit");
+    assert!(scored_explicit.derived_stiffnesses.is_empty());
+    assert_eq!(scored.residual, scored_explicit.residual);
+    assert_eq!(scored.fitted, scored_explicit.fitted);
+    let report = dthsim::commands::calibrate::report(&scored);
+    assert!(
+        report.contains("contact.bit_string.stiffness_n_m left out in the scenario"),
+        "{report}"
+    );
+    // a short fit starts from it: finite, positive stiffnesses, no worse than the start
+    let fitted = calibrate(&derived, 60, Fit::Stiffnesses).expect("fit");
+    let law = fitted.spec.string_load.contact().expect("bit-string law");
+    assert!(
+        law.stiffness_n_m.is_finite() && law.stiffness_n_m > 0.0 && !law.derived,
+        "{law:?}"
+    );
+    assert!(
+        fitted.residual <= scored.residual,
+        "{} > {}",
+        fitted.residual,
+        scored.residual
+    );
+}
+
+/// The striker has no rock or bit contact to fit: `calibrate` refuses to fit it, naming
+/// `contact.string_load`, and `--no-fit` scores its derived law (issue 17's preset).
+#[test]
+fn calibrate_scores_a_striker_and_refuses_to_fit_it() {
+    use dthsim::commands::calibrate::{calibrate, Fit};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let s = dthsim::scenario::Scenario::load(&root.join("scenarios/contact-striker.toml"))
+        .expect("preset");
+    let e = calibrate(&s, 10, Fit::Stiffnesses)
+        .expect_err("nothing to fit")
+        .to_string();
+    assert!(
+        e.contains("contact.string_load") && e.contains("striker") && e.contains("--no-fit"),
+        "{e}"
+    );
+    let scored = calibrate(&s, 10, Fit::None).expect("scored");
+    assert_eq!(
+        scored.derived_stiffnesses.len(),
+        1,
+        "{:?}",
+        scored.derived_stiffnesses
+    );
+    assert_eq!(
+        scored.derived_stiffnesses[0].0,
+        "contact.piston_string.stiffness_n_m"
+    );
+    // a striker of the string's impedance: the pulse lasts its two-way transit 2 L / a
+    // (0.5 m at a = sqrt(E / rho): 195 us), measured on the single blow's grid of 0.7 us
+    // (0.4 %) and widened by the contact spring's rise and fall, a few time constants
+    // tau = Z / (2 k) = 2.29e5 / (2 x 2.25e11) = 0.5 us (3 tau: 0.8 %): 1.2 %, bound 2 %
+    let two_way = 2.0 * 0.5 / (2.06e11f64 / 7850.0).sqrt();
+    assert!(
+        ((scored.fitted.duration_s - two_way) / two_way).abs() < 0.02,
+        "{} vs {two_way}",
+        scored.fitted.duration_s
+    );
+}

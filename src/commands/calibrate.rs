@@ -82,6 +82,9 @@ pub struct Calibration {
     pub fitted_string_energy_j: f64,
     /// Kinetic energy of the piston at launch, J.
     pub piston_energy_j: f64,
+    /// The stiffnesses the scenario left to the rod-on-rod law, with the value the run
+    /// resolves (the fit's start; `--no-fit` scores them), N/m.
+    pub derived_stiffnesses: Vec<(&'static str, f64)>,
 }
 
 fn features(samples: &[f64], dt: f64) -> (PulseFeatures, usize) {
@@ -246,13 +249,22 @@ pub fn calibrate_command(
     Ok(())
 }
 
-/// The contact spec of a scenario that `calibrate` can fit (`fit_bit_mass` needs a rigid bit).
-fn calibratable(s: &Scenario, fit_bit_mass: bool) -> Result<ContactSpec, CommandError> {
+/// The contact spec of a scenario that `calibrate` can fit (`fit_bit_mass` needs a rigid bit;
+/// a striker has nothing to fit, only `--no-fit` scores it).
+fn calibratable(s: &Scenario, fit: Fit) -> Result<ContactSpec, CommandError> {
+    let fit_bit_mass = fit == Fit::StiffnessesAndBitMass;
     let base = s.contact.ok_or_else(|| CommandError::Usage {
         flag: "SCENARIO".into(),
         value: s.file.display().to_string(),
         allowed: "needs bottom.kind = \"contact\" and a [contact] table to calibrate".into(),
     })?;
+    if base.string_load.is_striker() && fit != Fit::None {
+        return Err(CommandError::Usage {
+            flag: "contact.string_load".into(),
+            value: format!("\"striker\" (in {})", s.file.display()),
+            allowed: "calibrate fits the rock and bit contacts of a piston-bit-rock train, which a striker does not have (its pulse is the striker's own against the string): use --no-fit to score it against the target, or string_load = \"contact\" or \"net_force\"".into(),
+        });
+    }
     if fit_bit_mass && !matches!(base.bit, crate::contact::BodySpec::Rigid { .. }) {
         return Err(CommandError::Usage {
             flag: "--fit-bit-mass".into(),
@@ -261,6 +273,52 @@ fn calibratable(s: &Scenario, fit_bit_mass: bool) -> Result<ContactSpec, Command
         });
     }
     Ok(base)
+}
+
+/// `base` with every derived (rod-on-rod) stiffness replaced by the value the run resolves
+/// (the contact model of the run's case: the run's step and the string's bottom element), and
+/// the keys so resolved with their values. The fit starts from these values (a derived law
+/// has no stiffness of its own: its logarithm would be `ln 0`), and `--no-fit` scores the law
+/// the run integrates.
+fn resolve_derived(
+    base: &ContactSpec,
+    case: &crate::case::Case,
+) -> Result<(ContactSpec, Vec<(&'static str, f64)>), CommandError> {
+    let striker = base.string_load.is_striker();
+    let pb_derived = base.piston_bit.derived && !striker;
+    let load_derived = base.string_load.contact().is_some_and(|l| l.derived);
+    let mut s = *base;
+    let mut resolved = Vec::new();
+    if !(pb_derived || load_derived) {
+        return Ok((s, resolved));
+    }
+    let Some(model) = case.contact_model()? else {
+        return Ok((s, resolved));
+    };
+    let (k_pb, k_load) = model.stiffnesses_n_m();
+    if pb_derived {
+        s.piston_bit.stiffness_n_m = k_pb;
+        s.piston_bit.derived = false;
+        resolved.push(("contact.piston_bit.stiffness_n_m", k_pb));
+    }
+    if let (true, Some(k), StringLoad::Contact(l) | StringLoad::Striker(l)) =
+        (load_derived, k_load, &mut s.string_load)
+    {
+        (l.stiffness_n_m, l.derived) = (k, false);
+        if striker {
+            // the striker's idle piston-bit law mirrors its law (`crate::scenario`)
+            s.piston_bit = *l;
+        }
+        resolved.push((
+            if striker {
+                "contact.piston_string.stiffness_n_m"
+            } else {
+                "contact.bit_string.stiffness_n_m"
+            },
+            k,
+        ));
+    }
+    Ok((s, resolved))
 }
 
 /// The scenario's parameters in the fit's coordinates (logarithms; see [`with_params`]).
@@ -408,7 +466,7 @@ pub fn calibrate(
     fit: Fit,
 ) -> Result<Calibration, CommandError> {
     let fit_bit_mass = fit == Fit::StiffnessesAndBitMass;
-    let base = calibratable(s, fit_bit_mass)?;
+    let base = calibratable(s, fit)?;
     let z = s
         .string
         .sections()
@@ -419,7 +477,9 @@ pub fn calibrate(
     // The run's time step: a fitted contact must be resolved by it (50 steps per half period
     // of every rigid-body contact, as `run` asks), else the fit could exploit the energy a
     // penalty contact switched at step ends creates when it is too stiff for the step.
-    let run_dt = crate::case::Case::from_scenario(s)?.plan.dt_s;
+    let case = crate::case::Case::from_scenario(s)?;
+    let run_dt = case.plan.dt_s;
+    let (base, derived) = resolve_derived(&base, &case)?;
     // 500 steps over the target pulse; simulate 12 pulse lengths (the two-way load path
     // delays the pulse by the bit's round trip to the rock, about three pulse lengths here).
     let dt = tau / 500.0;
@@ -500,6 +560,7 @@ pub fn calibrate(
         target_string_energy_j,
         fitted_string_energy_j,
         piston_energy_j,
+        derived_stiffnesses: derived,
     })
 }
 
@@ -654,6 +715,14 @@ pub fn report(c: &Calibration) -> String {
             2.0 * c.target_string_energy_j / c.spec.impact_velocity_m_s.powi(2)
         );
     }
+    parameter_lines(c, &mut o);
+    o
+}
+
+/// The parameters block of the report (a striker has only its law against the string; a law
+/// the scenario left to the rod-on-rod rule says so).
+fn parameter_lines(c: &Calibration, o: &mut String) {
+    use std::fmt::Write;
     let s = &c.spec;
     let _ = writeln!(
         o,
@@ -664,16 +733,24 @@ pub fn report(c: &Calibration) -> String {
             "fitted parameters (paste into the [contact] tables):"
         }
     );
-    let _ = writeln!(
-        o,
-        "  [contact.rock]        loading_stiffness_n_m = {:.4e}, unloading_stiffness_n_m = {:.4e}",
-        s.rock.loading_stiffness_n_m, s.rock.unloading_stiffness_n_m
-    );
-    let _ = writeln!(
-        o,
-        "  [contact.piston_bit]  stiffness_n_m = {:.4e}",
-        s.piston_bit.stiffness_n_m
-    );
+    if let crate::contact::StringLoad::Striker(law) = &s.string_load {
+        let _ = writeln!(
+            o,
+            "  [contact.piston_string] stiffness_n_m = {:.4e}",
+            law.stiffness_n_m
+        );
+    } else {
+        let _ = writeln!(
+            o,
+            "  [contact.rock]        loading_stiffness_n_m = {:.4e}, unloading_stiffness_n_m = {:.4e}",
+            s.rock.loading_stiffness_n_m, s.rock.unloading_stiffness_n_m
+        );
+        let _ = writeln!(
+            o,
+            "  [contact.piston_bit]  stiffness_n_m = {:.4e}",
+            s.piston_bit.stiffness_n_m
+        );
+    }
     if c.fit == Fit::StiffnessesAndBitMass {
         let _ = writeln!(
             o,
@@ -681,20 +758,27 @@ pub fn report(c: &Calibration) -> String {
             s.bit.mass_kg()
         );
     }
-    match s.string_load.contact() {
-        Some(law) => {
+    match &s.string_load {
+        StringLoad::Contact(law) => {
             let _ = writeln!(
                 o,
                 "  [contact.bit_string]  stiffness_n_m = {:.4e}",
                 law.stiffness_n_m
             );
         }
-        None => {
+        StringLoad::NetForce => {
             let _ = writeln!(
                 o,
                 "  (string_load = \"net_force\": the string carries max(F_b - F_a, 0); no bit-string contact)"
             );
         }
+        StringLoad::Striker(_) => {}
     }
-    o
+    for (key, k) in &c.derived_stiffnesses {
+        let _ = writeln!(
+            o,
+            "  ({key} left out in the scenario: {} the rod-on-rod value {k:.4e} N/m of the run's meshes, docs/physics.md §7.2)",
+            if c.fit == Fit::None { "scored with" } else { "fit started from" }
+        );
+    }
 }
