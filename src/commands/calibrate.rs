@@ -84,7 +84,7 @@ pub struct Calibration {
     pub piston_energy_j: f64,
     /// The stiffnesses the scenario left to the rod-on-rod law, with the value the run
     /// resolves (the fit's start; `--no-fit` scores them), N/m.
-    pub derived_stiffnesses: Vec<(&'static str, f64)>,
+    pub derived_stiffnesses: Vec<DerivedStiffness>,
 }
 
 fn features(samples: &[f64], dt: f64) -> (PulseFeatures, usize) {
@@ -275,6 +275,10 @@ fn calibratable(s: &Scenario, fit: Fit) -> Result<ContactSpec, CommandError> {
     Ok(base)
 }
 
+/// A stiffness the scenario left to the rod-on-rod law: its key and the value the run resolves,
+/// N/m.
+pub type DerivedStiffness = (&'static str, f64);
+
 /// `base` with every derived (rod-on-rod) stiffness replaced by the value the run resolves
 /// (the contact model of the run's case: the run's step and the string's bottom element), and
 /// the keys so resolved with their values. The fit starts from these values (a derived law
@@ -283,7 +287,7 @@ fn calibratable(s: &Scenario, fit: Fit) -> Result<ContactSpec, CommandError> {
 fn resolve_derived(
     base: &ContactSpec,
     case: &crate::case::Case,
-) -> Result<(ContactSpec, Vec<(&'static str, f64)>), CommandError> {
+) -> Result<(ContactSpec, Vec<DerivedStiffness>), CommandError> {
     let striker = base.string_load.is_striker();
     let pb_derived = base.piston_bit.derived && !striker;
     let load_derived = base.string_load.contact().is_some_and(|l| l.derived);
