@@ -319,3 +319,139 @@ fn run_and_check_state_the_steady_work_per_blow_and_warn() {
     assert!(err.contains(&warning), "{err}");
     assert!(warning.contains("unlimited energy source") && warning.contains("0.258"));
 }
+
+/// A small two-way contact case (12 m, rigid piston and bit, 5 ms blow period).
+const EXECUTOR_SCENARIO: &str = r#"
+name = "executor"
+[[string.sections]]
+length_m = 12.0
+area_m2 = 0.0057
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.06e11
+[mesh]
+elements = 60
+[top]
+kind = "free"
+[bottom]
+kind = "contact"
+[damping]
+kind = "none"
+[integration]
+dt_s = 2.0e-6
+duration_s = 0.02
+[contact]
+impact_velocity_m_s = 7.2
+period_s = 0.005
+[contact.piston]
+kind = "rigid"
+mass_kg = 12.0
+[contact.bit]
+kind = "rigid"
+mass_kg = 13.0
+[contact.piston_bit]
+stiffness_n_m = 1.0e9
+[contact.bit_string]
+stiffness_n_m = 2.0e9
+[contact.rock]
+loading_stiffness_n_m = 6.0e8
+unloading_stiffness_n_m = 6.0e8
+"#;
+
+/// Checks that the contact figures come through the loop, each just before its sample, and
+/// fails on its `fail_at`-th sample (1: the one at rest; 0: never).
+struct Watch {
+    fail_at: u64,
+    samples: u64,
+    contact_pending: bool,
+    blows: usize,
+    events: usize,
+}
+
+impl dthsim::solver::Observer for Watch {
+    fn contact(
+        &mut self,
+        s: &dthsim::solver::Sample,
+        c: &dthsim::contact::ContactRecord<'_>,
+    ) -> Result<(), String> {
+        assert!(!self.contact_pending, "one record per sample");
+        assert_eq!(c.state.t_s, s.t_s, "the record is of the sample's step");
+        self.contact_pending = true;
+        self.blows += c.blows.len();
+        self.events += c.events.len();
+        Ok(())
+    }
+    fn sample(&mut self, _s: &dthsim::solver::Sample) -> Result<(), String> {
+        assert!(self.contact_pending, "the record comes before its sample");
+        self.contact_pending = false;
+        self.samples += 1;
+        if self.samples == self.fail_at {
+            return Err("observer stops here".into());
+        }
+        Ok(())
+    }
+    fn field(&mut self, _f: &dthsim::solver::FieldFrame) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// The executor (issue 14): `Case::execute` returns the simulation's stop reason and keeps its
+/// statistics after a failure (here an observer error on the 11th sample: 10 samples written,
+/// the loop stopped at the 11th sample's step and time); a finished run hands every finished
+/// blow and every contact event to the observer through the loop (`Observer::contact`), the
+/// same counts the model reports itself.
+#[test]
+fn execute_keeps_the_statistics_after_a_failure_and_delivers_contact_figures() {
+    use dthsim::case::{Case, RunSettings};
+    use dthsim::solver::{SolverError, StopReason};
+    let s = dthsim::scenario::Scenario::from_toml(EXECUTOR_SCENARIO, Path::new("executor.toml"))
+        .expect("valid");
+    let case = Case::from_scenario(&s).expect("case");
+    let every = 50;
+    let spec = case.run_spec(&RunSettings {
+        duration_s: 0.02,
+        sample_every: every,
+        field_every: 0,
+        dense_from_s: f64::INFINITY,
+        field_stride: 1,
+    });
+    let watch = |fail_at| Watch {
+        fail_at,
+        samples: 0,
+        contact_pending: false,
+        blows: 0,
+        events: 0,
+    };
+    // a failure: the statistics are the loop's own, up to the failing sample
+    let mut m = case.contact_model().expect("model").expect("contact");
+    let mut obs = watch(11);
+    let run = case.execute(&spec, Some(&mut m), &mut obs, None);
+    match &run.reason {
+        Err(SolverError::Observer(msg)) => assert_eq!(msg, "observer stops here"),
+        other => panic!("an observer failure, got {other:?}"),
+    }
+    assert_eq!(run.stats.samples, 10);
+    assert_eq!(run.stats.steps, 10 * every);
+    assert_eq!(run.stats.t_end_s, (10 * every) as f64 * spec.dt_s);
+    assert_eq!(run.stats.dofs, case.model.dof_count());
+    assert!(!run.stats.formulation.is_empty() && run.stats.loop_s > 0.0);
+    // finished: every blow closed before the last sample and every event came through
+    let mut m = case.contact_model().expect("model").expect("contact");
+    m.set_record_events(true);
+    let mut obs = watch(0);
+    let run = case.execute(&spec, Some(&mut m), &mut obs, None);
+    assert!(
+        matches!(run.reason, Ok(StopReason::Finished)),
+        "{:?}",
+        run.reason
+    );
+    let steps = (0.02 / spec.dt_s).round() as u64;
+    assert_eq!(run.stats.steps, steps);
+    assert_eq!(obs.samples, steps / every + 1);
+    let last = m.finish_blow();
+    // blows at 0, 5, 10, 15 ms: the first three closed by the launch of the next
+    assert_eq!(last.index, 4);
+    assert_eq!(obs.blows as u64, last.index - 1);
+    let transitions: u64 = m.stats().transitions.iter().sum();
+    assert!(transitions > 0);
+    assert_eq!(obs.events as u64, transitions);
+}
