@@ -300,8 +300,8 @@ impl Case {
 
     /// Integrates the case from rest for `spec`, driven as the scenario says: the prescribed
     /// history, or a fresh contact model (per-blow records not kept). The entry point of
-    /// studies (sweeps, validation); `run` uses [`Case::simulate_with`] to watch its own
-    /// contact model.
+    /// studies (sweeps, validation); `run` uses [`Case::execute`] with a contact model it
+    /// holds (its stop reason, and the model's last blow after the loop).
     pub fn simulate(
         &self,
         spec: &RunSpec,
