@@ -9,15 +9,16 @@
 //!
 //! * loop: `steps x DOF x` [`NS_PER_DOF_STEP_MODAL`] (measured 6.8-9.5 ns at 1476-3150 DOF) or
 //!   [`NS_PER_DOF_STEP_PHYSICAL`];
-//! * setup of the modal formulation (dense eigendecomposition): `4 s x (DOF / 1476)^2.5`
-//!   (measured 3.2 s at 1476 DOF, 26 s at 3150, 480 s at 12,000);
-//! * memory: `30 MB + 81 DOF^2` bytes (modal; measured 198 MB at 1476 DOF, 806 MB at 3150,
-//!   10.9 GB at 12,000), `30 MB + 2 kB x DOF` (physical);
+//! * setup of the modal formulation: `DOF x rows x` [`MODAL_SETUP_S_PER_VALUE_CLOSED_FORM`]
+//!   for a uniform string (closed-form modes), `DOF² x` [`MODAL_SETUP_S_PER_DOF2`] otherwise
+//!   (Sturm bisection and twisted factorisation);
+//! * memory: `30 MB + 10 kB x DOF` (modal: the kept rows and jump tables; measured 37 MB
+//!   for the main job's 3149 DOFs), `30 MB + 2 kB x DOF` (physical);
 //! * output: the uncompressed JSON of every message (the file is zstd-compressed, typically
 //!   3-10x smaller; this is the bound).
 
 use crate::discretisation::Plan;
-use crate::model::Damping;
+use crate::model::{Damping, TopBoundary};
 use crate::scenario::Scenario;
 
 use super::CommandError;
@@ -32,6 +33,10 @@ pub const NS_PER_DOF_STEP_MODAL_JUMPS: f64 = 1.0;
 /// Setup of the modal basis per DOF², s: the pencil's O(n²) Sturm bisection and inverse
 /// iteration, measured 0.66 s CPU for 3149 DOFs (6.7e-8 s), rounded up.
 pub const MODAL_SETUP_S_PER_DOF2: f64 = 1e-7;
+/// Setup of the closed-form basis of a uniform string per kept value (`rows x DOF`), s:
+/// measured 0.11-0.16 s wall for the main job's 3149 DOFs x 906 rows (4e-8 s, setup display
+/// included), rounded up.
+pub const MODAL_SETUP_S_PER_VALUE_CLOSED_FORM: f64 = 5e-8;
 /// Loop cost per DOF and step, physical formulation (banded solves), ns.
 pub const NS_PER_DOF_STEP_PHYSICAL: f64 = 30.0;
 /// Most blows (impacts) in one run: 20 Hz for 5.8 days. Above it the per-blow bookkeeping
@@ -86,9 +91,17 @@ pub fn estimate(s: &Scenario, plan: &Plan, duration_s: f64) -> Estimate {
     };
     let blows = period.map_or(0.0, |t| (duration_s / t).ceil());
     let modal = matches!(s.damping, Damping::Modal { .. });
+    // One section and a free or fixed top: the closed-form basis (`crate::modal::pencil`).
+    let closed_form = s.string.sections().len() == 1
+        && matches!(s.top, TopBoundary::Free | TopBoundary::Fixed);
+    let rows = 2.0 + 2.0 * 4.0 + 2.0 * dofs.min(super::run::MAX_FIELD_POINTS as f64);
     let (setup_s, loop_ns, memory_bytes) = if modal {
         (
-            MODAL_SETUP_S_PER_DOF2 * dofs * dofs,
+            if closed_form {
+                MODAL_SETUP_S_PER_VALUE_CLOSED_FORM * dofs * rows
+            } else {
+                MODAL_SETUP_S_PER_DOF2 * dofs * dofs
+            },
             if s.contact.is_some() {
                 NS_PER_DOF_STEP_MODAL
             } else {

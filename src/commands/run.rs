@@ -859,7 +859,8 @@ fn setup_texts(case: &Case, spec: &crate::solver::RunSpec) -> (String, String) {
     let e = crate::solver::modal_setup_estimate(&case.model, spec);
     (
         format!(
-            "modal basis: {n} modes of the {n}-DOF pencil (dense eigenproblem, ~{:.1} s, ~{:.0} MB)",
+            "modal basis: {n} modes of the {n}-DOF pencil ({}, ~{:.1} s, ~{:.0} MB)",
+            e.method,
             e.time_s,
             e.memory_bytes / 1e6
         ),

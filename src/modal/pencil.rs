@@ -566,6 +566,28 @@ pub struct SetupEstimate {
     pub time_s: f64,
     /// Memory of the basis kept (frequencies, rows, scratch), bytes.
     pub memory_bytes: f64,
+    /// How the basis is computed: "closed form (uniform chain)" or "Sturm bisection and
+    /// twisted factorisation".
+    pub method: &'static str,
+}
+
+/// CPU time per kept value (`rows x n`) of the closed-form basis of a uniform chain (one table
+/// lookup and a multiply-add per functional term): order of magnitude.
+const NS_PER_CLOSED_FORM_VALUE: f64 = 20.0;
+
+/// [`estimate_setup`] for `model`: the closed form's cost where it applies.
+pub fn estimate_setup_for(model: &FeModel, rows: usize) -> SetupEstimate {
+    let dofs = model.dof_count();
+    if UniformChain::of(model).is_none() {
+        return estimate_setup(dofs, rows);
+    }
+    let n = dofs as f64;
+    SetupEstimate {
+        dofs,
+        time_s: NS_PER_CLOSED_FORM_VALUE * 1e-9 * n * rows as f64,
+        memory_bytes: 8.0 * (n * rows as f64 + 4.0 * n),
+        method: "closed form (uniform chain)",
+    }
 }
 
 /// CPU time per n² of the whole basis, measured with `dthsim run ... --duration 0.001` on this
@@ -580,5 +602,6 @@ pub fn estimate_setup(dofs: usize, rows: usize) -> SetupEstimate {
         dofs,
         time_s: NS_PER_DOF2 * 1e-9 * n * n,
         memory_bytes: 8.0 * (n * rows as f64 + 16.0 * n + (CLUSTER_MAX.min(dofs) as f64) * n),
+        method: "Sturm bisection and twisted factorisation",
     }
 }

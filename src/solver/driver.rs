@@ -640,7 +640,7 @@ fn functional_count(model: &FeModel, spec: &RunSpec) -> usize {
 /// cost the engine weighs against the physical loop.
 pub fn modal_setup_estimate(model: &FeModel, spec: &RunSpec) -> SetupEstimate {
     let n = model.dof_count();
-    let mut e = crate::modal::pencil::estimate_setup(n, functional_count(model, spec));
+    let mut e = crate::modal::pencil::estimate_setup_for(model, functional_count(model, spec));
     e.memory_bytes += super::jump::Jumper::bytes(n, spec.sample_every.max(1)) as f64;
     e
 }
