@@ -929,4 +929,9 @@ fn calibrate_scores_a_striker_and_refuses_to_fit_it() {
         "{} vs {two_way}",
         scored.fitted.duration_s
     );
+    // a matched striker gives the string all its energy, not more: no energy note
+    let text = dthsim::commands::calibrate::report(&scored);
+    let ratio = scored.fitted_string_energy_j / scored.piston_energy_j;
+    assert!((ratio - 1.0).abs() < 1e-3, "energy ratio {ratio}");
+    assert!(!text.contains("note:"), "{text}");
 }

@@ -38,6 +38,10 @@ use crate::solver::BottomLoad;
 
 use super::CommandError;
 
+/// Relative excess over the piston's energy below which the energy notes stay silent (the
+/// string's share is a quadrature of the sampled force: a matched striker reads 1.000).
+const ENERGY_NOTE_MARGIN: f64 = 1e-3;
+
 /// Length of the simulated single blow, in target pulse lengths.
 const WINDOW_PULSES: usize = 12;
 
@@ -702,14 +706,17 @@ pub fn report(c: &Calibration) -> String {
         "energy into the string (semi-infinite, int F² dt / Z): target {:.1} J, fitted {:.1} J; piston kinetic energy {:.1} J",
         c.target_string_energy_j, c.fitted_string_energy_j, c.piston_energy_j
     );
-    if c.fitted_string_energy_j > c.piston_energy_j {
+    // The string's energy is a quadrature of the sampled force, the piston's is exact: a
+    // matched striker, which gives the string all its energy, reads 1 to the quadrature's
+    // error (579.9 J of 579.9 J), so only a ratio above 1 + ENERGY_NOTE_MARGIN is noted.
+    if c.fitted_string_energy_j > (1.0 + ENERGY_NOTE_MARGIN) * c.piston_energy_j {
         let _ = writeln!(
             o,
             "  note: the fitted force gives the string {:.2} times the piston's energy: possible only with string_load = \"net_force\", which does not take the string's work from the train",
             c.fitted_string_energy_j / c.piston_energy_j
         );
     }
-    if c.target_string_energy_j > c.piston_energy_j {
+    if c.target_string_energy_j > (1.0 + ENERGY_NOTE_MARGIN) * c.piston_energy_j {
         let _ = writeln!(
             o,
             "  note: the target pulse needs at least {:.1} J per blow; this piston has {:.1} J (at {:.2} m/s it needs >= {:.2} kg)",

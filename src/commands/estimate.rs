@@ -92,8 +92,8 @@ pub fn estimate(s: &Scenario, plan: &Plan, duration_s: f64) -> Estimate {
     let blows = period.map_or(0.0, |t| (duration_s / t).ceil());
     let modal = matches!(s.damping, Damping::Modal { .. });
     // One section and a free or fixed top: the closed-form basis (`crate::modal::pencil`).
-    let closed_form = s.string.sections().len() == 1
-        && matches!(s.top, TopBoundary::Free | TopBoundary::Fixed);
+    let closed_form =
+        s.string.sections().len() == 1 && matches!(s.top, TopBoundary::Free | TopBoundary::Fixed);
     let rows = 2.0 + 2.0 * 4.0 + 2.0 * dofs.min(super::run::MAX_FIELD_POINTS as f64);
     let (setup_s, loop_ns, memory_bytes) = if modal {
         (
