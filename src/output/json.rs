@@ -338,10 +338,20 @@ pub(crate) struct NonFinite {
 }
 
 /// Writes one JSON object at a time into a reused buffer.
-#[derive(Debug, Default)]
+#[derive(Default)]
 pub(crate) struct JsonWriter {
     buf: String,
     empty: bool,
+    ryu: ryu::Buffer,
+}
+
+impl std::fmt::Debug for JsonWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("JsonWriter")
+            .field("buf", &self.buf)
+            .field("empty", &self.empty)
+            .finish_non_exhaustive()
+    }
 }
 
 impl JsonWriter {
@@ -349,6 +359,7 @@ impl JsonWriter {
         Self {
             buf: String::with_capacity(bytes),
             empty: true,
+            ryu: ryu::Buffer::new(),
         }
     }
 
@@ -377,8 +388,9 @@ impl JsonWriter {
                 value,
             });
         }
-        // Writing into a String cannot fail.
-        let _ = write!(self.buf, "{value:?}");
+        // Shortest round-trip digits (ryu, as serde_json), several times faster than
+        // `{:?}` on the main job's 30 million numbers; the value parses back exactly.
+        self.buf.push_str(self.ryu.format_finite(value));
         Ok(())
     }
 
@@ -420,6 +432,22 @@ mod tests {
         w.number("a", 1.0).ok();
         w.array("b", &[1e-7, -2.5, 1e20]).ok();
         assert_eq!(w.end(), br#"{"a":1.0,"b":[1e-7,-2.5,1e20]}"#);
+    }
+
+    #[test]
+    fn numbers_parse_back_exactly() {
+        let mut w = JsonWriter::with_capacity(64);
+        let mut x = 0.1234567890123f64;
+        for k in 0..2000 {
+            x = (x * 3.7 + 0.3).fract() * 10f64.powi((k % 40) - 20);
+            for v in [x, -x, x.next_up(), f64::MIN_POSITIVE, f64::MAX] {
+                w.begin();
+                w.number("v", v).unwrap();
+                let text = std::str::from_utf8(w.end()).unwrap().to_string();
+                let back: serde_json::Value = serde_json::from_str(&text).unwrap();
+                assert_eq!(back["v"].as_f64().unwrap().to_bits(), v.to_bits(), "{text}");
+            }
+        }
     }
 
     #[test]
