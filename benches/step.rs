@@ -251,11 +251,11 @@ fn contact(c: &mut Criterion) {
 struct NoOp;
 
 impl Observer for NoOp {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> dthsim::solver::ObserverResult {
         black_box(s.force_n);
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> dthsim::solver::ObserverResult {
         Ok(())
     }
 }

@@ -372,7 +372,7 @@ impl dthsim::solver::Observer for Watch {
         &mut self,
         s: &dthsim::solver::Sample,
         c: &dthsim::contact::ContactRecord<'_>,
-    ) -> Result<(), String> {
+    ) -> dthsim::solver::ObserverResult {
         assert!(!self.contact_pending, "one record per sample");
         assert_eq!(c.state.t_s, s.t_s, "the record is of the sample's step");
         self.contact_pending = true;
@@ -380,16 +380,19 @@ impl dthsim::solver::Observer for Watch {
         self.events += c.events.len();
         Ok(())
     }
-    fn sample(&mut self, _s: &dthsim::solver::Sample) -> Result<(), String> {
+    fn sample(&mut self, _s: &dthsim::solver::Sample) -> dthsim::solver::ObserverResult {
         assert!(self.contact_pending, "the record comes before its sample");
         self.contact_pending = false;
         self.samples += 1;
         if self.samples == self.fail_at {
-            return Err("observer stops here".into());
+            // the observer's own error type, handed back typed to the caller
+            return Err(dthsim::solver::ObserverError::new(std::io::Error::other(
+                "observer stops here",
+            )));
         }
         Ok(())
     }
-    fn field(&mut self, _f: &dthsim::solver::FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &dthsim::solver::FieldFrame) -> dthsim::solver::ObserverResult {
         Ok(())
     }
 }
@@ -426,7 +429,12 @@ fn execute_keeps_the_statistics_after_a_failure_and_delivers_contact_figures() {
     let mut obs = watch(11);
     let run = case.execute(&spec, Some(&mut m), &mut obs, None);
     match &run.reason {
-        Err(SolverError::Observer(msg)) => assert_eq!(msg, "observer stops here"),
+        Err(SolverError::Observer(e)) => {
+            let io = e
+                .downcast_ref::<std::io::Error>()
+                .expect("the io::Error, typed");
+            assert_eq!(io.to_string(), "observer stops here");
+        }
         other => panic!("an observer failure, got {other:?}"),
     }
     assert_eq!(run.stats.samples, 10);

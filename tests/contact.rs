@@ -180,12 +180,12 @@ struct Energy {
 }
 
 impl Observer for Energy {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> dthsim::solver::ObserverResult {
         self.string_j
             .push((s.t_s, s.kinetic_relative_j + s.kinetic_rigid_j + s.strain_j));
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> dthsim::solver::ObserverResult {
         Ok(())
     }
 }

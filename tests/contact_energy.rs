@@ -58,7 +58,7 @@ struct Ledger {
 }
 
 impl Observer for Ledger {
-    fn contact(&mut self, s: &Sample, c: &ContactRecord<'_>) -> Result<(), String> {
+    fn contact(&mut self, s: &Sample, c: &ContactRecord<'_>) -> dthsim::solver::ObserverResult {
         assert_eq!(c.state.t_s, s.t_s, "the record is of the sample's step");
         let t = c.ledger.total(&StringEnergy {
             kinetic_j: s.kinetic_relative_j + s.kinetic_rigid_j,
@@ -71,11 +71,11 @@ impl Observer for Ledger {
         self.records += 1;
         Ok(())
     }
-    fn sample(&mut self, _s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, _s: &Sample) -> dthsim::solver::ObserverResult {
         self.samples += 1;
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> dthsim::solver::ObserverResult {
         Ok(())
     }
 }

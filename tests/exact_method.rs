@@ -65,14 +65,14 @@ struct Collect {
 }
 
 impl Observer for Collect {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> dthsim::solver::ObserverResult {
         self.t.push(s.t_s);
         self.stress.push(s.probe_stress_pa[1]);
         self.disp.push(s.bottom_u_rel_m);
         self.residual = self.residual.max(s.residual_j.abs());
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> dthsim::solver::ObserverResult {
         Ok(())
     }
 }

@@ -33,17 +33,17 @@ struct Collect {
 }
 
 impl Observer for Collect {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> dthsim::solver::ObserverResult {
         self.samples.push((s.t_s, s.probe_stress_pa.clone()));
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> dthsim::solver::ObserverResult {
         Ok(())
     }
     fn extrema_period_s(&self) -> Option<f64> {
         self.period
     }
-    fn extrema(&mut self, e: &ExtremaRecord) -> Result<(), String> {
+    fn extrema(&mut self, e: &ExtremaRecord) -> dthsim::solver::ObserverResult {
         self.extrema.push(e.clone());
         Ok(())
     }

@@ -176,11 +176,11 @@ struct Memory {
 }
 
 impl Observer for Memory {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> dthsim::solver::ObserverResult {
         self.samples.push(s.clone());
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> dthsim::solver::ObserverResult {
         Ok(())
     }
 }

@@ -29,11 +29,11 @@ struct Memory {
 }
 
 impl Observer for Memory {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> dthsim::solver::ObserverResult {
         self.samples.push(s.clone());
         Ok(())
     }
-    fn field(&mut self, f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, f: &FieldFrame) -> dthsim::solver::ObserverResult {
         self.fields.push(f.clone());
         Ok(())
     }

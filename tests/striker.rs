@@ -18,11 +18,11 @@ const V: f64 = 7.2;
 struct Force(Vec<(f64, f64)>);
 
 impl Observer for Force {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> dthsim::solver::ObserverResult {
         self.0.push((s.t_s, s.force_n));
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> dthsim::solver::ObserverResult {
         Ok(())
     }
 }

@@ -84,7 +84,7 @@ struct Collect<'a> {
 }
 
 impl Observer for Collect<'_> {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> crate::solver::ObserverResult {
         let r = &mut *self.r;
         r.t_s.push(s.t_s);
         for (i, ((st, u), v)) in s
@@ -107,7 +107,7 @@ impl Observer for Collect<'_> {
         r.residual_j.push(s.residual_j);
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> crate::solver::ObserverResult {
         Ok(())
     }
 }

@@ -11,7 +11,10 @@ use crate::output::{
     RunStatus,
 };
 use crate::scenario::Scenario;
-use crate::solver::{validate, FieldFrame, Observer, RunStats, Sample, StopFlag, StopReason};
+use crate::solver::{
+    validate, FieldFrame, Observer, ObserverError, ObserverResult, RunStats, Sample, SolverError,
+    StopFlag, StopReason,
+};
 
 use super::progress::Progress;
 use super::CommandError;
@@ -203,7 +206,6 @@ struct McapObserver<'a> {
     /// What the setup display says when the driver has chosen the formulation.
     setup_modal: String,
     setup_physical: String,
-    error: Option<crate::output::OutputError>,
     /// The CSV tables (`--csv`, `[output] csv`).
     csv: Option<&'a mut CsvRecorder>,
     /// The total energy ledger at the last sample, and its largest relative residual.
@@ -238,16 +240,14 @@ fn extrema_message(e: &crate::solver::ExtremaRecord, names: &[String]) -> String
 }
 
 impl McapObserver<'_> {
-    fn keep<T>(&mut self, r: Result<T, crate::output::OutputError>) -> Result<(), String> {
-        r.map(|_| ()).map_err(|e| {
-            let msg = e.to_string();
-            self.error = Some(e);
-            msg
-        })
+    /// The sink's result as the observer's: its `OutputError` travels typed inside
+    /// [`ObserverError`] to `run`, which returns it as [`CommandError::Output`].
+    fn keep<T>(&mut self, r: Result<T, crate::output::OutputError>) -> ObserverResult {
+        r.map(|_| ()).map_err(ObserverError::new)
     }
 
     /// The `blow N at t` log lines of the blows that started by `t_s` (once each).
-    fn blow_starts(&mut self, t_s: f64) -> Result<(), String> {
+    fn blow_starts(&mut self, t_s: f64) -> ObserverResult {
         if let Some(t_period) = self.period_s {
             while self.next_blow as f64 * t_period <= t_s {
                 let msg = format!(
@@ -268,7 +268,7 @@ impl McapObserver<'_> {
         &mut self,
         m: &crate::contact::ContactRecord<'_>,
         s: &Sample,
-    ) -> Result<(), String> {
+    ) -> ObserverResult {
         let t_s = s.t_s;
         for w in m.warnings {
             eprintln!("warning: {w}");
@@ -337,7 +337,7 @@ impl Observer for McapObserver<'_> {
             .then(|| self.period_s.unwrap_or(f64::MAX))
     }
 
-    fn extrema(&mut self, e: &crate::solver::ExtremaRecord) -> Result<(), String> {
+    fn extrema(&mut self, e: &crate::solver::ExtremaRecord) -> ObserverResult {
         let r = self.sink.write_extrema(&crate::output::ExtremaSample {
             t_s: e.t_s,
             period_start_s: e.period_start_s,
@@ -357,7 +357,7 @@ impl Observer for McapObserver<'_> {
         true
     }
 
-    fn envelope(&mut self, e: &crate::solver::EnvelopeRecord) -> Result<(), String> {
+    fn envelope(&mut self, e: &crate::solver::EnvelopeRecord) -> ObserverResult {
         let r = self.sink.write_envelope(&crate::output::EnvelopeSample {
             t_s: e.t_s,
             max_tension_pa: &e.max_tension_pa,
@@ -372,12 +372,12 @@ impl Observer for McapObserver<'_> {
 
     /// Contact runs: the driver hands the model's figures over just before the sample (the
     /// blow-start lines first, as in a run without contact).
-    fn contact(&mut self, s: &Sample, c: &crate::contact::ContactRecord<'_>) -> Result<(), String> {
+    fn contact(&mut self, s: &Sample, c: &crate::contact::ContactRecord<'_>) -> ObserverResult {
         self.blow_starts(s.t_s)?;
         self.contact_sample(c, s)
     }
 
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> ObserverResult {
         self.blow_starts(s.t_s)?;
         let sink = &mut *self.sink;
         let r = sink
@@ -421,7 +421,7 @@ impl Observer for McapObserver<'_> {
         Ok(())
     }
 
-    fn field(&mut self, f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, f: &FieldFrame) -> ObserverResult {
         let r = self.sink.write_field(
             f.t_s,
             &FieldSample {
@@ -1046,7 +1046,6 @@ pub fn run(
         progress: &mut progress,
         setup_modal,
         setup_physical,
-        error: None,
         csv: csv.as_mut(),
         total: None,
         probe_names: case.probes.iter().map(|p| p.name.clone()).collect(),
@@ -1056,17 +1055,20 @@ pub fn run(
     // the executor: its stop reason and its own statistics (also after a failure)
     let execution = case.execute(&spec, contact.as_mut(), &mut obs, stop);
     // --- end contact model ---
-    let write_error = obs.error.take();
     let total_ledger = obs.total;
     let envelope = obs.envelope.take();
     drop(obs);
     let wall_s = t0.elapsed().as_secs_f64();
     let (status, stats, failure) = outcome(execution, &mut sink);
     progress.finish(stats.t_end_s);
-    if let Some(e) = write_error {
-        // The sink failed while writing (disk full, ...): report that error.
-        return Err(CommandError::Output(e));
-    }
+    let failure = match failure {
+        Some(SolverError::Observer(oe)) => match oe.downcast::<crate::output::OutputError>() {
+            // The sink failed while writing (disk full, ...): report that error.
+            Ok(e) => return Err(CommandError::Output(e)),
+            Err(oe) => Some(SolverError::Observer(oe)),
+        },
+        f => f,
+    };
     let peak = peak_rss_kib();
     let mut stat_pairs = stat_pairs(&stats, wall_s, peak);
     // --- contact model (issue 6): counters and the last blow ---

@@ -27,7 +27,9 @@ pub fn command_error(e: SweepError) -> CommandError {
             value: e.to_string(),
             allowed: "see README.md, \"Resonance map and sweeps\"".into(),
         },
-        e => CommandError::Solver(crate::solver::SolverError::Observer(e.to_string())),
+        e => CommandError::Solver(crate::solver::SolverError::Observer(
+            crate::solver::ObserverError::new(e),
+        )),
     }
 }
 

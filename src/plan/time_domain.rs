@@ -72,14 +72,14 @@ struct Extremes {
 }
 
 impl Observer for Extremes {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> crate::solver::ObserverResult {
         for ((lo, hi), &v) in self.lo.iter_mut().zip(&mut self.hi).zip(&s.probe_stress_pa) {
             *lo = lo.min(v);
             *hi = hi.max(v);
         }
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> crate::solver::ObserverResult {
         Ok(())
     }
 }

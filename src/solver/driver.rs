@@ -98,7 +98,7 @@ pub enum SolverError {
     },
     /// The observer failed (for example, the output file could not be written).
     #[error("output: {0}")]
-    Observer(String),
+    Observer(#[source] ObserverError),
     /// The motion-dependent bottom load (contact model) failed.
     #[error("bottom load at t = {time_s} s (step {step}): {message}")]
     BottomLoad {
@@ -236,12 +236,65 @@ pub fn field_nodes(node_count: usize, stride: usize) -> Vec<usize> {
     v
 }
 
-/// Receives the run's output. Physics code never writes files; observers do.
+/// An observer's failure, with the observer's own error kept as its source (typed: a caller
+/// gets it back with [`ObserverError::downcast`], e.g. the output layer's `OutputError`).
+#[derive(Debug)]
+pub struct ObserverError(Box<dyn std::error::Error + Send + Sync + 'static>);
+
+impl ObserverError {
+    /// Wraps an error value of the observer's own type.
+    pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self(Box::new(e))
+    }
+    /// An error described by a message only.
+    pub fn msg(m: impl Into<String>) -> Self {
+        Self(m.into().into())
+    }
+    /// The observer's error, if it is an `E`.
+    pub fn downcast<E: std::error::Error + 'static>(self) -> Result<E, Self> {
+        self.0.downcast::<E>().map(|b| *b).map_err(Self)
+    }
+    /// A reference to the observer's error, if it is an `E`.
+    pub fn downcast_ref<E: std::error::Error + 'static>(&self) -> Option<&E> {
+        self.0.downcast_ref::<E>()
+    }
+}
+
+impl From<String> for ObserverError {
+    fn from(m: String) -> Self {
+        Self::msg(m)
+    }
+}
+
+impl From<&str> for ObserverError {
+    fn from(m: &str) -> Self {
+        Self::msg(m)
+    }
+}
+
+impl std::fmt::Display for ObserverError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for ObserverError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+/// What an observer's hook returns.
+pub type ObserverResult = Result<(), ObserverError>;
+
+/// Receives the run's output. Physics code never writes files; observers do. Each hook has its
+/// own cadence (samples, field snapshots, blow periods, the end of the run) and returns a
+/// typed [`ObserverError`]; the loop stops on the first one with [`SolverError::Observer`].
 pub trait Observer {
     /// A sample at the sample cadence.
-    fn sample(&mut self, s: &Sample) -> Result<(), String>;
+    fn sample(&mut self, s: &Sample) -> ObserverResult;
     /// A field snapshot at the field cadence.
-    fn field(&mut self, f: &FieldFrame) -> Result<(), String>;
+    fn field(&mut self, f: &FieldFrame) -> ObserverResult;
     /// Progress notification (simulated time), at most every sample.
     fn progress(&mut self, _t_s: f64) {}
     /// The formulation chosen, before its setup (`true`: modal basis), for a setup display.
@@ -253,7 +306,7 @@ pub trait Observer {
     }
     /// One blow period's probe extrema, exact to the integration step (written before the
     /// first sample of the next period, and at the end of the run for the last period).
-    fn extrema(&mut self, _e: &ExtremaRecord) -> Result<(), String> {
+    fn extrema(&mut self, _e: &ExtremaRecord) -> ObserverResult {
         Ok(())
     }
     /// Whether to collect the stress envelope at the field nodes ([`Observer::envelope`]).
@@ -261,14 +314,14 @@ pub trait Observer {
         false
     }
     /// The envelope over the run's field snapshots, at the end of the run.
-    fn envelope(&mut self, _e: &EnvelopeRecord) -> Result<(), String> {
+    fn envelope(&mut self, _e: &EnvelopeRecord) -> ObserverResult {
         Ok(())
     }
     /// The contact model's figures ([`Forcing::Contact`]) at the sample cadence, just before
     /// [`Observer::sample`] of the same sample `s` (whose string energies complete the
     /// contact's energy ledger): state, ledger, and the events, blows and warnings since the
     /// last call.
-    fn contact(&mut self, _s: &Sample, _c: &ContactRecord<'_>) -> Result<(), String> {
+    fn contact(&mut self, _s: &Sample, _c: &ContactRecord<'_>) -> ObserverResult {
         Ok(())
     }
 }

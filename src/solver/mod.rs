@@ -45,8 +45,8 @@ pub mod tridiag;
 pub use driver::{
     field_nodes, modal_setup_estimate, simulate, simulate_driven, simulate_engine,
     simulate_with_modes, validate, EngineOptions, EnvelopeRecord, ExtremaRecord, FieldFrame,
-    Forcing, FormulationChoice, Observer, ProbeSpec, RunSpec, RunStats, Sample, Simulation,
-    SolverError, StopFlag, StopReason, ENERGY_GUARD, MAX_MODAL_DOFS,
+    Forcing, FormulationChoice, Observer, ObserverError, ObserverResult, ProbeSpec, RunSpec,
+    RunStats, Sample, Simulation, SolverError, StopFlag, StopReason, ENERGY_GUARD, MAX_MODAL_DOFS,
 };
 pub use stepper::{AlphaParams, BottomLoad, LinearSystem, Method, State, Stepper};
 pub use tridiag::{Tri, TriLdl};

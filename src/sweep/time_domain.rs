@@ -73,7 +73,7 @@ impl SummaryObserver {
 }
 
 impl Observer for SummaryObserver {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> crate::solver::ObserverResult {
         if s.t_s >= self.window_start_s {
             self.stress_pa
                 .push(s.probe_stress_pa.first().copied().unwrap_or(0.0));
@@ -83,7 +83,7 @@ impl Observer for SummaryObserver {
         }
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> crate::solver::ObserverResult {
         Ok(())
     }
 }

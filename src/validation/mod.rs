@@ -113,13 +113,13 @@ struct Collect {
 }
 
 impl Observer for Collect {
-    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+    fn sample(&mut self, s: &Sample) -> crate::solver::ObserverResult {
         self.t.push(s.t_s);
         self.stress.push(s.probe_stress_pa[0]);
         self.disp.push(s.bottom_u_rel_m);
         Ok(())
     }
-    fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+    fn field(&mut self, _f: &FieldFrame) -> crate::solver::ObserverResult {
         Ok(())
     }
 }
