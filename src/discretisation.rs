@@ -242,6 +242,9 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
         // Exact scheme: resolve f_max with the same element density as the implicit default.
         theta = theta.min(0.5);
     }
+    if s.mesh.resolution.is_none() && s.integration.dt_s.is_none() {
+        theta = theta.min(striker_theta(s, omega_max, nu_default));
+    }
     let h_uniform = theta.max(1e-3) * a_min / omega_max;
     let per_section = (s.mesh.resolution.is_none()
         && s.integration.dt_s.is_none()
@@ -313,6 +316,18 @@ pub fn plan(s: &Scenario, f_max_hz: f64) -> Plan {
         warnings,
         sections,
     }
+}
+
+/// The largest `theta = omega_max h / a` whose plan gives an elastic striker on the string's
+/// bottom (`contact.string_load = "striker"`) the step it needs for its pulse
+/// ([`crate::contact::striker_advice`], docs/physics.md §7.2): every plan's step is at most
+/// `nu h_min / a_max <= nu theta / omega_max`, so `theta <= omega_max dt_max / nu` bounds it
+/// (infinite without such a striker).
+fn striker_theta(s: &Scenario, omega_max: f64, nu: f64) -> f64 {
+    s.contact
+        .as_ref()
+        .and_then(crate::contact::striker_advice)
+        .map_or(f64::INFINITY, |(_, dt_max)| omega_max * dt_max / nu)
 }
 
 /// Each section's element size, Courant number and estimated error for `counts` elements per

@@ -23,16 +23,107 @@ use super::spec::ContactSpec;
 /// contact mode from about 1.7 to 5.5 rad per step).
 pub const ROD_STIFFNESS_FACTOR: f64 = 10.0;
 
-/// Elements over an elastic striker's length that resolve its pulse to 0.5 % in plateau and
-/// duration against de Saint-Venant's closed form, with the string's bottom elements of the
-/// same size and the Courant number `1/sqrt(2)` (measured, tests/striker.rs: 24, 48 and 96
-/// elements give a duration of +0.74, +1.05 and +0.27 % and a plateau of +0.29, -0.25 and
-/// -0.02 %; docs/physics.md §7.2).
-pub const STRIKER_ELEMENTS: f64 = 96.0;
+/// The duration target of an elastic striker's pulse against its closed form `2 L_s / a_s`
+/// (relative; issue 17).
+pub const STRIKER_DURATION_TARGET: f64 = 0.005;
 
-/// For an elastic striker on the string: the largest element size (of the striker and of the
-/// string's bottom) and the largest step that [`STRIKER_ELEMENTS`] asks for, `(h, dt)` in m
-/// and s (`None` for a rigid striker or another train).
+/// Steps of the time grid by which the two edges of a striker's pulse may be misplaced,
+/// together, beyond the release front's dispersion (docs/physics.md §7.2): the rise happens
+/// within the first step, and the contact opens at a step with the interface ringing near the
+/// mesh's cutoff (about 3 steps per period), which moves the sample that first falls below
+/// half the plateau by up to one step.
+pub const STRIKER_EDGE_STEPS: f64 = 2.0;
+
+/// Courant number of the striker's mesh when the mesh follows the step (`contact::body`).
+const STRIKER_COURANT: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Points of the frequency integral of [`striker_release_delay`].
+const RELEASE_POINTS: usize = 8192;
+
+/// Delay of the half level of the striker's release front, in units of `h / a`, after it has
+/// crossed `2 n` elements (down the striker and back) of a consistent-mass chain integrated
+/// with average acceleration at the Courant number `courant` (docs/physics.md §7.2). A
+/// component of frequency `W` travels with the numerical wavenumber `k_h(W)` (the exact
+/// relation of `crate::discretisation::frequency_error`), so after the distance `D = 2 n h` it
+/// lags by the phase `phi(W) = D (k_h - W / a)`; the unit step arrives as
+/// `s(t') = 1/2 + (1/pi) int_0^{W_c} sin(W t' - phi(W)) / W dW` (`t'` after the exact arrival,
+/// `W_c` the chain's cutoff, above which the waves are evanescent), and the delay is the first
+/// `t'` with `s = 1/2`.
+pub fn striker_release_delay(n: f64, courant: f64) -> f64 {
+    let method = crate::solver::AlphaParams::of(crate::solver::Method::AverageAcceleration);
+    let mass = crate::model::MassMatrix::Consistent;
+    // theta = k h on (0, pi]; w = W h / a = theta (1 + e(theta))
+    let pts: Vec<(f64, f64)> = (1..=RELEASE_POINTS)
+        .map(|j| {
+            let th = std::f64::consts::PI * j as f64 / RELEASE_POINTS as f64;
+            let e = crate::discretisation::frequency_error(mass, &method, th, courant)
+                .unwrap_or(0.0);
+            (th, th * (1.0 + e))
+        })
+        .collect();
+    let d = 2.0 * n;
+    let s = |t: f64| {
+        let mut sum = 0.0;
+        let mut w_prev = 0.0;
+        for &(th, w) in &pts {
+            let phi = d * (th - w);
+            sum += (w * t - phi).sin() / w * (w - w_prev);
+            w_prev = w;
+        }
+        0.5 + sum / std::f64::consts::PI
+    };
+    // the front spreads as (|c4| D)^(1/5) (e ~ c4 theta^4): scan from well ahead of it
+    let width = (2e-3 * d).powf(0.2).max(1.0);
+    let (mut lo, step) = (-10.0 * width, 0.05 * width);
+    while s(lo + step) < 0.5 && lo < 20.0 * width {
+        lo += step;
+    }
+    let mut hi = lo + step;
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if s(mid) < 0.5 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The predicted bound of the relative duration error of an elastic striker's pulse with `n`
+/// elements over the striker at the Courant number `courant` (docs/physics.md §7.2):
+/// `(t_release + STRIKER_EDGE_STEPS dt) / (2 L_s / a)`, with `h = L_s / n`,
+/// `dt = courant h / a`, so `(t_release [h/a] + STRIKER_EDGE_STEPS courant) / (2 n)`. Returns
+/// `(bound, release front's part)`.
+pub fn striker_duration_error(n: f64, courant: f64) -> (f64, f64) {
+    let release = striker_release_delay(n, courant) / (2.0 * n);
+    (release + STRIKER_EDGE_STEPS * courant / (2.0 * n), release)
+}
+
+/// The fewest elements over a striker whose predicted duration error
+/// ([`striker_duration_error`], at the Courant number `1/sqrt(2)` of a mesh that follows the
+/// step) is within [`STRIKER_DURATION_TARGET`]. The release delay grows slowly with `n`
+/// (`n^(1/5)`), so the fixed point `n = ceil((t_release(n) + 2 nu) / (2 target))` is reached
+/// from below in a few iterations.
+pub fn striker_elements() -> usize {
+    let nu = STRIKER_COURANT;
+    let mut n = (STRIKER_EDGE_STEPS * nu / (2.0 * STRIKER_DURATION_TARGET)).ceil();
+    for _ in 0..20 {
+        let next = ((striker_release_delay(n, nu) + STRIKER_EDGE_STEPS * nu)
+            / (2.0 * STRIKER_DURATION_TARGET))
+            .ceil();
+        if next <= n {
+            break;
+        }
+        n = next;
+    }
+    n as usize
+}
+
+/// For an elastic striker on the string: the largest element size of the striker (and of the
+/// string's bottom, of the same material) and the largest step that [`striker_elements`] asks
+/// for, `(h, dt)` in m and s (`None` for a rigid striker or another train). The striker's mesh
+/// follows the step at the Courant number `1/sqrt(2)`, so `dt = h / (sqrt(2) a_s)`.
 pub fn striker_advice(spec: &ContactSpec) -> Option<(f64, f64)> {
     if !spec.string_load.is_striker() {
         return None;
@@ -44,9 +135,34 @@ pub fn striker_advice(spec: &ContactSpec) -> Option<(f64, f64)> {
             youngs_modulus_pa,
             ..
         } => {
-            let h = length_m / STRIKER_ELEMENTS;
+            let h = length_m / striker_elements() as f64;
             let a = (youngs_modulus_pa / density_kg_m3).sqrt();
-            Some((h, h / (std::f64::consts::SQRT_2 * a)))
+            Some((h, STRIKER_COURANT * h / a))
+        }
+        super::spec::BodySpec::Rigid { .. } => None,
+    }
+}
+
+/// The striker's mesh at step `dt_s`: `(elements, courant)` (`None` for a rigid striker or
+/// another train): its own count if given, else the count that follows the step.
+pub fn striker_mesh(spec: &ContactSpec, dt_s: f64) -> Option<(usize, f64)> {
+    if !spec.string_load.is_striker() {
+        return None;
+    }
+    match spec.piston {
+        super::spec::BodySpec::Rod {
+            length_m,
+            density_kg_m3,
+            youngs_modulus_pa,
+            elements,
+            ..
+        } => {
+            let a = (youngs_modulus_pa / density_kg_m3).sqrt();
+            let n = elements.unwrap_or_else(|| {
+                ((length_m / (std::f64::consts::SQRT_2 * a * dt_s)).round() as usize)
+                    .clamp(1, 100_000)
+            });
+            Some((n, a * dt_s * n as f64 / length_m))
         }
         super::spec::BodySpec::Rigid { .. } => None,
     }
@@ -126,12 +242,26 @@ pub fn check_lines(spec: &ContactSpec, dt_s: f64, end: Option<StringEnd>) -> Vec
         }
         Err(e) => out.push(format!("warning: the contact model cannot be built: {e}")),
     }
-    if let Some((h, dt_max)) = striker_advice(spec) {
+    if let (Some((h, dt_max)), Some((n, courant))) =
+        (striker_advice(spec), striker_mesh(spec, dt_s))
+    {
         let h_string = end.map_or(f64::INFINITY, |e| e.element_m);
-        let met = dt_s <= dt_max * (1.0 + 1e-9) && h_string <= h * (1.0 + 1e-9);
+        let (bound, release) = striker_duration_error(n as f64, courant);
+        let met = bound <= STRIKER_DURATION_TARGET;
         out.push(format!(
-            "striker pulse: for plateau and duration within 0.5 % use {STRIKER_ELEMENTS} elements over the striker: dt <= {dt_max:.5e} s and the string's bottom elements h <= {h:.5e} m (now dt = {dt_s:.5e} s, h = {h_string:.5e} m): {}",
-            if met { "met" } else { "NOT met" }
+            "striker pulse: {n} elements over the striker (Courant number {courant:.4}), string's bottom elements h = {h_string:.5e} m: predicted duration error <= {:.3} % (release front's dispersion over 2 L_s {:+.3} %, edges on the step grid <= {STRIKER_EDGE_STEPS} dt {:.3} %), target {:.1} %: {}",
+            100.0 * bound,
+            100.0 * release,
+            100.0 * (bound - release),
+            100.0 * STRIKER_DURATION_TARGET,
+            if met {
+                "met".to_string()
+            } else {
+                format!(
+                    "NOT met (use {} elements over the striker: dt <= {dt_max:.5e} s, string elements h <= {h:.5e} m)",
+                    striker_elements()
+                )
+            }
         ));
     }
     out.extend(
