@@ -1,6 +1,7 @@
 //! A piston striking the string's bottom end directly (`contact.string_load = "striker"`,
 //! scenarios/contact-striker.toml), default contact law (rod on rod, derived from the meshes),
-//! automatic mesh and step (what `dthsim check` advises), against the closed form of an
+//! automatic mesh and step (the plan takes the step `check` advises, docs/physics.md §7.2),
+//! against the closed form of an
 //! impact between two elastic rods (docs/physics.md §7.3, wave reflection at the impedance
 //! step): plateau `F = Z_s Z v / (Z_s + Z)` for `2 L_s / a`, after which the striker moves at
 //! `v (Z - Z_s) / (Z_s + Z)` back (at rest for `Z_s = Z`; `v / 3` back for `Z_s = Z / 2`).
@@ -51,10 +52,10 @@ fn run(area_factor: f64) -> Pulse {
     run_with(area_factor, None)
 }
 
-/// The preset with the striker's area scaled by `area_factor` and, with `elements = Some(n)`,
+/// The preset; with `elements = Some(n)`,
 /// the string's elements of size `L_s / n` and the step at the Courant number `1/sqrt(2)` (the
 /// striker's mesh follows the step: `n` elements); `None` keeps the preset's (automatic) mesh.
-fn scenario_text(area_factor: f64, elements: Option<usize>) -> String {
+fn scenario_text(elements: Option<usize>) -> String {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/contact-striker.toml");
     let mut text = std::fs::read_to_string(&path).expect("the preset exists");
@@ -71,7 +72,7 @@ fn scenario_text(area_factor: f64, elements: Option<usize>) -> String {
 fn run_with(area_factor: f64, elements: Option<usize>) -> Pulse {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/contact-striker.toml");
-    let text = scenario_text(area_factor, elements);
+    let text = scenario_text(elements);
     let a_s = 0.0057 * area_factor;
     let text = text.replacen(
         "length_m = 0.5\narea_m2 = 0.0057",
@@ -84,7 +85,18 @@ fn run_with(area_factor: f64, elements: Option<usize>) -> Pulse {
     let c = s.contact.expect("a contact scenario");
     let end = dthsim::contact::StringEnd::of_model(&case.model).expect("a mesh");
     let lines = dthsim::contact::check_lines(&c, case.plan.dt_s, Some(end));
-    eprintln!("{lines:?}");
+    if elements.is_none() {
+        // the automatic mesh: what `check` advises, and `check` says the target is met
+        assert!(case.plan.automatic_mesh && case.plan.automatic_dt);
+        let (_, dt_max) = dthsim::contact::striker_advice(&c).expect("an elastic striker");
+        assert!(case.plan.dt_s <= dt_max, "{} > {dt_max}", case.plan.dt_s);
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.starts_with("striker pulse:") && l.ends_with(": met")),
+            "{lines:?}"
+        );
+    }
     let mut m = case
         .contact_model()
         .expect("model")
@@ -116,14 +128,6 @@ fn run_with(area_factor: f64, elements: Option<usize>) -> Pulse {
         .find(|&i| f[i].1.abs() < half)
         .expect("the pulse ends");
     let (t_up, t_down) = (crossing(f, up, half), crossing(f, down, half));
-    if std::env::var("DUMP").is_ok() {
-        for (i, x) in f.iter().enumerate() {
-            if i + 3 >= up && i <= up + 12 || i + 12 >= down && i <= down + 6 {
-                eprintln!("DUMP {i} {:.4e} {:.5}", x.0, x.1.abs() / plateau_cf);
-            }
-        }
-        eprintln!("DUMP up {t_up:.5e} down {t_down:.5e}");
-    }
     let duration = t_down - t_up;
     // the plateau: mean over the middle half of the pulse
     let mid: Vec<f64> = f
@@ -193,13 +197,32 @@ fn striker_of_half_the_strings_impedance_matches_the_impedance_step() {
     check(&p, "Z_s = Z/2");
 }
 
+/// The rule's prediction against a measured sequence of meshes (`n` elements over the striker,
+/// the string's elements of the same size, Courant number `1/sqrt(2)`): every measured duration
+/// error is within the predicted bound, the bound falls with `n`, and the release front's part
+/// falls at its derived order `n^(-4/5)` (the quintic front, docs/physics.md §7.2; the ratio
+/// over a doubling is `2^(-4/5)` up to the `theta^6` term of the dispersion, 4 % at `n = 12`
+/// from the exact integral, less above).
 #[test]
-#[ignore]
-fn scan() {
-    for n in std::env::var("NS").map_or(vec![6usize, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192], |s| s.split(',').map(|x| x.parse().unwrap()).collect()) {
+fn the_predicted_duration_bound_holds_on_a_sequence_of_meshes() {
+    let nu = std::f64::consts::FRAC_1_SQRT_2;
+    let mut last: Option<(f64, f64)> = None;
+    for n in [12usize, 24, 48, 96, 192] {
         let p = run_with(1.0, Some(n));
-        let d = 2.0 * 0.5 / p.a;
-        let (b, r) = dthsim::contact::striker_duration_error(n as f64, std::f64::consts::FRAC_1_SQRT_2);
-        eprintln!("SCAN n {n} dur {:+.4} % plateau {:+.4} % bound {:.4} % release {:.4} %", 100.0 * (p.duration_s / d - 1.0), 100.0*(p.plateau_n/(p.string_z*V/2.0)-1.0), 100.0*b, 100.0*r);
+        let e_t = p.duration_s / (2.0 * p.striker_length_m / p.a) - 1.0;
+        let (bound, release) = dthsim::contact::striker_duration_error(n as f64, nu);
+        eprintln!(
+            "n = {n}: measured duration {:+.3} %, predicted bound {:.3} % (release front {:+.3} %)",
+            100.0 * e_t,
+            100.0 * bound,
+            100.0 * release
+        );
+        assert!(e_t.abs() <= bound, "n = {n}: {e_t} beyond the bound {bound}");
+        if let Some((b0, r0)) = last {
+            assert!(bound < b0, "n = {n}: the bound does not fall");
+            let ratio = release / r0 / 2f64.powf(-0.8);
+            assert!((ratio - 1.0).abs() <= 0.04, "n = {n}: order ratio {ratio}");
+        }
+        last = Some((bound, release));
     }
 }
