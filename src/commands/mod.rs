@@ -1,6 +1,7 @@
 //! The text the CLI commands print, as library functions (so tests can call them).
 
 pub mod calibrate;
+pub mod check_timing;
 pub mod envelope;
 pub mod estimate;
 pub mod export;
