@@ -11,7 +11,9 @@
 use std::path::Path;
 
 fn preset(name: &str, extra: &str) -> dthsim::scenario::Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name);
     let text = std::fs::read_to_string(&path).expect("the preset exists") + extra;
     dthsim::scenario::Scenario::from_toml(&text, &path).expect("valid scenario")
 }
@@ -36,10 +38,10 @@ fn quad(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> f64 {
 fn number_after(line: &str, key: &str) -> f64 {
     let at = line.find(key).unwrap_or_else(|| panic!("{key} in {line}")) + key.len();
     let rest = &line[at..];
-    let end = rest
-        .find(|c: char| c == ' ' || c == ',' || c == ';' || c == ')')
-        .unwrap_or(rest.len());
-    rest[..end].parse().unwrap_or_else(|e| panic!("{key}: {e} in {line}"))
+    let end = rest.find([' ', ',', ';', ')']).unwrap_or(rest.len());
+    rest[..end]
+        .parse()
+        .unwrap_or_else(|e| panic!("{key}: {e} in {line}"))
 }
 
 #[test]
@@ -50,7 +52,10 @@ fn check_prints_the_blow_timing_of_a_contact_run() {
         &format!("\n[blow_timing]\nseed = 42\nblow_time_std_s = {s_t}\nperiod_walk_std_s = {s_w}\namplitude_cv = {s_a}\nf0_rate_hz_per_s = {r}\n"),
     );
     let report = dthsim::commands::modes::check_report(&s).expect("check");
-    let lines: Vec<&str> = report.lines().filter(|l| l.starts_with("blow timing:")).collect();
+    let lines: Vec<&str> = report
+        .lines()
+        .filter(|l| l.starts_with("blow timing:"))
+        .collect();
     eprintln!("{}", lines.join("\n"));
     assert_eq!(lines.len(), 3, "{report}");
     assert!(lines[0].contains("seed 42;"));
@@ -65,9 +70,19 @@ fn check_prints_the_blow_timing_of_a_contact_run() {
     let e0 = 0.5 * c.piston.mass_kg() * c.impact_velocity_m_s.powi(2);
     let printed_e0 = number_after(lines[1], "m v0²/2 = ");
     let printed = number_after(lines[1], "E0 E[a²] = ");
-    eprintln!("E[a²] quadrature {ea2:.8}; E0 {e0} J; E0 E[a²] {:.6e} J", e0 * ea2);
-    assert!((printed_e0 / e0 - 1.0).abs() <= 1e-4, "{printed_e0} vs {e0}");
-    assert!((printed / (e0 * ea2) - 1.0).abs() <= 1e-4, "{printed} vs {}", e0 * ea2);
+    eprintln!(
+        "E[a²] quadrature {ea2:.8}; E0 {e0} J; E0 E[a²] {:.6e} J",
+        e0 * ea2
+    );
+    assert!(
+        (printed_e0 / e0 - 1.0).abs() <= 1e-4,
+        "{printed_e0} vs {e0}"
+    );
+    assert!(
+        (printed / (e0 * ea2) - 1.0).abs() <= 1e-4,
+        "{printed} vs {}",
+        e0 * ea2
+    );
     assert!(ea2 > 1.0 + s_a * s_a - 1e-3 && ea2 < 1.0 + s_a * s_a);
     // P(T + e_{k+1} - e_k <= 0), the difference normal with sd sqrt(2) s_t
     let x = c.period_s / (std::f64::consts::SQRT_2 * s_t);
@@ -92,9 +107,15 @@ fn check_says_when_the_blows_are_regular() {
 
 #[test]
 fn check_prints_the_blow_timing_of_a_prescribed_train() {
-    let s = preset("paper-l1-128m.toml", "\n[blow_timing]\nseed = 5\namplitude_cv = 0.1\n");
+    let s = preset(
+        "paper-l1-128m.toml",
+        "\n[blow_timing]\nseed = 5\namplitude_cv = 0.1\n",
+    );
     let report = dthsim::commands::modes::check_report(&s).expect("check");
-    let lines: Vec<&str> = report.lines().filter(|l| l.starts_with("blow timing:")).collect();
+    let lines: Vec<&str> = report
+        .lines()
+        .filter(|l| l.starts_with("blow timing:"))
+        .collect();
     assert_eq!(lines.len(), 3, "{report}");
     assert!(lines[0].contains("amplitude_cv = 0.1 (of the force amplitude)"));
     let ea2 = quad(-10.0, 12.0, |z| (1.0 + 0.1 * z).powi(2));

@@ -64,7 +64,11 @@ fn scenario_text(elements: Option<usize>) -> String {
         let h = 0.5 / n as f64;
         let dt = h / (std::f64::consts::SQRT_2 * a);
         text.push_str(&format!("\n[mesh]\nelements = {}\n", (10.0 / h).round()));
-        text = text.replacen("[integration]\n", &format!("[integration]\ndt_s = {dt:e}\n"), 1);
+        text = text.replacen(
+            "[integration]\n",
+            &format!("[integration]\ndt_s = {dt:e}\n"),
+            1,
+        );
     }
     text
 }
@@ -217,7 +221,10 @@ fn the_predicted_duration_bound_holds_on_a_sequence_of_meshes() {
             100.0 * bound,
             100.0 * release
         );
-        assert!(e_t.abs() <= bound, "n = {n}: {e_t} beyond the bound {bound}");
+        assert!(
+            e_t.abs() <= bound,
+            "n = {n}: {e_t} beyond the bound {bound}"
+        );
         if let Some((b0, r0)) = last {
             assert!(bound < b0, "n = {n}: the bound does not fall");
             let ratio = release / r0 / 2f64.powf(-0.8);

@@ -64,7 +64,10 @@ pub fn swap_probability(period_s: f64, s_t: f64) -> f64 {
 /// The lines of `dthsim check` about `[blow_timing]`.
 pub fn blow_timing_lines(s: &Scenario) -> Vec<String> {
     let Some(j) = s.blow_timing else {
-        return vec!["blow timing: regular ([blow_timing] not given): every blow on the grid of the period".into()];
+        return vec![
+            "blow timing: regular ([blow_timing] not given): every blow on the grid of the period"
+                .into(),
+        ];
     };
     let period = match &s.contact {
         Some(c) => Some(c.period_s),
@@ -104,4 +107,12 @@ pub fn blow_timing_lines(s: &Scenario) -> Vec<String> {
         ));
     }
     out
+}
+
+/// Appends [`blow_timing_lines`] to the `check` report, one line each.
+pub fn write_blow_timing(w: &mut String, s: &Scenario) {
+    for line in blow_timing_lines(s) {
+        w.push_str(&line);
+        w.push('\n');
+    }
 }

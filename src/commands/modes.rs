@@ -125,7 +125,7 @@ pub fn check_report(s: &Scenario) -> Result<String, CommandError> {
     check_discretisation(w, s, &case);
     check_boundaries(w, s, &case.plan, &case.model);
     check_damping_and_integration(w, s);
-    super::check_timing::blow_timing_lines(s).iter().for_each(|l| w.push_str(&format!("{l}\n")));
+    super::check_timing::write_blow_timing(w, s);
     check_frequencies(w, s, &case);
     Ok(out)
 }

@@ -56,8 +56,8 @@ pub fn striker_release_delay(n: f64, courant: f64) -> f64 {
     let pts: Vec<(f64, f64)> = (1..=RELEASE_POINTS)
         .map(|j| {
             let th = std::f64::consts::PI * j as f64 / RELEASE_POINTS as f64;
-            let e = crate::discretisation::frequency_error(mass, &method, th, courant)
-                .unwrap_or(0.0);
+            let e =
+                crate::discretisation::frequency_error(mass, &method, th, courant).unwrap_or(0.0);
             (th, th * (1.0 + e))
         })
         .collect();

@@ -78,7 +78,10 @@ pub mod model;
 mod rock;
 pub mod spec;
 
-pub use check::{check_lines, resolution_warnings, striker_advice, striker_duration_error, striker_elements, striker_mesh};
+pub use check::{
+    check_lines, resolution_warnings, striker_advice, striker_duration_error, striker_elements,
+    striker_mesh,
+};
 pub use error::ContactError;
 pub use model::{
     BlowSummary, ContactEvent, ContactLedger, ContactModel, ContactMonitor, ContactState,
