@@ -106,6 +106,12 @@ pub fn striker_duration_error(n: f64, courant: f64) -> (f64, f64) {
 /// (`n^(1/5)`), so the fixed point `n = ceil((t_release(n) + 2 nu) / (2 target))` is reached
 /// from below in a few iterations.
 pub fn striker_elements() -> usize {
+    // the count depends on the constants only: computed once (about 0.1 s)
+    static ELEMENTS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *ELEMENTS.get_or_init(striker_elements_uncached)
+}
+
+fn striker_elements_uncached() -> usize {
     let nu = STRIKER_COURANT;
     let mut n = (STRIKER_EDGE_STEPS * nu / (2.0 * STRIKER_DURATION_TARGET)).ceil();
     for _ in 0..20 {
