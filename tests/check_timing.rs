@@ -124,3 +124,17 @@ fn check_prints_the_blow_timing_of_a_prescribed_train() {
     // no jitter of the times: no blow can overtake the previous one
     assert_eq!(number_after(lines[2], "s: "), 0.0);
 }
+
+/// README's sweep "Output columns" paragraph lists the time-domain sweep's columns as the CSV
+/// writes them (`dthsim::sweep::time_domain::TIME_DOMAIN_COLUMNS`), in order.
+#[test]
+fn readme_lists_the_time_domain_sweep_columns() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"))
+        .expect("README.md");
+    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let listed = format!(
+        "`{}`",
+        dthsim::sweep::time_domain::TIME_DOMAIN_COLUMNS.join(", ")
+    );
+    assert!(flat.contains(&listed), "README does not list {listed}");
+}
