@@ -18,7 +18,7 @@ use std::path::PathBuf;
 
 use dthsim::case::{Case, RunSettings};
 use dthsim::scenario::Scenario;
-use dthsim::solver::{ExtremaRecord, FieldFrame, Observer, Sample};
+use dthsim::solver::{verify_extrema_bounds, ExtremaRecord, FieldFrame, Observer, Sample};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -192,4 +192,46 @@ fn extrema_equal_every_step_sampling() {
         sparse_max > 5e-4,
         "sparse samples already within 0.05 %: {sparse_max:e}"
     );
+}
+
+/// The bound is a bound: with `verify_extrema_bounds(true)` every jumped interval is refined
+/// and each of its steps compared with the interval's bound (computed from the sampled ends
+/// alone), on the paper cases and the two-section string, 3 blow periods each (the bound
+/// depends on the modal amplitudes, which grow over the build-up: the later periods are the
+/// harder ones; `extrema_equal_every_step_sampling` covers 5).
+#[test]
+fn interval_bound_holds_at_every_step() {
+    verify_extrema_bounds(true);
+    for f in [
+        "paper-l1-128m.toml",
+        "paper-l2-85m.toml",
+        "paper-l3-64m.toml",
+        "paper-l4-60m.toml",
+        "two-section-body.toml",
+    ] {
+        let s = Scenario::load(&root().join("scenarios").join(f)).unwrap();
+        let case = Case::from_scenario(&s).unwrap();
+        let period = case.period_s().expect("periodic excitation");
+        let settings = RunSettings {
+            duration_s: 3.0 * period,
+            sample_every: case.sample_every(None),
+            field_every: 0,
+            dense_from_s: f64::INFINITY,
+            field_stride: 1,
+        };
+        let mut a = Collect {
+            period: Some(period),
+            ..Default::default()
+        };
+        let st = case
+            .simulate(&case.run_spec(&settings), &mut a, None)
+            .unwrap();
+        println!(
+            "{f}: {} probe-steps checked against their interval's bound, {} outside",
+            st.extrema_bound_checks, st.extrema_bound_violations
+        );
+        assert!(st.extrema_bound_checks > 1000, "{f}: {}", st.extrema_bound_checks);
+        assert_eq!(st.extrema_bound_violations, 0, "{f}");
+    }
+    verify_extrema_bounds(false);
 }

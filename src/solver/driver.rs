@@ -306,6 +306,10 @@ pub struct RunStats {
     pub extrema_periods: u64,
     /// Steps evaluated inside jumped intervals to make the extrema exact.
     pub extrema_refined_steps: u64,
+    /// Probe-steps checked against their interval's bound, and outside it (only with
+    /// `verify_extrema_bounds(true)`; 0 otherwise).
+    pub extrema_bound_checks: u64,
+    pub extrema_bound_violations: u64,
 }
 
 /// How to turn the state into physical output.
@@ -1097,7 +1101,7 @@ impl Output<'_> {
     /// state's step and delivers a finished period's record.
     fn track(
         &mut self,
-        step: u64,
+        st: &State,
         jumped: u64,
         from_sample: bool,
         observer: &mut dyn Observer,
@@ -1110,7 +1114,7 @@ impl Output<'_> {
         } else {
             &self.stress
         };
-        tr.observe(step, s, jumped);
+        tr.observe(st.step, s, jumped, &st.u, &st.v);
         if let Some(rec) = tr.take_finished() {
             observer.extrema(rec).map_err(SolverError::Observer)?;
             tr.clear_finished();
@@ -1142,7 +1146,7 @@ impl Output<'_> {
                 }
             }
         }
-        self.track(st.step, jumped, false, observer)
+        self.track(st, jumped, false, observer)
     }
 
     /// Writes a sample (and a field frame when `field`) of the state.
@@ -1186,7 +1190,7 @@ impl Output<'_> {
                 .max(sample.residual_j.abs() / self.energy_scale);
         }
         // A finished period's extrema go out before the sample (times never decrease).
-        self.track(st.step, jumped, true, observer)?;
+        self.track(st, jumped, true, observer)?;
         observer
             .sample(&self.sample)
             .map_err(SolverError::Observer)?;
@@ -1451,6 +1455,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
             stats.peak_probe_stress_pa = stats.peak_probe_stress_pa.max(tr.peak_abs_pa);
             stats.extrema_periods = tr.periods;
             stats.extrema_refined_steps = tr.refined_steps;
+            (stats.extrema_bound_checks, stats.extrema_bound_violations) = tr.bound_checks();
         }
         if let Some(env) = self.out.envelope.as_mut() {
             env.t_s = self.st.t;

@@ -10,26 +10,44 @@
 //!   alpha methods) the probe stresses are evaluated at every step.
 //! * Where the modal engine jumps over a force-free interval of `m <= M` steps (`M` = the
 //!   sample stride), mode `j` follows the affine recurrence `z_{i+1} = G_j z_i + h_j`; with
-//!   complex eigenvalues `rho e^{+-i theta}` its displacement is
-//!   `u_i = u_eq + Re(C_j lambda^i)`, `u_eq = f_j / k_j`. The continuous interpolant
-//!   `g(s) = Re(C_j lambda^s)` has `|g''| <= |C_j| (ln² rho + theta²)`, so between the interval
-//!   ends every step's value lies within
-//!   `d_j = |C_j| min(2, M² (ln² rho + theta²) / 8)` of the chord (the linear interpolation
-//!   error bound; `2 |C_j|` bounds any excursion). `|C_j|` only decays while the force is zero
-//!   (`rho <= 1`), so `D_p = sum_j |r_pj| d_j` (`r_p`: the probe's stress row), computed once
-//!   at the start of each force-free stretch, bounds the stress between the sampled ends
-//!   `s_a`, `s_b` of every interval of the stretch: `sigma <= max(s_a, s_b) + D_p`,
-//!   `sigma >= min(s_a, s_b) - D_p`. An interval whose bound cannot beat the period's extremum
-//!   known so far is skipped; the others are kept (their start state copied) and refined at the
-//!   end of the period (or when the pool is full), best bound first, by iterating the one-step
-//!   map and evaluating the probe at each step. Skipped intervals cannot hold the extremum, so
-//!   the result is the extremum over every step (to the rounding of the recurrence, ~1e-13
-//!   relative). Modes with real eigenvalues (overdamped) use `d_j = 2 (|A| + |B|)` of
+//!   complex eigenvalues `lambda = rho e^{+-i theta}` its displacement is
+//!   `u_i = u_eq + Re(C_j lambda^i)`, `u_eq = f_j / k_j`, and `g_j(s) = u_eq + Re(C_j lambda^s)`
+//!   interpolates it for real `s`, with `|d^n g_j / ds^n| <= |C_j| |ln lambda|^n`,
+//!   `|ln lambda|² = ln² rho + theta²`. `|C_j|` only decays while the force is zero
+//!   (`rho <= 1`), so `|C_j|` at the start of a force-free stretch bounds it over the stretch.
+//!   The probe stress `sigma = sum_j r_j u_j` (`r`: the probe's stress row) is split at the
+//!   first mode with `M |ln lambda| >= 4.4` into a low part `L` and a high part `H`:
+//!   - `L`: the cubic Hermite interpolant of `sigma_L` from its values and its `s`-derivatives
+//!     `sum_L r_j g_j'` at both ends (the derivative of mode `j` is a fixed linear form of its
+//!     `(u, v)`: `g'(0) = x0 ln rho - theta Im(C)`, `Im(C) = (x0 Re lambda - x1) / Im lambda`),
+//!     whose exact range over the interval is computed (roots of its derivative), widened by
+//!     the Hermite remainder `E_L = m^4 / 384 sum_L |r_j| |C_j| |ln lambda_j|^4`; the undamped
+//!     rigid-body mode is exactly quadratic (remainder 0).
+//!   - `H`: `sigma_H` (its end values are `sigma - sigma_L`) lies within
+//!     `sum_H r_j u_eq,j +- sum_H |r_j| |C_j|` and within `D_H = sum_H |r_j| |C_j|
+//!     min(2, M² |ln lambda|² / 8)` of its chord (linear interpolation error); the tighter of
+//!     the two is used.
+//!   Modes with real eigenvalues (overdamped) go to `H` with `|C| = |A| + |B|` of
 //!   `u_i - u_eq = A lambda_1^i + B lambda_2^i`; a mode without a bound (`k_j = 0` with damping,
-//!   a double real root) makes `D_p` infinite and every interval is refined (exact, slower).
+//!   a double real root, `|lambda| > 1`) makes the bound infinite (every interval refined).
+//!   An interval whose bound cannot beat the period's extremum is skipped. The others are
+//!   listed (start step, length, bound) and refined when the period ends, against the
+//!   extrema of every sample and stepped step of the whole period, largest possible excess
+//!   first: the interval's start state is rebuilt from the state at the start of its
+//!   stretch by powers `G^(2^l)` of the one-step map, the one-step map is iterated over the
+//!   interval, and only the probes whose bound still beats their extremum are evaluated.
+//!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
+//!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
+//!   relative margin). An interval that crosses a period boundary is refined at once.
+//!   [`verify_extrema_bounds`] makes every interval refined and checked against its bound
+//!   (`RunStats::extrema_bound_checks`, `extrema_bound_violations`; `tests/extrema.rs`).
 //!
 //! The envelope (max tension, max compression per field node, with times) is taken at the
 //! field snapshots: exact at the nodes for the snapshot times only (see `/envelope`).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::driver::dot4;
 
 /// Per-probe extrema of one blow period (the `/extrema` message).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -104,8 +122,18 @@ impl EnvelopeRecord {
     }
 }
 
-/// One mode's force-free one-step map `u' = uu u + uv v + u1`, `v' = vu u + vv v + v1`.
-#[derive(Debug, Clone, Copy)]
+/// Checks every interval's bound when set (read when a tracker is built).
+static VERIFY: AtomicBool = AtomicBool::new(false);
+
+/// A check of the bound for tests: when `on`, trackers built afterwards refine *every*
+/// jumped interval and count the steps whose stress lies outside the interval's bound
+/// (`RunStats::extrema_bound_checks`, `RunStats::extrema_bound_violations`). Slow.
+pub fn verify_extrema_bounds(on: bool) {
+    VERIFY.store(on, Ordering::Relaxed);
+}
+
+/// One mode's force-free affine map `u' = uu u + uv v + u1`, `v' = vu u + vv v + v1`.
+#[derive(Debug, Clone, Copy, Default)]
 struct ModeMap {
     uu: f64,
     uv: f64,
@@ -137,6 +165,120 @@ impl ModeMap {
             v1,
         }
     }
+
+    /// `self` then `n`.
+    fn then(&self, n: &ModeMap) -> ModeMap {
+        ModeMap {
+            uu: n.uu * self.uu + n.uv * self.vu,
+            uv: n.uu * self.uv + n.uv * self.vv,
+            u1: n.uu * self.u1 + n.uv * self.v1 + n.u1,
+            vu: n.vu * self.uu + n.vv * self.vu,
+            vv: n.vu * self.uv + n.vv * self.vv,
+            v1: n.vu * self.u1 + n.vv * self.v1 + n.v1,
+        }
+    }
+}
+
+/// Applies one map per mode to `(u, v)`.
+fn apply_maps(maps: &[ModeMap], u: &mut [f64], v: &mut [f64]) {
+    for ((u, v), mp) in u.iter_mut().zip(v.iter_mut()).zip(maps) {
+        let (x, y) = (*u, *v);
+        *u = mp.uu * x + mp.uv * y + mp.u1;
+        *v = mp.vu * x + mp.vv * y + mp.v1;
+    }
+}
+
+/// How a mode's force-free motion is bounded (module doc).
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    /// Complex eigenvalues `lr +- i li`; `curv = |ln lambda|²`.
+    Osc { lr: f64, li: f64, curv: f64 },
+    /// `k = 0`, `c = 0`: exactly quadratic in time.
+    Rigid,
+    /// Distinct real eigenvalues inside the unit circle.
+    Real { l1: f64, l2: f64 },
+    /// No bound.
+    Unbounded,
+}
+
+fn kind_of(mp: &ModeMap, k: f64, c: f64) -> Kind {
+    if k == 0.0 {
+        return if c == 0.0 {
+            Kind::Rigid
+        } else {
+            Kind::Unbounded
+        };
+    }
+    let tr = mp.uu + mp.vv;
+    let det = mp.uu * mp.vv - mp.uv * mp.vu;
+    let disc = 0.25 * tr * tr - det;
+    if disc < 0.0 {
+        let (lr, li) = (0.5 * tr, (-disc).sqrt());
+        let rho = det.sqrt();
+        if rho > 1.0 + 1e-9 {
+            return Kind::Unbounded;
+        }
+        let theta = li.atan2(lr);
+        Kind::Osc {
+            lr,
+            li,
+            curv: rho.ln().powi(2) + theta * theta,
+        }
+    } else {
+        let s = disc.sqrt();
+        let (l1, l2) = (0.5 * tr + s, 0.5 * tr - s);
+        if l1.abs() > 1.0 + 1e-9 || l2.abs() > 1.0 + 1e-9 || s == 0.0 {
+            Kind::Unbounded
+        } else {
+            Kind::Real { l1, l2 }
+        }
+    }
+}
+
+/// `|C|` of a mode from `x0 = u - u_eq` and `v` (infinite without a bound; 0 for `Rigid`).
+fn amplitude(kind: Kind, mp: &ModeMap, x0: f64, v: f64) -> f64 {
+    let x1 = mp.uu * x0 + mp.uv * v;
+    match kind {
+        Kind::Osc { lr, li, .. } => x0.hypot((x0 * lr - x1) / li),
+        Kind::Real { l1, l2 } => {
+            let bb = (x1 - l1 * x0) / (l2 - l1);
+            (x0 - bb).abs() + bb.abs()
+        }
+        Kind::Rigid => 0.0,
+        Kind::Unbounded => f64::INFINITY,
+    }
+}
+
+/// Range `(max, min)` over `t in [0, 1]` of the cubic Hermite interpolant of values `y0`, `y1`
+/// and derivatives (per unit `t`) `d0`, `d1`.
+fn hermite_range(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
+    let a = 2.0 * y0 + d0 - 2.0 * y1 + d1;
+    let b = -3.0 * y0 - 2.0 * d0 + 3.0 * y1 - d1;
+    let c = d0;
+    let eval = |t: f64| ((a * t + b) * t + c) * t + y0;
+    let (mut hi, mut lo) = (y0.max(y1), y0.min(y1));
+    let mut take = |t: f64| {
+        if t > 0.0 && t < 1.0 {
+            let x = eval(t);
+            hi = hi.max(x);
+            lo = lo.min(x);
+        }
+    };
+    // Roots of 3 a t² + 2 b t + c.
+    let (qa, qb, qc) = (3.0 * a, 2.0 * b, c);
+    if qa.abs() > 1e-12 * (qb.abs() + qc.abs()) {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc >= 0.0 {
+            let q = -0.5 * (qb + qb.signum() * disc.sqrt());
+            take(q / qa);
+            if q != 0.0 {
+                take(qc / q);
+            }
+        }
+    } else if qb != 0.0 {
+        take(-qc / qb);
+    }
+    (hi, lo)
 }
 
 /// The modal data the refinement needs.
@@ -154,43 +296,252 @@ pub(crate) struct ModalParts {
     pub max_jump: u64,
 }
 
-/// A kept interval: its start step, length and start state.
-#[derive(Debug, Clone)]
-struct Slot {
-    step: u64,
-    m: u64,
-    u: Vec<f64>,
-    v: Vec<f64>,
-    hi: Vec<f64>,
-    lo: Vec<f64>,
-}
+/// Powers `G^(2^l)` kept, `l < LEVELS` (longer offsets apply the top one repeatedly).
+const LEVELS: usize = 21;
+/// Intervals listed per period before an early flush.
+const CANDS: usize = 4096;
 
 /// Refinement machinery of the modal engine.
 #[derive(Debug, Clone)]
 struct Refiner {
     rows: Vec<Vec<f64>>,
-    abs_rows: Vec<Vec<f64>>,
-    maps: Vec<ModeMap>,
-    /// Per mode: `(u_eq, lambda_re, lambda_im or NaN for real, g factor or -1 for real)`.
-    k: Vec<f64>,
-    c: Vec<f64>,
-    f: Vec<f64>,
+    /// `levels[l][j]`: mode `j`'s map over `2^l` steps.
+    levels: Vec<Vec<ModeMap>>,
+    kind: Vec<Kind>,
+    ueq: Vec<f64>,
     max_jump: u64,
-    dt: f64,
-    /// `d_j` scratch.
-    d: Vec<f64>,
-    /// Deviation bound per probe for the current stretch (infinite outside one).
-    dev: Vec<f64>,
-    slots: Vec<Slot>,
+    /// Modes `0..nl` form the low part.
+    nl: usize,
+    /// Per probe, over the low modes: `r_j du_j`, `r_j dv_j` (`g' = du x + dv v`) and
+    /// `sum r_j du_j u_eq,j`.
+    rdu: Vec<Vec<f64>>,
+    rdv: Vec<Vec<f64>>,
+    cdl: Vec<f64>,
+    /// Per probe: `sum_H r_j u_eq,j`.
+    ch: Vec<f64>,
+    /// Per probe, for the current stretch: `E_L / m^4`, `sum_H |r| |C|`, `D_H`, margin.
+    el: Vec<f64>,
+    ah: Vec<f64>,
+    dh: Vec<f64>,
+    margin: Vec<f64>,
+    /// Whether a stretch is open (its bounds and start state valid).
+    open: bool,
+    st_step: u64,
+    st_u: Vec<f64>,
+    st_v: Vec<f64>,
+    /// Low part (value, derivative per step) per probe at the start of the current jump, and
+    /// at `cache_step`.
+    la: Vec<(f64, f64)>,
+    lb: Vec<(f64, f64)>,
+    cache_step: Option<u64>,
+    jump_step: u64,
+    /// Listed intervals: start step, length, bounds (`CANDS x probes`).
+    c_step: Vec<u64>,
+    c_m: Vec<u64>,
+    c_hi: Vec<f64>,
+    c_lo: Vec<f64>,
+    order: Vec<(f64, usize)>,
     used: usize,
     wu: Vec<f64>,
     wv: Vec<f64>,
+    mask: Vec<bool>,
     /// Values of a crossing interval, `max_jump x probes`.
     vals: Vec<f64>,
+    verify: bool,
+    checks: u64,
+    violations: u64,
 }
 
-/// Intervals kept per period before a flush.
-const SLOTS: usize = 32;
+impl Refiner {
+    fn new(m: ModalParts, probes: usize, dt: f64) -> Self {
+        let nm = m.k.len();
+        let maps: Vec<ModeMap> = (0..nm)
+            .map(|j| ModeMap::newmark(m.k[j], m.c[j], m.f[j], m.beta, m.gamma, dt))
+            .collect();
+        let kind: Vec<Kind> = (0..nm).map(|j| kind_of(&maps[j], m.k[j], m.c[j])).collect();
+        let ueq: Vec<f64> = (0..nm)
+            .map(|j| if m.k[j] == 0.0 { 0.0 } else { m.f[j] / m.k[j] })
+            .collect();
+        let max_jump = m.max_jump.max(1);
+        let mm = max_jump as f64;
+        // The low part: the leading modes with M |ln lambda| < 4.4 (Hermite remainder below
+        // the amplitude) or exactly quadratic.
+        let nl = kind
+            .iter()
+            .position(|k| match *k {
+                Kind::Osc { curv, .. } => mm * mm * curv >= 4.4 * 4.4,
+                Kind::Rigid => false,
+                _ => true,
+            })
+            .unwrap_or(nm);
+        // g'(0) = du x0 + dv v0 per step (module doc).
+        let (du, dv): (Vec<f64>, Vec<f64>) = (0..nl)
+            .map(|j| match kind[j] {
+                Kind::Osc { lr, li, .. } => {
+                    let mp = &maps[j];
+                    let rho = (mp.uu * mp.vv - mp.uv * mp.vu).sqrt();
+                    let theta = li.atan2(lr);
+                    (rho.ln() - theta * (lr - mp.uu) / li, theta * mp.uv / li)
+                }
+                _ => (0.0, dt),
+            })
+            .unzip();
+        let rows = m.stress_rows;
+        let rdu: Vec<Vec<f64>> = rows
+            .iter()
+            .map(|r| (0..nl).map(|j| r[j] * du[j]).collect())
+            .collect();
+        let rdv: Vec<Vec<f64>> = rows
+            .iter()
+            .map(|r| (0..nl).map(|j| r[j] * dv[j]).collect())
+            .collect();
+        let cdl = rdu
+            .iter()
+            .map(|r| r.iter().zip(&ueq).map(|(a, b)| a * b).sum())
+            .collect();
+        let ch = rows
+            .iter()
+            .map(|r| r[nl..].iter().zip(&ueq[nl..]).map(|(a, b)| a * b).sum())
+            .collect();
+        let mut levels = vec![maps];
+        for l in 1..LEVELS {
+            let prev = &levels[l - 1];
+            let next = prev.iter().map(|a| a.then(a)).collect();
+            levels.push(next);
+        }
+        Refiner {
+            rows,
+            levels,
+            kind,
+            ueq,
+            max_jump,
+            nl,
+            rdu,
+            rdv,
+            cdl,
+            ch,
+            el: vec![0.0; probes],
+            ah: vec![0.0; probes],
+            dh: vec![0.0; probes],
+            margin: vec![0.0; probes],
+            open: false,
+            st_step: 0,
+            st_u: vec![0.0; nm],
+            st_v: vec![0.0; nm],
+            la: vec![(0.0, 0.0); probes],
+            lb: vec![(0.0, 0.0); probes],
+            cache_step: None,
+            jump_step: 0,
+            c_step: vec![0; CANDS + 1],
+            c_m: vec![0; CANDS + 1],
+            c_hi: vec![0.0; (CANDS + 1) * probes],
+            c_lo: vec![0.0; (CANDS + 1) * probes],
+            order: Vec::with_capacity(CANDS + 1),
+            used: 0,
+            wu: vec![0.0; nm],
+            wv: vec![0.0; nm],
+            mask: vec![false; probes],
+            vals: vec![0.0; max_jump as usize * probes],
+            verify: VERIFY.load(Ordering::Relaxed),
+            checks: 0,
+            violations: 0,
+        }
+    }
+
+    /// Opens a force-free stretch at `step` with state `(u, v)`: its bounds (module doc).
+    fn open_stretch(&mut self, step: u64, u: &[f64], v: &[f64]) {
+        let mm = self.max_jump as f64;
+        self.st_step = step;
+        self.st_u.copy_from_slice(u);
+        self.st_v.copy_from_slice(v);
+        self.el.fill(0.0);
+        self.ah.fill(0.0);
+        self.dh.fill(0.0);
+        self.margin.fill(0.0);
+        let base = self.levels[0].as_slice();
+        for j in 0..u.len() {
+            let kind = self.kind[j];
+            let amp = match kind {
+                // A rigid-body mode grows: only the low part (exact) handles it.
+                Kind::Rigid if j >= self.nl => f64::INFINITY,
+                _ => amplitude(kind, &base[j], u[j] - self.ueq[j], v[j]),
+            };
+            let (e, a, d) = match kind {
+                _ if j < self.nl => match kind {
+                    Kind::Osc { curv, .. } => (amp * curv * curv / 384.0, 0.0, 0.0),
+                    _ => (0.0, 0.0, 0.0),
+                },
+                Kind::Osc { curv, .. } => (0.0, amp, amp * (2.0f64).min(mm * mm * curv / 8.0)),
+                _ => (0.0, amp, 2.0 * amp),
+            };
+            let scale = amp + self.ueq[j].abs() + u[j].abs();
+            for p in 0..self.rows.len() {
+                let r = self.rows[p][j].abs();
+                if r != 0.0 {
+                    self.el[p] += r * e;
+                    self.ah[p] += r * a;
+                    self.dh[p] += r * d;
+                    self.margin[p] += r * scale;
+                }
+            }
+        }
+        for p in 0..self.rows.len() {
+            // Rounding of the sums and of the recurrence: a relative margin.
+            self.margin[p] = self.margin[p] * 1e-9 + 1e-300;
+            if !(self.el[p] + self.ah[p] + self.dh[p]).is_finite() {
+                self.el[p] = f64::INFINITY;
+            }
+        }
+        self.open = true;
+        if std::env::var("DTHSIM_DBG").is_ok() {
+            eprintln!("DBG nl {} k0 {:?} el {:?} ah {:?} dh {:?} ch {:?} m {:?}", self.nl, &self.kind[..2], self.el, self.ah, self.dh, self.ch, self.margin);
+        }
+    }
+
+    /// Low part (value, derivative per step) of every probe at state `(u, v)` into `out`.
+    fn low_values(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
+        let nl = self.nl;
+        for (p, o) in out.iter_mut().enumerate() {
+            let y = dot4(&self.rows[p][..nl], &u[..nl]);
+            let d = dot4(&self.rdu[p], &u[..nl]) + dot4(&self.rdv[p], &v[..nl]) - self.cdl[p];
+            *o = (y, d);
+        }
+    }
+
+    /// Bound `(hi, lo)` of probe `p` over an interval of `m` steps with probe stresses
+    /// `sa`, `sb` at its ends (the low parts in `la`, `lb`).
+    fn bound(&self, p: usize, m: u64, sa: f64, sb: f64) -> (f64, f64) {
+        if !self.el[p].is_finite() {
+            return (f64::INFINITY, f64::NEG_INFINITY);
+        }
+        let mf = m as f64;
+        let ((ya, da), (yb, db)) = (self.la[p], self.lb[p]);
+        let (h_hi, h_lo) = hermite_range(ya, mf * da, yb, mf * db);
+        let e = self.el[p] * mf.powi(4);
+        let (ha, hb) = (sa - ya, sb - yb);
+        let hi_h = (self.ch[p] + self.ah[p]).min(ha.max(hb) + self.dh[p]);
+        let lo_h = (self.ch[p] - self.ah[p]).max(ha.min(hb) - self.dh[p]);
+        let w = self.margin[p];
+        (h_hi + e + hi_h + w, h_lo - e + lo_h - w)
+    }
+
+    /// The work state at `step` of the open stretch, rebuilt from its start.
+    fn rebuild(&mut self, step: u64) {
+        self.wu.copy_from_slice(&self.st_u);
+        self.wv.copy_from_slice(&self.st_v);
+        let mut d = step - self.st_step;
+        let top = LEVELS - 1;
+        while d >= 1 << top {
+            apply_maps(&self.levels[top], &mut self.wu, &mut self.wv);
+            d -= 1 << top;
+        }
+        for l in 0..top {
+            if (d >> l) & 1 == 1 {
+                apply_maps(&self.levels[l], &mut self.wu, &mut self.wv);
+            }
+        }
+    }
+}
 
 /// Tracks the per-period probe extrema (see the module doc).
 #[derive(Debug, Clone)]
@@ -215,41 +566,7 @@ impl ExtremaTracker {
     /// A tracker of `probes` probes for blow period `period_s` and step `dt`; `modal` when the
     /// engine jumps in modal coordinates.
     pub fn new(period_s: f64, dt: f64, probes: usize, modal: Option<ModalParts>) -> Self {
-        let refiner = modal.map(|m| {
-            let nm = m.k.len();
-            let maps = (0..nm)
-                .map(|j| ModeMap::newmark(m.k[j], m.c[j], m.f[j], m.beta, m.gamma, dt))
-                .collect();
-            let slot = Slot {
-                step: 0,
-                m: 0,
-                u: vec![0.0; nm],
-                v: vec![0.0; nm],
-                hi: vec![0.0; probes],
-                lo: vec![0.0; probes],
-            };
-            Refiner {
-                abs_rows: m
-                    .stress_rows
-                    .iter()
-                    .map(|r| r.iter().map(|x| x.abs()).collect())
-                    .collect(),
-                rows: m.stress_rows,
-                maps,
-                k: m.k,
-                c: m.c,
-                f: m.f,
-                max_jump: m.max_jump.max(1),
-                dt,
-                d: vec![0.0; nm],
-                dev: vec![f64::INFINITY; probes],
-                slots: vec![slot; SLOTS + 1],
-                used: 0,
-                wu: vec![0.0; nm],
-                wv: vec![0.0; nm],
-                vals: vec![0.0; m.max_jump.max(1) as usize * probes],
-            }
-        });
+        let refiner = modal.map(|m| Refiner::new(m, probes, dt));
         let cur = ExtremaRecord {
             max_stress_pa: vec![f64::NEG_INFINITY; probes],
             min_stress_pa: vec![f64::INFINITY; probes],
@@ -271,6 +588,13 @@ impl ExtremaTracker {
         }
     }
 
+    /// Bound checks made and failed (only with [`verify_extrema_bounds`]).
+    pub fn bound_checks(&self) -> (u64, u64) {
+        self.refiner
+            .as_ref()
+            .map_or((0, 0), |r| (r.checks, r.violations))
+    }
+
     fn period_of(&self, step: u64) -> u64 {
         ((step as f64 * self.dt) / self.period_s + 1e-9)
             .floor()
@@ -287,12 +611,13 @@ impl ExtremaTracker {
         self.done = None;
     }
 
-    /// The exact probe stresses `s` at `step` (every stepped step, sample and jump end);
-    /// `jumped`: the length of the jump that ended at `step` (0: a step, or the start).
-    pub fn observe(&mut self, step: u64, s: &[f64], jumped: u64) {
+    /// The exact probe stresses `s` at `step` (every stepped step, sample and jump end) with
+    /// the modal state `(u, v)` there; `jumped`: the length of the jump that ended at `step`
+    /// (0: a step, or the start).
+    pub fn observe(&mut self, step: u64, s: &[f64], jumped: u64, u: &[f64], v: &[f64]) {
         if jumped >= 2 {
             let last = std::mem::take(&mut self.last);
-            self.after_jump(jumped, &last, s);
+            self.after_jump(step, jumped, &last, s, u, v);
             self.last = last;
         }
         self.point(step, s);
@@ -335,7 +660,7 @@ impl ExtremaTracker {
         }
     }
 
-    /// Finishes the current period at `t_end` (refining its kept intervals first).
+    /// Finishes the current period at `t_end` (refining its listed intervals first).
     fn finish(&mut self, t_end: f64) {
         self.flush();
         let k = self.cur.period;
@@ -367,217 +692,181 @@ impl ExtremaTracker {
         }
     }
 
-    /// The engine stepped (the force acts): the next jump starts a new force-free stretch.
+    /// The engine stepped (the force acts): the next jump opens a new force-free stretch.
     pub fn stepped(&mut self) {
         if let Some(r) = self.refiner.as_mut() {
-            r.dev.fill(f64::INFINITY);
+            r.open = false;
         }
     }
 
-    /// Before a jump from `step` with state `(u, v)`: copies the start state into the free
-    /// slot (and computes the stretch's bound if a stretch starts).
+    /// Before a jump from `step` with state `(u, v)`: opens a stretch if none is open (the
+    /// intervals listed in the previous one are refined first) and takes the low part.
     pub fn before_jump(&mut self, step: u64, u: &[f64], v: &[f64]) {
         let Some(r) = self.refiner.as_mut() else {
             return;
         };
-        if r.dev.first().is_some_and(|d| d.is_infinite()) {
-            r.stretch_bound(u, v);
+        if !r.open {
+            if r.used > 0 {
+                self.flush();
+            }
+            let r = self.refiner.as_mut().expect("refiner");
+            r.open_stretch(step, u, v);
         }
-        let s = &mut r.slots[r.used];
-        s.step = step;
-        s.u.copy_from_slice(u);
-        s.v.copy_from_slice(v);
+        let r = self.refiner.as_mut().expect("refiner");
+        r.jump_step = step;
+        if r.cache_step == Some(step) {
+            std::mem::swap(&mut r.la, &mut r.lb);
+        } else {
+            let mut la = std::mem::take(&mut r.la);
+            r.low_values(u, v, &mut la);
+            r.la = la;
+        }
     }
 
-    /// After a jump of `m` steps from the step given to [`Self::before_jump`]: `sa`, `sb` are
-    /// the probe stresses at its ends (exact). Keeps the interval if its bound can beat the
-    /// period's extremum; refines at once an interval that crosses a period boundary.
-    fn after_jump(&mut self, m: u64, sa: &[f64], sb: &[f64]) {
+    /// After a jump of `m` steps ending at `step` with state `(u, v)`: `sa`, `sb` are the probe
+    /// stresses at its ends (exact). Lists the interval if its bound can beat the period's
+    /// extremum; refines at once an interval that crosses a period boundary.
+    fn after_jump(&mut self, step: u64, m: u64, sa: &[f64], sb: &[f64], u: &[f64], v: &[f64]) {
         let Some(r) = self.refiner.as_mut() else {
             return;
         };
-        if m < 2 {
-            return;
+        let start = r.jump_step;
+        debug_assert!(start + m == step && r.open, "jump {start} + {m} != {step}");
+        let mut lb = std::mem::take(&mut r.lb);
+        r.low_values(u, v, &mut lb);
+        r.lb = lb;
+        r.cache_step = Some(step);
+        let i = r.used;
+        r.c_step[i] = start;
+        r.c_m[i] = m;
+        let np = sa.len();
+        let mut keep = r.verify;
+        for p in 0..np {
+            let (hi, lo) = r.bound(p, m, sa[p], sb[p]);
+            r.c_hi[i * np + p] = hi;
+            r.c_lo[i * np + p] = lo;
+            keep |= hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p];
         }
-        let slot_i = r.used;
-        let step = r.slots[slot_i].step;
-        let crosses = self.period_of(step + m - 1) != self.period_of(step);
-        let r = self.refiner.as_mut().expect("refiner");
-        let mut keep = false;
-        {
-            let s = &mut r.slots[slot_i];
-            s.m = m;
-            for p in 0..sa.len() {
-                s.hi[p] = sa[p].max(sb[p]) + r.dev[p];
-                s.lo[p] = sa[p].min(sb[p]) - r.dev[p];
-                keep |= s.hi[p] > self.cur.max_stress_pa[p] || s.lo[p] < self.cur.min_stress_pa[p];
-            }
-        }
-        if crosses {
-            self.refine_slot(slot_i, true);
+        if self.period_of(start + m - 1) != self.period_of(start) {
+            self.refine(i, true);
             return;
         }
         if keep {
             let r = self.refiner.as_mut().expect("refiner");
             r.used += 1;
-            if r.used == SLOTS {
+            if r.used == CANDS {
                 self.flush();
             }
         }
     }
 
-    /// Refines the kept intervals that can still beat the extrema, largest possible excess
-    /// first (all probes of an interval at once: one propagation, one row per probe).
+    /// Which probes interval `i`'s bound lets beat the extrema (into the mask); their count.
+    fn mark(&mut self, i: usize) -> usize {
+        let Some(r) = self.refiner.as_mut() else {
+            return 0;
+        };
+        let c = &self.cur;
+        let np = r.mask.len();
+        let mut n = 0;
+        for p in 0..np {
+            let beat = r.verify
+                || r.c_hi[i * np + p] > c.max_stress_pa[p]
+                || r.c_lo[i * np + p] < c.min_stress_pa[p];
+            r.mask[p] = beat;
+            n += usize::from(beat);
+        }
+        n
+    }
+
+    /// Refines the listed intervals that can still beat the extrema, largest possible excess
+    /// (relative to the probe's range so far) first.
     fn flush(&mut self) {
-        let Some(r) = self.refiner.as_ref() else {
+        let Some(mut r) = self.refiner.take() else {
             return;
         };
-        let used = r.used;
-        loop {
-            let r = self.refiner.as_ref().expect("refiner");
-            let c = &self.cur;
-            let excess = |i: usize| -> f64 {
-                let s = &r.slots[i];
-                let mut e = f64::NEG_INFINITY;
-                for p in 0..s.hi.len() {
-                    let scale = c.max_stress_pa[p]
-                        .abs()
-                        .max(c.min_stress_pa[p].abs())
-                        .max(1.0);
-                    e = e
-                        .max((s.hi[p] - c.max_stress_pa[p]) / scale)
-                        .max((c.min_stress_pa[p] - s.lo[p]) / scale);
-                }
-                e
-            };
-            let best = (0..used)
-                .map(|i| (i, excess(i)))
-                .filter(|&(_, e)| e > 0.0)
-                .max_by(|a, b| a.1.total_cmp(&b.1));
-            let Some((i, _)) = best else { break };
-            self.refine_slot(i, false);
+        let np = r.mask.len();
+        let c = &self.cur;
+        r.order.clear();
+        for i in 0..r.used {
+            let mut e = f64::NEG_INFINITY;
+            for p in 0..np {
+                let scale = (c.max_stress_pa[p] - c.min_stress_pa[p]).abs().max(1.0);
+                e = e
+                    .max((r.c_hi[i * np + p] - c.max_stress_pa[p]) / scale)
+                    .max((c.min_stress_pa[p] - r.c_lo[i * np + p]) / scale);
+            }
+            r.order.push((e, i));
+        }
+        r.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+        let order = std::mem::take(&mut r.order);
+        self.refiner = Some(r);
+        let mut dbg = [0usize; 8];
+        for &(_, i) in &order {
+            if self.mark(i) > 0 {
+                if let Some(r) = self.refiner.as_ref() { for p in 0..np { if r.mask[p] { dbg[p] += 1; } } }
+                self.refine(i, false);
+            }
+        }
+        if std::env::var("DTHSIM_DBG").is_ok() && self.cur.period % 20 == 5 {
+            eprintln!("DBG flush period {} listed {} refined per probe {:?} max {:?} min {:?}", self.cur.period, order.len(), &dbg[..np], self.cur.max_stress_pa, self.cur.min_stress_pa);
         }
         if let Some(r) = self.refiner.as_mut() {
+            r.order = order;
             r.used = 0;
         }
     }
 
-    /// Evaluates the interior steps of slot `i` for every probe; `roll`: the interval may
-    /// cross a period boundary (values are computed first, then the periods roll as they go).
-    fn refine_slot(&mut self, i: usize, roll: bool) {
+    /// Evaluates the interior steps of interval `i`: every probe when `roll` (the interval
+    /// crosses a period boundary: values first, then the periods roll as they go, which may
+    /// flush the finished period), else the probes of the mask.
+    fn refine(&mut self, i: usize, roll: bool) {
         let Some(mut r) = self.refiner.take() else {
             return;
         };
-        let (step, m) = (r.slots[i].step, r.slots[i].m);
-        r.wu.copy_from_slice(&r.slots[i].u);
-        r.wv.copy_from_slice(&r.slots[i].v);
-        let probes = r.rows.len();
-        let mut vals = std::mem::take(&mut r.vals);
-        for q in 1..m {
-            r.step_work();
-            for p in 0..probes {
-                vals[(q as usize - 1) * probes + p] = super::driver::dot4(&r.rows[p], &r.wu);
-            }
+        if roll {
+            r.mask.fill(true);
         }
-        let s = &mut r.slots[i];
-        s.hi.fill(f64::NEG_INFINITY);
-        s.lo.fill(f64::INFINITY);
-        self.refiner = Some(r);
+        let (step, m) = (r.c_step[i], r.c_m[i]);
+        let np = r.mask.len();
+        r.rebuild(step);
+        let mut vals = if roll {
+            std::mem::take(&mut r.vals)
+        } else {
+            Vec::new()
+        };
         for q in 1..m {
-            if roll {
-                self.roll_to(step + q);
-            }
+            apply_maps(&r.levels[0], &mut r.wu, &mut r.wv);
             let t = (step + q) as f64 * self.dt;
-            for p in 0..probes {
-                self.update(p, t, vals[(q as usize - 1) * probes + p]);
+            for p in 0..np {
+                if !r.mask[p] {
+                    continue;
+                }
+                let x = dot4(&r.rows[p], &r.wu);
+                if r.verify {
+                    let (hi, lo) = (r.c_hi[i * np + p], r.c_lo[i * np + p]);
+                    r.checks += 1;
+                    r.violations += u64::from(!(x <= hi && x >= lo));
+                }
+                if roll {
+                    vals[(q as usize - 1) * np + p] = x;
+                } else {
+                    self.update(p, t, x);
+                }
             }
         }
         self.cur.refined_steps += m.saturating_sub(1);
-        if let Some(r) = self.refiner.as_mut() {
-            r.vals = vals;
-        }
-    }
-}
-
-impl Refiner {
-    /// One force-free step of the work state.
-    fn step_work(&mut self) {
-        for ((u, v), mp) in self.wu.iter_mut().zip(self.wv.iter_mut()).zip(&self.maps) {
-            let (x, y) = (*u, *v);
-            *u = mp.uu * x + mp.uv * y + mp.u1;
-            *v = mp.vu * x + mp.vv * y + mp.v1;
-        }
-    }
-
-    /// The stretch's deviation bound `D_p` from the state at its start (module doc).
-    fn stretch_bound(&mut self, u: &[f64], v: &[f64]) {
-        let mm = self.max_jump as f64;
-        let dt = self.dt;
-        for j in 0..self.maps.len() {
-            self.d[j] = mode_bound(
-                &self.maps[j],
-                self.k[j],
-                self.c[j],
-                self.f[j],
-                u[j],
-                v[j],
-                mm,
-                dt,
-            );
-        }
-        for p in 0..self.rows.len() {
-            let mut s = 0.0;
-            for (a, d) in self.abs_rows[p].iter().zip(&self.d) {
-                if *a != 0.0 {
-                    s += a * d;
+        self.refiner = Some(r);
+        if roll {
+            for q in 1..m {
+                self.roll_to(step + q);
+                let t = (step + q) as f64 * self.dt;
+                for p in 0..np {
+                    self.update(p, t, vals[(q as usize - 1) * np + p]);
                 }
             }
-            // Rounding of the sum and of the recurrence: a relative margin.
-            self.dev[p] = if s.is_finite() {
-                s * (1.0 + 1e-9) + 1e-300
-            } else {
-                f64::INFINITY
-            };
+            if let Some(r) = self.refiner.as_mut() {
+                r.vals = vals;
+            }
         }
-    }
-}
-
-/// `d_j` of one mode (module doc): how far any step of a force-free interval of at most `mm`
-/// steps lies from the chord of its ends, from the state `(u, v)` at the stretch start.
-#[allow(clippy::too_many_arguments)]
-fn mode_bound(mp: &ModeMap, k: f64, c: f64, f: f64, u: f64, v: f64, mm: f64, dt: f64) -> f64 {
-    if k == 0.0 {
-        // Rigid-body mode: exactly quadratic in time when undamped.
-        return if c == 0.0 {
-            f.abs() * dt * dt * mm * mm / 8.0
-        } else {
-            f64::INFINITY
-        };
-    }
-    let x0 = u - f / k;
-    let x1 = mp.uu * x0 + mp.uv * v;
-    let tr = mp.uu + mp.vv;
-    let det = mp.uu * mp.vv - mp.uv * mp.vu;
-    let disc = 0.25 * tr * tr - det;
-    if disc < 0.0 {
-        let (lr, li) = (0.5 * tr, (-disc).sqrt());
-        let rho = det.sqrt();
-        if rho > 1.0 + 1e-9 {
-            return f64::INFINITY;
-        }
-        let theta = li.atan2(lr);
-        let b = (x0 * lr - x1) / li;
-        let amp = x0.hypot(b);
-        let curv = rho.ln().powi(2) + theta * theta;
-        amp * (2.0f64).min(mm * mm * curv / 8.0)
-    } else {
-        let s = disc.sqrt();
-        let (l1, l2) = (0.5 * tr + s, 0.5 * tr - s);
-        if l1.abs() > 1.0 + 1e-9 || l2.abs() > 1.0 + 1e-9 || s == 0.0 {
-            return f64::INFINITY;
-        }
-        let bb = (x1 - l1 * x0) / (l2 - l1);
-        let aa = x0 - bb;
-        2.0 * (aa.abs() + bb.abs())
     }
 }

@@ -47,5 +47,6 @@ pub use driver::{
     Forcing, FormulationChoice, Observer, ProbeSpec, RunSpec, RunStats, Sample, Simulation,
     SolverError, StopFlag, StopReason, ENERGY_GUARD, MAX_MODAL_DOFS,
 };
+pub use extrema::verify_extrema_bounds;
 pub use stepper::{AlphaParams, BottomLoad, LinearSystem, Method, State, Stepper};
 pub use tridiag::{Tri, TriLdl};
