@@ -20,6 +20,10 @@ use dthsim::case::{Case, RunSettings};
 use dthsim::scenario::Scenario;
 use dthsim::solver::{verify_extrema_bounds, ExtremaRecord, FieldFrame, Observer, Sample};
 
+/// `verify_extrema_bounds` is process-wide: the two tests run one at a time, so the exactness
+/// test runs the tracker as shipped (skipping intervals).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -170,6 +174,7 @@ fn at_25_hz(length: &str) -> String {
 
 #[test]
 fn extrema_equal_every_step_sampling() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut cases: Vec<(String, String, f64)> = [
         "paper-l1-128m.toml",
         "paper-l2-85m.toml",
@@ -201,6 +206,7 @@ fn extrema_equal_every_step_sampling() {
 /// harder ones; `extrema_equal_every_step_sampling` covers 5).
 #[test]
 fn interval_bound_holds_at_every_step() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     verify_extrema_bounds(true);
     for f in [
         "paper-l1-128m.toml",

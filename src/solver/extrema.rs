@@ -179,12 +179,44 @@ impl ModeMap {
     }
 }
 
-/// Applies one map per mode to `(u, v)`.
-fn apply_maps(maps: &[ModeMap], u: &mut [f64], v: &mut [f64]) {
-    for ((u, v), mp) in u.iter_mut().zip(v.iter_mut()).zip(maps) {
-        let (x, y) = (*u, *v);
-        *u = mp.uu * x + mp.uv * y + mp.u1;
-        *v = mp.vu * x + mp.vv * y + mp.v1;
+/// One map per mode, by component (the pass vectorises).
+#[derive(Debug, Clone)]
+struct Maps {
+    c: [Vec<f64>; 6],
+}
+
+impl Maps {
+    fn new(maps: &[ModeMap]) -> Self {
+        let g = |f: fn(&ModeMap) -> f64| maps.iter().map(f).collect::<Vec<f64>>();
+        Maps {
+            c: [
+                g(|m| m.uu),
+                g(|m| m.uv),
+                g(|m| m.u1),
+                g(|m| m.vu),
+                g(|m| m.vv),
+                g(|m| m.v1),
+            ],
+        }
+    }
+
+    /// Applies the maps to `(u, v)`.
+    fn apply(&self, u: &mut [f64], v: &mut [f64]) {
+        let [a, b, c, d, e, f] = &self.c;
+        let it = u
+            .iter_mut()
+            .zip(v.iter_mut())
+            .zip(a)
+            .zip(b)
+            .zip(c)
+            .zip(d)
+            .zip(e)
+            .zip(f);
+        for (((((((u, v), a), b), c), d), e), f) in it {
+            let (x, y) = (*u, *v);
+            *u = a * x + b * y + c;
+            *v = d * x + e * y + f;
+        }
     }
 }
 
@@ -296,6 +328,97 @@ pub(crate) struct ModalParts {
     pub max_jump: u64,
 }
 
+/// Intervals of a probe refined in a period after which it takes block sums.
+const BLOCKS_AFTER: u64 = 16;
+/// Modes per block of the high part.
+const BLOCK: usize = 64;
+
+/// The block data of the high part (module doc), built once.
+struct HighBlocks {
+    blk: Vec<usize>,
+    bdelta: Vec<f64>,
+    bgrow: Vec<f64>,
+    ra: Vec<Vec<f64>>,
+    rb: Vec<Vec<f64>>,
+    bre: Vec<Vec<f64>>,
+    bim: Vec<Vec<f64>>,
+}
+
+impl HighBlocks {
+    /// Blocks of `BLOCK` consecutive modes from `nl` on; none unless every high mode
+    /// oscillates.
+    fn new(
+        maps: &[ModeMap],
+        kind: &[Kind],
+        ueq: &[f64],
+        rows: &[Vec<f64>],
+        nl: usize,
+        max_jump: u64,
+    ) -> Self {
+        let nm = maps.len();
+        let osc = kind[nl..].iter().all(|k| matches!(k, Kind::Osc { .. }));
+        let mut hb = HighBlocks {
+            blk: Vec::new(),
+            bdelta: Vec::new(),
+            bgrow: Vec::new(),
+            ra: Vec::new(),
+            rb: Vec::new(),
+            bre: Vec::new(),
+            bim: Vec::new(),
+        };
+        if !osc || nl == nm {
+            return hb;
+        }
+        // ln lambda, Im C = a x + b v.
+        let mut lnl = Vec::with_capacity(nm - nl);
+        let mut ab = Vec::with_capacity(nm - nl);
+        for j in nl..nm {
+            if let Kind::Osc { lr, li, .. } = kind[j] {
+                let mp = &maps[j];
+                let rho = (mp.uu * mp.vv - mp.uv * mp.vu).sqrt();
+                lnl.push((rho.ln(), li.atan2(lr), rho));
+                ab.push(((lr - mp.uu) / li, -mp.uv / li));
+            }
+        }
+        let mut b0 = nl;
+        while b0 < nm {
+            let b1 = (b0 + BLOCK).min(nm);
+            let c = lnl[(b0 + b1) / 2 - nl];
+            let mut delta: f64 = 0.0;
+            let mut rho_min: f64 = 1.0;
+            for &(lr, th, rho) in &lnl[b0 - nl..b1 - nl] {
+                delta = delta.max((lr - c.0).hypot(th - c.1));
+                rho_min = rho_min.min(rho);
+            }
+            hb.blk.push(b0);
+            hb.bdelta.push(delta * (1.0 + 1e-12));
+            hb.bgrow.push(rho_min.powf(-(max_jump as f64)) * (1.0 + 1e-12));
+            b0 = b1;
+        }
+        hb.blk.push(nm);
+        for r in rows {
+            let ra: Vec<f64> = (nl..nm).map(|j| r[j] * ab[j - nl].0).collect();
+            let rb: Vec<f64> = (nl..nm).map(|j| r[j] * ab[j - nl].1).collect();
+            let nb = hb.blk.len() - 1;
+            let bre = (0..nb)
+                .map(|b| (hb.blk[b]..hb.blk[b + 1]).map(|j| r[j] * ueq[j]).sum())
+                .collect();
+            let bim = (0..nb)
+                .map(|b| {
+                    (hb.blk[b]..hb.blk[b + 1])
+                        .map(|j| ra[j - nl] * ueq[j])
+                        .sum()
+                })
+                .collect();
+            hb.ra.push(ra);
+            hb.rb.push(rb);
+            hb.bre.push(bre);
+            hb.bim.push(bim);
+        }
+        hb
+    }
+}
+
 /// Powers `G^(2^l)` kept, `l < LEVELS` (longer offsets apply the top one repeatedly).
 const LEVELS: usize = 21;
 /// Intervals listed per period before an early flush.
@@ -305,8 +428,10 @@ const CANDS: usize = 4096;
 #[derive(Debug, Clone)]
 struct Refiner {
     rows: Vec<Vec<f64>>,
-    /// `levels[l][j]`: mode `j`'s map over `2^l` steps.
-    levels: Vec<Vec<ModeMap>>,
+    /// One-step maps.
+    maps: Vec<ModeMap>,
+    /// `levels[l]`: the maps over `2^l` steps.
+    levels: Vec<Maps>,
     kind: Vec<Kind>,
     ueq: Vec<f64>,
     max_jump: u64,
@@ -319,6 +444,23 @@ struct Refiner {
     cdl: Vec<f64>,
     /// Per probe: `sum_H r_j u_eq,j`.
     ch: Vec<f64>,
+    /// Blocks of high modes (module doc): `blk[b]..blk[b + 1]`, empty without blocks;
+    /// `bdelta[b] = max |ln lambda_j - ln lambda_c|`, `bgrow[b] = rho_min^-M`.
+    blk: Vec<usize>,
+    bdelta: Vec<f64>,
+    bgrow: Vec<f64>,
+    /// Per probe over the high modes: `Im C_j = a_j x_j + b_j v_j` times `r_j`.
+    ra: Vec<Vec<f64>>,
+    rb: Vec<Vec<f64>>,
+    /// Per probe and block: the `u_eq` parts of `Re S_B`, `Im S_B`.
+    bre: Vec<Vec<f64>>,
+    bim: Vec<Vec<f64>>,
+    /// Per probe, for the current stretch: `sum_B g_B delta_B A_B / 2`.
+    bd: Vec<f64>,
+    /// Per probe: whether the block sums are taken (probes that needed refinement often).
+    use_blocks: Vec<bool>,
+    /// Intervals refined per probe in the current period.
+    refined_count: Vec<u64>,
     /// Per probe, for the current stretch: `E_L / m^4`, `sum_H |r| |C|`, `D_H`, margin.
     el: Vec<f64>,
     ah: Vec<f64>,
@@ -329,10 +471,12 @@ struct Refiner {
     st_step: u64,
     st_u: Vec<f64>,
     st_v: Vec<f64>,
+    /// Step of the work state `(wu, wv)` in the open stretch, if valid.
+    w_step: Option<u64>,
     /// Low part (value, derivative per step) per probe at the start of the current jump, and
     /// at `cache_step`.
-    la: Vec<(f64, f64)>,
-    lb: Vec<(f64, f64)>,
+    la: Vec<(f64, f64, f64)>,
+    lb: Vec<(f64, f64, f64)>,
     cache_step: Option<u64>,
     jump_step: u64,
     /// Listed intervals: start step, length, bounds (`CANDS x probes`).
@@ -403,14 +547,16 @@ impl Refiner {
             .iter()
             .map(|r| r[nl..].iter().zip(&ueq[nl..]).map(|(a, b)| a * b).sum())
             .collect();
-        let mut levels = vec![maps];
-        for l in 1..LEVELS {
-            let prev = &levels[l - 1];
-            let next = prev.iter().map(|a| a.then(a)).collect();
-            levels.push(next);
+        let hb = HighBlocks::new(&maps, &kind, &ueq, &rows, nl, max_jump);
+        let mut levels = vec![Maps::new(&maps)];
+        let mut pow = maps.clone();
+        for _ in 1..LEVELS {
+            pow = pow.iter().map(|a| a.then(a)).collect();
+            levels.push(Maps::new(&pow));
         }
         Refiner {
             rows,
+            maps,
             levels,
             kind,
             ueq,
@@ -420,6 +566,16 @@ impl Refiner {
             rdv,
             cdl,
             ch,
+            blk: hb.blk,
+            bdelta: hb.bdelta,
+            bgrow: hb.bgrow,
+            ra: hb.ra,
+            rb: hb.rb,
+            bre: hb.bre,
+            bim: hb.bim,
+            bd: vec![0.0; probes],
+            use_blocks: vec![false; probes],
+            refined_count: vec![0; probes],
             el: vec![0.0; probes],
             ah: vec![0.0; probes],
             dh: vec![0.0; probes],
@@ -428,8 +584,9 @@ impl Refiner {
             st_step: 0,
             st_u: vec![0.0; nm],
             st_v: vec![0.0; nm],
-            la: vec![(0.0, 0.0); probes],
-            lb: vec![(0.0, 0.0); probes],
+            w_step: None,
+            la: vec![(0.0, 0.0, f64::INFINITY); probes],
+            lb: vec![(0.0, 0.0, f64::INFINITY); probes],
             cache_step: None,
             jump_step: 0,
             c_step: vec![0; CANDS + 1],
@@ -454,11 +611,12 @@ impl Refiner {
         self.st_step = step;
         self.st_u.copy_from_slice(u);
         self.st_v.copy_from_slice(v);
+        self.w_step = None;
         self.el.fill(0.0);
         self.ah.fill(0.0);
         self.dh.fill(0.0);
         self.margin.fill(0.0);
-        let base = self.levels[0].as_slice();
+        let base = self.maps.as_slice();
         for j in 0..u.len() {
             let kind = self.kind[j];
             let amp = match kind {
@@ -485,6 +643,16 @@ impl Refiner {
                 }
             }
         }
+        self.bd.fill(0.0);
+        for b in 0..self.blk.len().saturating_sub(1) {
+            for j in self.blk[b]..self.blk[b + 1] {
+                let amp = amplitude(self.kind[j], &base[j], u[j] - self.ueq[j], v[j]);
+                let w = 0.5 * self.bgrow[b] * self.bdelta[b] * amp;
+                for p in 0..self.rows.len() {
+                    self.bd[p] += self.rows[p][j].abs() * w;
+                }
+            }
+        }
         for p in 0..self.rows.len() {
             // Rounding of the sums and of the recurrence: a relative margin.
             self.margin[p] = self.margin[p] * 1e-9 + 1e-300;
@@ -493,19 +661,57 @@ impl Refiner {
             }
         }
         self.open = true;
-        if std::env::var("DTHSIM_DBG").is_ok() {
-            eprintln!("DBG nl {} k0 {:?} el {:?} ah {:?} dh {:?} ch {:?} m {:?}", self.nl, &self.kind[..2], self.el, self.ah, self.dh, self.ch, self.margin);
-        }
     }
 
-    /// Low part (value, derivative per step) of every probe at state `(u, v)` into `out`.
-    fn low_values(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
+    /// Low part (value, derivative per step) of every probe at state `(u, v)` into `out`,
+    /// with `sum_B g_B |S_B|` of the probes that take block sums (else infinite).
+    fn low_values(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64, f64)]) {
         let nl = self.nl;
         for (p, o) in out.iter_mut().enumerate() {
             let y = dot4(&self.rows[p][..nl], &u[..nl]);
             let d = dot4(&self.rdu[p], &u[..nl]) + dot4(&self.rdv[p], &v[..nl]) - self.cdl[p];
-            *o = (y, d);
+            let e = if self.use_blocks[p] && !self.blk.is_empty() {
+                self.block_sum(p, u, v)
+            } else {
+                f64::INFINITY
+            };
+            *o = (y, d, e);
         }
+    }
+
+    /// `sum_B g_B |S_B|`, `S_B = sum_{j in B} r_j C_j` at state `(u, v)`, of probe `p`
+    /// (one pass, four lanes).
+    fn block_sum(&self, p: usize, u: &[f64], v: &[f64]) -> f64 {
+        let nl = self.nl;
+        let (r, ra, rb) = (&self.rows[p][nl..], &self.ra[p][..], &self.rb[p][..]);
+        let (u, v) = (&u[nl..], &v[nl..]);
+        let mut e = 0.0;
+        for b in 0..self.blk.len() - 1 {
+            let (lo, hi) = (self.blk[b] - nl, self.blk[b + 1] - nl);
+            let mut re = [0.0f64; 4];
+            let mut im = [0.0f64; 4];
+            let lanes = lo + (hi - lo) / 4 * 4;
+            for ((((r4, a4), b4), u4), v4) in r[lo..lanes]
+                .chunks_exact(4)
+                .zip(ra[lo..lanes].chunks_exact(4))
+                .zip(rb[lo..lanes].chunks_exact(4))
+                .zip(u[lo..lanes].chunks_exact(4))
+                .zip(v[lo..lanes].chunks_exact(4))
+            {
+                for l in 0..4 {
+                    re[l] += r4[l] * u4[l];
+                    im[l] += a4[l] * u4[l] + b4[l] * v4[l];
+                }
+            }
+            for j in lanes..hi {
+                re[0] += r[j] * u[j];
+                im[0] += ra[j] * u[j] + rb[j] * v[j];
+            }
+            let x = (re[0] + re[1]) + (re[2] + re[3]) - self.bre[p][b];
+            let y = (im[0] + im[1]) + (im[2] + im[3]) - self.bim[p][b];
+            e += self.bgrow[b] * (x * x + y * y).sqrt();
+        }
+        e
     }
 
     /// Bound `(hi, lo)` of probe `p` over an interval of `m` steps with probe stresses
@@ -515,29 +721,39 @@ impl Refiner {
             return (f64::INFINITY, f64::NEG_INFINITY);
         }
         let mf = m as f64;
-        let ((ya, da), (yb, db)) = (self.la[p], self.lb[p]);
+        let ((ya, da, ea), (yb, db, eb)) = (self.la[p], self.lb[p]);
         let (h_hi, h_lo) = hermite_range(ya, mf * da, yb, mf * db);
         let e = self.el[p] * mf.powi(4);
         let (ha, hb) = (sa - ya, sb - yb);
-        let hi_h = (self.ch[p] + self.ah[p]).min(ha.max(hb) + self.dh[p]);
-        let lo_h = (self.ch[p] - self.ah[p]).max(ha.min(hb) - self.dh[p]);
+        // |Re sum_H r_j C_j lambda_j^q| <= sum_B g_B (|S_B(a)| + |S_B(b)| + m delta_B A_B) / 2.
+        let blocks = 0.5 * (ea + eb) + mf * self.bd[p];
+        let amp = self.ah[p].min(blocks);
+        let hi_h = (self.ch[p] + amp).min(ha.max(hb) + self.dh[p]);
+        let lo_h = (self.ch[p] - amp).max(ha.min(hb) - self.dh[p]);
         let w = self.margin[p];
         (h_hi + e + hi_h + w, h_lo - e + lo_h - w)
     }
 
-    /// The work state at `step` of the open stretch, rebuilt from its start.
+    /// The work state at `step` of the open stretch, rebuilt from its start (or advanced
+    /// from the work state when that is not later).
     fn rebuild(&mut self, step: u64) {
-        self.wu.copy_from_slice(&self.st_u);
-        self.wv.copy_from_slice(&self.st_v);
-        let mut d = step - self.st_step;
+        let mut d = match self.w_step {
+            Some(w) if w <= step => step - w,
+            _ => {
+                self.wu.copy_from_slice(&self.st_u);
+                self.wv.copy_from_slice(&self.st_v);
+                step - self.st_step
+            }
+        };
+        self.w_step = Some(step);
         let top = LEVELS - 1;
         while d >= 1 << top {
-            apply_maps(&self.levels[top], &mut self.wu, &mut self.wv);
+            self.levels[top].apply(&mut self.wu, &mut self.wv);
             d -= 1 << top;
         }
         for l in 0..top {
             if (d >> l) & 1 == 1 {
-                apply_maps(&self.levels[l], &mut self.wu, &mut self.wv);
+                self.levels[l].apply(&mut self.wu, &mut self.wv);
             }
         }
     }
@@ -663,6 +879,13 @@ impl ExtremaTracker {
     /// Finishes the current period at `t_end` (refining its listed intervals first).
     fn finish(&mut self, t_end: f64) {
         self.flush();
+        if let Some(r) = self.refiner.as_mut() {
+            // Block sums for the probes whose bound let many intervals through.
+            for p in 0..r.mask.len() {
+                r.use_blocks[p] |= r.refined_count[p] > BLOCKS_AFTER;
+                r.refined_count[p] = 0;
+            }
+        }
         let k = self.cur.period;
         let mut rec = self.cur.clone();
         rec.t_s = t_end;
@@ -798,17 +1021,16 @@ impl ExtremaTracker {
             r.order.push((e, i));
         }
         r.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+        // The most promising few first (they likely hold the extrema), the rest in step
+        // order (the work state then advances by short offsets).
+        let k = (2 * np).min(r.order.len());
+        r.order[k..].sort_unstable_by_key(|&(_, i)| i);
         let order = std::mem::take(&mut r.order);
         self.refiner = Some(r);
-        let mut dbg = [0usize; 8];
         for &(_, i) in &order {
             if self.mark(i) > 0 {
-                if let Some(r) = self.refiner.as_ref() { for p in 0..np { if r.mask[p] { dbg[p] += 1; } } }
                 self.refine(i, false);
             }
-        }
-        if std::env::var("DTHSIM_DBG").is_ok() && self.cur.period % 20 == 5 {
-            eprintln!("DBG flush period {} listed {} refined per probe {:?} max {:?} min {:?}", self.cur.period, order.len(), &dbg[..np], self.cur.max_stress_pa, self.cur.min_stress_pa);
         }
         if let Some(r) = self.refiner.as_mut() {
             r.order = order;
@@ -834,14 +1056,18 @@ impl ExtremaTracker {
         } else {
             Vec::new()
         };
+        r.w_step = Some(step + m.saturating_sub(1));
         for q in 1..m {
-            apply_maps(&r.levels[0], &mut r.wu, &mut r.wv);
+            r.levels[0].apply(&mut r.wu, &mut r.wv);
             let t = (step + q) as f64 * self.dt;
             for p in 0..np {
                 if !r.mask[p] {
                     continue;
                 }
                 let x = dot4(&r.rows[p], &r.wu);
+                if q == 1 {
+                    r.refined_count[p] += 1;
+                }
                 if r.verify {
                     let (hi, lo) = (r.c_hi[i * np + p], r.c_lo[i * np + p]);
                     r.checks += 1;
