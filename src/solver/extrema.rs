@@ -328,8 +328,6 @@ pub(crate) struct ModalParts {
     pub max_jump: u64,
 }
 
-/// Intervals of a probe refined in a period after which it takes block sums.
-const BLOCKS_AFTER: u64 = 16;
 /// Modes per block of the high part.
 const BLOCK: usize = 64;
 
@@ -457,10 +455,10 @@ struct Refiner {
     bim: Vec<Vec<f64>>,
     /// Per probe, for the current stretch: `sum_B g_B delta_B A_B / 2`.
     bd: Vec<f64>,
-    /// Per probe: whether the block sums are taken (probes that needed refinement often).
-    use_blocks: Vec<bool>,
-    /// Intervals refined per probe in the current period.
-    refined_count: Vec<u64>,
+    /// Per probe: the previous period's extrema pulled 10 % into their range, a hint of
+    /// where this period's will be (it only decides where block sums are worth taking).
+    hint_max: Vec<f64>,
+    hint_min: Vec<f64>,
     /// Per probe, for the current stretch: `E_L / m^4`, `sum_H |r| |C|`, `D_H`, margin.
     el: Vec<f64>,
     ah: Vec<f64>,
@@ -574,8 +572,8 @@ impl Refiner {
             bre: hb.bre,
             bim: hb.bim,
             bd: vec![0.0; probes],
-            use_blocks: vec![false; probes],
-            refined_count: vec![0; probes],
+            hint_max: vec![f64::NEG_INFINITY; probes],
+            hint_min: vec![f64::INFINITY; probes],
             el: vec![0.0; probes],
             ah: vec![0.0; probes],
             dh: vec![0.0; probes],
@@ -664,13 +662,14 @@ impl Refiner {
     }
 
     /// Low part (value, derivative per step) of every probe at state `(u, v)` into `out`,
-    /// with `sum_B g_B |S_B|` of the probes that take block sums (else infinite).
-    fn low_values(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64, f64)]) {
+    /// with `sum_B g_B |S_B|` of the probes that take block sums when `blocks` (else
+    /// infinite).
+    fn low_values(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64, f64)], blocks: bool) {
         let nl = self.nl;
         for (p, o) in out.iter_mut().enumerate() {
             let y = dot4(&self.rows[p][..nl], &u[..nl]);
             let d = dot4(&self.rdu[p], &u[..nl]) + dot4(&self.rdv[p], &v[..nl]) - self.cdl[p];
-            let e = if self.use_blocks[p] && !self.blk.is_empty() {
+            let e = if blocks && !self.blk.is_empty() {
                 self.block_sum(p, u, v)
             } else {
                 f64::INFINITY
@@ -725,8 +724,14 @@ impl Refiner {
         let (h_hi, h_lo) = hermite_range(ya, mf * da, yb, mf * db);
         let e = self.el[p] * mf.powi(4);
         let (ha, hb) = (sa - ya, sb - yb);
-        // |Re sum_H r_j C_j lambda_j^q| <= sum_B g_B (|S_B(a)| + |S_B(b)| + m delta_B A_B) / 2.
-        let blocks = 0.5 * (ea + eb) + mf * self.bd[p];
+        // |Re sum_H r_j C_j lambda_j^q| <= sum_B g_B min(|S_B(a)| + q delta_B A_B,
+        // |S_B(b)| + (m - q) delta_B A_B): the mean of the two with both ends, else one.
+        let blocks = match (ea.is_finite(), eb.is_finite()) {
+            (true, true) => 0.5 * (ea + eb) + mf * self.bd[p],
+            (true, false) => ea + 2.0 * mf * self.bd[p],
+            (false, true) => eb + 2.0 * mf * self.bd[p],
+            (false, false) => f64::INFINITY,
+        };
         let amp = self.ah[p].min(blocks);
         let hi_h = (self.ch[p] + amp).min(ha.max(hb) + self.dh[p]);
         let lo_h = (self.ch[p] - amp).max(ha.min(hb) - self.dh[p]);
@@ -880,10 +885,10 @@ impl ExtremaTracker {
     fn finish(&mut self, t_end: f64) {
         self.flush();
         if let Some(r) = self.refiner.as_mut() {
-            // Block sums for the probes whose bound let many intervals through.
             for p in 0..r.mask.len() {
-                r.use_blocks[p] |= r.refined_count[p] > BLOCKS_AFTER;
-                r.refined_count[p] = 0;
+                let (x, n) = (self.cur.max_stress_pa[p], self.cur.min_stress_pa[p]);
+                r.hint_max[p] = x - 0.1 * (x - n);
+                r.hint_min[p] = n + 0.1 * (x - n);
             }
         }
         let k = self.cur.period;
@@ -941,7 +946,7 @@ impl ExtremaTracker {
             std::mem::swap(&mut r.la, &mut r.lb);
         } else {
             let mut la = std::mem::take(&mut r.la);
-            r.low_values(u, v, &mut la);
+            r.low_values(u, v, &mut la, true);
             r.la = la;
         }
     }
@@ -955,8 +960,10 @@ impl ExtremaTracker {
         };
         let start = r.jump_step;
         debug_assert!(start + m == step && r.open, "jump {start} + {m} != {step}");
+        // The block sums at the end only where the bound without them could beat the
+        // extremum (the next interval then bounds from its other end).
         let mut lb = std::mem::take(&mut r.lb);
-        r.low_values(u, v, &mut lb);
+        r.low_values(u, v, &mut lb, false);
         r.lb = lb;
         r.cache_step = Some(step);
         let i = r.used;
@@ -965,7 +972,13 @@ impl ExtremaTracker {
         let np = sa.len();
         let mut keep = r.verify;
         for p in 0..np {
-            let (hi, lo) = r.bound(p, m, sa[p], sb[p]);
+            let (mut hi, mut lo) = r.bound(p, m, sa[p], sb[p]);
+            let beats = hi > self.cur.max_stress_pa[p].max(r.hint_max[p])
+                || lo < self.cur.min_stress_pa[p].min(r.hint_min[p]);
+            if beats && !r.blk.is_empty() {
+                r.lb[p].2 = r.block_sum(p, u, v);
+                (hi, lo) = r.bound(p, m, sa[p], sb[p]);
+            }
             r.c_hi[i * np + p] = hi;
             r.c_lo[i * np + p] = lo;
             keep |= hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p];
@@ -1065,9 +1078,6 @@ impl ExtremaTracker {
                     continue;
                 }
                 let x = dot4(&r.rows[p], &r.wu);
-                if q == 1 {
-                    r.refined_count[p] += 1;
-                }
                 if r.verify {
                     let (hi, lo) = (r.c_hi[i * np + p], r.c_lo[i * np + p]);
                     r.checks += 1;
