@@ -201,25 +201,24 @@ fn extrema_equal_every_step_sampling() {
 
 /// The bound is a bound: with `verify_extrema_bounds(true)` every jumped interval is refined
 /// and each of its steps compared with the interval's bound (computed from the sampled ends
-/// alone), on the paper cases and the two-section string, 3 blow periods each (the bound
-/// depends on the modal amplitudes, which grow over the build-up: the later periods are the
-/// harder ones; `extrema_equal_every_step_sampling` covers 5).
+/// alone), on the paper cases and the two-section string: 20 blow periods of L1 (1 s of the
+/// 10 s main job, whose amplitudes keep growing after it), 5 of the others.
 #[test]
 fn interval_bound_holds_at_every_step() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     verify_extrema_bounds(true);
-    for f in [
-        "paper-l1-128m.toml",
-        "paper-l2-85m.toml",
-        "paper-l3-64m.toml",
-        "paper-l4-60m.toml",
-        "two-section-body.toml",
+    for (f, periods) in [
+        ("paper-l1-128m.toml", 20.0),
+        ("paper-l2-85m.toml", 5.0),
+        ("paper-l3-64m.toml", 5.0),
+        ("paper-l4-60m.toml", 5.0),
+        ("two-section-body.toml", 5.0),
     ] {
         let s = Scenario::load(&root().join("scenarios").join(f)).unwrap();
         let case = Case::from_scenario(&s).unwrap();
         let period = case.period_s().expect("periodic excitation");
         let settings = RunSettings {
-            duration_s: 3.0 * period,
+            duration_s: periods * period,
             sample_every: case.sample_every(None),
             field_every: 0,
             dense_from_s: f64::INFINITY,
@@ -236,7 +235,11 @@ fn interval_bound_holds_at_every_step() {
             "{f}: {} probe-steps checked against their interval's bound, {} outside",
             st.extrema_bound_checks, st.extrema_bound_violations
         );
-        assert!(st.extrema_bound_checks > 1000, "{f}: {}", st.extrema_bound_checks);
+        assert!(
+            st.extrema_bound_checks > 1000,
+            "{f}: {}",
+            st.extrema_bound_checks
+        );
         assert_eq!(st.extrema_bound_violations, 0, "{f}");
     }
     verify_extrema_bounds(false);

@@ -52,8 +52,8 @@ pub struct RunOptions {
     /// (`--allow-unresolved`); the summary then reports the energy the blows created.
     pub allow_unresolved: bool,
     /// Track every probe's per-blow extrema exact to the integration step (`--exact-extrema`,
-    /// the `/extrema` channel). Off by default: with the modal engine's jumps it re-steps most
-    /// force-free intervals and costs about 3.4x the loop's CPU (BENCHMARKS.md).
+    /// the `/extrema` channel). Off by default: with the modal engine's jumps it still costs
+    /// +8.5 to +17 % of the run's CPU (BENCHMARKS.md).
     pub exact_extrema: bool,
 }
 

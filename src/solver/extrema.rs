@@ -24,9 +24,21 @@
 //!     the Hermite remainder `E_L = m^4 / 384 sum_L |r_j| |C_j| |ln lambda_j|^4`; the undamped
 //!     rigid-body mode is exactly quadratic (remainder 0).
 //!   - `H`: `sigma_H` (its end values are `sigma - sigma_L`) lies within
-//!     `sum_H r_j u_eq,j +- sum_H |r_j| |C_j|` and within `D_H = sum_H |r_j| |C_j|
+//!     `sum_H r_j u_eq,j +- A`, `A = sum_H |r_j| |C_j|`, and within `D_H = sum_H |r_j| |C_j|
 //!     min(2, M² |ln lambda|² / 8)` of its chord (linear interpolation error); the tighter of
-//!     the two is used.
+//!     the two is used. `A` is replaced by block envelopes where it is smaller: for blocks `B`
+//!     of 64 consecutive high modes with centre `c`, `S_B(q) = sum_B r_j C_j lambda_j^q`
+//!     (complex phasors, `Im C = (x0 Re lambda - x1) / Im lambda`, known at the ends) obeys
+//!     `|S_B(q)| <= g_B (|S_B(a)| + q delta_B A_B)` and the same from the other end, with
+//!     `delta_B = max_B |ln lambda_j - ln lambda_c|`, `A_B = sum_B |r_j| |C_j|` (stretch
+//!     start) and `g_B = rho_min^-M` (the backward growth), since
+//!     `|lambda_j^q - lambda_c^q| <= q |ln lambda_j - ln lambda_c|` inside the unit circle; so
+//!     `|sigma_H - sum_H r u_eq| <= sum_B g_B (|S_B(a)| + |S_B(b)| + m delta_B A_B) / 2`. The
+//!     block sums (three dots over the high modes) are taken at an end only when the bound
+//!     without them could beat the period's extremum so far or a hint (the previous
+//!     period's extrema pulled 10 % into their range); with one end alone the bound is
+//!     `sum_B g_B |S_B(a)| + m delta_B A_B`. The hint decides only the work, not the result.
+//!
 //!   Modes with real eigenvalues (overdamped) go to `H` with `|C| = |A| + |B|` of
 //!   `u_i - u_eq = A lambda_1^i + B lambda_2^i`; a mode without a bound (`k_j = 0` with damping,
 //!   a double real root, `|lambda| > 1`) makes the bound infinite (every interval refined).
@@ -390,7 +402,8 @@ impl HighBlocks {
             }
             hb.blk.push(b0);
             hb.bdelta.push(delta * (1.0 + 1e-12));
-            hb.bgrow.push(rho_min.powf(-(max_jump as f64)) * (1.0 + 1e-12));
+            hb.bgrow
+                .push(rho_min.powf(-(max_jump as f64)) * (1.0 + 1e-12));
             b0 = b1;
         }
         hb.blk.push(nm);
