@@ -18,7 +18,11 @@ use std::path::PathBuf;
 
 use dthsim::case::{Case, RunSettings};
 use dthsim::scenario::Scenario;
-use dthsim::solver::{ExtremaRecord, FieldFrame, Observer, Sample};
+use dthsim::solver::{verify_extrema_bounds, ExtremaRecord, FieldFrame, Observer, Sample};
+
+/// `verify_extrema_bounds` is process-wide: the two tests run one at a time, so the exactness
+/// test runs the tracker as shipped (skipping intervals).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -170,6 +174,7 @@ fn at_25_hz(length: &str) -> String {
 
 #[test]
 fn extrema_equal_every_step_sampling() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut cases: Vec<(String, String, f64)> = [
         "paper-l1-128m.toml",
         "paper-l2-85m.toml",
@@ -192,4 +197,50 @@ fn extrema_equal_every_step_sampling() {
         sparse_max > 5e-4,
         "sparse samples already within 0.05 %: {sparse_max:e}"
     );
+}
+
+/// The bound is a bound: with `verify_extrema_bounds(true)` every jumped interval is refined
+/// and each of its steps compared with the interval's bound (computed from the sampled ends
+/// alone), on the paper cases and the two-section string: 20 blow periods of L1 (1 s of the
+/// 10 s main job, whose amplitudes keep growing after it), 5 of the others.
+#[test]
+fn interval_bound_holds_at_every_step() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    verify_extrema_bounds(true);
+    for (f, periods) in [
+        ("paper-l1-128m.toml", 20.0),
+        ("paper-l2-85m.toml", 5.0),
+        ("paper-l3-64m.toml", 5.0),
+        ("paper-l4-60m.toml", 5.0),
+        ("two-section-body.toml", 5.0),
+    ] {
+        let s = Scenario::load(&root().join("scenarios").join(f)).unwrap();
+        let case = Case::from_scenario(&s).unwrap();
+        let period = case.period_s().expect("periodic excitation");
+        let settings = RunSettings {
+            duration_s: periods * period,
+            sample_every: case.sample_every(None),
+            field_every: 0,
+            dense_from_s: f64::INFINITY,
+            field_stride: 1,
+        };
+        let mut a = Collect {
+            period: Some(period),
+            ..Default::default()
+        };
+        let st = case
+            .simulate(&case.run_spec(&settings), &mut a, None)
+            .unwrap();
+        println!(
+            "{f}: {} probe-steps checked against their interval's bound, {} outside",
+            st.extrema_bound_checks, st.extrema_bound_violations
+        );
+        assert!(
+            st.extrema_bound_checks > 1000,
+            "{f}: {}",
+            st.extrema_bound_checks
+        );
+        assert_eq!(st.extrema_bound_violations, 0, "{f}");
+    }
+    verify_extrema_bounds(false);
 }
