@@ -209,25 +209,110 @@ fn mode_constants(
 /// `phi_0(z) ..= phi_kmax(z)` into `out`.
 fn phis(z: C, kmax: usize, out: &mut [C; NK + 1]) {
     if z.norm() <= SERIES_RADIUS {
-        // phi_k(z) = sum_m z^m / (m + k)!
+        // phi_k(z) = sum_m z^m / (m + k)!, from the powers of z (real-coefficient sums).
+        let zp = powers(z);
         for (k, o) in out.iter_mut().enumerate().take(kmax + 1) {
-            let mut term = C::new(1.0 / factorial(k), 0.0);
-            let mut sum = term;
-            for m in 1..SERIES_TERMS {
-                term = term * z / (m + k) as f64;
-                sum += term;
-            }
-            *o = sum;
+            *o = series(&zp, &PHI_COEF[k]);
         }
     } else {
+        let iz = z.inv();
         out[0] = z.exp();
         for k in 0..kmax {
-            out[k + 1] = (out[k] - 1.0 / factorial(k)) / z;
+            out[k + 1] = (out[k] - RECIP_FACT[k]) * iz;
         }
     }
 }
 
-/// `k!` for `k < 48` (a table: the series call it in their inner loops).
+/// `1 / k!` for `k < 48`.
+const RECIP_FACT: [f64; 48] = {
+    let mut t = [1.0; 48];
+    let mut k = 1;
+    while k < 48 {
+        t[k] = t[k - 1] / k as f64;
+        k += 1;
+    }
+    t
+};
+
+/// Series coefficients of `phi_k`: `PHI_COEF[k][m] = 1 / (m + k)!`.
+const PHI_COEF: [[f64; SERIES_TERMS]; NK + 1] = {
+    let mut t = [[0.0; SERIES_TERMS]; NK + 1];
+    let mut k = 0;
+    while k <= NK {
+        let mut m = 0;
+        while m < SERIES_TERMS {
+            t[k][m] = RECIP_FACT[m + k];
+            m += 1;
+        }
+        k += 1;
+    }
+    t
+};
+
+/// Series coefficients of the moments: `JM_COEF[i][m] = 1 / (m! (m + i + 1))` and
+/// `IM_COEF[i][k][m] = 1 / ((m + k + 1)! (m + k + i + 2))` (see [`moments`]).
+const JM_COEF: [[f64; SERIES_TERMS]; NK] = {
+    let mut t = [[0.0; SERIES_TERMS]; NK];
+    let mut i = 0;
+    while i < NK {
+        let mut m = 0;
+        while m < SERIES_TERMS {
+            t[i][m] = RECIP_FACT[m] / (m + i + 1) as f64;
+            m += 1;
+        }
+        i += 1;
+    }
+    t
+};
+
+const IM_COEF: [[[f64; SERIES_TERMS]; NK]; NK] = {
+    let mut t = [[[0.0; SERIES_TERMS]; NK]; NK];
+    let mut i = 0;
+    while i < NK {
+        let mut k = 0;
+        while k < NK {
+            let mut m = 0;
+            while m < SERIES_TERMS {
+                t[i][k][m] = RECIP_FACT[m + k + 1] / (m + k + i + 2) as f64;
+                m += 1;
+            }
+            k += 1;
+        }
+        i += 1;
+    }
+    t
+};
+
+/// `z^0 ..= z^(SERIES_TERMS - 1)`, split into real and imaginary parts.
+#[inline]
+fn powers(z: C) -> ([f64; SERIES_TERMS], [f64; SERIES_TERMS]) {
+    let (mut re, mut im) = ([0.0; SERIES_TERMS], [0.0; SERIES_TERMS]);
+    let mut zm = C::new(1.0, 0.0);
+    for m in 0..SERIES_TERMS {
+        re[m] = zm.re;
+        im[m] = zm.im;
+        zm *= z;
+    }
+    (re, im)
+}
+
+/// `sum_m c[m] z^m` from the powers of `z`.
+#[inline]
+fn series(zp: &([f64; SERIES_TERMS], [f64; SERIES_TERMS]), c: &[f64; SERIES_TERMS]) -> C {
+    let (mut re, mut im) = (0.0, 0.0);
+    for m in 0..SERIES_TERMS {
+        re += c[m] * zp.0[m];
+        im += c[m] * zp.1[m];
+    }
+    C::new(re, im)
+}
+
+#[inline]
+fn factorial(k: usize) -> f64 {
+    FACTORIALS[k]
+}
+
+/// `k!` for `k < 48`.
 const FACTORIALS: [f64; 48] = {
     let mut t = [1.0; 48];
     let mut k = 1;
@@ -238,49 +323,35 @@ const FACTORIALS: [f64; 48] = {
     t
 };
 
-#[inline]
-fn factorial(k: usize) -> f64 {
-    FACTORIALS[k]
-}
-
-/// Scaled moments for `z = r h`: `jm[i] = h^{-(i+1)} int_0^h s^i e^{r s} ds` and
+/// Scaled moments for `z = r h` (`ez = e^z`): `jm[i] = h^{-(i+1)} int_0^h s^i e^{r s} ds` and
 /// `im[i][k] = h^{-(i+k+2)} int_0^h s^i s^{k+1} phi_{k+1}(r s) ds`, `i, k <= deg`.
 #[allow(clippy::needless_range_loop)]
-fn moments(z: C, deg: usize, jm: &mut [C; NK], im: &mut [[C; NK]; NK]) {
+fn moments(z: C, ez: C, deg: usize, jm: &mut [C; NK], im: &mut [[C; NK]; NK]) {
     if z.norm() <= SERIES_RADIUS {
+        let zp = powers(z);
         for i in 0..=deg {
             // sum_m z^m / (m! (m + i + 1))
-            let (mut zm, mut s) = (C::new(1.0, 0.0), C::new(0.0, 0.0));
-            for m in 0..SERIES_TERMS {
-                s += zm / (factorial(m) * (m + i + 1) as f64);
-                zm *= z;
-            }
-            jm[i] = s;
+            jm[i] = series(&zp, &JM_COEF[i]);
             for k in 0..=deg {
                 // sum_m z^m / ((m + k + 1)! (m + k + i + 2))
-                let (mut zm, mut s) = (C::new(1.0, 0.0), C::new(0.0, 0.0));
-                for m in 0..SERIES_TERMS {
-                    s += zm / (factorial(m + k + 1) * (m + k + i + 2) as f64);
-                    zm *= z;
-                }
-                im[i][k] = s;
+                im[i][k] = series(&zp, &IM_COEF[i][k]);
             }
         }
     } else {
-        let ez = z.exp();
-        jm[0] = (ez - 1.0) / z;
+        let iz = z.inv();
+        jm[0] = (ez - 1.0) * iz;
         for i in 1..=deg {
-            jm[i] = (ez - jm[i - 1] * i as f64) / z;
+            jm[i] = (ez - jm[i - 1] * i as f64) * iz;
         }
         for i in 0..=deg {
-            let mut zk1 = z; // z^{k+1}
+            let mut izk1 = iz; // z^{-(k+1)}
             let mut head = C::new(0.0, 0.0);
             let mut zm = C::new(1.0, 0.0);
             for k in 0..=deg {
-                head += zm / (factorial(k) * (k + i + 1) as f64);
+                head += zm * (RECIP_FACT[k] / (k + i + 1) as f64);
                 zm *= z;
-                im[i][k] = (jm[i] - head) / zk1;
-                zk1 *= z;
+                im[i][k] = (jm[i] - head) * izk1;
+                izk1 *= iz;
             }
         }
     }
@@ -311,7 +382,7 @@ fn channel(
     if phat.is_empty() {
         return (y, C::new(0.0, 0.0));
     }
-    moments(z, deg, jm, im);
+    moments(z, ph[0], deg, jm, im);
     let mut a = C::new(0.0, 0.0);
     let mut hi1 = h;
     for (i, &pi) in phat.iter().enumerate() {
@@ -415,69 +486,211 @@ impl Scratch {
     }
 }
 
+/// Advances every mode over `h` under `F = ` the polynomial `s` (coefficients in the local
+/// time, `len` of them), evaluating each mode's phi functions and moments (the uncached path).
+/// Returns the work of `F`.
+fn evaluate_forced(modes: &[ModeC], y1: &mut [C], y2: &mut [C], s: &[f64], h: f64, ws: &mut Scratch) -> f64 {
+    let mut work = 0.0;
+    for (j, m) in modes.iter().enumerate() {
+        work += advance_forced(m, &mut y1[j], &mut y2[j], s, h, ws);
+    }
+    work
+}
+
+/// One mode of [`evaluate_forced`].
+#[inline]
+fn advance_forced(m: &ModeC, y1: &mut C, y2: &mut C, s: &[f64], h: f64, ws: &mut Scratch) -> f64 {
+    let len = s.len();
+    for (k, &sk) in s.iter().enumerate() {
+        ws.phat[k] = m.b * sk;
+        ws.p[k] = ws.phat[k];
+    }
+    ws.p[0] += m.g;
+    let (p, phat) = (ws.p, ws.phat);
+    advance_mode(m, y1, y2, &p[..len], &phat[..len], h, ws)
+}
+
+/// The modes that are not complex pairs (the rigid-body mode, overdamped modes): the maps
+/// below handle pairs in one branch-free loop and these apart.
+fn special_modes(modes: &[ModeC]) -> Vec<usize> {
+    (0..modes.len())
+        .filter(|&j| modes[j].kind != Kind::Pair)
+        .collect()
+}
+
 /// The affine map of every mode over a force-free interval of `h` (only the feed force acts):
-/// `y_i <- e[i] y_i + d[i]`, for both channels.
+/// `y_i <- e[i] y_i + d[i]`, for both channels. Pairs in `e1, d1`; the special modes
+/// ([`special_modes`]) have the identity there and their own map in `sp` (`e1, d1, e2, d2`).
 struct FreeMap {
     e1: Vec<C>,
     d1: Vec<C>,
-    e2: Vec<C>,
-    d2: Vec<C>,
+    sp: Vec<[C; 4]>,
 }
 
 impl FreeMap {
-    fn new(n: usize) -> Self {
-        let z = vec![C::new(0.0, 0.0); n];
+    fn new(n: usize, n_special: usize) -> Self {
+        let z = C::new(0.0, 0.0);
         Self {
-            e1: z.clone(),
-            d1: z.clone(),
-            e2: z.clone(),
-            d2: z,
+            e1: vec![z; n],
+            d1: vec![z; n],
+            sp: vec![[z; 4]; n_special],
         }
     }
 
-    fn fill(&mut self, modes: &[ModeC], h: f64, ws: &mut Scratch) {
+    fn fill(&mut self, modes: &[ModeC], special: &[usize], h: f64, ws: &mut Scratch) {
+        let (one, zero) = (C::new(1.0, 0.0), C::new(0.0, 0.0));
         for (j, m) in modes.iter().enumerate() {
-            match m.kind {
-                // Double0 keeps (q, q') in (y1.re, y2.re): stored as a 2x2 map below.
-                Kind::Double0 => {
-                    self.e1[j] = C::new(h, 0.0);
-                    self.d1[j] = C::new(0.5 * m.g * h * h, 0.0);
-                    self.e2[j] = C::new(1.0, 0.0);
-                    self.d2[j] = C::new(m.g * h, 0.0);
-                }
-                kind => {
-                    phis(m.r1 * h, 1, &mut ws.ph);
-                    self.e1[j] = ws.ph[0];
-                    self.d1[j] = ws.ph[1] * (m.g * h);
-                    if kind == Kind::Real {
-                        phis(m.r2 * h, 1, &mut ws.ph);
-                        self.e2[j] = ws.ph[0];
-                        self.d2[j] = ws.ph[1] * (m.g * h);
-                    }
-                }
+            if m.kind == Kind::Pair {
+                phis(m.r1 * h, 1, &mut ws.ph);
+                self.e1[j] = ws.ph[0];
+                self.d1[j] = ws.ph[1] * (m.g * h);
+            } else {
+                self.e1[j] = one;
+                self.d1[j] = zero;
             }
+        }
+        for (s, &j) in special.iter().enumerate() {
+            let m = &modes[j];
+            self.sp[s] = if m.kind == Kind::Double0 {
+                // Double0 keeps (q, q') in (y1.re, y2.re): a 2x2 map, see `apply`.
+                [
+                    C::new(h, 0.0),
+                    C::new(0.5 * m.g * h * h, 0.0),
+                    one,
+                    C::new(m.g * h, 0.0),
+                ]
+            } else {
+                phis(m.r1 * h, 1, &mut ws.ph);
+                let (e1, d1) = (ws.ph[0], ws.ph[1] * (m.g * h));
+                phis(m.r2 * h, 1, &mut ws.ph);
+                [e1, d1, ws.ph[0], ws.ph[1] * (m.g * h)]
+            };
         }
     }
 
     #[inline]
-    fn apply(&self, modes: &[ModeC], y1: &mut [C], y2: &mut [C]) {
-        for (j, m) in modes.iter().enumerate() {
-            match m.kind {
-                Kind::Pair => {
-                    // y2 = conj(y1) is never read for a pair.
-                    y1[j] = self.e1[j] * y1[j] + self.d1[j];
-                }
-                Kind::Real => {
-                    y1[j] = self.e1[j] * y1[j] + self.d1[j];
-                    y2[j] = self.e2[j] * y2[j] + self.d2[j];
-                }
-                Kind::Double0 => {
-                    let (q, v) = (y1[j].re, y2[j].re);
-                    y1[j] = C::new(q + self.e1[j].re * v + self.d1[j].re, 0.0);
-                    y2[j] = C::new(v + self.d2[j].re, 0.0);
-                }
+    fn apply(&self, modes: &[ModeC], special: &[usize], y1: &mut [C], y2: &mut [C]) {
+        // y2 = conj(y1) is never read for a pair.
+        for ((y, &e), &d) in y1.iter_mut().zip(&self.e1).zip(&self.d1) {
+            *y = e * *y + d;
+        }
+        for (s, &j) in special.iter().enumerate() {
+            let [e1, d1, e2, d2] = self.sp[s];
+            if modes[j].kind == Kind::Double0 {
+                let (q, v) = (y1[j].re, y2[j].re);
+                y1[j] = C::new(q + e1.re * v + d1.re, 0.0);
+                y2[j] = C::new(v + d2.re, 0.0);
+            } else {
+                y1[j] = e1 * y1[j] + d1;
+                y2[j] = e2 * y2[j] + d2;
             }
         }
+    }
+}
+
+/// The map of every pair over a forced interval of `h` whose force is a polynomial of `len`
+/// coefficients `S_k` in the local time (any shift of the piece: the map does not depend on
+/// it). Mode `j` (a pair): `y <- e y + d + sum_k S_k F'_k`, `F'_k = b_j k! h^{k+1}
+/// phi_{k+1}(r h)`, `d = g_j h phi_1(r h)`; the work of `F` is `Im(y0 sum_i S_i A'_i) + S^T B S
+/// + S . G`, `A'_i = b_j r h^{i+1} jm_i / Im(r)`, with the mode-independent parts summed over
+/// the modes once: `B_ik = sum_j b_j² Im(r im_ik) k! h^{i+k+2} / Im(r)`, `G_i = sum_j b_j g_j
+/// Im(r im_i0) h^{i+2} / Im(r)` (the same terms as [`channel`], regrouped). The special
+/// modes are left to [`advance_forced`].
+struct ForcedMap {
+    /// Steps of the interval and coefficient count: the cache key.
+    key: (u64, usize),
+    e: Vec<C>,
+    d: Vec<C>,
+    /// Per mode: `F'_0 .. F'_{len-1}`, then `A'_0 .. A'_{len-1}`.
+    fa: Vec<C>,
+    b: [[f64; NK]; NK],
+    g: [f64; NK],
+}
+
+impl ForcedMap {
+    fn new(modes: &[ModeC], key: (u64, usize), h: f64, ws: &mut Scratch) -> Self {
+        let (nm, len) = (modes.len(), key.1);
+        let z = C::new(0.0, 0.0);
+        let mut map = Self {
+            key,
+            e: vec![C::new(1.0, 0.0); nm],
+            d: vec![z; nm],
+            fa: vec![z; nm * 2 * len],
+            b: [[0.0; NK]; NK],
+            g: [0.0; NK],
+        };
+        let deg = len - 1;
+        for (j, m) in modes.iter().enumerate() {
+            if m.kind != Kind::Pair {
+                continue;
+            }
+            let zh = m.r1 * h;
+            phis(zh, deg + 1, &mut ws.ph);
+            moments(zh, ws.ph[0], deg, &mut ws.jm, &mut ws.im);
+            map.e[j] = ws.ph[0];
+            map.d[j] = ws.ph[1] * (m.g * h);
+            let row = &mut map.fa[j * 2 * len..(j + 1) * 2 * len];
+            let rs = m.r1 * (m.inv_im * m.b);
+            let mut hk1 = h; // h^{k+1}
+            for k in 0..len {
+                row[k] = ws.ph[k + 1] * (m.b * factorial(k) * hk1);
+                row[len + k] = ws.jm[k] * rs * hk1;
+                hk1 *= h;
+            }
+            let mut hi1 = h;
+            for i in 0..len {
+                let mut hik2 = hi1 * h;
+                for k in 0..len {
+                    let t = (m.r1 * ws.im[i][k]).im * m.inv_im * factorial(k) * hik2;
+                    map.b[i][k] += m.b * m.b * t;
+                    if k == 0 {
+                        map.g[i] += m.b * m.g * t;
+                    }
+                    hik2 *= h;
+                }
+                hi1 *= h;
+            }
+        }
+        map
+    }
+
+    /// Applies the map with the local force coefficients `s` (`len` of them) and advances the
+    /// special modes by evaluation; returns the work of `F`.
+    #[allow(clippy::too_many_arguments)]
+    fn apply(
+        &self,
+        s: &[f64],
+        h: f64,
+        modes: &[ModeC],
+        special: &[usize],
+        y1: &mut [C],
+        y2: &mut [C],
+        ws: &mut Scratch,
+    ) -> f64 {
+        let len = self.key.1;
+        let s = &s[..len];
+        let mut work = 0.0;
+        for (j, row) in self.fa.chunks_exact(2 * len).enumerate() {
+            let y0 = y1[j];
+            let (mut u, mut w) = (self.d[j], C::new(0.0, 0.0));
+            for k in 0..len {
+                u += row[k] * s[k];
+                w += row[len + k] * s[k];
+            }
+            work += (y0 * w).im;
+            y1[j] = self.e[j] * y0 + u;
+        }
+        for i in 0..len {
+            let mut bi = self.g[i];
+            for k in 0..len {
+                bi += self.b[i][k] * s[k];
+            }
+            work += s[i] * bi;
+        }
+        for &j in special {
+            work += advance_forced(&modes[j], &mut y1[j], &mut y2[j], s, h, ws);
+        }
+        work
     }
 }
 
@@ -577,6 +790,12 @@ struct Output {
     n_probes: usize,
     q: Vec<f64>,
     qd: Vec<f64>,
+    /// Per mode `(qc, vc)`: `q = Re(qc y1)`, `q' = Re(vc y1)` for a pair (zero otherwise).
+    qv: Vec<(C, C)>,
+    /// `omega²` per mode.
+    w2: Vec<f64>,
+    /// [`special_modes`].
+    special: Vec<usize>,
     sample: Sample,
     frame: FieldFrame,
     total_mass: f64,
@@ -603,6 +822,33 @@ impl Output {
         (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
     }
 
+    /// Kinetic and strain energies `sum q'²/2`, `sum omega² q²/2` (four partial sums each).
+    #[inline]
+    fn energies(&self) -> (f64, f64) {
+        let n = self.q.len();
+        let lanes = n / 4 * 4;
+        let (mut k, mut s) = ([0.0f64; 4], [0.0f64; 4]);
+        for ((q, v), w2) in self.q[..lanes]
+            .chunks_exact(4)
+            .zip(self.qd[..lanes].chunks_exact(4))
+            .zip(self.w2[..lanes].chunks_exact(4))
+        {
+            for l in 0..4 {
+                k[l] += v[l] * v[l];
+                s[l] += w2[l] * q[l] * q[l];
+            }
+        }
+        let (mut kt, mut st) = (0.0, 0.0);
+        for j in lanes..n {
+            kt += self.qd[j] * self.qd[j];
+            st += self.w2[j] * self.q[j] * self.q[j];
+        }
+        (
+            0.5 * ((k[0] + k[1]) + (k[2] + k[3]) + kt),
+            0.5 * ((s[0] + s[1]) + (s[2] + s[3]) + st),
+        )
+    }
+
     /// Emits the sample (and the field frame) at `t` from the state `(y1, y2)`.
     #[allow(clippy::too_many_arguments)]
     fn emit(
@@ -616,14 +862,16 @@ impl Output {
         observer: &mut dyn Observer,
         stats: &mut RunStats,
     ) -> Result<(), SolverError> {
-        let (mut kin, mut strain) = (0.0, 0.0);
-        for (j, m) in self.modes.iter().enumerate() {
-            let (q, v) = displacement_velocity(m, y1[j], y2[j]);
-            self.q[j] = q;
-            self.qd[j] = v;
-            kin += 0.5 * v * v;
-            strain += 0.5 * m.w2 * q * q;
+        // Pairs branch-free (`q = Re(qc y1)`, `q' = Re(vc y1)`), then the special modes.
+        for (j, &y) in y1.iter().enumerate() {
+            let (qc, vc) = self.qv[j];
+            self.q[j] = y.re * qc.re - y.im * qc.im;
+            self.qd[j] = y.re * vc.re - y.im * vc.im;
         }
+        for &j in &self.special {
+            (self.q[j], self.qd[j]) = displacement_velocity(&self.modes[j], y1[j], y2[j]);
+        }
+        let (kin, strain) = self.energies();
         if !(kin.is_finite() && strain.is_finite()) {
             return Err(SolverError::NonFinite {
                 time_s: t,
@@ -702,6 +950,19 @@ pub fn simulate_exact(
     observer: &mut dyn Observer,
     stop: Option<&StopFlag>,
 ) -> Result<RunStats, SolverError> {
+    simulate_exact_with(model, spec, force, observer, stop, true)
+}
+
+/// [`simulate_exact`]; `reuse = false` evaluates every forced interval afresh (the reference
+/// for the cached maps, `tests` below).
+fn simulate_exact_with(
+    model: &FeModel,
+    spec: &RunSpec,
+    force: Option<&PiecewisePolynomial>,
+    observer: &mut dyn Observer,
+    stop: Option<&StopFlag>,
+    reuse: bool,
+) -> Result<RunStats, SolverError> {
     let t_setup = Instant::now();
     super::validate(model, spec)?;
     let force = force.ok_or_else(|| unsupported("the bottom force is not piecewise polynomial (a half-sine or a Fourier synthesis)", "a piecewise-polynomial history: the paper's pulse, kind = \"piecewise\", \"rectangular\", \"trapezoidal\" or \"csv\""))?;
@@ -738,8 +999,22 @@ pub fn simulate_exact(
     let c = modal_damping(model, &spec.damping, &w, rows.rigid_body())?;
     let modes = mode_constants(&w, &c, rows.rigid_body(), &rows, spec.feed_force_n)?;
     let (np, nf, nm) = (spec.probes.len(), fnodes.len(), modes.len());
+    let qv = modes
+        .iter()
+        .map(|m| match m.kind {
+            // Im(y) / Im(r) and Im(r y) / Im(r).
+            Kind::Pair => (
+                C::new(0.0, -m.inv_im),
+                C::new(m.r1.im * m.inv_im, -m.r1.re * m.inv_im),
+            ),
+            _ => (C::new(0.0, 0.0), C::new(0.0, 0.0)),
+        })
+        .collect();
     let mut out = Output {
         rows,
+        qv,
+        w2: modes.iter().map(|m| m.w2).collect(),
+        special: special_modes(&modes),
         modes,
         n_probes: np,
         q: vec![0.0; nm],
@@ -769,7 +1044,7 @@ pub fn simulate_exact(
     };
     stats.setup_s = t_setup.elapsed().as_secs_f64();
     let t_loop = Instant::now();
-    run_loop(spec, force, &mut out, observer, stop, &mut stats)?;
+    run_loop(spec, force, &mut out, observer, stop, &mut stats, reuse)?;
     stats.loop_s = t_loop.elapsed().as_secs_f64();
     stats.ns_per_dof_step = if stats.steps > 0 {
         stats.loop_s * 1e9 / (stats.steps as f64 * n as f64)
@@ -795,8 +1070,89 @@ fn dense_step(spec: &RunSpec) -> u64 {
     kd
 }
 
+/// Maps cached per run: force-free ones keyed by the step count, forced ones by step count and
+/// coefficient count (at most [`MAP_CACHE`] of each; beyond, maps are evaluated per use).
+struct Maps {
+    free: Vec<(u64, FreeMap)>,
+    scratch: FreeMap,
+    forced: Vec<ForcedMap>,
+    /// Reuse forced maps (`false`: evaluate every forced interval, the reference path).
+    reuse: bool,
+}
+
+const MAP_CACHE: usize = 4;
+
+/// Advances every mode over the force-free interval `[t, t + h]`; `whole`: the interval is
+/// `m` whole grid steps (`h = m dt`, a cacheable map).
+#[allow(clippy::too_many_arguments)]
+fn free_interval(
+    maps: &mut Maps,
+    out: &Output,
+    whole: Option<u64>,
+    h: f64,
+    dt: f64,
+    y1: &mut [C],
+    y2: &mut [C],
+    ws: &mut Scratch,
+) {
+    let (modes, special) = (&out.modes, &out.special);
+    let map = match whole {
+        Some(m) => match maps.free.iter().position(|(k, _)| *k == m) {
+            Some(i) => &maps.free[i].1,
+            None if maps.free.len() < MAP_CACHE => {
+                let mut fm = FreeMap::new(modes.len(), special.len());
+                fm.fill(modes, special, m as f64 * dt, ws);
+                maps.free.push((m, fm));
+                &maps.free[maps.free.len() - 1].1
+            }
+            None => {
+                maps.scratch.fill(modes, special, m as f64 * dt, ws);
+                &maps.scratch
+            }
+        },
+        None => {
+            maps.scratch.fill(modes, special, h, ws);
+            &maps.scratch
+        }
+    };
+    map.apply(modes, special, y1, y2);
+}
+
+/// Advances every mode over a forced interval of `h` under the local polynomial `s` (`len`
+/// coefficients); `whole` as in [`free_interval`]. Returns the work of `F`.
+#[allow(clippy::too_many_arguments)]
+fn forced_interval(
+    maps: &mut Maps,
+    out: &Output,
+    whole: Option<u64>,
+    s: &[f64],
+    h: f64,
+    y1: &mut [C],
+    y2: &mut [C],
+    ws: &mut Scratch,
+) -> f64 {
+    let (modes, special) = (&out.modes, &out.special);
+    if let Some(m) = whole.filter(|_| maps.reuse) {
+        let key = (m, s.len());
+        let hit = maps.forced.iter().position(|f| f.key == key);
+        let i = match hit {
+            Some(i) => Some(i),
+            None if maps.forced.len() < MAP_CACHE => {
+                maps.forced.push(ForcedMap::new(modes, key, h, ws));
+                Some(maps.forced.len() - 1)
+            }
+            None => None,
+        };
+        if let Some(i) = i {
+            return maps.forced[i].apply(s, h, modes, special, y1, y2, ws);
+        }
+    }
+    evaluate_forced(modes, y1, y2, s, h, ws)
+}
+
 /// The time loop: from output to output, interval by interval (force-free jumps with cached
-/// maps, polynomial pieces in closed form).
+/// maps, polynomial pieces in closed form, with cached maps over whole grid intervals when
+/// `reuse`).
 fn run_loop(
     spec: &RunSpec,
     force: &PiecewisePolynomial,
@@ -804,6 +1160,7 @@ fn run_loop(
     observer: &mut dyn Observer,
     stop: Option<&StopFlag>,
     stats: &mut RunStats,
+    reuse: bool,
 ) -> Result<(), SolverError> {
     let dt = spec.dt_s;
     let nm = out.modes.len();
@@ -823,8 +1180,12 @@ fn run_loop(
     };
     let (mut y1, mut y2) = (vec![C::new(0.0, 0.0); nm], vec![C::new(0.0, 0.0); nm]);
     let mut ws = Scratch::new();
-    let mut cache: Vec<(u64, FreeMap)> = Vec::with_capacity(4);
-    let mut scratch_map = FreeMap::new(nm);
+    let mut maps = Maps {
+        free: Vec::with_capacity(MAP_CACHE),
+        scratch: FreeMap::new(nm, out.special.len()),
+        forced: Vec::with_capacity(MAP_CACHE),
+        reuse,
+    };
     let mut cursor = Cursor {
         f: force,
         period: 0,
@@ -856,52 +1217,24 @@ fn run_loop(
                 continue;
             }
             let t_next = b.min(t_target);
-            let h = t_next - t_cur;
+            // Whole grid intervals are `m dt` exactly (the same length every time).
+            let whole = grid.filter(|_| t_next == t_target).map(|g| s_next - g);
+            let h = whole.map_or(t_next - t_cur, |m| m as f64 * dt);
             match coeffs {
-                None => {
-                    let whole = grid.filter(|_| t_next == t_target).map(|g| s_next - g);
-                    let map = match whole {
-                        Some(m) => match cache.iter().position(|(k, _)| *k == m) {
-                            Some(i) => &cache[i].1,
-                            None if cache.len() < 4 => {
-                                let mut fm = FreeMap::new(nm);
-                                fm.fill(&out.modes, m as f64 * dt, &mut ws);
-                                cache.push((m, fm));
-                                &cache[cache.len() - 1].1
-                            }
-                            None => {
-                                scratch_map.fill(&out.modes, m as f64 * dt, &mut ws);
-                                &scratch_map
-                            }
-                        },
-                        None => {
-                            scratch_map.fill(&out.modes, h, &mut ws);
-                            &scratch_map
-                        }
-                    };
-                    map.apply(&out.modes, &mut y1, &mut y2);
-                }
+                None => free_interval(&mut maps, out, whole, h, dt, &mut y1, &mut y2, &mut ws),
                 Some(cf) => {
                     let mut shifted = [0.0; NK];
                     shift_into(cf, t_cur - a, &mut shifted);
-                    let len = cf.len();
-                    for (j, m) in out.modes.iter().enumerate() {
-                        for (k, &sk) in shifted.iter().enumerate().take(len) {
-                            ws.phat[k] = m.b * sk;
-                            ws.p[k] = ws.phat[k];
-                        }
-                        ws.p[0] += m.g;
-                        let (p, phat) = (ws.p, ws.phat);
-                        work_f += advance_mode(
-                            m,
-                            &mut y1[j],
-                            &mut y2[j],
-                            &p[..len],
-                            &phat[..len],
-                            h,
-                            &mut ws,
-                        );
-                    }
+                    work_f += forced_interval(
+                        &mut maps,
+                        out,
+                        whole,
+                        &shifted[..cf.len()],
+                        h,
+                        &mut y1,
+                        &mut y2,
+                        &mut ws,
+                    );
                 }
             }
             grid = (t_next == t_target).then_some(s_next);
