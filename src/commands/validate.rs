@@ -27,17 +27,12 @@ pub fn validate(
     // Before minutes of computation: the report and figures must be writable.
     super::check_output_dir(if given { "--out" } else { "--out (default)" }, &dir)?;
     let scenarios = crate::validation::paper_scenarios()?;
-    let results =
-        crate::validation::run_all(&scenarios, quick).map_err(CommandError::Validation)?;
+    let (results, conv) = crate::validation::run_all_and_convergence(&scenarios, quick)
+        .map_err(CommandError::Validation)?;
     let cmd = format!(
         "cargo run --release -- validate{}",
         if quick { " --quick" } else { "" }
     );
-    let conv = if quick {
-        None
-    } else {
-        Some(crate::validation::convergence(&scenarios).map_err(CommandError::Validation)?)
-    };
     let report = crate::validation::write_report(
         &results,
         conv.as_ref(),

@@ -822,30 +822,89 @@ impl Output {
         (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
     }
 
-    /// Kinetic and strain energies `sum q'²/2`, `sum omega² q²/2` (four partial sums each).
+    /// Fills `q, q'` from `(y1, y2)` and returns `[kinetic, strain, u_bottom, u_top]`
+    /// (`sum q'²/2`, `sum omega² q²/2`, rows 0 and 1 dotted with `q`) in one pass: pairs
+    /// branch-free (`q = Re(qc y1)`, `q' = Re(vc y1)`, four partial sums), then the special
+    /// modes.
     #[inline]
-    fn energies(&self) -> (f64, f64) {
+    fn modal_state(&mut self, y1: &[C], y2: &[C]) -> [f64; 4] {
         let n = self.q.len();
-        let lanes = n / 4 * 4;
-        let (mut k, mut s) = ([0.0f64; 4], [0.0f64; 4]);
-        for ((q, v), w2) in self.q[..lanes]
-            .chunks_exact(4)
-            .zip(self.qd[..lanes].chunks_exact(4))
-            .zip(self.w2[..lanes].chunks_exact(4))
-        {
+        let (q, qd, qv, w2) = (
+            &mut self.q[..n],
+            &mut self.qd[..n],
+            &self.qv[..n],
+            &self.w2[..n],
+        );
+        let (rb, rt) = (&self.rows.row(0)[..n], &self.rows.row(1)[..n]);
+        let y1 = &y1[..n];
+        let mut acc = [[0.0f64; 4]; 4];
+        for c in 0..n / 4 {
             for l in 0..4 {
-                k[l] += v[l] * v[l];
-                s[l] += w2[l] * q[l] * q[l];
+                let j = 4 * c + l;
+                let (y, (qc, vc)) = (y1[j], qv[j]);
+                let (qj, vj) = (y.re * qc.re - y.im * qc.im, y.re * vc.re - y.im * vc.im);
+                q[j] = qj;
+                qd[j] = vj;
+                acc[0][l] += vj * vj;
+                acc[1][l] += w2[j] * qj * qj;
+                acc[2][l] += rb[j] * qj;
+                acc[3][l] += rt[j] * qj;
             }
         }
-        let (mut kt, mut st) = (0.0, 0.0);
+        let mut tail = [0.0f64; 4];
+        let mut add = |j: usize, qj: f64, vj: f64| {
+            tail[0] += vj * vj;
+            tail[1] += w2[j] * qj * qj;
+            tail[2] += rb[j] * qj;
+            tail[3] += rt[j] * qj;
+        };
+        for j in n / 4 * 4..n {
+            let (y, (qc, vc)) = (y1[j], qv[j]);
+            q[j] = y.re * qc.re - y.im * qc.im;
+            qd[j] = y.re * vc.re - y.im * vc.im;
+            add(j, q[j], qd[j]);
+        }
+        for &j in &self.special {
+            // Zero in the loops above (qc = vc = 0).
+            let (qj, vj) = displacement_velocity(&self.modes[j], y1[j], y2[j]);
+            q[j] = qj;
+            qd[j] = vj;
+            add(j, qj, vj);
+        }
+        let sum = |a: &[f64; 4], t: f64| (a[0] + a[1]) + (a[2] + a[3]) + t;
+        [
+            0.5 * sum(&acc[0], tail[0]),
+            0.5 * sum(&acc[1], tail[1]),
+            sum(&acc[2], tail[2]),
+            sum(&acc[3], tail[3]),
+        ]
+    }
+
+    /// `(a . u, a . v)` in one pass (lanes as [`Self::dot`]).
+    #[inline]
+    fn dot2(a: &[f64], u: &[f64], v: &[f64]) -> (f64, f64) {
+        let n = a.len().min(u.len()).min(v.len());
+        let (a, u, v) = (&a[..n], &u[..n], &v[..n]);
+        let lanes = n / 4 * 4;
+        let (mut p, mut r) = ([0.0f64; 4], [0.0f64; 4]);
+        for ((x, y), z) in a[..lanes]
+            .chunks_exact(4)
+            .zip(u[..lanes].chunks_exact(4))
+            .zip(v[..lanes].chunks_exact(4))
+        {
+            for l in 0..4 {
+                p[l] += x[l] * y[l];
+                r[l] += x[l] * z[l];
+            }
+        }
+        let (mut tp, mut tr) = (0.0, 0.0);
         for j in lanes..n {
-            kt += self.qd[j] * self.qd[j];
-            st += self.w2[j] * self.q[j] * self.q[j];
+            tp += a[j] * u[j];
+            tr += a[j] * v[j];
         }
         (
-            0.5 * ((k[0] + k[1]) + (k[2] + k[3]) + kt),
-            0.5 * ((s[0] + s[1]) + (s[2] + s[3]) + st),
+            (p[0] + p[1]) + (p[2] + p[3]) + tp,
+            (r[0] + r[1]) + (r[2] + r[3]) + tr,
         )
     }
 
@@ -862,16 +921,7 @@ impl Output {
         observer: &mut dyn Observer,
         stats: &mut RunStats,
     ) -> Result<(), SolverError> {
-        // Pairs branch-free (`q = Re(qc y1)`, `q' = Re(vc y1)`), then the special modes.
-        for (j, &y) in y1.iter().enumerate() {
-            let (qc, vc) = self.qv[j];
-            self.q[j] = y.re * qc.re - y.im * qc.im;
-            self.qd[j] = y.re * vc.re - y.im * vc.im;
-        }
-        for &j in &self.special {
-            (self.q[j], self.qd[j]) = displacement_velocity(&self.modes[j], y1[j], y2[j]);
-        }
-        let (kin, strain) = self.energies();
+        let [kin, strain, u_bottom, u_top] = self.modal_state(y1, y2);
         if !(kin.is_finite() && strain.is_finite()) {
             return Err(SolverError::NonFinite {
                 time_s: t,
@@ -889,12 +939,12 @@ impl Output {
         };
         let s = &mut self.sample;
         for k in 0..self.n_probes {
-            s.probe_u_m[k] = Self::dot(self.rows.row(2 + 2 * k), &self.q) - ur;
-            s.probe_v_m_s[k] = Self::dot(self.rows.row(2 + 2 * k), &self.qd) - vr;
+            let (pu, pv) = Self::dot2(self.rows.row(2 + 2 * k), &self.q, &self.qd);
+            s.probe_u_m[k] = pu - ur;
+            s.probe_v_m_s[k] = pv - vr;
             s.probe_stress_pa[k] = Self::dot(self.rows.row(3 + 2 * k), &self.q);
             stats.peak_probe_stress_pa = stats.peak_probe_stress_pa.max(s.probe_stress_pa[k].abs());
         }
-        let u_top = Self::dot(self.rows.row(1), &self.q);
         let work = work_f + self.feed * u_top;
         let kin_rigid = if self.has_rigid {
             0.5 * self.total_mass * vr * vr
@@ -903,7 +953,7 @@ impl Output {
         };
         s.t_s = t;
         s.force_n = force;
-        s.bottom_u_rel_m = Self::dot(self.rows.row(0), &self.q) - ur;
+        s.bottom_u_rel_m = u_bottom - ur;
         s.rigid = [ur, vr, ar];
         s.kinetic_rigid_j = kin_rigid;
         s.kinetic_relative_j = kin - kin_rigid;
@@ -928,8 +978,9 @@ impl Output {
             let f = &mut self.frame;
             f.t_s = t;
             for j in 0..f.node_index.len() {
-                f.u_rel_m[j] = Self::dot(self.rows.row(base + 2 * j), &self.q) - ur;
-                f.v_rel_m_s[j] = Self::dot(self.rows.row(base + 2 * j), &self.qd) - vr;
+                let (pu, pv) = Self::dot2(self.rows.row(base + 2 * j), &self.q, &self.qd);
+                f.u_rel_m[j] = pu - ur;
+                f.v_rel_m_s[j] = pv - vr;
                 f.stress_pa[j] = Self::dot(self.rows.row(base + 2 * j + 1), &self.q);
                 stats.peak_field_stress_pa = stats.peak_field_stress_pa.max(f.stress_pa[j].abs());
             }
@@ -1257,4 +1308,139 @@ fn run_loop(
     stats.steps = step;
     stats.t_end_s = step as f64 * dt;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::{Case, RunSettings};
+    use crate::excitation::PolyPiece;
+    use crate::scenario::Scenario;
+
+    /// Every sample's columns (stress, velocity, displacements, energies) and the count of
+    /// forced intervals the run crossed.
+    #[derive(Default)]
+    struct Rec {
+        v: Vec<[f64; 8]>,
+    }
+
+    impl Observer for Rec {
+        fn sample(&mut self, s: &Sample) -> Result<(), String> {
+            self.v.push([
+                s.probe_stress_pa[0],
+                s.probe_u_m[0],
+                s.probe_v_m_s[0],
+                s.bottom_u_rel_m,
+                s.work_j,
+                s.kinetic_relative_j,
+                s.strain_j,
+                s.dissipated_j,
+            ]);
+            Ok(())
+        }
+        fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+            Ok(())
+        }
+    }
+
+    /// A 10 m string of the paper's section (81 elements: 82 modes, one rigid) with the
+    /// paper's damping (a probe at 3 m is added to the run).
+    fn case() -> Case {
+        let text = r#"
+name = "exact-cache"
+[[string.sections]]
+length_m = 10.0
+area_m2 = 0.0057
+density_kg_m3 = 7850.0
+youngs_modulus_pa = 2.06e11
+[mesh]
+elements = 81
+[damping]
+kind = "modal"
+ratio = 0.001
+[excitation]
+kind = "paper"
+"#;
+        let s = Scenario::from_toml(text, std::path::Path::new("cache.toml")).expect("scenario");
+        Case::from_scenario(&s).expect("case")
+    }
+
+    /// The paper's quartic pulse (0.35 ms) at the given start times, one shot.
+    fn train(starts: &[f64]) -> PiecewisePolynomial {
+        let c = vec![-22086.49, 1.35e10, -9.08e13, 2.13e17, -1.81e20];
+        PiecewisePolynomial {
+            period_s: None,
+            pieces: starts
+                .iter()
+                .map(|&t| PolyPiece {
+                    t_start_s: t,
+                    t_end_s: t + 3.5e-4,
+                    coeffs: c.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Cached forced maps (`reuse`) against evaluating every forced interval, for a pulse train
+    /// whose offsets on the sample grid repeat (starts on multiples of the sample interval)
+    /// and one whose offsets do not (irregular starts, as with blow-timing jitter).
+    ///
+    /// Tolerance: the two paths form the same terms in another grouping (per mode and forced
+    /// interval, about `2 len + 2 = 12` rounded operations on terms no larger than the
+    /// state), so each interval adds at most `~12 eps` of the state's size per mode; the
+    /// states are propagated by maps of modulus <= 1 and summed over 82 modes into each
+    /// output, so the difference is bounded by `12 eps * intervals * modes` of the largest
+    /// output (the bound is pessimistic: the errors are random in sign).
+    #[test]
+    fn cached_forced_maps_equal_the_evaluation() {
+        let case = case();
+        let dt = case.plan.dt_s;
+        // Four steps per output: a pulse spans about five whole output intervals.
+        let every = 4u64;
+        let spec = case.run_spec_with_probes(
+            &RunSettings {
+                duration_s: 0.2,
+                sample_every: every,
+                field_every: 0,
+                dense_from_s: 0.15,
+                field_stride: 1,
+            },
+            vec![super::super::ProbeSpec {
+                name: "p".into(),
+                depth_m: 3.0,
+            }],
+        );
+        let grid = every as f64 * dt;
+        let repeating: Vec<f64> = (0..20).map(|k| (k * 37) as f64 * grid).collect();
+        let irregular: Vec<f64> = (0..20)
+            .map(|k| k as f64 * 0.01 + 1.3e-4 * ((k * 7919) % 13) as f64 / 13.0 + 1e-7)
+            .collect();
+        for (name, starts) in [("repeating", repeating), ("irregular", irregular)] {
+            let f = train(&starts);
+            let (mut a, mut b) = (Rec::default(), Rec::default());
+            simulate_exact_with(&case.model, &spec, Some(&f), &mut a, None, true).expect("run");
+            simulate_exact_with(&case.model, &spec, Some(&f), &mut b, None, false).expect("run");
+            assert_eq!(a.v.len(), b.v.len());
+            // Forced intervals: at most 62 steps per pulse, each its own output in the dense
+            // window, plus the partial intervals at both ends.
+            let intervals = (starts.len() * 64) as f64;
+            let modes = case.model.dof_count() as f64;
+            let tol = 12.0 * f64::EPSILON * intervals * modes;
+            for c in 0..8 {
+                let scale = b.v.iter().fold(0.0f64, |m, x| m.max(x[c].abs()));
+                assert!(scale > 0.0, "{name}: column {c} is zero");
+                let d = a
+                    .v
+                    .iter()
+                    .zip(&b.v)
+                    .fold(0.0f64, |m, (x, y)| m.max((x[c] - y[c]).abs()));
+                assert!(
+                    d <= tol * scale,
+                    "{name}: column {c}: max difference {:.3e} of {scale:.3e} (tolerance {tol:.1e})",
+                    d / scale
+                );
+                eprintln!("{name}: column {c}: relative difference {:.3e}", d / scale);
+            }
+        }
+    }
 }

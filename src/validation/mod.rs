@@ -456,19 +456,33 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
             depth_m: x,
         }],
     );
-    let mut obs = Collect::default();
     let exc = &s.excitation;
     let force = |t: f64| exc.force(t);
-    let stats = simulate_with_modes(model, &spec, Some(&modes), &force, &mut obs, None)
-        .map_err(|e| e.to_string())?;
+    // (a) and (e) (the same mesh, exact in time, at the same sample times) and the references
+    // are independent: run side by side.
+    let ((td, ex), refs) = rayon::join(
+        || {
+            rayon::join(
+                || {
+                    let mut obs = Collect::default();
+                    simulate_with_modes(model, &spec, Some(&modes), &force, &mut obs, None)
+                        .map(|stats| (obs, stats))
+                        .map_err(|e| e.to_string())
+                },
+                || {
+                    let t_ex = Instant::now();
+                    let mut exact = Collect::default();
+                    simulate_exact(model, &spec, Some(&inp.pp), &mut exact, None)
+                        .map(|_| (exact, t_ex.elapsed().as_secs_f64()))
+                        .map_err(|e| e.to_string())
+                },
+            )
+        },
+        || references(&inp, model, &modes),
+    );
+    let ((obs, stats), (exact, exact_wall_s)) = (td?, ex?);
     let t_last = stats.t_end_s;
-    // (e) The same mesh, exact in time, at the same sample times.
-    let t_ex = Instant::now();
-    let mut exact = Collect::default();
-    simulate_exact(model, &spec, Some(&inp.pp), &mut exact, None).map_err(|e| e.to_string())?;
-    let exact_wall_s = t_ex.elapsed().as_secs_f64();
-
-    let (stress_ref, disp_ref, ma_modes) = references(&inp, model, &modes)?;
+    let (stress_ref, disp_ref, ma_modes) = refs?;
     // The warped FE steady state is the exact steady state of the average acceleration method.
     let aa = plan.method.method == crate::solver::Method::AverageAcceleration;
     let warp = aa.then_some(plan.dt_s);
@@ -546,10 +560,23 @@ pub fn run_case(s: &Scenario, duration_override: Option<f64>) -> Result<CaseResu
     })
 }
 
-/// Runs all cases in parallel (one rayon task per case).
+/// Runs all cases in parallel (one rayon task per case, longest first; each case runs its
+/// solutions side by side).
 pub fn run_all(scenarios: &[Scenario], quick: bool) -> Result<Vec<CaseResult>, String> {
     let dur = quick.then_some(QUICK_DURATION_S);
     scenarios.par_iter().map(|s| run_case(s, dur)).collect()
+}
+
+/// [`run_all`] and, unless `quick`, [`convergence`] side by side (the two are independent).
+pub fn run_all_and_convergence(
+    scenarios: &[Scenario],
+    quick: bool,
+) -> Result<(Vec<CaseResult>, Option<Convergence>), String> {
+    let (results, conv) = rayon::join(
+        || run_all(scenarios, quick),
+        || (!quick).then(|| convergence(scenarios)).transpose(),
+    );
+    Ok((results?, conv?))
 }
 
 /// One row of a convergence table.
