@@ -265,7 +265,7 @@ const JM_COEF: [[f64; SERIES_TERMS]; NK] = {
     t
 };
 
-const IM_COEF: [[[f64; SERIES_TERMS]; NK]; NK] = {
+static IM_COEF: [[[f64; SERIES_TERMS]; NK]; NK] = {
     let mut t = [[[0.0; SERIES_TERMS]; NK]; NK];
     let mut i = 0;
     while i < NK {
@@ -300,9 +300,9 @@ fn powers(z: C) -> ([f64; SERIES_TERMS], [f64; SERIES_TERMS]) {
 #[inline]
 fn series(zp: &([f64; SERIES_TERMS], [f64; SERIES_TERMS]), c: &[f64; SERIES_TERMS]) -> C {
     let (mut re, mut im) = (0.0, 0.0);
-    for m in 0..SERIES_TERMS {
-        re += c[m] * zp.0[m];
-        im += c[m] * zp.1[m];
+    for ((&cm, &zr), &zi) in c.iter().zip(&zp.0).zip(&zp.1) {
+        re += cm * zr;
+        im += cm * zi;
     }
     C::new(re, im)
 }
@@ -489,7 +489,14 @@ impl Scratch {
 /// Advances every mode over `h` under `F = ` the polynomial `s` (coefficients in the local
 /// time, `len` of them), evaluating each mode's phi functions and moments (the uncached path).
 /// Returns the work of `F`.
-fn evaluate_forced(modes: &[ModeC], y1: &mut [C], y2: &mut [C], s: &[f64], h: f64, ws: &mut Scratch) -> f64 {
+fn evaluate_forced(
+    modes: &[ModeC],
+    y1: &mut [C],
+    y2: &mut [C],
+    s: &[f64],
+    h: f64,
+    ws: &mut Scratch,
+) -> f64 {
     let mut work = 0.0;
     for (j, m) in modes.iter().enumerate() {
         work += advance_forced(m, &mut y1[j], &mut y2[j], s, h, ws);
@@ -591,11 +598,12 @@ impl FreeMap {
 /// The map of every pair over a forced interval of `h` whose force is a polynomial of `len`
 /// coefficients `S_k` in the local time (any shift of the piece: the map does not depend on
 /// it). Mode `j` (a pair): `y <- e y + d + sum_k S_k F'_k`, `F'_k = b_j k! h^{k+1}
-/// phi_{k+1}(r h)`, `d = g_j h phi_1(r h)`; the work of `F` is `Im(y0 sum_i S_i A'_i) + S^T B S
-/// + S . G`, `A'_i = b_j r h^{i+1} jm_i / Im(r)`, with the mode-independent parts summed over
-/// the modes once: `B_ik = sum_j b_j² Im(r im_ik) k! h^{i+k+2} / Im(r)`, `G_i = sum_j b_j g_j
-/// Im(r im_i0) h^{i+2} / Im(r)` (the same terms as [`channel`], regrouped). The special
-/// modes are left to [`advance_forced`].
+/// phi_{k+1}(r h)`, `d = g_j h phi_1(r h)`; the work of `F` is
+/// `Im(y0 sum_i S_i A'_i) + S^T B S + S . G`, `A'_i = b_j r h^{i+1} jm_i / Im(r)`, with the
+/// mode-independent parts summed over the modes once:
+/// `B_ik = sum_j b_j² Im(r im_ik) k! h^{i+k+2} / Im(r)`,
+/// `G_i = sum_j b_j g_j Im(r im_i0) h^{i+2} / Im(r)` (the same terms as [`channel`],
+/// regrouped). The special modes are left to [`advance_forced`].
 struct ForcedMap {
     /// Steps of the interval and coefficient count: the cache key.
     key: (u64, usize),
@@ -656,7 +664,7 @@ impl ForcedMap {
 
     /// Applies the map with the local force coefficients `s` (`len` of them) and advances the
     /// special modes by evaluation; returns the work of `F`.
-    #[allow(clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
     fn apply(
         &self,
         s: &[f64],
@@ -827,6 +835,7 @@ impl Output {
     /// branch-free (`q = Re(qc y1)`, `q' = Re(vc y1)`, four partial sums), then the special
     /// modes.
     #[inline]
+    #[allow(clippy::needless_range_loop)]
     fn modal_state(&mut self, y1: &[C], y2: &[C]) -> [f64; 4] {
         let n = self.q.len();
         let (q, qd, qv, w2) = (
@@ -1429,11 +1438,10 @@ kind = "paper"
             for c in 0..8 {
                 let scale = b.v.iter().fold(0.0f64, |m, x| m.max(x[c].abs()));
                 assert!(scale > 0.0, "{name}: column {c} is zero");
-                let d = a
-                    .v
-                    .iter()
-                    .zip(&b.v)
-                    .fold(0.0f64, |m, (x, y)| m.max((x[c] - y[c]).abs()));
+                let d =
+                    a.v.iter()
+                        .zip(&b.v)
+                        .fold(0.0f64, |m, (x, y)| m.max((x[c] - y[c]).abs()));
                 assert!(
                     d <= tol * scale,
                     "{name}: column {c}: max difference {:.3e} of {scale:.3e} (tolerance {tol:.1e})",
