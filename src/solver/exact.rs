@@ -30,9 +30,15 @@
 //! While `F = 0` the map over `m` grid steps is the same affine map every time: it is
 //! computed once per distinct `m` (the sample interval, one step in a dense window) and the
 //! integrator jumps from output to output in `O(modes)` per output. Intervals that start or
-//! end at a piece boundary get their own map. `phi_k(z)` is summed as a Taylor series for
-//! `|z| <= 2` (25 terms, truncation below 1e-17) and by the upward recurrence above for
-//! `|z| > 2` (where it is stable).
+//! end at a piece boundary get their own map. The same holds where `F` acts: on an interval
+//! of `m` whole grid steps the update is linear in the Taylor-shifted coefficients `S_k` of
+//! the piece, `y <- e^{r h} y + g_j h phi_1 + b_j sum_k S_k k! h^{k+1} phi_{k+1}(r h)`, so the
+//! per-mode factors (and the work's, summed over the modes where they do not involve the
+//! state) are computed once per `(m, coefficient count)` and reused for every pulse, whatever
+//! its offset on the grid; intervals that start or end inside an output interval are
+//! evaluated afresh. `phi_k(z)` is summed as a Taylor series for `|z| <= 2` (25 terms,
+//! truncation below 1e-17) and by the upward recurrence above for `|z| > 2` (where it is
+//! stable).
 //!
 //! # Energy ledger
 //!
