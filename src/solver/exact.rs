@@ -1340,7 +1340,7 @@ mod tests {
     }
 
     impl Observer for Rec {
-        fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        fn sample(&mut self, s: &Sample) -> crate::solver::ObserverResult {
             self.v.push([
                 s.probe_stress_pa[0],
                 s.probe_u_m[0],
@@ -1353,7 +1353,7 @@ mod tests {
             ]);
             Ok(())
         }
-        fn field(&mut self, _f: &FieldFrame) -> Result<(), String> {
+        fn field(&mut self, _f: &FieldFrame) -> crate::solver::ObserverResult {
             Ok(())
         }
     }
