@@ -11,7 +11,7 @@ pub mod exact;
 pub mod fe;
 pub mod pencil;
 pub mod sturm;
-mod uniform;
+pub(crate) mod uniform;
 
 pub use exact::exact_frequencies_hz;
 pub use fe::{FeModes, ModalError};

@@ -156,6 +156,24 @@ impl UniformChain {
         }
     }
 
+    /// The snapshot transform of a free chain ([`crate::solver`]'s field snapshots); `None`
+    /// for a fixed top.
+    pub(crate) fn field_transform(
+        &self,
+        model: &FeModel,
+    ) -> Option<crate::solver::field_dct::DctField> {
+        if self.fixed_top {
+            return None;
+        }
+        let e = model.mesh().elements().first()?;
+        let scale = (0..self.count()).map(|j| self.scale(j)).collect();
+        crate::solver::field_dct::DctField::new(
+            self.elements,
+            scale,
+            e.youngs_modulus_pa / e.length_m,
+        )
+    }
+
     /// Functional `fun` of mode `j`.
     pub(crate) fn functional(&self, j: usize, fun: &[(usize, f64)]) -> f64 {
         let s = self.scale(j);

@@ -386,6 +386,9 @@ enum Reconstruct {
         probe_base: usize,
         /// Row of field node `j`'s displacement: `field_base + 2 j` (its stress: `+ 1`).
         field_base: usize,
+        /// A uniform free chain's snapshots by one fast transform instead of the field rows
+        /// ([`super::field_dct`]).
+        field_dct: Option<Box<super::field_dct::DctField>>,
     },
 }
 
@@ -851,6 +854,14 @@ fn modal_system(
         }
         _ => crate::modal::pencil::modal_rows(model, funs)?,
     };
+    // The transform reproduces the closed-form basis only: not a basis given as `modes`.
+    let field_dct = match modes {
+        Some(m) if m.count() == n => None,
+        _ if spec.field_every > 0 => crate::modal::uniform::UniformChain::of(model)
+            .and_then(|u| u.field_transform(model))
+            .map(Box::new),
+        _ => None,
+    };
     let nm = rows.count();
     let w = rows.omega_rad_s();
     let mut c = Tri::zeros(nm);
@@ -878,6 +889,7 @@ fn modal_system(
             rows,
             probe_base: 2,
             field_base: 2 + 2 * probe_count,
+            field_dct,
         },
         formulation: "modal",
     })
@@ -1140,6 +1152,22 @@ impl Output<'_> {
     /// The field frame's values.
     fn field_into(&mut self, st: &State, ur: f64, vr: f64) {
         self.frame.t_s = st.t;
+        if let Reconstruct::Rows {
+            field_dct: Some(d), ..
+        } = &mut self.recon
+        {
+            let f = &mut self.frame;
+            d.snapshot_into(
+                &st.u,
+                &st.v,
+                (ur, vr),
+                &f.node_index,
+                &mut f.u_rel_m,
+                &mut f.v_rel_m_s,
+                &mut f.stress_pa,
+            );
+            return;
+        }
         match &self.recon {
             Reconstruct::Physical { .. } => {
                 let ne = self.ne;

@@ -37,6 +37,7 @@ mod dots;
 mod driver;
 pub mod exact;
 mod extrema;
+pub(crate) mod field_dct;
 mod jump;
 mod kernels;
 pub mod stepper;
