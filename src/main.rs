@@ -116,7 +116,7 @@ enum Command {
         #[arg(long)]
         allow_unresolved: bool,
         /// Per-blow probe extrema exact to the integration step, in /extrema and the summary
-        /// (costs +8.5 to +17 % of the run's CPU with the modal engine's jumps; BENCHMARKS.md).
+        /// (costs +31 % of the main job's CPU with the modal engine's jumps; BENCHMARKS.md).
         #[arg(long)]
         exact_extrema: bool,
         /// With --live: allow an address other than loopback (prints a warning; the stream is

@@ -56,7 +56,7 @@ pub struct RunOptions {
     pub allow_unresolved: bool,
     /// Track every probe's per-blow extrema exact to the integration step (`--exact-extrema`,
     /// the `/extrema` channel). Off by default: with the modal engine's jumps it still costs
-    /// +8.5 to +17 % of the run's CPU (BENCHMARKS.md).
+    /// +31 % of the main job's CPU (BENCHMARKS.md).
     pub exact_extrema: bool,
 }
 
