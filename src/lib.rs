@@ -27,7 +27,7 @@
 //! * **commands**: [`commands`] holds one module per subcommand (what the CLI prints, as library
 //!   functions); `main.rs` is only the clap parser. Nothing below the command layer imports it.
 //!
-//! [`reference`] holds the reference problems (the paper's rod and pulse, d'Alembert's
+//! [`reference`](mod@reference) holds the reference problems (the paper's rod and pulse, d'Alembert's
 //! half-sine) shared by the unit tests, the integration tests and the benches.
 
 #![warn(clippy::too_many_lines)]

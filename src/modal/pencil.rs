@@ -25,7 +25,7 @@
 //! matrix. The dense reference path ([`super::fe::FeModes::compute_dense`]) is `O(n³)`.
 //!
 //! A mesh of identical elements with a free or fixed top has discrete-cosine (sine) modes in
-//! closed form ([`super::uniform`]); [`for_each_mode`] and [`modal_rows`] use them there, at
+//! closed form (`src/modal/uniform.rs`); [`for_each_mode`] and [`modal_rows`] use them there, at
 //! `O(rows x n)` cost, and [`for_each_mode_general`] is the general path for every model.
 
 use super::sturm::Tridiagonal;
