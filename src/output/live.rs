@@ -65,6 +65,7 @@ impl LiveServer {
         let subscriptions = Arc::new(Subscriptions::default());
         let handle = WebSocketServer::new()
             .name("dthsim")
+            .message_backlog_size(MESSAGE_BACKLOG)
             .bind(host, port)
             .context(&context)
             .listener(subscriptions.clone())
@@ -105,6 +106,14 @@ impl LiveServer {
         }
     }
 }
+
+/// Messages queued per client before the oldest are dropped. The crate's default, 1024, is
+/// about a tenth of a second of the main job's output (4 messages per sample at 10 kHz): a
+/// Python client reading the run as it is computed fell behind and lost up to 7 % of the
+/// messages. 65,536 messages of a few hundred bytes (field frames: tens of kB, 50 per
+/// simulated second) bound the queue to tens of MB; beyond that a slow client still gets the
+/// newest messages.
+pub const MESSAGE_BACKLOG: usize = 65_536;
 
 /// Longest wait for the server to close its connections at the end of a run: a client that
 /// never reads (or an idle TCP connection that never completed a handshake) must not keep the
