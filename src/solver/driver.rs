@@ -841,19 +841,6 @@ fn modal_system(
     md: ModalDamping,
 ) -> Result<Built, SolverError> {
     let n = model.dof_count();
-    let rows = match modes {
-        Some(m) if m.count() == n => {
-            let phi = m.shapes();
-            let mut rows = vec![0.0; funs.len() * n];
-            for (f, fun) in funs.iter().enumerate() {
-                for j in 0..n {
-                    rows[f * n + j] = fun.iter().map(|&(d, w)| w * phi[(d, j)]).sum();
-                }
-            }
-            ModalRows::from_parts(m.omega_rad_s().to_vec(), m.rigid_body(), rows)
-        }
-        _ => crate::modal::pencil::modal_rows(model, funs)?,
-    };
     // The transform reproduces the closed-form basis only: not a basis given as `modes`.
     let field_dct = match modes {
         Some(m) if m.count() == n => None,
@@ -861,6 +848,26 @@ fn modal_system(
             .and_then(|u| u.field_transform(model))
             .map(Box::new),
         _ => None,
+    };
+    // With the transform the field nodes' rows are never read: keep the bottom, top and
+    // probe rows only.
+    let kept = if field_dct.is_some() {
+        &funs[..(2 + 2 * probe_count).min(funs.len())]
+    } else {
+        funs
+    };
+    let rows = match modes {
+        Some(m) if m.count() == n => {
+            let phi = m.shapes();
+            let mut rows = vec![0.0; kept.len() * n];
+            for (f, fun) in kept.iter().enumerate() {
+                for j in 0..n {
+                    rows[f * n + j] = fun.iter().map(|&(d, w)| w * phi[(d, j)]).sum();
+                }
+            }
+            ModalRows::from_parts(m.omega_rad_s().to_vec(), m.rigid_body(), rows)
+        }
+        _ => crate::modal::pencil::modal_rows(model, kept)?,
     };
     let nm = rows.count();
     let w = rows.omega_rad_s();
