@@ -115,9 +115,13 @@ enum Command {
         /// summary reports the energy the blows created).
         #[arg(long)]
         allow_unresolved: bool,
-        /// Per-blow probe extrema exact to the integration step, in /extrema and the summary
-        /// (costs +31 % of the main job's CPU with the modal engine's jumps; BENCHMARKS.md).
+        /// Skip the per-blow probe extrema exact to the integration step (/extrema, and the
+        /// summary's probe peak): the probe peak is then the samples' (BENCHMARKS.md gives
+        /// the extrema's cost).
         #[arg(long)]
+        no_exact_extrema: bool,
+        /// The default since turn 2 (accepted for older scripts; see --no-exact-extrema).
+        #[arg(long, hide = true, conflicts_with = "no_exact_extrema")]
         exact_extrema: bool,
         /// With --live: allow an address other than loopback (prints a warning; the stream is
         /// not authenticated).
@@ -355,7 +359,8 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             live_wait,
             yes,
             allow_unresolved,
-            exact_extrema,
+            no_exact_extrema,
+            exact_extrema: _,
             live_public,
         } => {
             let live = live
@@ -377,7 +382,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 follow_symlinks: follow,
                 yes,
                 allow_unresolved,
-                exact_extrema,
+                exact_extrema: !no_exact_extrema,
             };
             commands::signals::run_until_signalled(&s, &opts, print)?;
         }

@@ -5,7 +5,7 @@
 //! reference: its per-period max / min are taken here, from the samples, independently of the
 //! tracker). Both integrate the same Newmark recurrence (B jumps one step at a time), so the
 //! tracker's values must equal the reference's to the rounding of the recurrence (~1e-12
-//! relative); the assertion is the 0.05 % of the period's probe p2p (max - min). The
+//! relative); asserted: the 0.05 % of the period's probe p2p (max - min) and 1e-9 of it. The
 //! sparse samples of (A) alone miss by more than that in at least one case (shown and
 //! asserted, so the test can fail if the tracker fell back to the samples).
 //!
@@ -17,6 +17,7 @@
 use std::path::PathBuf;
 
 use dthsim::case::{Case, RunSettings};
+use dthsim::excitation::jitter::JitteredTrain;
 use dthsim::scenario::Scenario;
 use dthsim::solver::{verify_extrema_bounds, ExtremaRecord, FieldFrame, Observer, Sample};
 
@@ -70,12 +71,16 @@ fn per_period(samples: &[(f64, Vec<f64>)], period: f64) -> Vec<Vec<(f64, f64)>> 
 }
 
 /// Worst relative deviation of (max, min, p2p) against the reference, over periods and probes,
-/// relative to the reference's p2p of that period and probe.
+/// relative to the reference's p2p of that period and probe, or of the period before where that
+/// is larger (the run's last "period" is its single final step, whose p2p is 0).
 fn worst(a: &[Vec<(f64, f64)>], r: &[Vec<(f64, f64)>]) -> f64 {
     let mut w: f64 = 0.0;
-    for (pa, pr) in a.iter().zip(r) {
-        for (&(xa, na), &(xr, nr)) in pa.iter().zip(pr) {
-            let scale = (xr - nr).abs().max(1.0);
+    for (k, (pa, pr)) in a.iter().zip(r).enumerate() {
+        for (p, (&(xa, na), &(xr, nr))) in pa.iter().zip(pr).enumerate() {
+            let before = k
+                .checked_sub(1)
+                .map_or(0.0, |j| (r[j][p].0 - r[j][p].1).abs());
+            let scale = (xr - nr).abs().max(before).max(1.0);
             w = w
                 .max((xa - xr).abs() / scale)
                 .max((na - nr).abs() / scale)
@@ -156,6 +161,10 @@ fn check(name: &str, text: &str, periods: f64) -> (f64, f64) {
         "{name}: tracker vs every step {w_tracked:.3e}, sparse samples vs every step {w_sparse:.3e} (of the period p2p)"
     );
     assert!(w_tracked <= 5e-4, "{name}: {w_tracked:e}");
+    // Stronger: the tracker evaluates the same recurrence at the same steps, so it equals the
+    // every-step run to the rounding of the two recurrences (~1e-13 of the p2p measured; 1e-9
+    // is the relative margin the tracker's bounds carry for that rounding).
+    assert!(w_tracked <= 1e-9, "{name}: {w_tracked:e} is not rounding");
     (w_tracked, w_sparse)
 }
 
@@ -199,9 +208,9 @@ fn extrema_equal_every_step_sampling() {
     );
 }
 
-/// The bound is a bound: with `verify_extrema_bounds(true)` every jumped interval is refined
-/// and each of its steps compared with the interval's bound (computed from the sampled ends
-/// alone), on the paper cases and the two-section string: 20 blow periods of L1 (1 s of the
+/// The bounds are bounds: with `verify_extrema_bounds(true)` every jumped interval is refined
+/// and each of its steps compared with the interval's bound and with the per-step bound the
+/// refinement skips steps by (both computed from the sampled ends alone), on the paper cases and the two-section string: 20 blow periods of L1 (1 s of the
 /// 10 s main job, whose amplitudes keep growing after it), 5 of the others.
 #[test]
 fn interval_bound_holds_at_every_step() {
@@ -232,7 +241,7 @@ fn interval_bound_holds_at_every_step() {
             .simulate(&case.run_spec(&settings), &mut a, None)
             .unwrap();
         println!(
-            "{f}: {} probe-steps checked against their interval's bound, {} outside",
+            "{f}: {} checks of a probe-step against its interval's and its own bound, {} outside",
             st.extrema_bound_checks, st.extrema_bound_violations
         );
         assert!(
@@ -243,4 +252,83 @@ fn interval_bound_holds_at_every_step() {
         assert_eq!(st.extrema_bound_violations, 0, "{f}");
     }
     verify_extrema_bounds(false);
+}
+
+/// `[blow_timing]`: the per-blow records follow the jittered blows, not the grid `k T`. Record
+/// `k` starts at blow `k`'s time (the first at 0) and holds the max / min of every step up to
+/// the next blow: equal to a run sampled at every step to 1e-9 of the blow's p2p (rounding).
+#[test]
+fn jittered_blows_delimit_the_extrema() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let text = scenario_text("paper-l4-60m.toml")
+        + "\n[blow_timing]\nseed = 7\nblow_time_std_s = 2e-3\nperiod_walk_std_s = 1e-4\namplitude_cv = 0.1\n";
+    let dir = std::env::temp_dir().join(format!("dthsim-extrema-jit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("jit.toml");
+    std::fs::write(&path, text).unwrap();
+    let s = Scenario::load(&path).unwrap();
+    let case = Case::from_scenario(&s).unwrap();
+    let period = case.period_s().expect("periodic excitation");
+    let duration = 6.0 * period;
+    let settings = |every: u64| RunSettings {
+        duration_s: duration,
+        sample_every: every,
+        field_every: 0,
+        dense_from_s: f64::INFINITY,
+        field_stride: 1,
+    };
+    let mut a = Collect {
+        period: Some(period),
+        ..Default::default()
+    };
+    case.simulate(
+        &case.run_spec(&settings(case.sample_every(None))),
+        &mut a,
+        None,
+    )
+    .unwrap();
+    let mut b = Collect::default();
+    case.simulate(&case.run_spec(&settings(1)), &mut b, None)
+        .unwrap();
+    let train = JitteredTrain::new(s.blow_timing.unwrap(), &s.excitation, duration).unwrap();
+    let mut starts: Vec<f64> = train.blows().iter().map(|b| b.time_s).collect();
+    starts[0] = 0.0;
+    let dt = case.run_spec(&settings(1)).dt_s;
+    // The jitter moves the blows off the grid by many steps (else the test shows nothing).
+    let off = starts[1..]
+        .iter()
+        .map(|t| (t - (t / period).round() * period).abs())
+        .fold(0.0, f64::max);
+    assert!(off > 20.0 * dt, "blows within {off} s of the grid");
+    let within: Vec<f64> = starts.iter().copied().filter(|&t| t <= duration).collect();
+    assert_eq!(a.extrema.len(), within.len(), "one record per blow");
+    let mut worst: f64 = 0.0;
+    for (k, e) in a.extrema.iter().enumerate() {
+        assert_eq!(e.period, k as u64);
+        assert_eq!(e.period_start_s, starts[k], "record {k}");
+        let end = starts.get(k + 1).copied().unwrap_or(f64::INFINITY);
+        let inside: Vec<&Vec<f64>> = b
+            .samples
+            .iter()
+            .filter(|(t, _)| *t >= starts[k] - 1e-9 * dt && *t < end - 1e-9 * dt)
+            .map(|(_, v)| v)
+            .collect();
+        assert!(!inside.is_empty(), "record {k}");
+        for p in 0..e.max_stress_pa.len() {
+            let x = inside
+                .iter()
+                .map(|v| v[p])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let n = inside.iter().map(|v| v[p]).fold(f64::INFINITY, f64::min);
+            let scale = (x - n).abs().max(1.0);
+            worst = worst
+                .max((e.max_stress_pa[p] - x).abs() / scale)
+                .max((e.min_stress_pa[p] - n).abs() / scale);
+        }
+    }
+    println!(
+        "jittered blows: {} records, largest blow offset from the grid {off:.3e} s, tracker vs every step {worst:.3e} of the blow's p2p",
+        a.extrema.len()
+    );
+    assert!(worst <= 1e-9, "{worst:e}");
 }

@@ -673,6 +673,20 @@ gap_m = 0.0
             previous = Some(*start);
         }
         assert!(clamped >= 2, "bounds exercised {clamped} times");
+        // The per-blow extrema (`/extrema`) follow the launches: record k starts at launch k
+        // (the first at 0, holding the steps before the first launch).
+        let starts: Vec<f64> = r.channels["/extrema"]
+            .iter()
+            .map(|(_, d)| {
+                let v: serde_json::Value = serde_json::from_slice(d).unwrap();
+                v["period_start_s"].as_f64().unwrap()
+            })
+            .collect();
+        assert_eq!(starts.len(), got.len(), "one /extrema record per launch");
+        assert_eq!(starts[0], 0.0);
+        for (k, (s, (l, _))) in starts.iter().zip(&got).enumerate().skip(1) {
+            assert_eq!(s, l, "record {k} starts at {s} s, launch at {l} s");
+        }
     }
 
     /// The bounds of a contact scenario's table are those of its launch period

@@ -373,10 +373,13 @@ impl Case {
                 Err(e) => failed(e),
             };
         }
-        let run = |forcing: Forcing<'_>, observer: &mut dyn Observer| {
+        let run = |forcing: Forcing<'_>, observer: &mut dyn Observer, starts: Option<Vec<f64>>| {
             let opts = EngineOptions::default();
             match Simulation::new(model, spec, None, forcing, observer, &opts) {
                 Ok(mut sim) => {
+                    if let Some(starts) = starts {
+                        sim.set_blow_starts(&starts);
+                    }
                     let reason = sim.run(observer, stop);
                     Execution {
                         reason,
@@ -405,13 +408,16 @@ impl Case {
                     }
                 };
                 let force = |t: f64| train.as_ref().map_or_else(|| e.force(t), |j| j.force(t));
-                run(Forcing::Prescribed(&force), observer)
+                let starts = train
+                    .as_ref()
+                    .map(|j| j.blows().iter().map(|b| b.time_s).collect());
+                run(Forcing::Prescribed(&force), observer, starts)
             }
-            (CaseForcing::Contact(_), Some(m)) => run(Forcing::Contact(m), observer),
+            (CaseForcing::Contact(_), Some(m)) => run(Forcing::Contact(m), observer, None),
             (CaseForcing::Contact(c), None) => match self.build_contact(c) {
                 Ok(mut m) => {
                     m.set_keep_blows(false);
-                    run(Forcing::Contact(&mut m), observer)
+                    run(Forcing::Contact(&mut m), observer, None)
                 }
                 Err(e) => failed(SolverError::BottomLoad {
                     time_s: 0.0,

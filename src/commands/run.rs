@@ -54,9 +54,8 @@ pub struct RunOptions {
     /// Run a contact model whose stiffest contact the step does not resolve
     /// (`--allow-unresolved`); the summary then reports the energy the blows created.
     pub allow_unresolved: bool,
-    /// Track every probe's per-blow extrema exact to the integration step (`--exact-extrema`,
-    /// the `/extrema` channel). Off by default: with the modal engine's jumps it still costs
-    /// +31 % of the main job's CPU (BENCHMARKS.md).
+    /// Track every probe's per-blow extrema exact to the integration step (the `/extrema`
+    /// channel; on unless `--no-exact-extrema`, its cost is in BENCHMARKS.md).
     pub exact_extrema: bool,
 }
 
@@ -1203,7 +1202,7 @@ pub fn summary(r: &RunReport) -> String {
                 st.extrema_periods, st.extrema_refined_steps
             )
         } else {
-            " (at the probe samples; --exact-extrema: every step)".to_string()
+            " (at the probe samples: --no-exact-extrema)".to_string()
         },
         st.peak_field_stress_pa / 1e6
     );

@@ -881,6 +881,12 @@ impl ContactModel {
         self.next_launch_s = self.next_launch(t);
     }
 
+    /// With `[blow_timing]`, the start time of the current blow (`None` before the first
+    /// launch, and without blow timing: the blows are then on the grid of `period_s`).
+    pub fn timed_blow_start_s(&self) -> Option<f64> {
+        (self.timing.is_some() && self.blow.index > 0).then_some(self.blow.start_s)
+    }
+
     /// The time of the launch after the one at `t`: `index * period_s`, or the schedule's next
     /// blow, at least one step after `t`.
     fn next_launch(&mut self, t: f64) -> f64 {

@@ -1534,6 +1534,14 @@ impl<'m, 'f> Simulation<'m, 'f> {
         })
     }
 
+    /// Per-blow extrema over the blows starting at `starts` (s; a jittered prescribed train,
+    /// `[blow_timing]`) instead of the grid of the observer's period.
+    pub fn set_blow_starts(&mut self, starts: &[f64]) {
+        if let Some(t) = self.out.tracker.as_mut() {
+            t.set_blow_starts(starts);
+        }
+    }
+
     /// The statistics so far (also after a failure).
     pub fn stats(&self) -> &RunStats {
         &self.stats
@@ -1604,6 +1612,12 @@ impl<'m, 'f> Simulation<'m, 'f> {
                 }
             }
             let jumped = self.advance(observer)?;
+            if let (Forcing::Contact(m), Some(tr)) = (&self.forcing, self.out.tracker.as_mut()) {
+                // `[blow_timing]`: the per-blow extrema follow the launches.
+                if let Some(t0) = m.timed_blow_start_s() {
+                    tr.blow_started(t0);
+                }
+            }
             let st = &self.st;
             let (s_due, f_due) = self.clock.due(st);
             if !(s_due || f_due || st.step == self.clock.steps_total) {

@@ -2,9 +2,11 @@
 //! samples, and the stress envelope along the string (`docs/physics.md` §6 "Finite elements and
 //! time integration": the Newmark recurrence of one mode).
 //!
-//! A blow period `k` covers the steps with `t_n = n dt` in `[k T, (k + 1) T)`. For each period
-//! and probe the tracker records `max_n sigma_p(t_n)` and `min_n sigma_p(t_n)` over *every* step
-//! of the period, with their times.
+//! A blow period `k` covers the steps with `t_n = n dt` in `[k T, (k + 1) T)`, or with
+//! `[blow_timing]` the steps from blow `k`'s start to the next blow's (the prescribed train's
+//! blow times, known before the loop; a contact model's launches, told as they happen). For
+//! each period and probe the tracker records `max_n sigma_p(t_n)` and `min_n sigma_p(t_n)`
+//! over *every* step of the period, with their times.
 //!
 //! * Where the engine steps (physical formulation; modal while the force acts, contact, the
 //!   alpha methods) the probe stresses are evaluated at every step.
@@ -27,7 +29,7 @@
 //!     `sum_H r_j u_eq,j +- A`, `A = sum_H |r_j| |C_j|`, and within `D_H = sum_H |r_j| |C_j|
 //!     min(2, M² |ln lambda|² / 8)` of its chord (linear interpolation error); the tighter of
 //!     the two is used. `A` is replaced by block envelopes where it is smaller: for blocks `B`
-//!     of 64 consecutive high modes with centre `c`, `S_B(q) = sum_B r_j C_j lambda_j^q`
+//!     of 16 consecutive high modes with centre `c`, `S_B(q) = sum_B r_j C_j lambda_j^q`
 //!     (complex phasors, `Im C = (x0 Re lambda - x1) / Im lambda`, known at the ends) obeys
 //!     `|S_B(q)| <= g_B (|S_B(a)| + q delta_B A_B)` and the same from the other end, with
 //!     `delta_B = max_B |ln lambda_j - ln lambda_c|`, `A_B = sum_B |r_j| |C_j|` (stretch
@@ -37,7 +39,12 @@
 //!     block sums (three dots over the high modes) are taken at an end only when the bound
 //!     without them could beat the period's extremum so far or a hint (the previous
 //!     period's extrema pulled 10 % into their range); with one end alone the bound is
-//!     `sum_B g_B |S_B(a)| + m delta_B A_B`. The hint decides only the work, not the result.
+//!     `sum_B g_B |S_B(a)| + m delta_B A_B`, and an end without block sums takes the last ones
+//!     of the stretch, at `s <= a`, grown to it: `sum_B g_B |S_B(s)| + (a - s) delta_B A_B`.
+//!     The hint decides only the work, not the result. (Blocks of 16 rather than 64 modes:
+//!     `delta_B` is four times smaller, so the bound from earlier block sums stays tight over
+//!     several intervals; the probes at the free ends, whose stress is near zero between
+//!     blows and whose every interval is a candidate, take block sums a third as often.)
 //!
 //!   Modes with real eigenvalues (overdamped) go to `H` with `|C| = |A| + |B|` of
 //!   `u_i - u_eq = A lambda_1^i + B lambda_2^i`; a mode without a bound (`k_j = 0` with damping,
@@ -45,13 +52,18 @@
 //!   An interval whose bound cannot beat the period's extremum is skipped. The others are
 //!   listed (start step, length, bound) and refined when the period ends, against the
 //!   extrema of every sample and stepped step of the whole period, largest possible excess
-//!   first: the interval's start state is rebuilt from the state at the start of its
-//!   stretch by powers `G^(2^l)` of the one-step map, the one-step map is iterated over the
-//!   interval, and only the probes whose bound still beats their extremum are evaluated.
+//!   first: the low modes alone (`0..nl`) are rebuilt at the interval's start from the state
+//!   at the start of its stretch by powers `G^(2^l)` of the one-step map and stepped over
+//!   the interval, which gives the low part exactly at every step; at each step the high
+//!   part is bounded as above but at that step (amplitude, chord `(1 - q/m) H(a) + (q/m)
+//!   H(b) +- D_H`, blocks `min(E_a + q g delta A, E_b + (m - q) g delta A)`). Only if some
+//!   step's bound still beats its probe's extremum is the whole state rebuilt at the first
+//!   such step and stepped to the last, evaluating those probes exactly.
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
 //!   relative margin). An interval that crosses a period boundary is refined at once.
-//!   [`verify_extrema_bounds`] makes every interval refined and checked against its bound
+//!   [`verify_extrema_bounds`] makes every interval refined at every step and each step
+//!   checked against the interval's bound and its own per-step bound
 //!   (`RunStats::extrema_bound_checks`, `extrema_bound_violations`; `tests/extrema.rs`).
 //!
 //! The envelope (max tension, max compression per field node, with times) is taken at the
@@ -341,7 +353,32 @@ pub(crate) struct ModalParts {
 }
 
 /// Modes per block of the high part.
-const BLOCK: usize = 64;
+const BLOCK: usize = 16;
+
+/// One probe's data at the two ends of a listed interval: stresses `sa`, `sb`, their low
+/// parts `ya`, `yb`, and `sum_B g_B |S_B|` there (`ea`, `eb`, infinite when not taken).
+#[derive(Debug, Clone, Copy)]
+struct Ends {
+    sa: f64,
+    sb: f64,
+    ya: f64,
+    yb: f64,
+    ea: f64,
+    eb: f64,
+}
+
+impl Default for Ends {
+    fn default() -> Self {
+        Ends {
+            sa: 0.0,
+            sb: 0.0,
+            ya: 0.0,
+            yb: 0.0,
+            ea: f64::INFINITY,
+            eb: f64::INFINITY,
+        }
+    }
+}
 
 /// The block data of the high part (module doc), built once.
 struct HighBlocks {
@@ -468,6 +505,11 @@ struct Refiner {
     bim: Vec<Vec<f64>>,
     /// Per probe, for the current stretch: `sum_B g_B delta_B A_B / 2`.
     bd: Vec<f64>,
+    /// Per probe: the last step of the stretch where the block sums were taken, and their
+    /// `sum_B g_B |S_B|` there (it bounds them later: `|S_B(s + q)| <= |S_B(s)| + q delta_B
+    /// A_B`).
+    bl_step: Vec<Option<u64>>,
+    bl_val: Vec<f64>,
     /// Per probe: the previous period's extrema pulled 10 % into their range, a hint of
     /// where this period's will be (it only decides where block sums are worth taking).
     hint_max: Vec<f64>,
@@ -495,11 +537,20 @@ struct Refiner {
     c_m: Vec<u64>,
     c_hi: Vec<f64>,
     c_lo: Vec<f64>,
+    /// Per listed interval and probe, for the per-step bounds of the refinement: the probe
+    /// stresses at both ends, their low parts and the block sums there (`CANDS x probes`).
+    c_ends: Vec<Ends>,
     order: Vec<(f64, usize)>,
     used: usize,
     wu: Vec<f64>,
     wv: Vec<f64>,
+    /// The low modes' work state (`lu`, `lv`, `nl` long) at `l_step`, if valid.
+    lu: Vec<f64>,
+    lv: Vec<f64>,
+    l_step: Option<u64>,
     mask: Vec<bool>,
+    /// Probes with a candidate step in the interval being refined.
+    cand: Vec<bool>,
     /// Values of a crossing interval, `max_jump x probes`.
     vals: Vec<f64>,
     verify: bool,
@@ -585,6 +636,8 @@ impl Refiner {
             bre: hb.bre,
             bim: hb.bim,
             bd: vec![0.0; probes],
+            bl_step: vec![None; probes],
+            bl_val: vec![0.0; probes],
             hint_max: vec![f64::NEG_INFINITY; probes],
             hint_min: vec![f64::INFINITY; probes],
             el: vec![0.0; probes],
@@ -604,11 +657,16 @@ impl Refiner {
             c_m: vec![0; CANDS + 1],
             c_hi: vec![0.0; (CANDS + 1) * probes],
             c_lo: vec![0.0; (CANDS + 1) * probes],
+            c_ends: vec![Ends::default(); (CANDS + 1) * probes],
             order: Vec::with_capacity(CANDS + 1),
             used: 0,
             wu: vec![0.0; nm],
             wv: vec![0.0; nm],
+            lu: vec![0.0; nl],
+            lv: vec![0.0; nl],
+            l_step: None,
             mask: vec![false; probes],
+            cand: vec![false; probes],
             vals: vec![0.0; max_jump as usize * probes],
             verify: VERIFY.load(Ordering::Relaxed),
             checks: 0,
@@ -623,6 +681,8 @@ impl Refiner {
         self.st_u.copy_from_slice(u);
         self.st_v.copy_from_slice(v);
         self.w_step = None;
+        self.l_step = None;
+        self.bl_step.fill(None);
         self.el.fill(0.0);
         self.ah.fill(0.0);
         self.dh.fill(0.0);
@@ -692,25 +752,42 @@ impl Refiner {
     }
 
     /// `sum_B g_B |S_B|`, `S_B = sum_{j in B} r_j C_j` at state `(u, v)`, of probe `p`
-    /// (one pass, four lanes).
+    /// (one pass; built for AVX2 too, chosen at run time: the sum only bounds, and the
+    /// margin covers its rounding in either build).
     fn block_sum(&self, p: usize, u: &[f64], v: &[f64]) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the function reads only slices.
+            return unsafe { self.block_sum_avx2(p, u, v) };
+        }
+        self.block_sum_body(p, u, v)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn block_sum_avx2(&self, p: usize, u: &[f64], v: &[f64]) -> f64 {
+        self.block_sum_body(p, u, v)
+    }
+
+    #[inline(always)]
+    fn block_sum_body(&self, p: usize, u: &[f64], v: &[f64]) -> f64 {
         let nl = self.nl;
         let (r, ra, rb) = (&self.rows[p][nl..], &self.ra[p][..], &self.rb[p][..]);
         let (u, v) = (&u[nl..], &v[nl..]);
         let mut e = 0.0;
         for b in 0..self.blk.len() - 1 {
             let (lo, hi) = (self.blk[b] - nl, self.blk[b + 1] - nl);
-            let mut re = [0.0f64; 4];
-            let mut im = [0.0f64; 4];
-            let lanes = lo + (hi - lo) / 4 * 4;
+            let mut re = [0.0f64; 8];
+            let mut im = [0.0f64; 8];
+            let lanes = lo + (hi - lo) / 8 * 8;
             for ((((r4, a4), b4), u4), v4) in r[lo..lanes]
-                .chunks_exact(4)
-                .zip(ra[lo..lanes].chunks_exact(4))
-                .zip(rb[lo..lanes].chunks_exact(4))
-                .zip(u[lo..lanes].chunks_exact(4))
-                .zip(v[lo..lanes].chunks_exact(4))
+                .chunks_exact(8)
+                .zip(ra[lo..lanes].chunks_exact(8))
+                .zip(rb[lo..lanes].chunks_exact(8))
+                .zip(u[lo..lanes].chunks_exact(8))
+                .zip(v[lo..lanes].chunks_exact(8))
             {
-                for l in 0..4 {
+                for l in 0..8 {
                     re[l] += r4[l] * u4[l];
                     im[l] += a4[l] * u4[l] + b4[l] * v4[l];
                 }
@@ -719,11 +796,21 @@ impl Refiner {
                 re[0] += r[j] * u[j];
                 im[0] += ra[j] * u[j] + rb[j] * v[j];
             }
-            let x = (re[0] + re[1]) + (re[2] + re[3]) - self.bre[p][b];
-            let y = (im[0] + im[1]) + (im[2] + im[3]) - self.bim[p][b];
+            let sum8 =
+                |w: &[f64; 8]| ((w[0] + w[4]) + (w[1] + w[5])) + ((w[2] + w[6]) + (w[3] + w[7]));
+            let x = sum8(&re) - self.bre[p][b];
+            let y = sum8(&im) - self.bim[p][b];
             e += self.bgrow[b] * (x * x + y * y).sqrt();
         }
         e
+    }
+
+    /// Records block sums `e` (if finite) taken for probe `p` at `step`.
+    fn note_blocks(&mut self, p: usize, step: u64, e: f64) {
+        if e.is_finite() {
+            self.bl_step[p] = Some(step);
+            self.bl_val[p] = e;
+        }
     }
 
     /// Bound `(hi, lo)` of probe `p` over an interval of `m` steps with probe stresses
@@ -750,6 +837,51 @@ impl Refiner {
         let lo_h = (self.ch[p] - amp).max(ha.min(hb) - self.dh[p]);
         let w = self.margin[p];
         (h_hi + e + hi_h + w, h_lo - e + lo_h - w)
+    }
+
+    /// Bound `(hi, lo)` of probe `p` at the interior step `q` of listed interval `i` (`m`
+    /// steps) whose low part there is `yl` (exact): the high part's bounds of
+    /// [`Refiner::bound`] taken at the one step (module doc) instead of over the interval.
+    fn step_bound(&self, i: usize, p: usize, q: u64, m: u64, yl: f64) -> (f64, f64) {
+        if !self.el[p].is_finite() {
+            return (f64::INFINITY, f64::NEG_INFINITY);
+        }
+        let e = self.c_ends[i * self.mask.len() + p];
+        let (qf, mf) = (q as f64, m as f64);
+        let (ha, hb) = (e.sa - e.ya, e.sb - e.yb);
+        let chord = ha + (hb - ha) * (qf / mf);
+        // |S_B(a + q)| <= g_B |S_B(a)| + q delta_B A_B, and from the other end.
+        let grow = 2.0 * self.bd[p];
+        let blocks = (e.ea + qf * grow).min(e.eb + (mf - qf) * grow);
+        let amp = self.ah[p].min(blocks);
+        let hi_h = (self.ch[p] + amp).min(chord + self.dh[p]);
+        let lo_h = (self.ch[p] - amp).max(chord - self.dh[p]);
+        let w = self.margin[p];
+        (yl + hi_h + w, yl + lo_h - w)
+    }
+
+    /// The low modes' work state at `step` of the open stretch (as [`Refiner::rebuild`]).
+    fn rebuild_low(&mut self, step: u64) {
+        let nl = self.nl;
+        let mut d = match self.l_step {
+            Some(w) if w <= step => step - w,
+            _ => {
+                self.lu.copy_from_slice(&self.st_u[..nl]);
+                self.lv.copy_from_slice(&self.st_v[..nl]);
+                step - self.st_step
+            }
+        };
+        self.l_step = Some(step);
+        let top = LEVELS - 1;
+        while d >= 1 << top {
+            self.levels[top].apply(&mut self.lu, &mut self.lv);
+            d -= 1 << top;
+        }
+        for l in 0..top {
+            if (d >> l) & 1 == 1 {
+                self.levels[l].apply(&mut self.lu, &mut self.lv);
+            }
+        }
     }
 
     /// The work state at `step` of the open stretch, rebuilt from its start (or advanced
@@ -781,6 +913,12 @@ impl Refiner {
 #[derive(Debug, Clone)]
 pub(crate) struct ExtremaTracker {
     period_s: f64,
+    /// The blows' start times when they are not the grid `k period_s` (`[blow_timing]`):
+    /// period `k` then covers `[starts[k], starts[k + 1])`, `starts[0] = 0`.
+    starts: Option<Vec<f64>>,
+    /// The last start told by [`ExtremaTracker::blow_started`], and the launches told.
+    last_start: f64,
+    launches: u64,
     dt: f64,
     cur: ExtremaRecord,
     cur_started: bool,
@@ -810,6 +948,9 @@ impl ExtremaTracker {
         };
         Self {
             period_s,
+            starts: None,
+            last_start: f64::NEG_INFINITY,
+            launches: 0,
             dt,
             done: None,
             cur,
@@ -829,10 +970,77 @@ impl ExtremaTracker {
             .map_or((0, 0), |r| (r.checks, r.violations))
     }
 
+    /// Periods start at the blows' times `starts` (a prescribed train's, known before the
+    /// loop) instead of the grid `k period_s`: period `k` holds the steps from blow `k` (in
+    /// time order) to the next; the first period starts at 0 and so holds the steps before
+    /// the first blow too. Blows all on the grid (to 1e-9 of a period) keep the grid.
+    pub fn set_blow_starts(&mut self, starts: &[f64]) {
+        let mut v: Vec<f64> = starts.to_vec();
+        v.sort_by(f64::total_cmp);
+        let on_grid = v
+            .iter()
+            .enumerate()
+            .all(|(k, t)| (t - k as f64 * self.period_s).abs() <= 1e-9 * self.period_s);
+        if on_grid {
+            // A schedule without variability: the grid, as without `[blow_timing]`.
+            self.starts = None;
+            return;
+        }
+        if let Some(first) = v.first_mut() {
+            *first = 0.0;
+        }
+        v.dedup();
+        self.starts = Some(v);
+    }
+
+    /// The current blow started at `t_s` (a contact model's launch, told at every step): a new
+    /// start opens the next period, as [`ExtremaTracker::set_blow_starts`] would have. While
+    /// every launch so far is on the grid `k period_s` (to 1e-9 of a period: a schedule without
+    /// variability) the grid stays, so such a run's records are the regular run's.
+    pub fn blow_started(&mut self, t_s: f64) {
+        if t_s == self.last_start {
+            return;
+        }
+        self.last_start = t_s;
+        let k = self.launches;
+        self.launches += 1;
+        match self.starts.as_mut() {
+            None if (t_s - k as f64 * self.period_s).abs() <= 1e-9 * self.period_s => {}
+            None => {
+                // Off the grid from launch k on: the grid's starts so far, then this one.
+                let mut v: Vec<f64> = (0..k).map(|i| i as f64 * self.period_s).collect();
+                if v.is_empty() {
+                    v.push(0.0);
+                } else {
+                    v.push(t_s);
+                }
+                self.starts = Some(v);
+            }
+            Some(v) => {
+                if t_s > *v.last().unwrap_or(&0.0) {
+                    v.push(t_s);
+                }
+            }
+        }
+    }
+
     fn period_of(&self, step: u64) -> u64 {
-        ((step as f64 * self.dt) / self.period_s + 1e-9)
-            .floor()
-            .max(0.0) as u64
+        let t = step as f64 * self.dt;
+        match &self.starts {
+            // A step at or after a start (to 1e-9 of a step) belongs to its period.
+            Some(v) => v
+                .partition_point(|&b| b <= t + 1e-9 * self.dt)
+                .saturating_sub(1) as u64,
+            None => (t / self.period_s + 1e-9).floor().max(0.0) as u64,
+        }
+    }
+
+    /// Start of period `k`, s.
+    fn period_start(&self, k: u64) -> f64 {
+        match &self.starts {
+            Some(v) => v.get(k as usize).copied().unwrap_or(f64::INFINITY),
+            None => k as f64 * self.period_s,
+        }
     }
 
     /// The finished period's record, if one finished with the last call.
@@ -888,7 +1096,7 @@ impl ExtremaTracker {
             return;
         }
         if k > self.cur.period {
-            self.finish(k as f64 * self.period_s);
+            self.finish(self.period_start(k));
             self.cur.period = k;
             self.cur_started = true;
         }
@@ -907,7 +1115,7 @@ impl ExtremaTracker {
         let k = self.cur.period;
         let mut rec = self.cur.clone();
         rec.t_s = t_end;
-        rec.period_start_s = k as f64 * self.period_s;
+        rec.period_start_s = self.period_start(k);
         for p in 0..rec.max_stress_pa.len() {
             if rec.max_stress_pa[p].is_finite() {
                 self.peak_abs_pa = self
@@ -961,6 +1169,9 @@ impl ExtremaTracker {
             let mut la = std::mem::take(&mut r.la);
             r.low_values(u, v, &mut la, true);
             r.la = la;
+            for p in 0..r.la.len() {
+                r.note_blocks(p, step, r.la[p].2);
+            }
         }
     }
 
@@ -979,6 +1190,14 @@ impl ExtremaTracker {
         r.low_values(u, v, &mut lb, false);
         r.lb = lb;
         r.cache_step = Some(step);
+        for p in 0..r.la.len() {
+            if !r.la[p].2.is_finite() {
+                if let Some(s0) = r.bl_step[p] {
+                    // The last block sums of the stretch, grown to the interval's start.
+                    r.la[p].2 = r.bl_val[p] + (start - s0) as f64 * 2.0 * r.bd[p];
+                }
+            }
+        }
         let i = r.used;
         r.c_step[i] = start;
         r.c_m[i] = m;
@@ -990,10 +1209,19 @@ impl ExtremaTracker {
                 || lo < self.cur.min_stress_pa[p].min(r.hint_min[p]);
             if beats && !r.blk.is_empty() {
                 r.lb[p].2 = r.block_sum(p, u, v);
+                r.note_blocks(p, step, r.lb[p].2);
                 (hi, lo) = r.bound(p, m, sa[p], sb[p]);
             }
             r.c_hi[i * np + p] = hi;
             r.c_lo[i * np + p] = lo;
+            r.c_ends[i * np + p] = Ends {
+                sa: sa[p],
+                sb: sb[p],
+                ya: r.la[p].0,
+                yb: r.lb[p].0,
+                ea: r.la[p].2,
+                eb: r.lb[p].2,
+            };
             keep |= hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p];
         }
         if self.period_of(start + m - 1) != self.period_of(start) {
@@ -1064,10 +1292,74 @@ impl ExtremaTracker {
         }
     }
 
+    /// Refines interval `i`: [`ExtremaTracker::refine_every`] when `roll` or when verifying,
+    /// else [`ExtremaTracker::refine_candidates`].
+    fn refine(&mut self, i: usize, roll: bool) {
+        let Some(verify) = self.refiner.as_ref().map(|r| r.verify) else {
+            return;
+        };
+        if roll || verify {
+            self.refine_every(i, roll);
+        } else {
+            self.refine_candidates(i);
+        }
+    }
+
+    /// The probes of the mask at the interior steps of interval `i` whose per-step bound
+    /// ([`Refiner::step_bound`], from the low modes stepped alone) can beat their extrema;
+    /// those steps (from the first to the last of them) are evaluated exactly, the others
+    /// cannot hold an extremum.
+    fn refine_candidates(&mut self, i: usize) {
+        let Some(mut r) = self.refiner.take() else {
+            return;
+        };
+        let (step, m) = (r.c_step[i], r.c_m[i]);
+        let (np, nl) = (r.mask.len(), r.nl);
+        r.rebuild_low(step);
+        r.cand.fill(false);
+        let (mut first, mut last) = (0u64, 0u64);
+        for q in 1..m {
+            r.levels[0].apply(&mut r.lu, &mut r.lv);
+            for p in 0..np {
+                if !r.mask[p] {
+                    continue;
+                }
+                let yl = dot4(&r.rows[p][..nl], &r.lu);
+                let (hi, lo) = r.step_bound(i, p, q, m, yl);
+                if hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p] {
+                    r.cand[p] = true;
+                    if first == 0 {
+                        first = q;
+                    }
+                    last = q;
+                }
+            }
+        }
+        r.l_step = Some(step + m.saturating_sub(1));
+        if first > 0 {
+            r.rebuild(step + first);
+            for q in first..=last {
+                if q > first {
+                    r.levels[0].apply(&mut r.wu, &mut r.wv);
+                }
+                let t = (step + q) as f64 * self.dt;
+                for p in 0..np {
+                    if r.cand[p] {
+                        let x = dot4(&r.rows[p], &r.wu);
+                        self.update(p, t, x);
+                    }
+                }
+            }
+            r.w_step = Some(step + last);
+            self.cur.refined_steps += last - first + 1;
+        }
+        self.refiner = Some(r);
+    }
+
     /// Evaluates the interior steps of interval `i`: every probe when `roll` (the interval
     /// crosses a period boundary: values first, then the periods roll as they go, which may
     /// flush the finished period), else the probes of the mask.
-    fn refine(&mut self, i: usize, roll: bool) {
+    fn refine_every(&mut self, i: usize, roll: bool) {
         let Some(mut r) = self.refiner.take() else {
             return;
         };
@@ -1093,8 +1385,11 @@ impl ExtremaTracker {
                 let x = dot4(&r.rows[p], &r.wu);
                 if r.verify {
                     let (hi, lo) = (r.c_hi[i * np + p], r.c_lo[i * np + p]);
-                    r.checks += 1;
+                    let yl = dot4(&r.rows[p][..r.nl], &r.wu[..r.nl]);
+                    let (sh, sl) = r.step_bound(i, p, q, m, yl);
+                    r.checks += 2;
                     r.violations += u64::from(!(x <= hi && x >= lo));
+                    r.violations += u64::from(!(x <= sh && x >= sl));
                 }
                 if roll {
                     vals[(q as usize - 1) * np + p] = x;
