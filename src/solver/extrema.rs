@@ -224,8 +224,26 @@ impl Maps {
         }
     }
 
-    /// Applies the maps to `(u, v)`.
+    /// Applies the maps to `(u, v)` (over the common length; built for AVX2 too, chosen at
+    /// run time: the same operations in the same order, so the same bits).
     fn apply(&self, u: &mut [f64], v: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the function touches only slices.
+            unsafe { self.apply_avx2(u, v) };
+            return;
+        }
+        self.apply_body(u, v);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn apply_avx2(&self, u: &mut [f64], v: &mut [f64]) {
+        self.apply_body(u, v);
+    }
+
+    #[inline(always)]
+    fn apply_body(&self, u: &mut [f64], v: &mut [f64]) {
         let [a, b, c, d, e, f] = &self.c;
         let it = u
             .iter_mut()
