@@ -119,6 +119,11 @@ enum Command {
         /// (costs +31 % of the main job's CPU with the modal engine's jumps; BENCHMARKS.md).
         #[arg(long)]
         exact_extrema: bool,
+        /// The stress envelope (/envelope) over every integration step at every node, instead
+        /// of over the field snapshots at the field nodes (the default). Steps every step (no
+        /// modal jumps); much slower on modal runs (BENCHMARKS.md).
+        #[arg(long)]
+        exact_envelope: bool,
         /// With --live: allow an address other than loopback (prints a warning; the stream is
         /// not authenticated).
         #[arg(long, requires = "live")]
@@ -356,6 +361,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             yes,
             allow_unresolved,
             exact_extrema,
+            exact_envelope,
             live_public,
         } => {
             let live = live
@@ -378,6 +384,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 yes,
                 allow_unresolved,
                 exact_extrema,
+                exact_envelope,
             };
             commands::signals::run_until_signalled(&s, &opts, print)?;
         }

@@ -1,9 +1,11 @@
 //! `dthsim envelope FILE.mcap [-o out/envelope.svg]`: the stress envelope along the string
 //! (max tension and max compression per field node over the run, the `/envelope` message of a
 //! `dthsim run` file) as an SVG plot against depth. Implements no equation: it plots what the
-//! solver recorded (`sigma = E u_x`, `docs/physics.md` §6). The envelope is taken over the
-//! run's field snapshots (`[output] field_rate_hz`); the probes' per-blow extrema over every
-//! step are in `/extrema`.
+//! solver recorded (`sigma = E u_x`, `docs/physics.md` §6). By default the envelope is taken
+//! over the run's field snapshots (`[output] field_rate_hz`) at the field nodes; with
+//! `dthsim run --exact-envelope` over every integration step at every node (`every_step = 1`
+//! in the message); title and summary line say which. The probes' per-blow extrema over
+//! every step are in `/extrema`.
 
 use std::path::Path;
 
@@ -23,8 +25,23 @@ pub struct Envelope {
     pub max_tension_pa: Vec<f64>,
     /// Max compression per node (positive), Pa.
     pub max_compression_pa: Vec<f64>,
-    /// Snapshots it is taken over.
+    /// Field snapshots of the run.
     pub snapshots: f64,
+    /// Taken over every integration step (else over the field snapshots).
+    pub every_step: bool,
+    /// States it is taken over.
+    pub steps: f64,
+}
+
+impl Envelope {
+    /// What the envelope is taken over, for titles and summaries.
+    pub fn over(&self) -> String {
+        if self.every_step {
+            format!("over every step, {} states", self.steps)
+        } else {
+            format!("over {} field snapshots", self.snapshots)
+        }
+    }
 }
 
 fn array(v: &serde_json::Value, key: &str, p: &str) -> Result<Vec<f64>, String> {
@@ -55,11 +72,15 @@ pub fn read_envelope(path: &Path) -> Result<Envelope, String> {
         }
         let v: serde_json::Value = serde_json::from_slice(&m.data)
             .map_err(|e| format!("{p}: /envelope message is not JSON: {e}"))?;
+        let snapshots = v.get("snapshots").and_then(|x| x.as_f64()).unwrap_or(0.0);
         let e = Envelope {
             depth_m: array(&v, "depth_m", &p)?,
             max_tension_pa: array(&v, "max_tension_pa", &p)?,
             max_compression_pa: array(&v, "max_compression_pa", &p)?,
-            snapshots: v.get("snapshots").and_then(|x| x.as_f64()).unwrap_or(0.0),
+            snapshots,
+            // files written before the every-step envelope have neither key: snapshots
+            every_step: v.get("every_step").and_then(|x| x.as_f64()) == Some(1.0),
+            steps: v.get("steps").and_then(|x| x.as_f64()).unwrap_or(snapshots),
         };
         let n = e.depth_m.len();
         if n == 0 || e.max_tension_pa.len() != n || e.max_compression_pa.len() != n {
@@ -107,9 +128,9 @@ pub fn envelope_command(
         },
     ];
     let title = format!(
-        "Stress envelope along the string, {} ({} field snapshots)",
+        "Stress envelope along the string, {} ({})",
         file.display(),
-        env.snapshots
+        env.over()
     );
     line_plot(
         pending.write_path(),
@@ -132,10 +153,10 @@ pub fn envelope_command(
     let (t, xt) = at_max(&env.max_tension_pa);
     let (c, xc) = at_max(&env.max_compression_pa);
     Ok(format!(
-        "envelope written to {} ({} nodes, {} snapshots): max tension {:.3} MPa at {:.3} m, max compression {:.3} MPa at {:.3} m",
+        "envelope written to {} ({} nodes, {}): max tension {:.3} MPa at {:.3} m, max compression {:.3} MPa at {:.3} m",
         output.display(),
         env.depth_m.len(),
-        env.snapshots,
+        env.over(),
         t * 1e-6,
         xt,
         c * 1e-6,

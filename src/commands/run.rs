@@ -58,6 +58,9 @@ pub struct RunOptions {
     /// the `/extrema` channel). Off by default: with the modal engine's jumps it still costs
     /// +31 % of the main job's CPU (BENCHMARKS.md).
     pub exact_extrema: bool,
+    /// Take the stress envelope (`/envelope`) over every integration step at every node
+    /// (`--exact-envelope`) instead of over the field snapshots at the field nodes.
+    pub exact_envelope: bool,
 }
 
 /// A stop requested during setup (before the loop, which checks the flag itself) ends the
@@ -154,6 +157,8 @@ pub struct RunReport {
     pub contact_summary: Option<String>,
     /// Where sections declare `yield_strength_pa`: the margin of each, as printed.
     pub yield_summary: Option<String>,
+    /// The stress envelope (`/envelope`): what it was taken over and its peaks, as printed.
+    pub envelope_summary: Option<String>,
 }
 
 fn usage(flag: &str, value: impl std::fmt::Display, allowed: &str) -> CommandError {
@@ -215,6 +220,8 @@ struct McapObserver<'a> {
     envelope: Option<crate::solver::EnvelopeRecord>,
     /// Track the per-blow extrema exact to the step (`--exact-extrema`).
     exact_extrema: bool,
+    /// The envelope over every step (`--exact-envelope`).
+    exact_envelope: bool,
 }
 
 /// The per-blow extrema log line (exact to the integration step).
@@ -357,14 +364,21 @@ impl Observer for McapObserver<'_> {
         true
     }
 
+    fn envelope_every_step(&self) -> bool {
+        self.exact_envelope
+    }
+
     fn envelope(&mut self, e: &crate::solver::EnvelopeRecord) -> ObserverResult {
         let r = self.sink.write_envelope(&crate::output::EnvelopeSample {
             t_s: e.t_s,
+            depth_m: &e.depth_m,
             max_tension_pa: &e.max_tension_pa,
             t_max_tension_s: &e.t_max_tension_s,
             max_compression_pa: &e.max_compression_pa,
             t_max_compression_s: &e.t_max_compression_s,
             snapshots: e.snapshots,
+            every_step: e.every_step,
+            steps: e.steps,
         });
         self.envelope = Some(e.clone());
         self.keep(r)
@@ -1051,6 +1065,7 @@ pub fn run(
         probe_names: case.probes.iter().map(|p| p.name.clone()).collect(),
         envelope: None,
         exact_extrema: opts.exact_extrema,
+        exact_envelope: opts.exact_envelope,
     };
     // the executor: its stop reason and its own statistics (also after a failure)
     let execution = case.execute(&spec, contact.as_mut(), &mut obs, stop);
@@ -1084,6 +1099,7 @@ pub fn run(
         None => None,
     };
     // --- end contact model ---
+    let envelope_summary = envelope.as_ref().map(envelope_line);
     let yield_summary = envelope
         .as_ref()
         .and_then(|e| yield_margins(&s, &case, e, &mut sink, &mut stat_pairs, opts));
@@ -1109,12 +1125,48 @@ pub fn run(
         peak_rss_kib: peak,
         contact_summary,
         yield_summary,
+        envelope_summary,
     })
+}
+
+/// The summary line of the envelope: what it is taken over, its largest tension and
+/// compression with depth and time.
+fn envelope_line(e: &crate::solver::EnvelopeRecord) -> String {
+    let at_max = |v: &[f64], t: &[f64]| {
+        (0..v.len())
+            .fold(None, |b: Option<usize>, i| match b {
+                Some(k) if v[k] >= v[i] => Some(k),
+                _ => Some(i),
+            })
+            .map_or((f64::NAN, f64::NAN, f64::NAN), |i| {
+                (v[i], e.depth_m.get(i).copied().unwrap_or(f64::NAN), t[i])
+            })
+    };
+    let (ten, xt, tt) = at_max(&e.max_tension_pa, &e.t_max_tension_s);
+    let (com, xc, tc) = at_max(&e.max_compression_pa, &e.t_max_compression_s);
+    let over = if e.every_step {
+        format!(
+            "over every step ({} states) at {} nodes",
+            e.steps,
+            e.depth_m.len()
+        )
+    } else {
+        format!(
+            "over {} field snapshots at {} field nodes (a peak between snapshots is not seen; --exact-envelope: every step)",
+            e.snapshots,
+            e.depth_m.len()
+        )
+    };
+    format!(
+        "envelope {over}: max tension {:.3} MPa at {xt:.3} m (t = {tt:.6} s), max compression {:.3} MPa at {xc:.3} m (t = {tc:.6} s)",
+        ten / 1e6,
+        com / 1e6
+    )
 }
 
 /// The yield margin of every section that declares `yield_strength_pa` (issue 18 item 3):
 /// yield strength over the largest |stress| of the run's envelope at the section's field nodes
-/// (tension or compression, over the field snapshots: `/envelope`). A margin below 1 is a
+/// (tension or compression, over the field snapshots or every step: `/envelope`). A margin below 1 is a
 /// warning on stderr and in `/log`. Returns the summary lines, `None` if no section declares one.
 fn yield_margins(
     s: &Scenario,
@@ -1149,10 +1201,14 @@ fn yield_margins(
         let Some(y) = *y else { continue };
         let margin = y / worst;
         let mut line = format!(
-            "yield margin of {name}: yield {:.1} MPa / max |stress| {:.3} MPa = {margin:.3} (envelope over {} field snapshots; the stress between snapshots is not seen: raise [output] field_rate_hz)",
+            "yield margin of {name}: yield {:.1} MPa / max |stress| {:.3} MPa = {margin:.3} ({})",
             y / 1e6,
             worst / 1e6,
-            env.snapshots
+            if env.every_step {
+                format!("envelope over every step, {} states", env.steps)
+            } else {
+                format!("envelope over {} field snapshots; the stress between snapshots is not seen: raise [output] field_rate_hz or use --exact-envelope", env.snapshots)
+            }
         );
         stat_pairs.push((format!("yield_margin_section_{i}"), format!("{margin:e}")));
         if margin < 1.0 {
@@ -1224,6 +1280,9 @@ pub fn summary(r: &RunReport) -> String {
     }
     if let Some(c) = &r.contact_summary {
         let _ = writeln!(o, "{c}");
+    }
+    if let Some(e) = &r.envelope_summary {
+        let _ = writeln!(o, "{e}");
     }
     if let Some(y) = &r.yield_summary {
         let _ = writeln!(o, "{y}");

@@ -259,18 +259,29 @@ pub(crate) static TOPICS: [TopicSpec; TOPIC_COUNT] = [
         encoding: TopicEncoding::Json,
         fields: &[
             T_S,
-            array("depth_m", "field node depth below the top of the string, metres"),
+            array(
+                "depth_m",
+                "node depth below the top of the string, metres: the field nodes (every_step = 0) or, over every step, every node (the field nodes where the formulation gives no more)",
+            ),
             array(
                 "max_tension_pa",
-                "largest stress per field node over the run's field snapshots, pascals (<= 0: never in tension)",
+                "largest stress per node over the run's field snapshots (every_step = 0) or over every integration step (every_step = 1), pascals (<= 0: never in tension)",
             ),
             array("t_max_tension_s", "time of each max tension, seconds"),
             array(
                 "max_compression_pa",
-                "largest compression per field node over the field snapshots, pascals, as a positive number",
+                "largest compression per node over the same states, pascals, as a positive number",
             ),
             array("t_max_compression_s", "time of each max compression, seconds"),
-            number("snapshots", "number of field snapshots the envelope is taken over"),
+            number("snapshots", "number of field snapshots written during the run"),
+            number(
+                "every_step",
+                "1: taken over every integration step (dthsim run --exact-envelope); 0: over the field snapshots only",
+            ),
+            number(
+                "steps",
+                "number of states the envelope is taken over (every step from t = 0, or the field snapshots)",
+            ),
         ],
     },
 ];

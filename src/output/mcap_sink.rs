@@ -211,11 +211,14 @@ pub struct ExtremaSample<'a> {
     pub t_min_s: &'a [f64],
 }
 
-/// The stress envelope at the field nodes (`/envelope`), one value per node in `Layout` order.
+/// The stress envelope along the string (`/envelope`), one value per node of `depth_m`: the
+/// field nodes (over the field snapshots) or every node (over every step).
 #[derive(Debug, Clone, Copy)]
 pub struct EnvelopeSample<'a> {
     /// End of the run, s.
     pub t_s: f64,
+    /// Depth of each node below the top, m.
+    pub depth_m: &'a [f64],
     /// Largest stress per node, Pa.
     pub max_tension_pa: &'a [f64],
     /// Its time, s.
@@ -226,6 +229,10 @@ pub struct EnvelopeSample<'a> {
     pub t_max_compression_s: &'a [f64],
     /// Field snapshots taken.
     pub snapshots: u64,
+    /// Taken over every integration step (`true`) or over the field snapshots.
+    pub every_step: bool,
+    /// States it is taken over (every step from the initial state, or the snapshots).
+    pub steps: u64,
 }
 
 fn string_map(pairs: impl IntoIterator<Item = (String, String)>) -> BTreeMap<String, String> {
@@ -726,27 +733,34 @@ impl McapSink {
         self.out.write(topic, t_ns, self.json.end())
     }
 
-    /// Writes the `/envelope` message (one value per field node in each slice).
+    /// Writes the `/envelope` message (one value per node of `e.depth_m` in each slice).
     pub fn write_envelope(&mut self, e: &EnvelopeSample) -> Result<(), OutputError> {
         let topic = TOPIC_ENVELOPE;
         let t_ns = self.out.time_ns(topic, e.t_s)?;
+        let n = e.depth_m.len();
+        // at least one node (a run without field nodes has the field nodes' count, 0, here)
+        if n == 0 {
+            self.out.check_len(topic, "depth_m", self.n_nodes, n)?;
+        }
         for (field, len) in [
             ("max_tension_pa", e.max_tension_pa.len()),
             ("t_max_tension_s", e.t_max_tension_s.len()),
             ("max_compression_pa", e.max_compression_pa.len()),
             ("t_max_compression_s", e.t_max_compression_s.len()),
         ] {
-            self.out.check_len(topic, field, self.n_nodes, len)?;
+            self.out.check_len(topic, field, n, len)?;
         }
         let j = &mut self.json;
         j.begin();
         j.number("t_s", e.t_s)
-            .and_then(|_| j.array("depth_m", &self.node_depth_m))
+            .and_then(|_| j.array("depth_m", e.depth_m))
             .and_then(|_| j.array("max_tension_pa", e.max_tension_pa))
             .and_then(|_| j.array("t_max_tension_s", e.t_max_tension_s))
             .and_then(|_| j.array("max_compression_pa", e.max_compression_pa))
             .and_then(|_| j.array("t_max_compression_s", e.t_max_compression_s))
             .and_then(|_| j.number("snapshots", e.snapshots as f64))
+            .and_then(|_| j.number("every_step", f64::from(u8::from(e.every_step))))
+            .and_then(|_| j.number("steps", e.steps as f64))
             .map_err(|err| self.out.non_finite(topic, err))?;
         self.out.write(topic, t_ns, self.json.end())
     }

@@ -29,7 +29,7 @@
 //! | `/log` | protobuf `foxglove.Log` | events: blows, contact changes, warnings |
 //! | `/contact` | JSON | the piston-bit-rock model ([`ContactSample`]); only runs with `bottom.kind = "contact"` write it, and it enters the message counts once written |
 //! | `/extrema` | JSON | per blow period: `max_stress_pa[]`, `min_stress_pa[]`, `t_max_s[]`, `t_min_s[]` per probe, over every integration step ([`ExtremaSample`]) |
-//! | `/envelope` | JSON | at the end: max tension and max compression (with times) per field node over the field snapshots ([`EnvelopeSample`]) |
+//! | `/envelope` | JSON | at the end: max tension and max compression (with times) per field node over the field snapshots, or per node over every step (`--exact-envelope`) ([`EnvelopeSample`]) |
 //!
 //! Probe values are arrays rather than per-name properties so that the layout in
 //! `tools/foxglove/` works for any scenario (`/probes.stress_pa[0]` is the first probe); the

@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use thiserror::Error;
 
-pub use super::extrema::{EnvelopeRecord, ExtremaRecord};
+pub use super::envelope::EnvelopeRecord;
+use super::envelope::ExactEnvelope;
+pub use super::extrema::ExtremaRecord;
 use super::extrema::{ExtremaTracker, ModalParts};
 use super::jump::Jumper;
 use super::stepper::{AlphaParams, BottomLoad, LinearSystem, State, Stepper};
@@ -313,7 +315,14 @@ pub trait Observer {
     fn wants_envelope(&self) -> bool {
         false
     }
-    /// The envelope over the run's field snapshots, at the end of the run.
+    /// With [`Observer::wants_envelope`]: take the envelope over every integration step
+    /// (every node where the formulation gives it; [`EnvelopeRecord::every_step`]) instead of
+    /// the field snapshots. The run then goes without the modal engine's jumps and in
+    /// physical coordinates where the damping allows (`super::envelope`).
+    fn envelope_every_step(&self) -> bool {
+        false
+    }
+    /// The envelope over the run's field snapshots (or every step), at the end of the run.
     fn envelope(&mut self, _e: &EnvelopeRecord) -> ObserverResult {
         Ok(())
     }
@@ -1046,6 +1055,8 @@ struct Output<'m> {
     work_scale: f64,
     tracker: Option<ExtremaTracker>,
     envelope: Option<EnvelopeRecord>,
+    /// The envelope over every step (`None`: over the field snapshots).
+    exact_env: Option<ExactEnvelope>,
     /// Probe stresses at a step that is not sampled (extrema tracking).
     stress: Vec<f64>,
 }
@@ -1270,6 +1281,27 @@ impl Output<'_> {
         self.track(st, jumped, false, observer)
     }
 
+    /// Takes the state into the every-step envelope (after each step and at the start).
+    fn envelope_step(&mut self, st: &State) {
+        let (Some(ex), Some(rec)) = (self.exact_env.as_mut(), self.envelope.as_mut()) else {
+            return;
+        };
+        match &self.recon {
+            Reconstruct::Rows {
+                rows,
+                field_base,
+                field_dct: None,
+                ..
+            } if matches!(ex.source, super::envelope::Source::Rows) => {
+                for (j, s) in ex.node_pa.iter_mut().enumerate() {
+                    *s = dot4(rows.row(field_base + 2 * j + 1), &st.u);
+                }
+                ex.stresses(st.t, rec);
+            }
+            _ => ex.observe(st.t, &st.u, rec),
+        }
+    }
+
     /// Writes a sample (and a field frame when `field`) of the state.
     #[allow(clippy::too_many_arguments)] // the loop's disjoint parts, borrowed together
     fn emit(
@@ -1326,7 +1358,10 @@ impl Output<'_> {
                 stats.peak_field_stress_pa = stats.peak_field_stress_pa.max(s.abs());
             }
             if let Some(env) = self.envelope.as_mut() {
-                env.update(st.t, &self.frame.stress_pa);
+                if !env.every_step {
+                    env.update(st.t, &self.frame.stress_pa);
+                }
+                env.snapshots += 1;
             }
             observer.field(&self.frame).map_err(SolverError::Observer)?;
             stats.fields += 1;
@@ -1398,6 +1433,65 @@ fn tracker_for(
     Some(ExtremaTracker::new(period, spec.dt_s, probes, modal))
 }
 
+/// The envelope a run collects when the observer asks for one: over the field snapshots at
+/// the field nodes (none without field nodes), or over every step (`every_step`: every node
+/// in physical coordinates and by the transform of a uniform free chain, else the field
+/// nodes) with its source.
+fn envelope_for(
+    model: &FeModel,
+    modes: Option<&FeModes>,
+    recon: &Reconstruct,
+    node_dof: &[Option<usize>],
+    fnodes: &[usize],
+    every_step: bool,
+) -> (Option<EnvelopeRecord>, Option<ExactEnvelope>) {
+    let mesh = model.mesh();
+    let record = |nodes: Vec<usize>| {
+        let depth = nodes.iter().map(|&i| mesh.nodes_m()[i]).collect();
+        Some(EnvelopeRecord::new(nodes, depth, every_step))
+    };
+    let all = || (0..mesh.node_count()).collect::<Vec<usize>>();
+    if !every_step {
+        return match fnodes.is_empty() {
+            true => (None, None),
+            false => (record(fnodes.to_vec()), None),
+        };
+    }
+    match recon {
+        Reconstruct::Physical { .. } => (
+            record(all()),
+            Some(ExactEnvelope::new_physical(
+                node_dof.to_vec(),
+                mesh.elements(),
+            )),
+        ),
+        Reconstruct::Rows {
+            rows, field_dct, ..
+        } => {
+            let n = model.dof_count();
+            // the transform reproduces the closed-form basis only (as `modal_system`)
+            let dct = match (field_dct, modes) {
+                (Some(d), _) => Some(d.clone()),
+                (None, Some(m)) if m.count() == n => None,
+                _ => crate::modal::uniform::UniformChain::of(model)
+                    .and_then(|u| u.field_transform(model))
+                    .map(Box::new),
+            };
+            match dct {
+                Some(d) => (
+                    record(all()),
+                    Some(ExactEnvelope::new_dct(d, rows.count(), mesh.node_count())),
+                ),
+                None if !fnodes.is_empty() => (
+                    record(fnodes.to_vec()),
+                    Some(ExactEnvelope::new_rows(fnodes.len())),
+                ),
+                None => (None, None),
+            }
+        }
+    }
+}
+
 impl<'m, 'f> Simulation<'m, 'f> {
     /// Checks `spec`, builds the system (modal or physical, [`EngineOptions`]) and the state at
     /// rest. `observer` is told the formulation before its setup ([`Observer::formulation`])
@@ -1410,6 +1504,13 @@ impl<'m, 'f> Simulation<'m, 'f> {
         observer: &mut dyn Observer,
         opts: &EngineOptions,
     ) -> Result<Self, SolverError> {
+        // The envelope over every step: no jumps, physical coordinates where the damping allows.
+        let every_step = observer.wants_envelope() && observer.envelope_every_step();
+        let every_step_opts = EngineOptions {
+            jumps: false,
+            formulation: FormulationChoice::Physical,
+        };
+        let opts = if every_step { &every_step_opts } else { opts };
         observer.formulation(use_modal(model, spec, &forcing, opts).is_some());
         let t_setup = Instant::now();
         let probes = check_spec(model, spec)?;
@@ -1463,8 +1564,11 @@ impl<'m, 'f> Simulation<'m, 'f> {
             probes.len(),
             clock.sample_every,
         );
-        let envelope = (observer.wants_envelope() && !fnodes.is_empty())
-            .then(|| EnvelopeRecord::new(fnodes.clone()));
+        let (envelope, exact_env) = if observer.wants_envelope() {
+            envelope_for(model, modes, &recon, &node_dof, &fnodes, every_step)
+        } else {
+            (None, None)
+        };
         let stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
         let force0 = match &mut forcing {
             Forcing::Prescribed(f) => sampled(*f, 0.0, dt),
@@ -1512,6 +1616,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
             work_scale: 0.0,
             tracker,
             envelope,
+            exact_env,
             stress: vec![0.0; np],
         };
         Ok(Self {
@@ -1550,6 +1655,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
         if !self.started {
             self.started = true;
             let field = self.spec.field_every > 0;
+            self.out.envelope_step(&self.st);
             self.out.emit(
                 &self.st,
                 self.stepper.system(),
@@ -1585,6 +1691,9 @@ impl<'m, 'f> Simulation<'m, 'f> {
             (stats.extrema_bound_checks, stats.extrema_bound_violations) = tr.bound_checks();
         }
         if let Some(env) = self.out.envelope.as_mut() {
+            if let Some(ex) = self.out.exact_env.as_mut() {
+                ex.flush(env);
+            }
             env.t_s = self.st.t;
             observer.envelope(env).map_err(SolverError::Observer)?;
         }
@@ -1604,6 +1713,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
                 }
             }
             let jumped = self.advance(observer)?;
+            self.out.envelope_step(&self.st);
             let st = &self.st;
             let (s_due, f_due) = self.clock.due(st);
             if !(s_due || f_due || st.step == self.clock.steps_total) {

@@ -1,5 +1,5 @@
 //! Per-blow-period probe extrema exact to the integration step, however sparse the output
-//! samples, and the stress envelope along the string (`docs/physics.md` §6 "Finite elements and
+//! samples (the stress envelope is in `super::envelope`; `docs/physics.md` §6 "Finite elements and
 //! time integration": the Newmark recurrence of one mode).
 //!
 //! A blow period `k` covers the steps with `t_n = n dt` in `[k T, (k + 1) T)`. For each period
@@ -54,8 +54,7 @@
 //!   [`verify_extrema_bounds`] makes every interval refined and checked against its bound
 //!   (`RunStats::extrema_bound_checks`, `extrema_bound_violations`; `tests/extrema.rs`).
 //!
-//! The envelope (max tension, max compression per field node, with times) is taken at the
-//! field snapshots: exact at the nodes for the snapshot times only (see `/envelope`).
+//! The stress envelope along the string is in `super::envelope`.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -80,58 +79,6 @@ pub struct ExtremaRecord {
     pub t_min_s: Vec<f64>,
     /// Steps of the interior of jumped intervals that were evaluated (refinement cost).
     pub refined_steps: u64,
-}
-
-/// Max tension and max compression at every field node over the run (the `/envelope`
-/// message), from the field snapshots.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct EnvelopeRecord {
-    /// Time of the message (end of the run), s.
-    pub t_s: f64,
-    /// Node index of each field node.
-    pub node_index: Vec<usize>,
-    /// Largest stress (tension positive) per node, Pa (`<= 0` if never in tension).
-    pub max_tension_pa: Vec<f64>,
-    /// Its time, s.
-    pub t_max_tension_s: Vec<f64>,
-    /// Largest compression per node as a positive number, Pa (`-min stress`).
-    pub max_compression_pa: Vec<f64>,
-    /// Its time, s.
-    pub t_max_compression_s: Vec<f64>,
-    /// Field snapshots the envelope is taken over.
-    pub snapshots: u64,
-}
-
-impl EnvelopeRecord {
-    /// An empty envelope over `nodes`.
-    pub fn new(node_index: Vec<usize>) -> Self {
-        let n = node_index.len();
-        Self {
-            t_s: 0.0,
-            node_index,
-            max_tension_pa: vec![f64::NEG_INFINITY; n],
-            t_max_tension_s: vec![0.0; n],
-            max_compression_pa: vec![f64::NEG_INFINITY; n],
-            t_max_compression_s: vec![0.0; n],
-            snapshots: 0,
-        }
-    }
-
-    /// Adds a snapshot.
-    pub fn update(&mut self, t_s: f64, stress_pa: &[f64]) {
-        for (j, &s) in stress_pa.iter().enumerate().take(self.node_index.len()) {
-            if s > self.max_tension_pa[j] {
-                self.max_tension_pa[j] = s;
-                self.t_max_tension_s[j] = t_s;
-            }
-            if -s > self.max_compression_pa[j] {
-                self.max_compression_pa[j] = -s;
-                self.t_max_compression_s[j] = t_s;
-            }
-        }
-        self.snapshots += 1;
-        self.t_s = t_s;
-    }
 }
 
 /// Checks every interval's bound when set (read when a tracker is built).

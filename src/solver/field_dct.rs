@@ -144,6 +144,32 @@ impl DctField {
     }
 }
 
+impl DctField {
+    /// The stress at every node (node order, node 0 at the top) of two modal states at once:
+    /// `q_a` rides in the real part, `q_b` in the imaginary part (the transform is real), so
+    /// one transform serves two steps of the every-step envelope ([`super::envelope`]).
+    pub(crate) fn stress_pair_into(
+        &mut self,
+        q_a: &[f64],
+        q_b: &[f64],
+        s_a: &mut [f64],
+        s_b: &mut [f64],
+    ) {
+        self.transform(q_a, q_b);
+        let (n, g) = (self.elements, self.e_over_h);
+        let z = |i: usize| self.nodal[n - i];
+        for i in 0..=n.min(s_a.len().min(s_b.len()).saturating_sub(1)) {
+            let d = match i {
+                0 => (z(1) - z(0)) * g,
+                i if i == n => (z(n) - z(n - 1)) * g,
+                i => (z(i + 1) - z(i - 1)) * (0.5 * g),
+            };
+            s_a[i] = d.re;
+            s_b[i] = d.im;
+        }
+    }
+}
+
 /// The forward DFT (`e^{-2 pi i}`) by the conjugated inverse.
 fn forward(fft: &Fft, x: &mut [C64]) {
     x.iter_mut().for_each(|z| *z = z.conj());

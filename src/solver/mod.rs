@@ -35,6 +35,7 @@
 
 mod dots;
 mod driver;
+mod envelope;
 pub mod exact;
 mod extrema;
 pub(crate) mod field_dct;
