@@ -120,8 +120,8 @@ enum Command {
         #[arg(long)]
         exact_extrema: bool,
         /// The stress envelope (/envelope) over every integration step at every node, instead
-        /// of over the field snapshots at the field nodes (the default). Steps every step (no
-        /// modal jumps); much slower on modal runs (BENCHMARKS.md).
+        /// of over the field snapshots at the field nodes (the default). The modal engine then
+        /// goes one step at a time: much slower on modal runs (BENCHMARKS.md).
         #[arg(long)]
         exact_envelope: bool,
         /// With --live: allow an address other than loopback (prints a warning; the stream is

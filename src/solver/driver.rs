@@ -317,8 +317,8 @@ pub trait Observer {
     }
     /// With [`Observer::wants_envelope`]: take the envelope over every integration step
     /// (every node where the formulation gives it; [`EnvelopeRecord::every_step`]) instead of
-    /// the field snapshots. The run then goes without the modal engine's jumps and in
-    /// physical coordinates where the damping allows (`super::envelope`).
+    /// the field snapshots. The run then goes in physical coordinates where the damping
+    /// allows, else the modal engine jumps one step at a time (`super::envelope`).
     fn envelope_every_step(&self) -> bool {
         false
     }
@@ -993,6 +993,8 @@ struct Clock {
     field_every: u64,
     dense_step: u64,
     dense_from_s: f64,
+    /// Every step is an output event (the every-step envelope: jumps of one step).
+    every_step: bool,
 }
 
 impl Clock {
@@ -1017,11 +1019,15 @@ impl Clock {
             field_every: spec.field_every,
             dense_step,
             dense_from_s: spec.dense_from_s,
+            every_step: false,
         }
     }
 
     /// The next step at which output is due after step `s`.
     fn next_event(&self, s: u64) -> u64 {
+        if self.every_step {
+            return (s + 1).min(self.steps_total);
+        }
         let mut e = (s / self.sample_every + 1) * self.sample_every;
         if let Some(q) = s.checked_div(self.field_every) {
             e = e.min((q + 1) * self.field_every);
@@ -1504,11 +1510,12 @@ impl<'m, 'f> Simulation<'m, 'f> {
         observer: &mut dyn Observer,
         opts: &EngineOptions,
     ) -> Result<Self, SolverError> {
-        // The envelope over every step: no jumps, physical coordinates where the damping allows.
+        // The envelope over every step: physical coordinates where the damping allows, else
+        // jumps of one step (the clock's events).
         let every_step = observer.wants_envelope() && observer.envelope_every_step();
         let every_step_opts = EngineOptions {
-            jumps: false,
             formulation: FormulationChoice::Physical,
+            ..*opts
         };
         let opts = if every_step { &every_step_opts } else { opts };
         observer.formulation(use_modal(model, spec, &forcing, opts).is_some());
@@ -1537,7 +1544,8 @@ impl<'m, 'f> Simulation<'m, 'f> {
             None => physical_system(model, spec),
         };
         let newmark = spec.method.is_newmark();
-        let clock = Clock::new(spec);
+        let mut clock = Clock::new(spec);
+        clock.every_step = every_step;
         let jumper = (matches!(recon, Reconstruct::Rows { .. })
             && opts.jumps
             && newmark

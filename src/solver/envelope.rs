@@ -13,7 +13,7 @@
 //!   - physical coordinates: every element's stress from the displacements at every step
 //!     (`O(nodes)` per step; the run is put in physical coordinates when its damping allows);
 //!   - modal coordinates of a uniform free chain (the paper's constant modal damping needs
-//!     modal coordinates): the engine steps every step (no jumps) and the nodal displacements
+//!     modal coordinates): the engine jumps one step at a time and the nodal displacements
 //!     of two consecutive steps come from one fast transform ([`super::field_dct`]: the first
 //!     state in the real, the second in the imaginary part; the transform is real), i.e.
 //!     `O(N log N)` per two steps;
@@ -230,6 +230,72 @@ impl ExactEnvelope {
             if let Some(t0) = held_t.take() {
                 dct.stress_pair_into(held, held, &mut self.node_pa, second);
                 rec.update(t0, &self.node_pa);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two states per transform: each equals the nodal stress of its state by an `O(N²)`
+    /// cosine sum (`u(i) = sum_{j >= 1} s_j q_j cos(pi j (N - i) / N)`, angles reduced exactly),
+    /// to 1e-12 of the larger state's largest stress: the transform rounds at ~1e-15 of the
+    /// whole complex input, so a second state much larger than the first leaks its rounding
+    /// into it (consecutive steps are of one size; a snapshot's velocity part is not).
+    #[test]
+    fn paired_transform_equals_the_cosine_sum() {
+        let n = 300;
+        let scale: Vec<f64> = (0..=n).map(|j| 1.0 / (1.0 + j as f64).sqrt()).collect();
+        let g = 5e12;
+        let mut dct = DctField::new(n, scale.clone(), g).unwrap();
+        let mut x = 12345u64;
+        let mut rnd = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let direct = |q: &[f64]| -> Vec<f64> {
+            let u: Vec<f64> = (0..=n)
+                .map(|i| {
+                    let m = n - i;
+                    (1..=n)
+                        .map(|j| {
+                            let r = (j * m) % (2 * n);
+                            scale[j] * q[j] * (std::f64::consts::PI * r as f64 / n as f64).cos()
+                        })
+                        .sum()
+                })
+                .collect();
+            (0..=n)
+                .map(|i| match i {
+                    0 => g * (u[1] - u[0]),
+                    i if i == n => g * (u[n] - u[n - 1]),
+                    i => 0.5 * g * (u[i + 1] - u[i - 1]),
+                })
+                .collect()
+        };
+        let peak = |s: &[f64]| s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for ratio in [1.0, 1e3] {
+            let qa: Vec<f64> = (0..=n).map(|j| 1e-4 * rnd() / (1.0 + j as f64)).collect();
+            let qb: Vec<f64> = (0..=n)
+                .map(|j| ratio * 1e-4 * rnd() / (1.0 + j as f64))
+                .collect();
+            let (mut sa, mut sb) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+            dct.stress_pair_into(&qa, &qb, &mut sa, &mut sb);
+            let (wa, wb) = (direct(&qa), direct(&qb));
+            let scale = peak(&wa).max(peak(&wb));
+            for (got, want) in [(&sa, &wa), (&sb, &wb)] {
+                let worst = got
+                    .iter()
+                    .zip(want)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    scale > 0.0 && worst <= 1e-12 * scale,
+                    "ratio {ratio}: {worst:e} of {scale:e}"
+                );
             }
         }
     }
