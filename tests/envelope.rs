@@ -1,6 +1,7 @@
 //! `/envelope` and `dthsim envelope` (issue 18 item 3): the envelope message of a run equals
 //! the max tension and max compression taken here, independently, over the file's `/field`
-//! snapshots (it is defined over the snapshots: see the channel doc), and the command plots it.
+//! snapshots (by default it is taken over the snapshots: see the channel doc; over every step
+//! with `--exact-envelope`, tests/envelope_exact.rs), and the command plots it.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -73,6 +74,9 @@ fn envelope_equals_the_snapshots_and_plots() {
         lo.iter().map(|x| -x).collect::<Vec<_>>()
     );
     assert_eq!(e["snapshots"].as_f64().unwrap(), fields.len() as f64);
+    // by default over the field snapshots (`--exact-envelope`: tests/envelope_exact.rs)
+    assert_eq!(e["every_step"].as_f64(), Some(0.0));
+    assert_eq!(e["steps"].as_f64().unwrap(), fields.len() as f64);
     // The extrema channel: one message per blow period (0.2 s at T = 0.05 s: 4).
     assert_eq!(messages(&buf, "/extrema").len(), 4);
     let svg = dir.join("env.svg");

@@ -133,7 +133,11 @@ fn every_step_equals_snapshots(
         .unwrap();
     let env = b.envelope.expect("an every-step envelope");
     assert!(env.every_step, "{name}");
-    assert_eq!(env.steps, sb.steps + 1, "{name}: every step and the initial state");
+    assert_eq!(
+        env.steps,
+        sb.steps + 1,
+        "{name}: every step and the initial state"
+    );
     // the snapshot run reads its stress at the envelope's times, at the envelope's nodes
     let nn = case.model.mesh().node_count();
     let fnodes = dthsim::solver::field_nodes(nn, stride);
@@ -148,12 +152,11 @@ fn every_step_equals_snapshots(
         .unwrap();
     assert_eq!(sa.formulation, sb.formulation, "{name}");
     assert_eq!(a.frames, sa.steps + 1, "{name}: a snapshot at every step");
-    let peak = a
-        .hi
-        .iter()
-        .zip(&a.lo)
-        .map(|(h, l)| h.0.abs().max(l.0.abs()))
-        .fold(0.0f64, f64::max);
+    let peak =
+        a.hi.iter()
+            .zip(&a.lo)
+            .map(|(h, l)| h.0.abs().max(l.0.abs()))
+            .fold(0.0f64, f64::max);
     assert!(peak > 1e6, "{name}: peak {peak}");
     let tol = rel_tol * peak;
     let mut worst: f64 = 0.0;
@@ -230,7 +233,14 @@ fn arr(v: &serde_json::Value, k: &str) -> Vec<f64> {
 
 fn run(scenario: &std::path::Path, out: &std::path::Path, flag: &str) -> String {
     let r = Command::new(env!("CARGO_BIN_EXE_dthsim"))
-        .args(["run", scenario.to_str().unwrap(), "--duration", "0.06", flag, "-o"])
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--duration",
+            "0.06",
+            flag,
+            "-o",
+        ])
         .arg(out)
         .output()
         .unwrap();
@@ -269,8 +279,14 @@ fn exact_envelope_bounds_the_snapshots_and_matches_the_extrema() {
         line_exact.contains("envelope over every step"),
         "{line_exact}"
     );
-    let (bs, be) = (std::fs::read(&snap).unwrap(), std::fs::read(&exact).unwrap());
-    let (es, ee) = (&messages(&bs, "/envelope")[0], &messages(&be, "/envelope")[0]);
+    let (bs, be) = (
+        std::fs::read(&snap).unwrap(),
+        std::fs::read(&exact).unwrap(),
+    );
+    let (es, ee) = (
+        &messages(&bs, "/envelope")[0],
+        &messages(&be, "/envelope")[0],
+    );
     assert_eq!(es["every_step"].as_f64(), Some(0.0));
     assert_eq!(ee["every_step"].as_f64(), Some(1.0));
     assert_eq!(es["steps"].as_f64(), es["snapshots"].as_f64());
@@ -288,9 +304,22 @@ fn exact_envelope_bounds_the_snapshots_and_matches_the_extrema() {
     let tol_b = 1.35e-10 * peak;
     let mut gain: f64 = 0.0;
     for (k, x) in ds.iter().enumerate() {
-        let i = de.iter().position(|d| d == x).expect("a field node is a node");
-        assert!(te[i] >= ts[k] - tol_b, "tension at {x} m: {} < {}", te[i], ts[k]);
-        assert!(ce[i] >= cs[k] - tol_b, "compression at {x} m: {} < {}", ce[i], cs[k]);
+        let i = de
+            .iter()
+            .position(|d| d == x)
+            .expect("a field node is a node");
+        assert!(
+            te[i] >= ts[k] - tol_b,
+            "tension at {x} m: {} < {}",
+            te[i],
+            ts[k]
+        );
+        assert!(
+            ce[i] >= cs[k] - tol_b,
+            "compression at {x} m: {} < {}",
+            ce[i],
+            cs[k]
+        );
         gain = gain.max(te[i] - ts[k]).max(ce[i] - cs[k]);
     }
     println!(
