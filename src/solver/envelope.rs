@@ -44,7 +44,7 @@ pub struct EnvelopeRecord {
     /// Field snapshots written during the run (in the default mode, the states the envelope
     /// is taken over).
     pub snapshots: u64,
-    /// `true`: taken over every integration step ([`ExactEnvelope`]); `false`: over the
+    /// `true`: taken over every integration step (`ExactEnvelope`); `false`: over the
     /// field snapshots.
     pub every_step: bool,
     /// States the envelope is taken over (every step from the initial state on, or the
