@@ -123,6 +123,11 @@ enum Command {
         /// The default since turn 2 (accepted for older scripts; see --no-exact-extrema).
         #[arg(long, hide = true, conflicts_with = "no_exact_extrema")]
         exact_extrema: bool,
+        /// The stress envelope (/envelope) over every integration step at every node, instead
+        /// of over the field snapshots at the field nodes (the default). The modal engine then
+        /// goes one step at a time: much slower on modal runs (BENCHMARKS.md).
+        #[arg(long)]
+        exact_envelope: bool,
         /// With --live: allow an address other than loopback (prints a warning; the stream is
         /// not authenticated).
         #[arg(long, requires = "live")]
@@ -361,6 +366,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
             allow_unresolved,
             no_exact_extrema,
             exact_extrema: _,
+            exact_envelope,
             live_public,
         } => {
             let live = live
@@ -383,6 +389,7 @@ fn run(cli: Cli) -> Result<(), CommandError> {
                 yes,
                 allow_unresolved,
                 exact_extrema: !no_exact_extrema,
+                exact_envelope,
             };
             commands::signals::run_until_signalled(&s, &opts, print)?;
         }

@@ -39,6 +39,13 @@ pub const MODAL_SETUP_S_PER_DOF2: f64 = 1e-7;
 pub const MODAL_SETUP_S_PER_VALUE_CLOSED_FORM: f64 = 5e-8;
 /// Loop cost per DOF and step, physical formulation (banded solves), ns.
 pub const NS_PER_DOF_STEP_PHYSICAL: f64 = 30.0;
+/// `--exact-envelope` on a uniform string in modal coordinates (every step reconstructed by the
+/// field transform, two states per transform), per DOF and step, ns: measured 465.5 s CPU for
+/// the main job's 1.78e6 steps x 3149 DOFs (83 ns; BENCHMARKS.md), rounded up.
+pub const NS_PER_DOF_STEP_EXACT_ENVELOPE_TRANSFORM: f64 = 90.0;
+/// `--exact-envelope` on other modal runs: one row product per field node and step, ns per
+/// node, DOF and step (a dot product's cost, rounded up).
+pub const NS_PER_NODE_DOF_STEP_EXACT_ENVELOPE_ROWS: f64 = 1.0;
 /// Most blows (impacts) in one run: 20 Hz for 5.8 days. Above it the per-blow bookkeeping
 /// alone would fill the log.
 pub const MAX_BLOWS: f64 = 1e7;
@@ -78,6 +85,27 @@ pub fn plan_elements(s: &Scenario, plan: &Plan) -> f64 {
         .iter()
         .map(|&n| n as f64)
         .sum()
+}
+
+impl Estimate {
+    /// The estimate with `--exact-envelope` (`src/solver/envelope.rs`): every step is
+    /// reconstructed, by the field transform on a uniform modal string, by row products at the
+    /// field nodes on other modal runs; the physical loop steps every step anyway.
+    pub fn with_exact_envelope(mut self, s: &Scenario) -> Self {
+        if !self.modal {
+            return self;
+        }
+        let closed_form = s.string.sections().len() == 1
+            && matches!(s.top, TopBoundary::Free | TopBoundary::Fixed);
+        let points = self.dofs.min(super::run::MAX_FIELD_POINTS as f64);
+        let ns = if closed_form {
+            NS_PER_DOF_STEP_EXACT_ENVELOPE_TRANSFORM
+        } else {
+            NS_PER_DOF_STEP_MODAL + NS_PER_NODE_DOF_STEP_EXACT_ENVELOPE_ROWS * points
+        };
+        self.loop_s = self.steps * self.dofs * ns * 1e-9;
+        self
+    }
 }
 
 /// The estimate of `run` for a scenario, its plan and the duration.
