@@ -828,7 +828,7 @@ impl Refiner {
     /// The low modes' work state at `step` of the open stretch (as [`Refiner::rebuild`]).
     fn rebuild_low(&mut self, step: u64) {
         let nl = self.nl;
-        let mut d = match self.l_step {
+        let d = match self.l_step {
             Some(w) if w <= step => step - w,
             _ => {
                 self.lu.copy_from_slice(&self.st_u[..nl]);
@@ -837,22 +837,13 @@ impl Refiner {
             }
         };
         self.l_step = Some(step);
-        let top = LEVELS - 1;
-        while d >= 1 << top {
-            self.levels[top].apply(&mut self.lu, &mut self.lv);
-            d -= 1 << top;
-        }
-        for l in 0..top {
-            if (d >> l) & 1 == 1 {
-                self.levels[l].apply(&mut self.lu, &mut self.lv);
-            }
-        }
+        advance(&self.levels, &mut self.lu, &mut self.lv, d);
     }
 
     /// The work state at `step` of the open stretch, rebuilt from its start (or advanced
     /// from the work state when that is not later).
     fn rebuild(&mut self, step: u64) {
-        let mut d = match self.w_step {
+        let d = match self.w_step {
             Some(w) if w <= step => step - w,
             _ => {
                 self.wu.copy_from_slice(&self.st_u);
@@ -861,15 +852,21 @@ impl Refiner {
             }
         };
         self.w_step = Some(step);
-        let top = LEVELS - 1;
-        while d >= 1 << top {
-            self.levels[top].apply(&mut self.wu, &mut self.wv);
-            d -= 1 << top;
-        }
-        for l in 0..top {
-            if (d >> l) & 1 == 1 {
-                self.levels[l].apply(&mut self.wu, &mut self.wv);
-            }
+        advance(&self.levels, &mut self.wu, &mut self.wv, d);
+    }
+}
+
+/// Advances `(u, v)` (the leading modes, as long as `u`) by `d` force-free steps: one level
+/// per set bit of `d`, the top level repeatedly above it.
+fn advance(levels: &[Maps], u: &mut [f64], v: &mut [f64], mut d: u64) {
+    let top = LEVELS - 1;
+    while d >= 1 << top {
+        levels[top].apply(u, v);
+        d -= 1 << top;
+    }
+    for (l, level) in levels.iter().enumerate().take(top) {
+        if (d >> l) & 1 == 1 {
+            level.apply(u, v);
         }
     }
 }
