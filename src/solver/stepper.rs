@@ -253,10 +253,16 @@ enum Kernel {
     General,
 }
 
-/// Precomputed inverse pivots of a diagonal Newmark system (one fused pass per step).
+/// Precomputed inverse pivots of a diagonal Newmark system (one fused pass per step), and the
+/// sums over the modes that the coupled step's energy increments need (see
+/// [`Stepper::step_diagonal_coupled`]).
 #[derive(Debug, Clone)]
 struct DiagonalKernel {
     inv_s: Vec<f64>,
+    /// `g . f_const` (`g = S^-1 b`).
+    gf: f64,
+    /// `sum c g²`.
+    cgg: f64,
 }
 
 /// The effective matrix is not positive definite.
@@ -280,7 +286,11 @@ impl Stepper {
             let inv_s: Vec<f64> = (0..n)
                 .map(|i| 1.0 / (sys.m.diag[i] + a_c * sys.c.diag[i] + a_k * sys.k.diag[i]))
                 .collect();
-            Kernel::Diagonal(DiagonalKernel { inv_s })
+            Kernel::Diagonal(DiagonalKernel {
+                inv_s,
+                gf: 0.0,
+                cgg: 0.0,
+            })
         } else if let Some(k) = p
             .method
             .is_explicit()
@@ -299,6 +309,11 @@ impl Stepper {
         let mut g = sys.b.clone();
         s.solve_in_place(&mut g);
         let bg = sys.b.iter().zip(&g).map(|(p, q)| p * q).sum();
+        let mut kernel = kernel;
+        if let Kernel::Diagonal(d) = &mut kernel {
+            d.gf = g.iter().zip(&sys.f_const).map(|(p, q)| p * q).sum();
+            d.cgg = g.iter().zip(&sys.c.diag).map(|(p, c)| c * p * p).sum();
+        }
         Ok(Self {
             p,
             dt,
@@ -369,7 +384,112 @@ impl Stepper {
         st: &mut State,
         load: &mut dyn BottomLoad,
     ) -> Result<(), String> {
+        if matches!(self.kernel, Kernel::Diagonal(_)) {
+            return self.step_diagonal_coupled(st, load);
+        }
         self.step_general(st, Drive::Coupled(load))
+    }
+
+    /// [`Stepper::step_coupled`] through the general generalised-alpha step (the reference the
+    /// fused diagonal kernel is tested against).
+    #[doc(hidden)]
+    pub fn step_coupled_general(
+        &mut self,
+        st: &mut State,
+        load: &mut dyn BottomLoad,
+    ) -> Result<(), String> {
+        self.step_general(st, Drive::Coupled(load))
+    }
+
+    /// The coupled step of a diagonal Newmark system (the modal formulation) in two passes.
+    ///
+    /// Pass 1 advances every mode with `F_{n+1} = 0` (`a0 = (f - k u* - c v*) / s`,
+    /// `u0 = u* + beta dt² a0`, `v0 = v* + gamma dt a0`), stores that state and sums the bottom
+    /// functional `b . u0`, `b . v0` and the energy terms; the load then solves for `F` against
+    /// `u_b = b . u0 + beta dt² (b . g) F`, `v_b = b . v0 + gamma dt (b . g) F`, and pass 2 (only
+    /// for `F != 0`) adds `F g` to the accelerations (`beta dt² F g`, `gamma dt F g` to `u`, `v`).
+    /// With `du = du0 + beta dt² F g` and `v_n + v_{n+1} = (v_n + v0) + gamma dt F g` the
+    /// stepper's midpoint increments are polynomials in `F`:
+    ///
+    /// ```text
+    /// work = f_mid (b.du0 + beta dt² F b.g) + f.du0 + beta dt² F g.f,   f_mid = (F_n + F) / 2
+    /// diss = (sum c du0 (v_n + v0) + F sum c g (beta dt² (v_n + v0) + gamma dt du0)
+    ///         + F² beta dt² gamma dt sum c g²) / 2
+    /// ```
+    ///
+    /// The same arithmetic as the general step with zero off-diagonals, to rounding.
+    fn step_diagonal_coupled(
+        &mut self,
+        st: &mut State,
+        load: &mut dyn BottomLoad,
+    ) -> Result<(), String> {
+        let Kernel::Diagonal(kernel) = &self.kernel else {
+            return Err("internal: the fused coupled step needs the diagonal kernel".into());
+        };
+        let AlphaParams { beta, gamma, .. } = self.p;
+        let dt = self.dt;
+        let n = st.u.len();
+        let (c_u, c_v) = (dt * dt * (0.5 - beta), dt * (1.0 - gamma));
+        let (bd, gd) = (beta * dt * dt, gamma * dt);
+        let (c, k) = (&self.sys.c.diag[..n], &self.sys.k.diag[..n]);
+        let (b, fc, inv_s, g) = (
+            &self.sys.b[..n],
+            &self.sys.f_const[..n],
+            &kernel.inv_s[..n],
+            &self.g[..n],
+        );
+        let (u, v, a) = (&mut st.u[..n], &mut st.v[..n], &mut st.a[..n]);
+        // Sums in lanes of four (vectorised): b.u0, b.v0, b.du0, f.du0, the two damping sums.
+        let mut acc = [[0.0f64; 4]; 6];
+        let lanes = n / 4 * 4;
+        let mut mode = |i: usize, l: usize, acc: &mut [[f64; 4]; 6]| {
+            let us = u[i] + dt * v[i] + c_u * a[i];
+            let vs = v[i] + c_v * a[i];
+            let a0 = (fc[i] - k[i] * us - c[i] * vs) * inv_s[i];
+            let u0 = us + bd * a0;
+            let v0 = vs + gd * a0;
+            let du0 = u0 - u[i];
+            let vsum = v[i] + v0;
+            acc[0][l] += b[i] * u0;
+            acc[1][l] += b[i] * v0;
+            acc[2][l] += b[i] * du0;
+            acc[3][l] += fc[i] * du0;
+            acc[4][l] += c[i] * du0 * vsum;
+            acc[5][l] += c[i] * g[i] * (bd * vsum + gd * du0);
+            u[i] = u0;
+            v[i] = v0;
+            a[i] = a0;
+        };
+        for i0 in (0..lanes).step_by(4) {
+            for l in 0..4 {
+                mode(i0 + l, l, &mut acc);
+            }
+        }
+        for i in lanes..n {
+            mode(i, 0, &mut acc);
+        }
+        let sum = |x: &[f64; 4]| (x[0] + x[1]) + (x[2] + x[3]);
+        let [ub, vb, w_b, w_f, d0, d1] = acc.map(|x| sum(&x));
+        let w = self.bg;
+        let f = load.solve((st.step + 1) as f64 * dt, ub, bd * w, vb, gd * w)?;
+        if !f.is_finite() {
+            return Err(format!("the bottom load returned a non-finite force {f}"));
+        }
+        if f != 0.0 {
+            let (ku, kv) = (bd * f, gd * f);
+            for i in 0..n {
+                a[i] += f * g[i];
+                u[i] += ku * g[i];
+                v[i] += kv * g[i];
+            }
+        }
+        let f_mid = 0.5 * (st.force + f);
+        st.work += f_mid * (w_b + bd * f * w) + w_f + bd * f * kernel.gf;
+        st.dissipated += 0.5 * (d0 + f * d1 + f * f * bd * gd * kernel.cgg);
+        st.force = f;
+        st.step += 1;
+        st.t = st.step as f64 * dt;
+        Ok(())
     }
 
     fn step_general(&mut self, st: &mut State, drive: Drive<'_>) -> Result<(), String> {
@@ -532,5 +652,136 @@ impl Stepper {
         st.force = force_next;
         st.step += 1;
         st.t = st.step as f64 * dt;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{BodySpec, ContactLaw, ContactModel, ContactSpec, RockLaw, StringLoad};
+
+    /// The modal system of the paper's free-free string (128.07 m, Table 1, `zeta = 0.001`,
+    /// the feed force 2608.3 N on the top) with `modes` modes: `M = I`, `K = omega²`,
+    /// `C = 2 zeta omega`, `b = X(l)`, `f = X(0) F_feed` (docs/physics.md §2).
+    fn paper_modes(modes: usize) -> LinearSystem {
+        let (l, s, rho, e): (f64, f64, f64, f64) = (128.07, 0.0057, 7850.0, 2.06e11);
+        let a = (e / rho).sqrt();
+        let m = rho * s * l;
+        let x_at = |i: usize, x: f64| {
+            if i == 0 {
+                1.0 / m.sqrt()
+            } else {
+                (2.0 / m).sqrt() * (i as f64 * std::f64::consts::PI * x / l).cos()
+            }
+        };
+        let omega: Vec<f64> = (0..modes)
+            .map(|i| i as f64 * std::f64::consts::PI * a / l)
+            .collect();
+        LinearSystem {
+            m: Tri {
+                diag: vec![1.0; modes],
+                off: vec![0.0; modes - 1],
+            },
+            c: Tri {
+                diag: omega.iter().map(|w| 2.0 * 0.001 * w).collect(),
+                off: vec![0.0; modes - 1],
+            },
+            k: Tri {
+                diag: omega.iter().map(|w| w * w).collect(),
+                off: vec![0.0; modes - 1],
+            },
+            b: (0..modes).map(|i| x_at(i, l)).collect(),
+            f_const: (0..modes).map(|i| x_at(i, 0.0) * 2608.3).collect(),
+        }
+    }
+
+    /// The train of scenarios/contact-paper-128m.toml with the given string load.
+    fn paper_train(string_load: StringLoad) -> ContactSpec {
+        let law = |k: f64| ContactLaw {
+            stiffness_n_m: k,
+            derived: false,
+            gap_m: 0.0,
+            damping_n_s_m: 0.0,
+        };
+        ContactSpec {
+            piston: BodySpec::Rigid { mass_kg: 12.0 },
+            bit: BodySpec::Rigid { mass_kg: 22.44 },
+            piston_bit: law(1.7909e9),
+            string_load,
+            rock: RockLaw {
+                loading_stiffness_n_m: 4.4416e7,
+                unloading_stiffness_n_m: 4.4491e7,
+                gap_m: 0.0,
+            },
+            impact_velocity_m_s: 7.2,
+            period_s: 0.05,
+        }
+    }
+
+    fn max_abs(x: &[f64]) -> f64 {
+        x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    }
+
+    /// The fused coupled step of the diagonal kernel equals the general generalised-alpha step
+    /// to rounding over 5000 steps (20 ms: the first blow, its rebounds and the bit resting on
+    /// the string) for each string load. Tolerance 1e-12 relative to each quantity's largest
+    /// magnitude: the two differ by the order of additions (a few ulps per step, ~1e-16
+    /// relative), and the measured difference stays below ~1e-13 over these steps; a wrong
+    /// gain or energy term shows at 1e-3 or more.
+    #[test]
+    fn fused_coupled_modal_step_equals_the_general_step() {
+        let dt = 4e-6;
+        let loads = [
+            StringLoad::Contact(ContactLaw {
+                stiffness_n_m: 2.4038e9,
+                derived: false,
+                gap_m: 0.0,
+                damping_n_s_m: 0.0,
+            }),
+            StringLoad::NetForce,
+            StringLoad::Striker(ContactLaw {
+                stiffness_n_m: 2.4038e9,
+                derived: false,
+                gap_m: 0.0,
+                damping_n_s_m: 50.0,
+            }),
+        ];
+        for load in loads {
+            let sys = paper_modes(301);
+            let p = AlphaParams::average_acceleration();
+            let mut fused = Stepper::new(sys.clone(), p, dt).expect("positive definite");
+            let mut general = Stepper::new(sys, p, dt).expect("positive definite");
+            assert!(matches!(fused.kernel, Kernel::Diagonal(_)));
+            let spec = paper_train(load);
+            let mut m1 = ContactModel::new(&spec, dt).expect("model");
+            let mut m2 = ContactModel::new(&spec, dt).expect("model");
+            let f0 = m1.solve(0.0, 0.0, 0.0, 0.0, 0.0).expect("start");
+            assert_eq!(m2.solve(0.0, 0.0, 0.0, 0.0, 0.0).expect("start"), f0);
+            let mut s1 = fused.rest(f0).expect("rest");
+            let mut s2 = general.rest(f0).expect("rest");
+            let (mut worst, mut f_peak, mut closed) = (0.0f64, 0.0f64, 0u32);
+            for _ in 0..5000 {
+                fused.step_coupled(&mut s1, &mut m1).expect("fused step");
+                general
+                    .step_coupled_general(&mut s2, &mut m2)
+                    .expect("general step");
+                f_peak = f_peak.max(s2.force.abs());
+                closed += u32::from(s2.force != 0.0);
+                for (x, y) in [(&s1.u, &s2.u), (&s1.v, &s2.v), (&s1.a, &s2.a)] {
+                    let d: Vec<f64> = x.iter().zip(y.iter()).map(|(p, q)| p - q).collect();
+                    worst = worst.max(max_abs(&d) / max_abs(y).max(1e-300));
+                }
+                for (x, y) in [(s1.work, s2.work), (s1.dissipated, s2.dissipated)] {
+                    worst = worst.max((x - y).abs() / y.abs().max(1e-300));
+                }
+                worst = worst.max((s1.force - s2.force).abs() / f_peak.max(1e-300));
+            }
+            assert!(
+                f_peak > 1e4 && closed > 20,
+                "{load:?}: peak {f_peak} N, {closed} steps loaded"
+            );
+            assert!(worst < 1e-12, "{load:?}: fused vs general {worst:e}");
+            eprintln!("{}: fused vs general {worst:.2e} (peak force {f_peak:.4e} N, {closed} loaded steps)", load.name());
+        }
     }
 }
