@@ -387,6 +387,9 @@ pub struct ContactModel {
     record_events: bool,
     finished: Vec<BlowSummary>,
     keep_blows: bool,
+    /// The string's force before the last [`ContactModel::step_train`] (its work is booked by
+    /// [`ContactModel::string_stepped`]).
+    f_s_pending: f64,
 }
 
 /// The affine responses of one step (see the module doc).
@@ -566,6 +569,7 @@ impl ContactModel {
             record_events: false,
             finished: Vec::new(),
             keep_blows: true,
+            f_s_pending: 0.0,
         })
     }
 
@@ -1123,15 +1127,26 @@ impl ContactModel {
             self.launch(t_now);
         }
         let a = self.predict(u0, gu, v0, gv);
-        let (mut f, p) = match self.solve_active_set(&a) {
+        let (f, p) = self.solve_forces(&a, t_next)?;
+        Ok(self.commit_step(f, p, &a, t_next))
+    }
+
+    /// The forces of the predicted step (active set, else every branch).
+    fn solve_forces(&mut self, a: &StepAffine, t_next: f64) -> Result<([f64; 3], Pieces), String> {
+        let (mut f, p) = match self.solve_active_set(a) {
             Some(found) => found,
-            None => self.solve_exhaustive(&a, t_next)?,
+            None => self.solve_exhaustive(a, t_next)?,
         };
         if self.striker {
             // idle interfaces: exactly zero (the elimination leaves round-off there)
             f[0] = 0.0;
             f[2] = 0.0;
         }
+        Ok((f, p))
+    }
+
+    /// Accepts the solved step: bodies, ledger, events; returns the force on the string.
+    fn commit_step(&mut self, mut f: [f64; 3], p: Pieces, a: &StepAffine, t_next: f64) -> f64 {
         // The paper's net force: F_bs = max(F_b - F_a, 0), not acting back on the bit.
         let f_bit_top = f[0] + f[1];
         if self.bit_string.is_none() {
@@ -1139,13 +1154,111 @@ impl ContactModel {
         }
         self.piston.commit(0.0, -f[0]);
         self.bit.commit(f_bit_top, -f[2]);
-        self.commit_ledger(&f, &a);
+        self.commit_ledger(&f, a);
         self.record_events(&f, t_next);
         self.f = f;
         self.pieces = p;
         self.t = t_next;
         self.stats.steps += 1;
-        Ok(-f[1])
+        -f[1]
+    }
+
+    /// Whether the string's load comes from the train alone (`string_load = "net_force"`): the
+    /// train is then stepped on its own ([`ContactModel::step_train`]).
+    pub fn one_way(&self) -> bool {
+        self.bit_string.is_none()
+    }
+
+    /// Whether the contact that loads the string carries a force now.
+    pub fn string_loaded(&self) -> bool {
+        self.f[1] != 0.0
+    }
+
+    /// Whether the step that ends at `t_next_s` launches a blow.
+    pub fn launches_at(&self, t_next_s: f64) -> bool {
+        t_next_s - self.dt >= self.next_launch_s - 0.5 * self.dt
+    }
+
+    /// The checks of [`BottomLoad::solve`] for a step after the start.
+    fn check_next(&self, t_next_s: f64) -> Result<(), String> {
+        let expected = self.t + self.dt;
+        if !self.started || (t_next_s - expected).abs() > 1e-6 * self.dt {
+            return Err(format!(
+                "the contact model was built for dt = {:e} s but was asked for t = {t_next_s:e} s after t = {:e} s",
+                self.dt, self.t
+            ));
+        }
+        Ok(())
+    }
+
+    /// One-way load (`net_force`): steps the train alone to `t_next_s` and returns the force
+    /// on the string's bottom node along +x (`-max(F_b - F_a, 0)`). The train does not feel
+    /// the string, so this is the step [`BottomLoad::solve`] takes; only the string's work of
+    /// the step waits for the string's bottom displacement ([`ContactModel::string_stepped`]
+    /// after the string's step, or [`ContactModel::set_string_bottom`] after a jump of the
+    /// string over force-free steps, whose work is zero).
+    pub fn step_train(&mut self, t_next_s: f64) -> Result<f64, String> {
+        if !self.one_way() {
+            return Err("internal: step_train is for the one-way (net_force) load".into());
+        }
+        self.check_next(t_next_s)?;
+        self.f_s_pending = -self.f[1];
+        // the string's bottom held where it was: the step's string work is booked later
+        self.step(t_next_s, self.u_s, 0.0, 0.0, 0.0)
+    }
+
+    /// After [`ContactModel::step_train`]: the string took its step with the returned force;
+    /// `u0`, `gu` are that step's affine bottom response (`u_b = u0 + gu F`). Books the string's
+    /// trapezoidal work of the step as [`BottomLoad::solve`] does.
+    pub fn string_stepped(&mut self, u0: f64, gu: f64) {
+        let us = u0 + (-gu) * self.f[1];
+        let f_s_new = -self.f[1];
+        let string_work = 0.5 * (self.f_s_pending + f_s_new) * (us - self.u_s);
+        self.ledger.string_work_j += string_work;
+        self.blow.string_energy_j += string_work;
+        self.u_s = us;
+    }
+
+    /// Two-way load (`contact`, `striker`): takes the step to `t_next_s` with the string's
+    /// contact open if that is proven for every string bottom displacement `<= u_s_upper_m`
+    /// (the caller's bound of the string's bottom at `t_next_s`), and returns `true`; the
+    /// train is then stepped alone (its forces do not depend on the string while the contact
+    /// is open, and the step is the unique solution of the coupled step). Returns `false` and
+    /// leaves the model as it was when the contact carries a force now, the step launches a
+    /// blow, or the bound does not keep the closure `< 0`. After a run of such steps the
+    /// caller sets the string's true bottom ([`ContactModel::set_string_bottom`]).
+    pub fn step_open(&mut self, t_next_s: f64, u_s_upper_m: f64) -> Result<bool, String> {
+        if self.one_way() || self.f[1] != 0.0 || self.launches_at(t_next_s) {
+            return Ok(false);
+        }
+        self.check_next(t_next_s)?;
+        let stats = self.stats;
+        let a = self.predict(u_s_upper_m, 0.0, 0.0, 0.0);
+        let found = self.solve_forces(&a, t_next_s);
+        let proven = match &found {
+            Ok((f, p)) => f[1] == 0.0 && !p.bs && a.d_bs.at(f) < 0.0,
+            Err(_) => false,
+        };
+        match found {
+            Ok((f, p)) if proven => {
+                self.commit_step(f, p, &a, t_next_s);
+                Ok(true)
+            }
+            _ => {
+                self.stats = stats;
+                Ok(false)
+            }
+        }
+    }
+
+    /// Sets the string's bottom displacement (after the string jumped over force-free steps):
+    /// the reference of the next step's string work and, two-way, the closure of the string's
+    /// contact.
+    pub fn set_string_bottom(&mut self, u_s_m: f64) {
+        self.u_s = u_s_m;
+        if let Some(l) = self.bit_string.as_ref() {
+            self.d_bs = (u_s_m - self.bit.u[0]) - l.gap_m;
+        }
     }
 
     /// Books the step's trapezoidal work and the blow's figures, and accepts the positions.

@@ -371,6 +371,9 @@ pub struct RunStats {
     /// `verify_extrema_bounds(true)`; 0 otherwise).
     pub extrema_bound_checks: u64,
     pub extrema_bound_violations: u64,
+    /// Contact runs in modal coordinates: steps the string jumped over while it carried no
+    /// force (the train stepped alone).
+    pub contact_jumped_steps: u64,
 }
 
 /// How to turn the state into physical output.
@@ -1361,6 +1364,9 @@ pub struct Simulation<'m, 'f> {
     rigid_mode: Option<usize>,
     /// The accelerations are stale after a jump (only a step needs them).
     a_stale: bool,
+    /// Contact runs: (steps left before the open-contact bound is tried again, back-off).
+    open_backoff: (u64, u64),
+
     started: bool,
     stats: RunStats,
 }
@@ -1440,7 +1446,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
         let jumper = (matches!(recon, Reconstruct::Rows { .. })
             && opts.jumps
             && newmark
-            && matches!(forcing, Forcing::Prescribed(_)))
+            && matches!(forcing, Forcing::Prescribed(_) | Forcing::Contact(_)))
         .then(|| {
             let max_jump = clock.sample_every.min(clock.steps_total.max(1));
             Jumper::new(
@@ -1524,6 +1530,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
             clock,
             rigid_mode,
             a_stale: false,
+            open_backoff: (0, 1),
             started: false,
             stats: RunStats {
                 dofs: n,
@@ -1644,6 +1651,9 @@ impl<'m, 'f> Simulation<'m, 'f> {
     /// before the force acts again). Returns the length of a jump that ended at the new state
     /// (0 after a step).
     fn advance(&mut self, observer: &mut dyn Observer) -> Result<u64, SolverError> {
+        if self.jumper.is_some() && matches!(self.forcing, Forcing::Contact(_)) {
+            return self.advance_contact(observer);
+        }
         let dt = self.spec.dt_s;
         let st = &mut self.st;
         let f = match &mut self.forcing {
@@ -1722,6 +1732,185 @@ impl<'m, 'f> Simulation<'m, 'f> {
             jumped = 0;
         }
         Ok(jumped)
+    }
+
+    /// [`Simulation::advance`] for the contact model in modal coordinates with jumps: the
+    /// train is stepped alone while the string carries no force, and the string jumps over
+    /// those steps exactly as on the prescribed path (up to the next output). One-way
+    /// (`net_force`): the train never feels the string, so every step is a train step
+    /// ([`ContactModel::step_train`]) and the string steps with its force where it is not 0.
+    /// Two-way (`contact`, `striker`): a step is taken by the train alone only where the
+    /// string's contact is proven open against a bound of the string's bottom
+    /// ([`crate::solver::stepper::FreeBottomBound`], [`ContactModel::step_open`]); the first
+    /// step that is not proven is a coupled step from the state the jump reached.
+    fn advance_contact(&mut self, observer: &mut dyn Observer) -> Result<u64, SolverError> {
+        let dt = self.spec.dt_s;
+        let (z0, e) = (self.st.step, self.clock.next_event(self.st.step));
+        let Forcing::Contact(m) = &mut self.forcing else {
+            return Ok(0);
+        };
+        let err = |step: u64| {
+            move |message| SolverError::BottomLoad {
+                time_s: step as f64 * dt,
+                step,
+                message,
+            }
+        };
+        let mut z = z0;
+        // One-way: the train has been stepped to z + 1 with this force on the string.
+        let mut f_next = None;
+        if m.one_way() {
+            while z < e {
+                let f = m.step_train((z + 1) as f64 * dt).map_err(err(z))?;
+                if f != 0.0 || self.st.force != 0.0 {
+                    f_next = Some(f);
+                    break;
+                }
+                z += 1;
+            }
+        } else if self.st.force == 0.0 && !m.string_loaded() {
+            if self.open_backoff.0 > 0 {
+                self.open_backoff.0 -= 1;
+            } else {
+                z = self.open_run(z0, e, observer)?;
+                // A bound that proves nothing is not tried again for a while (doubling, at
+                // most 64 steps): it costs a pass over the modes.
+                self.open_backoff = if z == z0 {
+                    let next = (self.open_backoff.1 * 2).min(64);
+                    (next, next)
+                } else {
+                    (0, 1)
+                };
+            }
+        }
+        let mut jumped = 0;
+        if z > self.st.step {
+            jumped = z - self.st.step;
+            self.jump_string(z);
+            self.stats.contact_jumped_steps += jumped;
+        }
+        if z == e && f_next.is_none() {
+            return Ok(jumped);
+        }
+        if jumped > 0 {
+            self.out.track_step(&self.st, jumped, observer)?;
+        }
+        self.step_contact(f_next)?;
+        Ok(0)
+    }
+
+    /// Two-way contact from step `z0` (string force-free, contact open): steps the train alone
+    /// while the bound of the string's bottom proves the contact open, up to `e`; returns the
+    /// step reached. Where a bound built earlier in the interval fails, the string jumps to
+    /// the train's step and a fresh (tighter) bound is tried from there.
+    fn open_run(
+        &mut self,
+        z0: u64,
+        e: u64,
+        observer: &mut dyn Observer,
+    ) -> Result<u64, SolverError> {
+        let dt = self.spec.dt_s;
+        let horizon = self.clock.sample_every as f64 * dt;
+        let mut z = z0;
+        while z < e {
+            if z > self.st.step {
+                let jumped = z - self.st.step;
+                self.jump_string(z);
+                self.stats.contact_jumped_steps += jumped;
+                self.out.track_step(&self.st, jumped, observer)?;
+            }
+            let Some(bound) = self.stepper.free_bottom_bound(&self.st, horizon) else {
+                break;
+            };
+            let Forcing::Contact(m) = &mut self.forcing else {
+                break;
+            };
+            let zs = z;
+            while z < e {
+                let upper = bound.upper((z + 1 - zs) as f64 * dt);
+                let open = m.step_open((z + 1) as f64 * dt, upper).map_err(|message| {
+                    SolverError::BottomLoad {
+                        time_s: z as f64 * dt,
+                        step: z,
+                        message,
+                    }
+                })?;
+                if !open {
+                    break;
+                }
+                z += 1;
+            }
+            if z == zs {
+                break;
+            }
+        }
+        Ok(z)
+    }
+
+    /// Jumps the string (force-free) from its step to step `z` and tells the contact model
+    /// where the string's bottom is.
+    fn jump_string(&mut self, z: u64) {
+        let (Some(jumper), Forcing::Contact(m)) = (&self.jumper, &mut self.forcing) else {
+            return;
+        };
+        let st = &mut self.st;
+        if let Some(t) = self.out.tracker.as_mut() {
+            t.before_jump(st.step, &st.u, &st.v);
+        }
+        let (w, d) = jumper.jump(&mut st.u, &mut st.v, z - st.step);
+        st.work += w;
+        st.dissipated += d;
+        st.step = z;
+        st.t = z as f64 * self.spec.dt_s;
+        st.force = 0.0;
+        if let Some(r) = self.rigid_mode {
+            st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
+        }
+        self.a_stale = true;
+        m.set_string_bottom(dot4(&self.stepper.system().b, &st.u));
+    }
+
+    /// One coupled step of the string from its current step: with the force the one-way train
+    /// already took (`f_next`), else solved with the contact model.
+    fn step_contact(&mut self, f_next: Option<f64>) -> Result<(), SolverError> {
+        let (Some(jumper), Forcing::Contact(m)) = (&self.jumper, &mut self.forcing) else {
+            return Ok(());
+        };
+        let st = &mut self.st;
+        if self.a_stale {
+            jumper.accel_into(&st.u, &st.v, &mut st.a);
+            self.a_stale = false;
+        }
+        let (t, step) = (st.t, st.step);
+        let res = match f_next {
+            Some(f) => self
+                .stepper
+                .step_coupled(st, &mut TrainStepped { m, f }),
+            None => self.stepper.step_coupled(st, &mut **m),
+        };
+        res.map_err(|message| SolverError::BottomLoad {
+            time_s: t,
+            step,
+            message,
+        })?;
+        if let Some(t) = self.out.tracker.as_mut() {
+            t.stepped();
+        }
+        Ok(())
+    }
+}
+
+/// The string's side of a one-way contact step whose train step is taken
+/// ([`ContactModel::step_train`]): returns that force and books the string's work.
+struct TrainStepped<'a> {
+    m: &'a mut ContactModel,
+    f: f64,
+}
+
+impl BottomLoad for TrainStepped<'_> {
+    fn solve(&mut self, _t: f64, u0: f64, gu: f64, _v0: f64, _gv: f64) -> Result<f64, String> {
+        self.m.string_stepped(u0, gu);
+        Ok(self.f)
     }
 }
 

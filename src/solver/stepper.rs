@@ -217,6 +217,8 @@ pub struct Stepper {
     cw: Vec<f64>,
     u_old: Vec<f64>,
     v_old: Vec<f64>,
+    /// Tables of [`Stepper::free_bottom_bound`] (built at its first call).
+    bound: Option<BoundTables>,
 }
 
 /// A bottom load that depends on the motion of the bottom node (a contact model), solved
@@ -263,6 +265,244 @@ struct DiagonalKernel {
     gf: f64,
     /// `sum c g²`.
     cgg: f64,
+}
+
+/// Pass 1 of [`Stepper::step_diagonal_coupled`] over the modes: the `F_{n+1} = 0` step and
+/// its sums, in lanes of four (the same code for the baseline target and with AVX2, chosen at
+/// run time; no fused multiply-add, so both give the same bits).
+struct CoupledPass<'s> {
+    dt: f64,
+    c_u: f64,
+    c_v: f64,
+    bd: f64,
+    gd: f64,
+    c: &'s [f64],
+    k: &'s [f64],
+    b: &'s [f64],
+    fc: &'s [f64],
+    inv_s: &'s [f64],
+    g: &'s [f64],
+}
+
+impl CoupledPass<'_> {
+    /// Returns the lane sums of `b.u0`, `b.v0`, `b.du0`, `f.du0`, `sum c du0 (v_n + v0)`,
+    /// `sum c g (beta dt² (v_n + v0) + gamma dt du0)`.
+    fn run(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> [[f64; 4]; 6] {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the pass only reads and writes
+            // the slices it is given.
+            return unsafe { self.run_avx2(u, v, a) };
+        }
+        self.body(u, v, a)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> [[f64; 4]; 6] {
+        self.body(u, v, a)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lanes of partial sums, indexed like the modes
+    fn body(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> [[f64; 4]; 6] {
+        let n = u.len().min(v.len()).min(a.len()).min(self.g.len());
+        let (c, k, b, fc, inv_s, g) = (
+            &self.c[..n],
+            &self.k[..n],
+            &self.b[..n],
+            &self.fc[..n],
+            &self.inv_s[..n],
+            &self.g[..n],
+        );
+        let (u, v, a) = (&mut u[..n], &mut v[..n], &mut a[..n]);
+        let (dt, c_u, c_v, bd, gd) = (self.dt, self.c_u, self.c_v, self.bd, self.gd);
+        let mut acc = [[0.0f64; 4]; 6];
+        let lanes = n / 4 * 4;
+        let mut i = 0;
+        while i < n {
+            // lanes of four, then the rest on lane 0
+            let width = if i < lanes { 4 } else { 1 };
+            for l in 0..width {
+                let j = i + l;
+                let us = u[j] + dt * v[j] + c_u * a[j];
+                let vs = v[j] + c_v * a[j];
+                let a0 = (fc[j] - k[j] * us - c[j] * vs) * inv_s[j];
+                let u0 = us + bd * a0;
+                let v0 = vs + gd * a0;
+                let du0 = u0 - u[j];
+                let vsum = v[j] + v0;
+                acc[0][l] += b[j] * u0;
+                acc[1][l] += b[j] * v0;
+                acc[2][l] += b[j] * du0;
+                acc[3][l] += fc[j] * du0;
+                acc[4][l] += c[j] * du0 * vsum;
+                acc[5][l] += c[j] * g[j] * (bd * vsum + gd * du0);
+                u[j] = u0;
+                v[j] = v0;
+                a[j] = a0;
+            }
+            i += width;
+        }
+        acc
+    }
+}
+
+/// An upper bound of the string's bottom displacement `u_b = b . u` at every step of a
+/// force-free interval (`F = 0` at each step time) that starts from the state it was built
+/// from ([`Stepper::free_bottom_bound`]), for average acceleration in modal coordinates.
+///
+/// With `F = 0` each elastic mode (`k > 0`, `c >= 0`) in `r = u - f/k` keeps
+/// `E = v² + k r²` non-increasing: the trapezoidal rule gives `u_{n+1} - u_n = dt (v_n +
+/// v_{n+1}) / 2` and `v_{n+1} - v_n = dt (a_n + a_{n+1}) / 2` with `a = -k r - c v`, so
+/// `E_{n+1} - E_n = -c dt (v_n + v_{n+1})² / 2 <= 0`. Hence `|r_n| <= A = sqrt(E_0 / k)` and
+/// `|u_n - u_0| <= min(2 A, n dt sqrt(k) A)` (each step moves `u` by at most
+/// `dt max |v| <= dt sqrt(E_0)`). A mode with `k = 0` (the rigid body, `c = 0`) moves exactly
+/// as `u_0 + v_0 t + f t² / 2`. Summing with `|b|`:
+///
+/// ```text
+/// u_b(t) <= min( R(t) + C + sum |b| A ,
+///                u_b(0) + (R(t) - R(0)) + t sum_{low} |b| sqrt(k) A + 2 sum_{high} |b| A )
+/// ```
+///
+/// `R` the rigid modes' part, `C = sum b f/k`; "low" are the modes with `sqrt(k) horizon <= 2`.
+/// A relative margin of 1e-9 of the magnitudes covers rounding (a step rounds at ~1e-16
+/// relative, a jump at ~1e-15).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeBottomBound {
+    base: f64,
+    ur: f64,
+    vr: f64,
+    ar: f64,
+    c: f64,
+    c_abs: f64,
+    r: f64,
+    w_low: f64,
+    r_high: f64,
+}
+
+impl FreeBottomBound {
+    /// The bound at time `t_s` after the start of the interval.
+    pub fn upper(&self, t_s: f64) -> f64 {
+        let drift = self.vr * t_s + 0.5 * self.ar * t_s * t_s;
+        let global = self.ur + drift + self.c + self.r;
+        let local = self.base + drift + t_s * self.w_low + 2.0 * self.r_high;
+        let scale = self.ur.abs()
+            + self.base.abs()
+            + self.vr.abs() * t_s
+            + 0.5 * self.ar.abs() * t_s * t_s
+            + self.c_abs
+            + self.r
+            + t_s * self.w_low
+            + 2.0 * self.r_high;
+        global.min(local) + 1e-9 * scale
+    }
+}
+
+/// Per-mode tables of [`Stepper::free_bottom_bound`]: `ue = f/k`, `1/k`, `|b|`, and `|b| sqrt(k)`
+/// for the modes bounded by their speed (`sqrt(k) horizon <= 2`, else `|b|` in `high`); zero
+/// for the rigid modes, which are summed apart.
+#[derive(Debug, Clone)]
+struct BoundTables {
+    horizon_s: f64,
+    ue: Vec<f64>,
+    inv_k: Vec<f64>,
+    babs: Vec<f64>,
+    low: Vec<f64>,
+    high: Vec<f64>,
+    rigid: Vec<usize>,
+    c: f64,
+    c_abs: f64,
+}
+
+impl BoundTables {
+    fn new(sys: &LinearSystem, horizon_s: f64) -> Option<Self> {
+        let n = sys.b.len();
+        let mut t = Self {
+            horizon_s,
+            ue: vec![0.0; n],
+            inv_k: vec![0.0; n],
+            babs: vec![0.0; n],
+            low: vec![0.0; n],
+            high: vec![0.0; n],
+            rigid: Vec::new(),
+            c: 0.0,
+            c_abs: 0.0,
+        };
+        for i in 0..n {
+            let (b, k, c, f) = (sys.b[i], sys.k.diag[i], sys.c.diag[i], sys.f_const[i]);
+            if !(k >= 0.0 && c >= 0.0 && k.is_finite() && b.is_finite() && f.is_finite()) {
+                return None;
+            }
+            if k == 0.0 {
+                if c != 0.0 {
+                    return None;
+                }
+                t.rigid.push(i);
+                continue;
+            }
+            t.ue[i] = f / k;
+            t.inv_k[i] = 1.0 / k;
+            t.babs[i] = b.abs();
+            let omega = k.sqrt();
+            if omega * horizon_s <= 2.0 {
+                t.low[i] = b.abs() * omega;
+            } else {
+                t.high[i] = b.abs();
+            }
+            t.c += b * t.ue[i];
+            t.c_abs += (b * t.ue[i]).abs();
+        }
+        Some(t)
+    }
+
+    /// `b.u`, `sum |b| A`, `sum_low |b| sqrt(k) A`, `sum_high |b| A` with
+    /// `A = sqrt((u - ue)² + v²/k)`.
+    fn sums(&self, b: &[f64], u: &[f64], v: &[f64]) -> [f64; 4] {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the pass only reads the slices.
+            return unsafe { self.sums_avx2(b, u, v) };
+        }
+        self.sums_body(b, u, v)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sums_avx2(&self, b: &[f64], u: &[f64], v: &[f64]) -> [f64; 4] {
+        self.sums_body(b, u, v)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lanes of partial sums, indexed like the modes
+    fn sums_body(&self, b: &[f64], u: &[f64], v: &[f64]) -> [f64; 4] {
+        let n = self.ue.len().min(b.len()).min(u.len()).min(v.len());
+        let (b, u, v) = (&b[..n], &u[..n], &v[..n]);
+        let (ue, inv_k, babs, low, high) = (
+            &self.ue[..n],
+            &self.inv_k[..n],
+            &self.babs[..n],
+            &self.low[..n],
+            &self.high[..n],
+        );
+        let mut acc = [[0.0f64; 4]; 4];
+        let lanes = n / 4 * 4;
+        let mut i = 0;
+        while i < n {
+            let width = if i < lanes { 4 } else { 1 };
+            for l in 0..width {
+                let j = i + l;
+                let r = u[j] - ue[j];
+                let amp = (r * r + v[j] * v[j] * inv_k[j]).sqrt();
+                acc[0][l] += b[j] * u[j];
+                acc[1][l] += babs[j] * amp;
+                acc[2][l] += low[j] * amp;
+                acc[3][l] += high[j] * amp;
+            }
+            i += width;
+        }
+        acc.map(|x| (x[0] + x[1]) + (x[2] + x[3]))
+    }
 }
 
 /// The effective matrix is not positive definite.
@@ -330,6 +570,7 @@ impl Stepper {
             cw: vec![0.0; n],
             u_old: vec![0.0; n],
             v_old: vec![0.0; n],
+            bound: None,
         })
     }
 
@@ -340,6 +581,40 @@ impl Stepper {
     /// Time step in seconds.
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// The bound of the bottom displacement over a force-free interval from `st`
+    /// ([`FreeBottomBound`]); `horizon_s` picks the modes bounded by their speed (the tables
+    /// are built at the first call). `None` unless the system is diagonal, integrated with
+    /// average acceleration, `F = 0` at `st`, and every mode has `k >= 0`, `c >= 0` (`c = 0`
+    /// where `k = 0`).
+    pub fn free_bottom_bound(&mut self, st: &State, horizon_s: f64) -> Option<FreeBottomBound> {
+        let average = self.p.is_newmark() && self.p.beta == 0.25 && self.p.gamma == 0.5;
+        if !(matches!(self.kernel, Kernel::Diagonal(_)) && average && st.force == 0.0) {
+            return None;
+        }
+        if self.bound.as_ref().is_none_or(|t| t.horizon_s != horizon_s) {
+            self.bound = BoundTables::new(&self.sys, horizon_s);
+        }
+        let t = self.bound.as_ref()?;
+        let mut out = FreeBottomBound {
+            base: 0.0,
+            ur: 0.0,
+            vr: 0.0,
+            ar: 0.0,
+            c: t.c,
+            c_abs: t.c_abs,
+            r: 0.0,
+            w_low: 0.0,
+            r_high: 0.0,
+        };
+        [out.base, out.r, out.w_low, out.r_high] = t.sums(&self.sys.b, &st.u, &st.v);
+        for &i in &t.rigid {
+            out.ur += self.sys.b[i] * st.u[i];
+            out.vr += self.sys.b[i] * st.v[i];
+            out.ar += self.sys.b[i] * self.sys.f_const[i];
+        }
+        out.base.is_finite().then_some(out)
     }
 
     /// State at rest at `t = 0` with the consistent initial acceleration
@@ -439,35 +714,20 @@ impl Stepper {
             &self.g[..n],
         );
         let (u, v, a) = (&mut st.u[..n], &mut st.v[..n], &mut st.a[..n]);
-        // Sums in lanes of four (vectorised): b.u0, b.v0, b.du0, f.du0, the two damping sums.
-        let mut acc = [[0.0f64; 4]; 6];
-        let lanes = n / 4 * 4;
-        let mut mode = |i: usize, l: usize, acc: &mut [[f64; 4]; 6]| {
-            let us = u[i] + dt * v[i] + c_u * a[i];
-            let vs = v[i] + c_v * a[i];
-            let a0 = (fc[i] - k[i] * us - c[i] * vs) * inv_s[i];
-            let u0 = us + bd * a0;
-            let v0 = vs + gd * a0;
-            let du0 = u0 - u[i];
-            let vsum = v[i] + v0;
-            acc[0][l] += b[i] * u0;
-            acc[1][l] += b[i] * v0;
-            acc[2][l] += b[i] * du0;
-            acc[3][l] += fc[i] * du0;
-            acc[4][l] += c[i] * du0 * vsum;
-            acc[5][l] += c[i] * g[i] * (bd * vsum + gd * du0);
-            u[i] = u0;
-            v[i] = v0;
-            a[i] = a0;
+        let pass = CoupledPass {
+            dt,
+            c_u,
+            c_v,
+            bd,
+            gd,
+            c,
+            k,
+            b,
+            fc,
+            inv_s,
+            g,
         };
-        for i0 in (0..lanes).step_by(4) {
-            for l in 0..4 {
-                mode(i0 + l, l, &mut acc);
-            }
-        }
-        for i in lanes..n {
-            mode(i, 0, &mut acc);
-        }
+        let acc = pass.run(u, v, a);
         let sum = |x: &[f64; 4]| (x[0] + x[1]) + (x[2] + x[3]);
         let [ub, vb, w_b, w_f, d0, d1] = acc.map(|x| sum(&x));
         let w = self.bg;
