@@ -1883,9 +1883,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
         }
         let (t, step) = (st.t, st.step);
         let res = match f_next {
-            Some(f) => self
-                .stepper
-                .step_coupled(st, &mut TrainStepped { m, f }),
+            Some(f) => self.stepper.step_coupled(st, &mut TrainStepped { m, f }),
             None => self.stepper.step_coupled(st, &mut **m),
         };
         res.map_err(|message| SolverError::BottomLoad {
