@@ -1773,10 +1773,10 @@ impl<'m, 'f> Simulation<'m, 'f> {
                 self.open_backoff.0 -= 1;
             } else {
                 z = self.open_run(z0, e, observer)?;
-                // A bound that proves nothing is not tried again for a while (doubling, at
-                // most 64 steps): it costs a pass over the modes.
+                // A bound that proves nothing is not tried again for a while in this free
+                // interval (doubling, at most 16 steps): it costs a pass over the modes.
                 self.open_backoff = if z == z0 {
-                    let next = (self.open_backoff.1 * 2).min(64);
+                    let next = (self.open_backoff.1 * 2).min(16);
                     (next, next)
                 } else {
                     (0, 1)
@@ -1891,6 +1891,10 @@ impl<'m, 'f> Simulation<'m, 'f> {
             step,
             message,
         })?;
+        if st.force != 0.0 {
+            // a loaded step: the next free interval starts trying at once
+            self.open_backoff = (0, 1);
+        }
         if let Some(t) = self.out.tracker.as_mut() {
             t.stepped();
         }
