@@ -1366,6 +1366,13 @@ pub struct Simulation<'m, 'f> {
     a_stale: bool,
     /// Contact runs: (steps left before the open-contact bound is tried again, back-off).
     open_backoff: (u64, u64),
+    /// Contact runs: the bound of the string's bottom in the current force-free run and the
+    /// step it was built at.
+    open_bound: Option<(u64, super::stepper::FreeBottomBound)>,
+    /// Contact runs: whether the train stepped alone since the last coupled step.
+    open_progress: bool,
+    /// Contact runs: the string's own state behind an output copy.
+    shadow: ContactShadow,
 
     started: bool,
     stats: RunStats,
@@ -1448,7 +1455,14 @@ impl<'m, 'f> Simulation<'m, 'f> {
             && newmark
             && matches!(forcing, Forcing::Prescribed(_) | Forcing::Contact(_)))
         .then(|| {
-            let max_jump = clock.sample_every.min(clock.steps_total.max(1));
+            let contact = matches!(forcing, Forcing::Contact(_));
+            let max_jump = if contact {
+                CONTACT_GRID
+            } else {
+                clock.sample_every.min(clock.steps_total.max(1))
+            };
+            // contact runs: no stride level, so a jump's bits do not depend on the cadence
+            let stride = if contact { 1 } else { clock.sample_every };
             Jumper::new(
                 &sys.k.diag,
                 &sys.c.diag,
@@ -1457,7 +1471,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
                 spec.method.gamma,
                 dt,
                 max_jump,
-                clock.sample_every,
+                stride,
             )
         });
         let tracker = tracker_for(
@@ -1471,6 +1485,15 @@ impl<'m, 'f> Simulation<'m, 'f> {
         );
         let envelope = (observer.wants_envelope() && !fnodes.is_empty())
             .then(|| EnvelopeRecord::new(fnodes.clone()));
+        let shadow = if jumper.is_some() && matches!(forcing, Forcing::Contact(_)) {
+            ContactShadow {
+                u: vec![0.0; sys.b.len()],
+                v: vec![0.0; sys.b.len()],
+                ..ContactShadow::default()
+            }
+        } else {
+            ContactShadow::default()
+        };
         let stepper = Stepper::new(sys, spec.method, dt).map_err(|_| SolverError::Singular)?;
         let force0 = match &mut forcing {
             Forcing::Prescribed(f) => sampled(*f, 0.0, dt),
@@ -1531,6 +1554,9 @@ impl<'m, 'f> Simulation<'m, 'f> {
             rigid_mode,
             a_stale: false,
             open_backoff: (0, 1),
+            open_bound: None,
+            open_progress: false,
+            shadow,
             started: false,
             stats: RunStats {
                 dofs: n,
@@ -1651,8 +1677,11 @@ impl<'m, 'f> Simulation<'m, 'f> {
     /// before the force acts again). Returns the length of a jump that ended at the new state
     /// (0 after a step).
     fn advance(&mut self, observer: &mut dyn Observer) -> Result<u64, SolverError> {
-        if self.jumper.is_some() && matches!(self.forcing, Forcing::Contact(_)) {
-            return self.advance_contact(observer);
+        if self.jumper.is_some()
+            && self.out.tracker.is_none()
+            && matches!(self.forcing, Forcing::Contact(_))
+        {
+            return self.advance_contact();
         }
         let dt = self.spec.dt_s;
         let st = &mut self.st;
@@ -1736,128 +1765,147 @@ impl<'m, 'f> Simulation<'m, 'f> {
 
     /// [`Simulation::advance`] for the contact model in modal coordinates with jumps: the
     /// train is stepped alone while the string carries no force, and the string jumps over
-    /// those steps exactly as on the prescribed path (up to the next output). One-way
-    /// (`net_force`): the train never feels the string, so every step is a train step
-    /// ([`ContactModel::step_train`]) and the string steps with its force where it is not 0.
-    /// Two-way (`contact`, `striker`): a step is taken by the train alone only where the
-    /// string's contact is proven open against a bound of the string's bottom
+    /// those steps. One-way (`net_force`): the train never feels the string, so every step is
+    /// a train step ([`ContactModel::step_train`]) and the string steps with its force where it
+    /// is not 0. Two-way (`contact`, `striker`): a step is taken by the train alone only where
+    /// the string's contact is proven open against a bound of the string's bottom
     /// ([`crate::solver::stepper::FreeBottomBound`], [`ContactModel::step_open`]); the first
-    /// step that is not proven is a coupled step from the state the jump reached.
-    fn advance_contact(&mut self, observer: &mut dyn Observer) -> Result<u64, SolverError> {
+    /// step that is not proven is a coupled step from the state the jumps reached.
+    ///
+    /// The string's own state jumps only to the ends of force-free runs and to the steps that
+    /// are multiples of [`CONTACT_GRID`] (where the bound is rebuilt); an output inside a run
+    /// is a copy jumped on from there ([`ContactShadow`]). So the string's arithmetic does not
+    /// depend on the output cadence (a contact amplifies rounding: a sweep's run and `dthsim
+    /// run` of the same scenario stay equal).
+    fn advance_contact(&mut self) -> Result<u64, SolverError> {
         let dt = self.spec.dt_s;
-        let (z0, e) = (self.st.step, self.clock.next_event(self.st.step));
-        let Forcing::Contact(m) = &mut self.forcing else {
-            return Ok(0);
+        // the train's step: ahead of the string's own state inside a force-free run
+        let mut z = self.restore_shadow();
+        let e = self.clock.next_event(z);
+        let (one_way, loaded) = match &self.forcing {
+            Forcing::Contact(m) => (m.one_way(), m.string_loaded()),
+            _ => return Ok(0),
         };
-        let err = |step: u64| {
-            move |message| SolverError::BottomLoad {
-                time_s: step as f64 * dt,
-                step,
-                message,
-            }
-        };
-        let mut z = z0;
+        let in_run = z > self.st.step;
         // One-way: the train has been stepped to z + 1 with this force on the string.
         let mut f_next = None;
-        if m.one_way() {
+        if one_way {
             while z < e {
-                let f = m.step_train((z + 1) as f64 * dt).map_err(err(z))?;
-                if f != 0.0 || self.st.force != 0.0 {
-                    f_next = Some(f);
-                    break;
-                }
-                z += 1;
-            }
-        } else if self.st.force == 0.0 && !m.string_loaded() {
-            if self.open_backoff.0 > 0 {
-                self.open_backoff.0 -= 1;
-            } else {
-                z = self.open_run(z0, e, observer)?;
-                // A bound that proves nothing is not tried again for a while in this free
-                // interval (doubling, at most 16 steps): it costs a pass over the modes.
-                self.open_backoff = if z == z0 {
-                    let next = (self.open_backoff.1 * 2).min(16);
-                    (next, next)
-                } else {
-                    (0, 1)
+                let Forcing::Contact(m) = &mut self.forcing else {
+                    return Ok(0);
                 };
-            }
-        }
-        let mut jumped = 0;
-        if z > self.st.step {
-            jumped = z - self.st.step;
-            self.jump_string(z);
-            self.stats.contact_jumped_steps += jumped;
-        }
-        if z == e && f_next.is_none() {
-            return Ok(jumped);
-        }
-        if jumped > 0 {
-            self.out.track_step(&self.st, jumped, observer)?;
-        }
-        self.step_contact(f_next)?;
-        Ok(0)
-    }
-
-    /// Two-way contact from step `z0` (string force-free, contact open): steps the train alone
-    /// while the bound of the string's bottom proves the contact open, up to `e`; returns the
-    /// step reached. Where a bound built earlier in the interval fails, the string jumps to
-    /// the train's step and a fresh (tighter) bound is tried from there.
-    fn open_run(
-        &mut self,
-        z0: u64,
-        e: u64,
-        observer: &mut dyn Observer,
-    ) -> Result<u64, SolverError> {
-        let dt = self.spec.dt_s;
-        let horizon = self.clock.sample_every as f64 * dt;
-        let mut z = z0;
-        while z < e {
-            if z > self.st.step {
-                let jumped = z - self.st.step;
-                self.jump_string(z);
-                self.stats.contact_jumped_steps += jumped;
-                self.out.track_step(&self.st, jumped, observer)?;
-            }
-            let Some(bound) = self.stepper.free_bottom_bound(&self.st, horizon) else {
-                break;
-            };
-            let Forcing::Contact(m) = &mut self.forcing else {
-                break;
-            };
-            let zs = z;
-            while z < e {
-                let upper = bound.upper((z + 1 - zs) as f64 * dt);
-                let open = m.step_open((z + 1) as f64 * dt, upper).map_err(|message| {
+                let f = m.step_train((z + 1) as f64 * dt).map_err(|message| {
                     SolverError::BottomLoad {
                         time_s: z as f64 * dt,
                         step: z,
                         message,
                     }
                 })?;
-                if !open {
+                if f != 0.0 || self.st.force != 0.0 {
+                    f_next = Some(f);
                     break;
                 }
                 z += 1;
+                if z.is_multiple_of(CONTACT_GRID) {
+                    self.jump_string(z);
+                }
             }
-            if z == zs {
+        } else if in_run || (self.st.force == 0.0 && !loaded) {
+            if !in_run && self.open_backoff.0 > 0 {
+                self.open_backoff.0 -= 1;
+            } else {
+                z = self.open_run(z, e)?;
+            }
+        }
+        if z == e && f_next.is_none() {
+            // the output at e: the string's own state stays where it is, a copy goes on
+            return Ok(self.shadow_to(e));
+        }
+        if z > self.st.step {
+            self.jump_string(z);
+        }
+        self.step_contact(f_next)?;
+        Ok(0)
+    }
+
+    /// Two-way contact from the train's step `z0` (the string force-free, the contact open):
+    /// steps the train alone while the bound of the string's bottom proves the contact open,
+    /// up to `e`; returns the step reached. The bound is rebuilt from the string's own state
+    /// at every multiple of [`CONTACT_GRID`] and where a bound built earlier fails (the string
+    /// jumps there first).
+    fn open_run(&mut self, z0: u64, e: u64) -> Result<u64, SolverError> {
+        let dt = self.spec.dt_s;
+        let mut z = z0;
+        while z < e {
+            let (zs, bound) = match self.open_bound {
+                Some(b) if z > self.st.step || b.0 == z => b,
+                _ => {
+                    if z > self.st.step {
+                        self.jump_string(z);
+                    }
+                    // modes with sqrt(k) 4 dt <= 2 bounded by their speed: the bound is
+                    // most needed in the first steps after it is built (measured on
+                    // contact-paper-128m.toml: 94 % of 0.06 s jumped, against 42 % with 32 dt)
+                    let horizon = 4.0 * dt;
+                    match self.stepper.free_bottom_bound(&self.st, horizon) {
+                        Some(b) => {
+                            self.open_bound = Some((z, b));
+                            (z, b)
+                        }
+                        None => break,
+                    }
+                }
+            };
+            let Forcing::Contact(m) = &mut self.forcing else {
+                break;
+            };
+            let upper = bound.upper((z + 1 - zs) as f64 * dt);
+            let open = m.step_open((z + 1) as f64 * dt, upper).map_err(|message| {
+                SolverError::BottomLoad {
+                    time_s: z as f64 * dt,
+                    step: z,
+                    message,
+                }
+            })?;
+            if open {
+                z += 1;
+                self.open_backoff = (0, 1);
+                self.open_progress = true;
+                if z.is_multiple_of(CONTACT_GRID) {
+                    self.jump_string(z);
+                    self.open_bound = None;
+                }
+            } else if zs < z {
+                // a bound from earlier in the run: rebuild it here and try again
+                self.jump_string(z);
+                self.open_bound = None;
+            } else {
+                // A fresh bound that proves nothing at the start of a free run is not tried
+                // again for a while (doubling, at most 16 steps): it costs a pass over the
+                // modes.
+                if !self.open_progress {
+                    let next = (self.open_backoff.1 * 2).min(16);
+                    self.open_backoff = (next, next);
+                }
+                self.open_bound = None;
                 break;
             }
         }
         Ok(z)
     }
 
-    /// Jumps the string (force-free) from its step to step `z` and tells the contact model
-    /// where the string's bottom is.
+    /// Jumps the string's own state (force-free) from its step to step `z` and tells the
+    /// contact model where the string's bottom is.
     fn jump_string(&mut self, z: u64) {
         let (Some(jumper), Forcing::Contact(m)) = (&self.jumper, &mut self.forcing) else {
             return;
         };
         let st = &mut self.st;
-        if let Some(t) = self.out.tracker.as_mut() {
-            t.before_jump(st.step, &st.u, &st.v);
+        if z <= st.step {
+            return;
         }
-        let (w, d) = jumper.jump(&mut st.u, &mut st.v, z - st.step);
+        let jumped = z - st.step;
+        let (w, d) = jumper.jump(&mut st.u, &mut st.v, jumped);
         st.work += w;
         st.dissipated += d;
         st.step = z;
@@ -1867,7 +1915,57 @@ impl<'m, 'f> Simulation<'m, 'f> {
             st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
         }
         self.a_stale = true;
+        self.stats.contact_jumped_steps += jumped;
         m.set_string_bottom(dot4(&self.stepper.system().b, &st.u));
+    }
+
+    /// Makes `st` the output at step `e` of a force-free run: the string's own state goes to
+    /// the shadow and `st` becomes a copy jumped on to `e`. Returns the copy's jump length.
+    fn shadow_to(&mut self, e: u64) -> u64 {
+        let Some(jumper) = &self.jumper else {
+            return 0;
+        };
+        let st = &mut self.st;
+        if e <= st.step {
+            return 0;
+        }
+        let sh = &mut self.shadow;
+        sh.u.copy_from_slice(&st.u);
+        sh.v.copy_from_slice(&st.v);
+        (sh.step, sh.work, sh.dissipated, sh.active) = (st.step, st.work, st.dissipated, true);
+        let jumped = e - st.step;
+        let (w, d) = jumper.jump(&mut st.u, &mut st.v, jumped);
+        st.work += w;
+        st.dissipated += d;
+        st.step = e;
+        st.t = e as f64 * self.spec.dt_s;
+        if let Some(r) = self.rigid_mode {
+            st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
+        }
+        self.a_stale = true;
+        jumped
+    }
+
+    /// Puts the string's own state back into `st` after an output copy; returns the train's
+    /// step (the copy's).
+    fn restore_shadow(&mut self) -> u64 {
+        let st = &mut self.st;
+        let train = st.step;
+        let sh = &mut self.shadow;
+        if !sh.active {
+            return train;
+        }
+        sh.active = false;
+        std::mem::swap(&mut st.u, &mut sh.u);
+        std::mem::swap(&mut st.v, &mut sh.v);
+        (st.step, st.work, st.dissipated) = (sh.step, sh.work, sh.dissipated);
+        st.t = st.step as f64 * self.spec.dt_s;
+        st.force = 0.0;
+        if let (Some(jumper), Some(r)) = (&self.jumper, self.rigid_mode) {
+            st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
+        }
+        self.a_stale = true;
+        train
     }
 
     /// One coupled step of the string from its current step: with the force the one-way train
@@ -1891,15 +1989,31 @@ impl<'m, 'f> Simulation<'m, 'f> {
             step,
             message,
         })?;
+        // the next force-free run builds its own bound
+        self.open_bound = None;
+        self.open_progress = false;
         if st.force != 0.0 {
             // a loaded step: the next free interval starts trying at once
             self.open_backoff = (0, 1);
         }
-        if let Some(t) = self.out.tracker.as_mut() {
-            t.stepped();
-        }
         Ok(())
     }
+}
+
+/// Steps of the grid the string's own state jumps to inside a force-free run of a contact
+/// run (a power of two: the jump tables' largest level).
+const CONTACT_GRID: u64 = 32;
+
+/// The string's own state while `Simulation::st` holds an output copy jumped ahead of it
+/// (contact runs, [`Simulation::advance_contact`]); the vectors are allocated once.
+#[derive(Default)]
+struct ContactShadow {
+    active: bool,
+    step: u64,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    work: f64,
+    dissipated: f64,
 }
 
 /// The string's side of a one-way contact step whose train step is taken
