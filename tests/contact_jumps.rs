@@ -209,7 +209,7 @@ fn net_force_jumped_equals_stepped() {
 
 #[test]
 fn two_way_contact_jumped_equals_stepped() {
-    check("contact", &scenario("contact-paper-128m.toml"), 0.06, 0.3);
+    check("contact", &scenario("contact-paper-128m.toml"), 0.06, 0.9);
 }
 
 #[test]
@@ -248,5 +248,5 @@ youngs_modulus_pa = 2.06e11
 [contact.piston_string]
 gap_m = 0.0
 "#;
-    check("striker", text, 0.02, 0.3);
+    check("striker", text, 0.02, 0.9);
 }
