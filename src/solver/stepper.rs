@@ -217,6 +217,8 @@ pub struct Stepper {
     cw: Vec<f64>,
     u_old: Vec<f64>,
     v_old: Vec<f64>,
+    /// Tables of [`Stepper::free_bottom_bound`] (built at its first call).
+    bound: Option<BoundTables>,
 }
 
 /// A bottom load that depends on the motion of the bottom node (a contact model), solved
@@ -253,10 +255,254 @@ enum Kernel {
     General,
 }
 
-/// Precomputed inverse pivots of a diagonal Newmark system (one fused pass per step).
+/// Precomputed inverse pivots of a diagonal Newmark system (one fused pass per step), and the
+/// sums over the modes that the coupled step's energy increments need (see
+/// [`Stepper::step_diagonal_coupled`]).
 #[derive(Debug, Clone)]
 struct DiagonalKernel {
     inv_s: Vec<f64>,
+    /// `g . f_const` (`g = S^-1 b`).
+    gf: f64,
+    /// `sum c g²`.
+    cgg: f64,
+}
+
+/// Pass 1 of [`Stepper::step_diagonal_coupled`] over the modes: the `F_{n+1} = 0` step and
+/// its sums, in lanes of four (the same code for the baseline target and with AVX2, chosen at
+/// run time; no fused multiply-add, so both give the same bits).
+struct CoupledPass<'s> {
+    dt: f64,
+    c_u: f64,
+    c_v: f64,
+    bd: f64,
+    gd: f64,
+    c: &'s [f64],
+    k: &'s [f64],
+    b: &'s [f64],
+    fc: &'s [f64],
+    inv_s: &'s [f64],
+    g: &'s [f64],
+}
+
+impl CoupledPass<'_> {
+    /// Returns the lane sums of `b.u0`, `b.v0`, `b.du0`, `f.du0`, `sum c du0 (v_n + v0)`,
+    /// `sum c g (beta dt² (v_n + v0) + gamma dt du0)`.
+    fn run(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> [[f64; 4]; 6] {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the pass only reads and writes
+            // the slices it is given.
+            return unsafe { self.run_avx2(u, v, a) };
+        }
+        self.body(u, v, a)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> [[f64; 4]; 6] {
+        self.body(u, v, a)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lanes of partial sums, indexed like the modes
+    fn body(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> [[f64; 4]; 6] {
+        let n = u.len().min(v.len()).min(a.len()).min(self.g.len());
+        let (c, k, b, fc, inv_s, g) = (
+            &self.c[..n],
+            &self.k[..n],
+            &self.b[..n],
+            &self.fc[..n],
+            &self.inv_s[..n],
+            &self.g[..n],
+        );
+        let (u, v, a) = (&mut u[..n], &mut v[..n], &mut a[..n]);
+        let (dt, c_u, c_v, bd, gd) = (self.dt, self.c_u, self.c_v, self.bd, self.gd);
+        let mut acc = [[0.0f64; 4]; 6];
+        let lanes = n / 4 * 4;
+        let mut i = 0;
+        while i < n {
+            // lanes of four, then the rest on lane 0
+            let width = if i < lanes { 4 } else { 1 };
+            for l in 0..width {
+                let j = i + l;
+                let us = u[j] + dt * v[j] + c_u * a[j];
+                let vs = v[j] + c_v * a[j];
+                let a0 = (fc[j] - k[j] * us - c[j] * vs) * inv_s[j];
+                let u0 = us + bd * a0;
+                let v0 = vs + gd * a0;
+                let du0 = u0 - u[j];
+                let vsum = v[j] + v0;
+                acc[0][l] += b[j] * u0;
+                acc[1][l] += b[j] * v0;
+                acc[2][l] += b[j] * du0;
+                acc[3][l] += fc[j] * du0;
+                acc[4][l] += c[j] * du0 * vsum;
+                acc[5][l] += c[j] * g[j] * (bd * vsum + gd * du0);
+                u[j] = u0;
+                v[j] = v0;
+                a[j] = a0;
+            }
+            i += width;
+        }
+        acc
+    }
+}
+
+/// An upper bound of the string's bottom displacement `u_b = b . u` at every step of a
+/// force-free interval (`F = 0` at each step time) that starts from the state it was built
+/// from ([`Stepper::free_bottom_bound`]), for average acceleration in modal coordinates.
+///
+/// With `F = 0` each elastic mode (`k > 0`, `c >= 0`) in `r = u - f/k` keeps
+/// `E = v² + k r²` non-increasing: the trapezoidal rule gives `u_{n+1} - u_n = dt (v_n +
+/// v_{n+1}) / 2` and `v_{n+1} - v_n = dt (a_n + a_{n+1}) / 2` with `a = -k r - c v`, so
+/// `E_{n+1} - E_n = -c dt (v_n + v_{n+1})² / 2 <= 0`. Hence `|r_n| <= A = sqrt(E_0 / k)` and
+/// `|u_n - u_0| <= min(2 A, n dt sqrt(k) A)` (each step moves `u` by at most
+/// `dt max |v| <= dt sqrt(E_0)`). A mode with `k = 0` (the rigid body, `c = 0`) moves exactly
+/// as `u_0 + v_0 t + f t² / 2`. Summing with `|b|`:
+///
+/// ```text
+/// u_b(t) <= min( R(t) + C + sum |b| A ,
+///                u_b(0) + (R(t) - R(0)) + t sum_{low} |b| sqrt(k) A + 2 sum_{high} |b| A )
+/// ```
+///
+/// `R` the rigid modes' part, `C = sum b f/k`; "low" are the modes with `sqrt(k) horizon <= 2`.
+/// A relative margin of 1e-9 of the magnitudes covers rounding (a step rounds at ~1e-16
+/// relative, a jump at ~1e-15).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeBottomBound {
+    base: f64,
+    ur: f64,
+    vr: f64,
+    ar: f64,
+    c: f64,
+    c_abs: f64,
+    r: f64,
+    w_low: f64,
+    r_high: f64,
+}
+
+impl FreeBottomBound {
+    /// The bound at time `t_s` after the start of the interval.
+    pub fn upper(&self, t_s: f64) -> f64 {
+        let drift = self.vr * t_s + 0.5 * self.ar * t_s * t_s;
+        let global = self.ur + drift + self.c + self.r;
+        let local = self.base + drift + t_s * self.w_low + 2.0 * self.r_high;
+        let scale = self.ur.abs()
+            + self.base.abs()
+            + self.vr.abs() * t_s
+            + 0.5 * self.ar.abs() * t_s * t_s
+            + self.c_abs
+            + self.r
+            + t_s * self.w_low
+            + 2.0 * self.r_high;
+        global.min(local) + 1e-9 * scale
+    }
+}
+
+/// Per-mode tables of [`Stepper::free_bottom_bound`]: `ue = f/k`, `1/k`, `|b|`, and `|b| sqrt(k)`
+/// for the modes bounded by their speed (`sqrt(k) horizon <= 2`, else `|b|` in `high`); zero
+/// for the rigid modes, which are summed apart.
+#[derive(Debug, Clone)]
+struct BoundTables {
+    horizon_s: f64,
+    ue: Vec<f64>,
+    inv_k: Vec<f64>,
+    babs: Vec<f64>,
+    low: Vec<f64>,
+    high: Vec<f64>,
+    rigid: Vec<usize>,
+    c: f64,
+    c_abs: f64,
+}
+
+impl BoundTables {
+    fn new(sys: &LinearSystem, horizon_s: f64) -> Option<Self> {
+        let n = sys.b.len();
+        let mut t = Self {
+            horizon_s,
+            ue: vec![0.0; n],
+            inv_k: vec![0.0; n],
+            babs: vec![0.0; n],
+            low: vec![0.0; n],
+            high: vec![0.0; n],
+            rigid: Vec::new(),
+            c: 0.0,
+            c_abs: 0.0,
+        };
+        for i in 0..n {
+            let (b, k, c, f) = (sys.b[i], sys.k.diag[i], sys.c.diag[i], sys.f_const[i]);
+            if !(k >= 0.0 && c >= 0.0 && k.is_finite() && b.is_finite() && f.is_finite()) {
+                return None;
+            }
+            if k == 0.0 {
+                if c != 0.0 {
+                    return None;
+                }
+                t.rigid.push(i);
+                continue;
+            }
+            t.ue[i] = f / k;
+            t.inv_k[i] = 1.0 / k;
+            t.babs[i] = b.abs();
+            let omega = k.sqrt();
+            if omega * horizon_s <= 2.0 {
+                t.low[i] = b.abs() * omega;
+            } else {
+                t.high[i] = b.abs();
+            }
+            t.c += b * t.ue[i];
+            t.c_abs += (b * t.ue[i]).abs();
+        }
+        Some(t)
+    }
+
+    /// `b.u`, `sum |b| A`, `sum_low |b| sqrt(k) A`, `sum_high |b| A` with
+    /// `A = sqrt((u - ue)² + v²/k)`.
+    fn sums(&self, b: &[f64], u: &[f64], v: &[f64]) -> [f64; 4] {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the pass only reads the slices.
+            return unsafe { self.sums_avx2(b, u, v) };
+        }
+        self.sums_body(b, u, v)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sums_avx2(&self, b: &[f64], u: &[f64], v: &[f64]) -> [f64; 4] {
+        self.sums_body(b, u, v)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lanes of partial sums, indexed like the modes
+    fn sums_body(&self, b: &[f64], u: &[f64], v: &[f64]) -> [f64; 4] {
+        let n = self.ue.len().min(b.len()).min(u.len()).min(v.len());
+        let (b, u, v) = (&b[..n], &u[..n], &v[..n]);
+        let (ue, inv_k, babs, low, high) = (
+            &self.ue[..n],
+            &self.inv_k[..n],
+            &self.babs[..n],
+            &self.low[..n],
+            &self.high[..n],
+        );
+        let mut acc = [[0.0f64; 4]; 4];
+        let lanes = n / 4 * 4;
+        let mut i = 0;
+        while i < n {
+            let width = if i < lanes { 4 } else { 1 };
+            for l in 0..width {
+                let j = i + l;
+                let r = u[j] - ue[j];
+                let amp = (r * r + v[j] * v[j] * inv_k[j]).sqrt();
+                acc[0][l] += b[j] * u[j];
+                acc[1][l] += babs[j] * amp;
+                acc[2][l] += low[j] * amp;
+                acc[3][l] += high[j] * amp;
+            }
+            i += width;
+        }
+        acc.map(|x| (x[0] + x[1]) + (x[2] + x[3]))
+    }
 }
 
 /// The effective matrix is not positive definite.
@@ -280,7 +526,11 @@ impl Stepper {
             let inv_s: Vec<f64> = (0..n)
                 .map(|i| 1.0 / (sys.m.diag[i] + a_c * sys.c.diag[i] + a_k * sys.k.diag[i]))
                 .collect();
-            Kernel::Diagonal(DiagonalKernel { inv_s })
+            Kernel::Diagonal(DiagonalKernel {
+                inv_s,
+                gf: 0.0,
+                cgg: 0.0,
+            })
         } else if let Some(k) = p
             .method
             .is_explicit()
@@ -299,6 +549,11 @@ impl Stepper {
         let mut g = sys.b.clone();
         s.solve_in_place(&mut g);
         let bg = sys.b.iter().zip(&g).map(|(p, q)| p * q).sum();
+        let mut kernel = kernel;
+        if let Kernel::Diagonal(d) = &mut kernel {
+            d.gf = g.iter().zip(&sys.f_const).map(|(p, q)| p * q).sum();
+            d.cgg = g.iter().zip(&sys.c.diag).map(|(p, c)| c * p * p).sum();
+        }
         Ok(Self {
             p,
             dt,
@@ -315,6 +570,7 @@ impl Stepper {
             cw: vec![0.0; n],
             u_old: vec![0.0; n],
             v_old: vec![0.0; n],
+            bound: None,
         })
     }
 
@@ -325,6 +581,40 @@ impl Stepper {
     /// Time step in seconds.
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// The bound of the bottom displacement over a force-free interval from `st`
+    /// ([`FreeBottomBound`]); `horizon_s` picks the modes bounded by their speed (the tables
+    /// are built at the first call). `None` unless the system is diagonal, integrated with
+    /// average acceleration, `F = 0` at `st`, and every mode has `k >= 0`, `c >= 0` (`c = 0`
+    /// where `k = 0`).
+    pub fn free_bottom_bound(&mut self, st: &State, horizon_s: f64) -> Option<FreeBottomBound> {
+        let average = self.p.is_newmark() && self.p.beta == 0.25 && self.p.gamma == 0.5;
+        if !(matches!(self.kernel, Kernel::Diagonal(_)) && average && st.force == 0.0) {
+            return None;
+        }
+        if self.bound.as_ref().is_none_or(|t| t.horizon_s != horizon_s) {
+            self.bound = BoundTables::new(&self.sys, horizon_s);
+        }
+        let t = self.bound.as_ref()?;
+        let mut out = FreeBottomBound {
+            base: 0.0,
+            ur: 0.0,
+            vr: 0.0,
+            ar: 0.0,
+            c: t.c,
+            c_abs: t.c_abs,
+            r: 0.0,
+            w_low: 0.0,
+            r_high: 0.0,
+        };
+        [out.base, out.r, out.w_low, out.r_high] = t.sums(&self.sys.b, &st.u, &st.v);
+        for &i in &t.rigid {
+            out.ur += self.sys.b[i] * st.u[i];
+            out.vr += self.sys.b[i] * st.v[i];
+            out.ar += self.sys.b[i] * self.sys.f_const[i];
+        }
+        out.base.is_finite().then_some(out)
     }
 
     /// State at rest at `t = 0` with the consistent initial acceleration
@@ -369,7 +659,97 @@ impl Stepper {
         st: &mut State,
         load: &mut dyn BottomLoad,
     ) -> Result<(), String> {
+        if matches!(self.kernel, Kernel::Diagonal(_)) {
+            return self.step_diagonal_coupled(st, load);
+        }
         self.step_general(st, Drive::Coupled(load))
+    }
+
+    /// [`Stepper::step_coupled`] through the general generalised-alpha step (the reference the
+    /// fused diagonal kernel is tested against).
+    #[doc(hidden)]
+    pub fn step_coupled_general(
+        &mut self,
+        st: &mut State,
+        load: &mut dyn BottomLoad,
+    ) -> Result<(), String> {
+        self.step_general(st, Drive::Coupled(load))
+    }
+
+    /// The coupled step of a diagonal Newmark system (the modal formulation) in two passes.
+    ///
+    /// Pass 1 advances every mode with `F_{n+1} = 0` (`a0 = (f - k u* - c v*) / s`,
+    /// `u0 = u* + beta dt² a0`, `v0 = v* + gamma dt a0`), stores that state and sums the bottom
+    /// functional `b . u0`, `b . v0` and the energy terms; the load then solves for `F` against
+    /// `u_b = b . u0 + beta dt² (b . g) F`, `v_b = b . v0 + gamma dt (b . g) F`, and pass 2 (only
+    /// for `F != 0`) adds `F g` to the accelerations (`beta dt² F g`, `gamma dt F g` to `u`, `v`).
+    /// With `du = du0 + beta dt² F g` and `v_n + v_{n+1} = (v_n + v0) + gamma dt F g` the
+    /// stepper's midpoint increments are polynomials in `F`:
+    ///
+    /// ```text
+    /// work = f_mid (b.du0 + beta dt² F b.g) + f.du0 + beta dt² F g.f,   f_mid = (F_n + F) / 2
+    /// diss = (sum c du0 (v_n + v0) + F sum c g (beta dt² (v_n + v0) + gamma dt du0)
+    ///         + F² beta dt² gamma dt sum c g²) / 2
+    /// ```
+    ///
+    /// The same arithmetic as the general step with zero off-diagonals, to rounding.
+    fn step_diagonal_coupled(
+        &mut self,
+        st: &mut State,
+        load: &mut dyn BottomLoad,
+    ) -> Result<(), String> {
+        let Kernel::Diagonal(kernel) = &self.kernel else {
+            return Err("internal: the fused coupled step needs the diagonal kernel".into());
+        };
+        let AlphaParams { beta, gamma, .. } = self.p;
+        let dt = self.dt;
+        let n = st.u.len();
+        let (c_u, c_v) = (dt * dt * (0.5 - beta), dt * (1.0 - gamma));
+        let (bd, gd) = (beta * dt * dt, gamma * dt);
+        let (c, k) = (&self.sys.c.diag[..n], &self.sys.k.diag[..n]);
+        let (b, fc, inv_s, g) = (
+            &self.sys.b[..n],
+            &self.sys.f_const[..n],
+            &kernel.inv_s[..n],
+            &self.g[..n],
+        );
+        let (u, v, a) = (&mut st.u[..n], &mut st.v[..n], &mut st.a[..n]);
+        let pass = CoupledPass {
+            dt,
+            c_u,
+            c_v,
+            bd,
+            gd,
+            c,
+            k,
+            b,
+            fc,
+            inv_s,
+            g,
+        };
+        let acc = pass.run(u, v, a);
+        let sum = |x: &[f64; 4]| (x[0] + x[1]) + (x[2] + x[3]);
+        let [ub, vb, w_b, w_f, d0, d1] = acc.map(|x| sum(&x));
+        let w = self.bg;
+        let f = load.solve((st.step + 1) as f64 * dt, ub, bd * w, vb, gd * w)?;
+        if !f.is_finite() {
+            return Err(format!("the bottom load returned a non-finite force {f}"));
+        }
+        if f != 0.0 {
+            let (ku, kv) = (bd * f, gd * f);
+            for i in 0..n {
+                a[i] += f * g[i];
+                u[i] += ku * g[i];
+                v[i] += kv * g[i];
+            }
+        }
+        let f_mid = 0.5 * (st.force + f);
+        st.work += f_mid * (w_b + bd * f * w) + w_f + bd * f * kernel.gf;
+        st.dissipated += 0.5 * (d0 + f * d1 + f * f * bd * gd * kernel.cgg);
+        st.force = f;
+        st.step += 1;
+        st.t = st.step as f64 * dt;
+        Ok(())
     }
 
     fn step_general(&mut self, st: &mut State, drive: Drive<'_>) -> Result<(), String> {
@@ -532,5 +912,136 @@ impl Stepper {
         st.force = force_next;
         st.step += 1;
         st.t = st.step as f64 * dt;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{BodySpec, ContactLaw, ContactModel, ContactSpec, RockLaw, StringLoad};
+
+    /// The modal system of the paper's free-free string (128.07 m, Table 1, `zeta = 0.001`,
+    /// the feed force 2608.3 N on the top) with `modes` modes: `M = I`, `K = omega²`,
+    /// `C = 2 zeta omega`, `b = X(l)`, `f = X(0) F_feed` (docs/physics.md §2).
+    fn paper_modes(modes: usize) -> LinearSystem {
+        let (l, s, rho, e): (f64, f64, f64, f64) = (128.07, 0.0057, 7850.0, 2.06e11);
+        let a = (e / rho).sqrt();
+        let m = rho * s * l;
+        let x_at = |i: usize, x: f64| {
+            if i == 0 {
+                1.0 / m.sqrt()
+            } else {
+                (2.0 / m).sqrt() * (i as f64 * std::f64::consts::PI * x / l).cos()
+            }
+        };
+        let omega: Vec<f64> = (0..modes)
+            .map(|i| i as f64 * std::f64::consts::PI * a / l)
+            .collect();
+        LinearSystem {
+            m: Tri {
+                diag: vec![1.0; modes],
+                off: vec![0.0; modes - 1],
+            },
+            c: Tri {
+                diag: omega.iter().map(|w| 2.0 * 0.001 * w).collect(),
+                off: vec![0.0; modes - 1],
+            },
+            k: Tri {
+                diag: omega.iter().map(|w| w * w).collect(),
+                off: vec![0.0; modes - 1],
+            },
+            b: (0..modes).map(|i| x_at(i, l)).collect(),
+            f_const: (0..modes).map(|i| x_at(i, 0.0) * 2608.3).collect(),
+        }
+    }
+
+    /// The train of scenarios/contact-paper-128m.toml with the given string load.
+    fn paper_train(string_load: StringLoad) -> ContactSpec {
+        let law = |k: f64| ContactLaw {
+            stiffness_n_m: k,
+            derived: false,
+            gap_m: 0.0,
+            damping_n_s_m: 0.0,
+        };
+        ContactSpec {
+            piston: BodySpec::Rigid { mass_kg: 12.0 },
+            bit: BodySpec::Rigid { mass_kg: 22.44 },
+            piston_bit: law(1.7909e9),
+            string_load,
+            rock: RockLaw {
+                loading_stiffness_n_m: 4.4416e7,
+                unloading_stiffness_n_m: 4.4491e7,
+                gap_m: 0.0,
+            },
+            impact_velocity_m_s: 7.2,
+            period_s: 0.05,
+        }
+    }
+
+    fn max_abs(x: &[f64]) -> f64 {
+        x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    }
+
+    /// The fused coupled step of the diagonal kernel equals the general generalised-alpha step
+    /// to rounding over 5000 steps (20 ms: the first blow, its rebounds and the bit resting on
+    /// the string) for each string load. Tolerance 1e-12 relative to each quantity's largest
+    /// magnitude: the two differ by the order of additions (a few ulps per step, ~1e-16
+    /// relative), and the measured difference stays below ~1e-13 over these steps; a wrong
+    /// gain or energy term shows at 1e-3 or more.
+    #[test]
+    fn fused_coupled_modal_step_equals_the_general_step() {
+        let dt = 4e-6;
+        let loads = [
+            StringLoad::Contact(ContactLaw {
+                stiffness_n_m: 2.4038e9,
+                derived: false,
+                gap_m: 0.0,
+                damping_n_s_m: 0.0,
+            }),
+            StringLoad::NetForce,
+            StringLoad::Striker(ContactLaw {
+                stiffness_n_m: 2.4038e9,
+                derived: false,
+                gap_m: 0.0,
+                damping_n_s_m: 50.0,
+            }),
+        ];
+        for load in loads {
+            let sys = paper_modes(301);
+            let p = AlphaParams::average_acceleration();
+            let mut fused = Stepper::new(sys.clone(), p, dt).expect("positive definite");
+            let mut general = Stepper::new(sys, p, dt).expect("positive definite");
+            assert!(matches!(fused.kernel, Kernel::Diagonal(_)));
+            let spec = paper_train(load);
+            let mut m1 = ContactModel::new(&spec, dt).expect("model");
+            let mut m2 = ContactModel::new(&spec, dt).expect("model");
+            let f0 = m1.solve(0.0, 0.0, 0.0, 0.0, 0.0).expect("start");
+            assert_eq!(m2.solve(0.0, 0.0, 0.0, 0.0, 0.0).expect("start"), f0);
+            let mut s1 = fused.rest(f0).expect("rest");
+            let mut s2 = general.rest(f0).expect("rest");
+            let (mut worst, mut f_peak, mut closed) = (0.0f64, 0.0f64, 0u32);
+            for _ in 0..5000 {
+                fused.step_coupled(&mut s1, &mut m1).expect("fused step");
+                general
+                    .step_coupled_general(&mut s2, &mut m2)
+                    .expect("general step");
+                f_peak = f_peak.max(s2.force.abs());
+                closed += u32::from(s2.force != 0.0);
+                for (x, y) in [(&s1.u, &s2.u), (&s1.v, &s2.v), (&s1.a, &s2.a)] {
+                    let d: Vec<f64> = x.iter().zip(y.iter()).map(|(p, q)| p - q).collect();
+                    worst = worst.max(max_abs(&d) / max_abs(y).max(1e-300));
+                }
+                for (x, y) in [(s1.work, s2.work), (s1.dissipated, s2.dissipated)] {
+                    worst = worst.max((x - y).abs() / y.abs().max(1e-300));
+                }
+                worst = worst.max((s1.force - s2.force).abs() / f_peak.max(1e-300));
+            }
+            assert!(
+                f_peak > 1e4 && closed > 20,
+                "{load:?}: peak {f_peak} N, {closed} steps loaded"
+            );
+            assert!(worst < 1e-12, "{load:?}: fused vs general {worst:e}");
+            eprintln!("{}: fused vs general {worst:.2e} (peak force {f_peak:.4e} N, {closed} loaded steps)", load.name());
+        }
     }
 }
