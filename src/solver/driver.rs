@@ -1419,6 +1419,44 @@ pub struct Simulation<'m, 'f> {
     stats: RunStats,
 }
 
+/// The exact jumps a run takes (modal Newmark runs, prescribed or contact), with their
+/// longest jump: the sample stride, or [`CONTACT_GRID`] for a contact run.
+fn jumper_for(
+    recon: &Reconstruct,
+    sys: &LinearSystem,
+    spec: &RunSpec,
+    forcing: &Forcing<'_>,
+    opts: &EngineOptions,
+    clock: &Clock,
+) -> Option<Jumper> {
+    let dt = spec.dt_s;
+    let newmark = spec.method.is_newmark();
+    (matches!(recon, Reconstruct::Rows { .. })
+        && opts.jumps
+        && newmark
+        && matches!(forcing, Forcing::Prescribed(_) | Forcing::Contact(_)))
+    .then(|| {
+        let contact = matches!(forcing, Forcing::Contact(_));
+        let max_jump = if contact {
+            CONTACT_GRID
+        } else {
+            clock.sample_every.min(clock.steps_total.max(1))
+        };
+        // contact runs: no stride level, so a jump's bits do not depend on the cadence
+        let stride = if contact { 1 } else { clock.sample_every };
+        Jumper::new(
+            &sys.k.diag,
+            &sys.c.diag,
+            &sys.f_const,
+            spec.method.beta,
+            spec.method.gamma,
+            dt,
+            max_jump,
+            stride,
+        )
+    })
+}
+
 /// The extrema tracker a run needs (when the observer asks for extrema).
 fn tracker_for(
     observer: &dyn Observer,
@@ -1556,33 +1594,9 @@ impl<'m, 'f> Simulation<'m, 'f> {
             }
             None => physical_system(model, spec),
         };
-        let newmark = spec.method.is_newmark();
         let mut clock = Clock::new(spec);
         clock.every_step = every_step;
-        let jumper = (matches!(recon, Reconstruct::Rows { .. })
-            && opts.jumps
-            && newmark
-            && matches!(forcing, Forcing::Prescribed(_) | Forcing::Contact(_)))
-        .then(|| {
-            let contact = matches!(forcing, Forcing::Contact(_));
-            let max_jump = if contact {
-                CONTACT_GRID
-            } else {
-                clock.sample_every.min(clock.steps_total.max(1))
-            };
-            // contact runs: no stride level, so a jump's bits do not depend on the cadence
-            let stride = if contact { 1 } else { clock.sample_every };
-            Jumper::new(
-                &sys.k.diag,
-                &sys.c.diag,
-                &sys.f_const,
-                spec.method.beta,
-                spec.method.gamma,
-                dt,
-                max_jump,
-                stride,
-            )
-        });
+        let jumper = jumper_for(&recon, &sys, spec, &forcing, opts, &clock);
         let tracker = tracker_for(
             observer,
             spec,
