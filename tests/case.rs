@@ -112,24 +112,9 @@ fn time_domain_sweep_of_a_contact_scenario_runs_the_contact_model_like_run() {
         "rows must differ: {ptp:?}"
     );
 
-    // `dthsim run` of the same scenario (7.2 m/s, the preset's) and duration, without the
-    // per-blow extrema: tracking them steps a contact run at every step instead of jumping
-    // over the string's force-free steps as the sweep does, a different arithmetic whose
-    // rounding the chattering contact amplifies (1.7e-12 of the p2p here).
+    // `dthsim run` of the same scenario (7.2 m/s, the preset's) and duration.
     let mcap = dir.join("run.mcap");
-    let st = Command::new(env!("CARGO_BIN_EXE_dthsim"))
-        .arg("run")
-        .arg(&scenario)
-        .arg("--no-exact-extrema")
-        .arg("-o")
-        .arg(&mcap)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    run_ok(&scenario, None, &mcap);
     // The sweep summarises t >= duration - T (T = the contact period, 0.05 s).
     let window = DURATION_S - 0.05;
     let stress = probe_stress_from_mcap(&mcap, window);

@@ -3,7 +3,9 @@
 //! step a coupled step) in every output channel to 1e-10 relative, the criterion, for
 //! the three string loads: the one-way net force (the train stepped alone, the string jumped
 //! while `max(F_b - F_a, 0) = 0`), the two-way bit-string contact and the striker (jumped only
-//! where a bound of the string's bottom proves the contact open).
+//! where a bound of the string's bottom proves the contact open). Both runs track the per-blow
+//! extrema, as `dthsim run` does by default: over every step in the stepped run, by the
+//! tracker's bounds and refinement over the jumped intervals in the other.
 //!
 //! Each channel's difference is taken against the largest magnitude of its group (a probe
 //! array, a field array, an energy; the residuals against the work done, as the energy
@@ -16,7 +18,8 @@
 use dthsim::case::{Case, RunSettings};
 use dthsim::contact::ContactRecord;
 use dthsim::solver::{
-    simulate_engine, EngineOptions, FieldFrame, Forcing, Observer, ObserverResult, RunStats, Sample,
+    simulate_engine, EngineOptions, ExtremaRecord, FieldFrame, Forcing, Observer, ObserverResult,
+    RunStats, Sample,
 };
 
 /// Every figure the observers are given, in order.
@@ -25,6 +28,10 @@ struct Record {
     samples: Vec<Sample>,
     fields: Vec<FieldFrame>,
     contact: Vec<[f64; 16]>,
+    /// The blow period the per-blow extrema are asked for (as `dthsim run` does by default),
+    /// and the records.
+    period: Option<f64>,
+    extrema: Vec<ExtremaRecord>,
 }
 
 impl Observer for Record {
@@ -34,6 +41,13 @@ impl Observer for Record {
     }
     fn field(&mut self, f: &FieldFrame) -> ObserverResult {
         self.fields.push(f.clone());
+        Ok(())
+    }
+    fn extrema_period_s(&self) -> Option<f64> {
+        self.period
+    }
+    fn extrema(&mut self, e: &ExtremaRecord) -> ObserverResult {
+        self.extrema.push(e.clone());
         Ok(())
     }
     fn contact(&mut self, _s: &Sample, c: &ContactRecord<'_>) -> ObserverResult {
@@ -75,7 +89,11 @@ fn run(text: &str, duration_s: f64, jumps: bool) -> (Record, RunStats) {
         dense_from_s: f64::INFINITY,
         field_stride: 20,
     });
-    let mut rec = Record::default();
+    let mut rec = Record {
+        period: case.period_s(),
+        ..Record::default()
+    };
+    assert!(rec.period.is_some(), "a blow period");
     let opts = EngineOptions {
         jumps,
         ..EngineOptions::default()
@@ -162,6 +180,21 @@ fn compare(a: &Record, b: &Record) -> (f64, String) {
             group_diff(&a.contact, &b.contact, |c| vec![c[k]]),
         );
     }
+    // The per-blow extrema: over every step in the stepped run, by the tracker's bounds and
+    // refinement over the jumps in the other.
+    let (ea, eb) = (&a.extrema, &b.extrema);
+    put(
+        "extrema max",
+        group_diff(ea, eb, |e| e.max_stress_pa.clone()),
+    );
+    put(
+        "extrema min",
+        group_diff(ea, eb, |e| e.min_stress_pa.clone()),
+    );
+    put(
+        "extrema start",
+        group_diff(ea, eb, |e| vec![e.period_start_s]),
+    );
     worst
 }
 
@@ -185,6 +218,7 @@ fn check(label: &str, text: &str, duration_s: f64, min_jumped: f64) {
         100.0 * fraction
     );
     assert!(!stepped.contact.is_empty() && !stepped.fields.is_empty());
+    assert!(!stepped.extrema.is_empty(), "{label}: per-blow extrema");
     assert!(
         d < 1e-10,
         "{label}: jumped vs stepped differ by {d:e} in {channel}"

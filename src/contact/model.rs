@@ -377,6 +377,8 @@ pub struct ContactModel {
     next_launch_s: f64,
     /// `[blow_timing]`: the schedule and its next blow (`None`: every `period_s`).
     timing: Option<(BlowSchedule, Blow)>,
+    /// The schedule has some variability (not all of its settings zero: launches off the grid).
+    timing_varies: bool,
     ledger: ContactLedger,
     stats: ContactStats,
     /// Events, blows and warnings since the last record ([`ContactRecord`]).
@@ -558,6 +560,7 @@ impl ContactModel {
             blow: BlowSummary::default(),
             next_launch_s: 0.0,
             timing: None,
+            timing_varies: false,
             ledger: ContactLedger {
                 two_way: spec.string_load.contact().is_some(),
                 ..Default::default()
@@ -846,6 +849,7 @@ impl ContactModel {
         })?;
         self.next_launch_s = first.time_s.max(0.0);
         self.timing = Some((schedule, first));
+        self.timing_varies = JitterSpec { seed: 0, ..spec } != JitterSpec::none();
         Ok(self)
     }
 
@@ -883,6 +887,12 @@ impl ContactModel {
             ..Default::default()
         };
         self.next_launch_s = self.next_launch(t);
+    }
+
+    /// Whether the launches follow a `[blow_timing]` schedule with some variability (off the
+    /// grid of `period_s`).
+    pub fn has_blow_timing(&self) -> bool {
+        self.timing.is_some() && self.timing_varies
     }
 
     /// With `[blow_timing]`, the start time of the current blow (`None` before the first

@@ -1256,7 +1256,7 @@ impl Output<'_> {
             &self.stress
         };
         tr.observe(st.step, s, jumped, &st.u, &st.v);
-        if let Some(rec) = tr.take_finished() {
+        while let Some(rec) = tr.take_finished() {
             observer.extrema(rec).map_err(SolverError::Observer)?;
             tr.clear_finished();
         }
@@ -1744,7 +1744,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
         };
         if let Some(tr) = self.out.tracker.as_mut() {
             tr.end(self.st.t);
-            if let Some(rec) = tr.take_finished() {
+            while let Some(rec) = tr.take_finished() {
                 observer.extrema(rec).map_err(SolverError::Observer)?;
                 tr.clear_finished();
             }
@@ -1776,12 +1776,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
                 }
             }
             let jumped = self.advance(observer)?;
-            if let (Forcing::Contact(m), Some(tr)) = (&self.forcing, self.out.tracker.as_mut()) {
-                // `[blow_timing]`: the per-blow extrema follow the launches.
-                if let Some(t0) = m.timed_blow_start_s() {
-                    tr.blow_started(t0);
-                }
-            }
+            self.note_launch();
             self.out.envelope_step(&self.st);
             let st = &self.st;
             let (s_due, f_due) = self.clock.due(st);
@@ -1823,11 +1818,15 @@ impl<'m, 'f> Simulation<'m, 'f> {
     /// before the force acts again). Returns the length of a jump that ended at the new state
     /// (0 after a step).
     fn advance(&mut self, observer: &mut dyn Observer) -> Result<u64, SolverError> {
+        // With `[blow_timing]` and the extrema tracker a contact run steps: a launch inside a
+        // jump of the string would be told to the tracker after the jump's end was observed
+        // (measured: a one-step blow between a swapped pair lost its record).
+        let timed = matches!(&self.forcing, Forcing::Contact(m) if m.has_blow_timing());
         if self.jumper.is_some()
-            && self.out.tracker.is_none()
             && matches!(self.forcing, Forcing::Contact(_))
+            && !(timed && self.out.tracker.is_some())
         {
-            return self.advance_contact();
+            return self.advance_contact(observer);
         }
         let dt = self.spec.dt_s;
         let st = &mut self.st;
@@ -1923,8 +1922,9 @@ impl<'m, 'f> Simulation<'m, 'f> {
     /// is a copy jumped on from there ([`ContactShadow`]). So the string's arithmetic does not
     /// depend on the output cadence (a contact amplifies rounding: a sweep's run and `dthsim
     /// run` of the same scenario stay equal).
-    fn advance_contact(&mut self) -> Result<u64, SolverError> {
+    fn advance_contact(&mut self, observer: &mut dyn Observer) -> Result<u64, SolverError> {
         let dt = self.spec.dt_s;
+        self.note_track_start();
         // the train's step: ahead of the string's own state inside a force-free run
         let mut z = self.restore_shadow();
         let e = self.clock.next_event(z);
@@ -1947,6 +1947,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
                         message,
                     }
                 })?;
+                self.note_launch();
                 if f != 0.0 || self.st.force != 0.0 {
                     f_next = Some(f);
                     break;
@@ -1965,13 +1966,59 @@ impl<'m, 'f> Simulation<'m, 'f> {
         }
         if z == e && f_next.is_none() {
             // the output at e: the string's own state stays where it is, a copy goes on
-            return Ok(self.shadow_to(e));
+            let copy = self.shadow_to(e);
+            return Ok(self.track_from(e).unwrap_or(copy));
         }
         if z > self.st.step {
             self.jump_string(z);
         }
+        if let Some(m) = self.track_from(z) {
+            // the end of a force-free interval the tracker bounds, before the force acts
+            self.out.track_step(&self.st, m, observer)?;
+        }
         self.step_contact(f_next)?;
+        if let Some(t) = self.out.tracker.as_mut() {
+            t.stepped();
+        }
         Ok(0)
+    }
+
+    /// `[blow_timing]` with a contact model: tells the extrema tracker the current blow's
+    /// start, so the per-blow records follow the launches (after every step of the train,
+    /// also inside a jump of the string).
+    fn note_launch(&mut self) {
+        if let (Forcing::Contact(m), Some(tr)) = (&self.forcing, self.out.tracker.as_mut()) {
+            if let Some(t0) = m.timed_blow_start_s() {
+                tr.blow_started(t0);
+            }
+        }
+    }
+
+    /// With the extrema tracker and the string force-free: keeps the output state the
+    /// advance starts from (the tracker's last step), the start of a jumped interval.
+    fn note_track_start(&mut self) {
+        let sh = &mut self.shadow;
+        sh.from = None;
+        if self.out.tracker.is_none() || self.st.force != 0.0 {
+            return;
+        }
+        sh.from_u.resize(self.st.u.len(), 0.0);
+        sh.from_v.resize(self.st.v.len(), 0.0);
+        sh.from_u.copy_from_slice(&self.st.u);
+        sh.from_v.copy_from_slice(&self.st.v);
+        sh.from = Some(self.st.step);
+    }
+
+    /// The force-free interval from the kept start to `end` (the state `st` now shows) for
+    /// the tracker: its start opened, its length returned (`None`: nothing to bound).
+    fn track_from(&mut self, end: u64) -> Option<u64> {
+        let from = self.shadow.from.take()?;
+        if end <= from {
+            return None;
+        }
+        let t = self.out.tracker.as_mut()?;
+        t.before_jump(from, &self.shadow.from_u, &self.shadow.from_v);
+        Some(end - from)
     }
 
     /// Two-way contact from the train's step `z0` (the string force-free, the contact open):
@@ -2013,6 +2060,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
                     message,
                 }
             })?;
+            self.note_launch();
             if open {
                 z += 1;
                 self.open_backoff = (0, 1);
@@ -2160,6 +2208,12 @@ struct ContactShadow {
     v: Vec<f64>,
     work: f64,
     dissipated: f64,
+    /// With the extrema tracker: the output state an advance starts from (`from`, the step
+    /// the tracker last saw) while the string is force-free, the start of the interval the
+    /// tracker bounds when the advance jumps.
+    from: Option<u64>,
+    from_u: Vec<f64>,
+    from_v: Vec<f64>,
 }
 
 /// The string's side of a one-way contact step whose train step is taken

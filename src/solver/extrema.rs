@@ -884,7 +884,9 @@ pub(crate) struct ExtremaTracker {
     dt: f64,
     cur: ExtremaRecord,
     cur_started: bool,
-    done: Option<ExtremaRecord>,
+    /// Finished records not yet delivered, oldest first (a short period between two blows
+    /// can finish with the one before it in the same call).
+    done: std::collections::VecDeque<ExtremaRecord>,
     refiner: Option<Refiner>,
     /// Probe stresses at the last observed step.
     last: Vec<f64>,
@@ -914,7 +916,7 @@ impl ExtremaTracker {
             last_start: f64::NEG_INFINITY,
             launches: 0,
             dt,
-            done: None,
+            done: std::collections::VecDeque::new(),
             cur,
             cur_started: false,
             refiner,
@@ -1005,14 +1007,14 @@ impl ExtremaTracker {
         }
     }
 
-    /// The finished period's record, if one finished with the last call.
+    /// The oldest finished record not yet delivered.
     pub fn take_finished(&mut self) -> Option<&ExtremaRecord> {
-        self.done.as_ref()
+        self.done.front()
     }
 
-    /// Marks the finished record as delivered.
+    /// Marks the oldest finished record as delivered.
     pub fn clear_finished(&mut self) {
-        self.done = None;
+        self.done.pop_front();
     }
 
     /// The exact probe stresses `s` at `step` (every stepped step, sample and jump end) with
@@ -1088,7 +1090,7 @@ impl ExtremaTracker {
         }
         self.periods += 1;
         self.refined_steps += rec.refined_steps;
-        self.done = Some(rec);
+        self.done.push_back(rec);
         let c = &mut self.cur;
         c.max_stress_pa.fill(f64::NEG_INFINITY);
         c.min_stress_pa.fill(f64::INFINITY);
