@@ -24,13 +24,14 @@ fn plain_lines_when_stderr_is_not_a_terminal() {
     let dir = std::env::temp_dir().join(format!("dthsim-progress-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("p.mcap");
-    // A contact run: a setup of about a second and a loop of one to a few seconds here.
+    // A contact run with a loop of about a second here (with the contact jumps 0.1 s runs in
+    // under 0.1 s, too short to measure a rate: the ETA would still read "measuring").
     let o = bin()
         .args([
             "run",
             &format!("{root}/scenarios/contact-granite-4in.toml"),
             "--duration",
-            "0.1",
+            "1.0",
             "-o",
             out.to_str().unwrap(),
         ])
