@@ -891,7 +891,7 @@ impl ContactModel {
 
     /// Whether the launches follow a `[blow_timing]` schedule with some variability (off the
     /// grid of `period_s`).
-    pub fn has_blow_timing(&self) -> bool {
+    pub fn blow_timing_varies(&self) -> bool {
         self.timing.is_some() && self.timing_varies
     }
 

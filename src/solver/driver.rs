@@ -1419,6 +1419,16 @@ pub struct Simulation<'m, 'f> {
     stats: RunStats,
 }
 
+/// The error of a bottom load (a contact model) that failed in the step from `step` at
+/// `time_s`: the message, with where it happened.
+fn bottom_load_error(time_s: f64, step: u64) -> impl FnOnce(String) -> SolverError {
+    move |message| SolverError::BottomLoad {
+        time_s,
+        step,
+        message,
+    }
+}
+
 /// The exact jumps a run takes (modal Newmark runs, prescribed or contact), with their
 /// longest jump: the sample stride, or [`CONTACT_GRID`] for a contact run.
 fn jumper_for(
@@ -1625,11 +1635,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
             Forcing::Prescribed(f) => sampled(*f, 0.0, dt),
             coupled => coupled.coupled().map_or(Ok(0.0), |load| {
                 load.solve(0.0, 0.0, 0.0, 0.0, 0.0)
-                    .map_err(|message| SolverError::BottomLoad {
-                        time_s: 0.0,
-                        step: 0,
-                        message,
-                    })
+                    .map_err(bottom_load_error(0.0, 0))
             })?,
         };
         let st: State = stepper.rest(force0).map_err(|_| SolverError::Singular)?;
@@ -1821,7 +1827,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
         // With `[blow_timing]` and the extrema tracker a contact run steps: a launch inside a
         // jump of the string would be told to the tracker after the jump's end was observed
         // (measured: a one-step blow between a swapped pair lost its record).
-        let timed = matches!(&self.forcing, Forcing::Contact(m) if m.has_blow_timing());
+        let timed = matches!(&self.forcing, Forcing::Contact(m) if m.blow_timing_varies());
         if self.jumper.is_some()
             && matches!(self.forcing, Forcing::Contact(_))
             && !(timed && self.out.tracker.is_some())
@@ -1834,13 +1840,9 @@ impl<'m, 'f> Simulation<'m, 'f> {
             Forcing::Prescribed(f) => *f,
             coupled => {
                 if let Some(load) = coupled.coupled() {
-                    self.stepper.step_coupled(st, load).map_err(|message| {
-                        SolverError::BottomLoad {
-                            time_s: st.t,
-                            step: st.step,
-                            message,
-                        }
-                    })?;
+                    self.stepper
+                        .step_coupled(st, load)
+                        .map_err(bottom_load_error(st.t, st.step))?;
                 }
                 if let Some(t) = self.out.tracker.as_mut() {
                     t.stepped();
@@ -1940,13 +1942,9 @@ impl<'m, 'f> Simulation<'m, 'f> {
                 let Forcing::Contact(m) = &mut self.forcing else {
                     return Ok(0);
                 };
-                let f = m.step_train((z + 1) as f64 * dt).map_err(|message| {
-                    SolverError::BottomLoad {
-                        time_s: z as f64 * dt,
-                        step: z,
-                        message,
-                    }
-                })?;
+                let f = m
+                    .step_train((z + 1) as f64 * dt)
+                    .map_err(bottom_load_error(z as f64 * dt, z))?;
                 self.note_launch();
                 if f != 0.0 || self.st.force != 0.0 {
                     f_next = Some(f);
@@ -2053,13 +2051,9 @@ impl<'m, 'f> Simulation<'m, 'f> {
                 break;
             };
             let upper = bound.upper((z + 1 - zs) as f64 * dt);
-            let open = m.step_open((z + 1) as f64 * dt, upper).map_err(|message| {
-                SolverError::BottomLoad {
-                    time_s: z as f64 * dt,
-                    step: z,
-                    message,
-                }
-            })?;
+            let open = m
+                .step_open((z + 1) as f64 * dt, upper)
+                .map_err(bottom_load_error(z as f64 * dt, z))?;
             self.note_launch();
             if open {
                 z += 1;
@@ -2178,11 +2172,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
             Some(f) => self.stepper.step_coupled(st, &mut TrainStepped { m, f }),
             None => self.stepper.step_coupled(st, &mut **m),
         };
-        res.map_err(|message| SolverError::BottomLoad {
-            time_s: t,
-            step,
-            message,
-        })?;
+        res.map_err(bottom_load_error(t, step))?;
         // the next force-free run builds its own bound
         self.open_bound = None;
         self.open_progress = false;
