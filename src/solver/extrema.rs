@@ -71,6 +71,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::driver::dot4;
+use super::extrema_kernels::{block_sum, BlockRows, LowForms, BLOCK};
 
 /// Per-probe extrema of one blow period (the `/extrema` message).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -154,6 +155,8 @@ impl ModeMap {
 #[derive(Debug, Clone)]
 struct Maps {
     c: [Vec<f64>; 6],
+    /// Every `u1`, `v1` is 0 (no constant load): the pass reads four components, not six.
+    unloaded: bool,
 }
 
 impl Maps {
@@ -168,6 +171,7 @@ impl Maps {
                 g(|m| m.vv),
                 g(|m| m.v1),
             ],
+            unloaded: maps.iter().all(|m| m.u1 == 0.0 && m.v1 == 0.0),
         }
     }
 
@@ -192,6 +196,16 @@ impl Maps {
     #[inline(always)]
     fn apply_body(&self, u: &mut [f64], v: &mut [f64]) {
         let [a, b, c, d, e, f] = &self.c;
+        if self.unloaded {
+            // the loaded pass adds 0 to each product sum: the same values
+            let it = u.iter_mut().zip(v.iter_mut()).zip(a).zip(b).zip(d).zip(e);
+            for (((((u, v), a), b), d), e) in it {
+                let (x, y) = (*u, *v);
+                *u = a * x + b * y;
+                *v = d * x + e * y;
+            }
+            return;
+        }
         let it = u
             .iter_mut()
             .zip(v.iter_mut())
@@ -316,9 +330,6 @@ pub(crate) struct ModalParts {
     /// Longest jump, steps.
     pub max_jump: u64,
 }
-
-/// Modes per block of the high part.
-const BLOCK: usize = 16;
 
 /// One probe's data at the two ends of a listed interval: stresses `sa`, `sb`, their low
 /// parts `ya`, `yb`, and `sum_B g_B |S_B|` there (`ea`, `eb`, infinite when not taken).
@@ -450,11 +461,12 @@ struct Refiner {
     max_jump: u64,
     /// Modes `0..nl` form the low part.
     nl: usize,
-    /// Per probe, over the low modes: `r_j du_j`, `r_j dv_j` (`g' = du x + dv v`) and
-    /// `sum r_j du_j u_eq,j`.
-    rdu: Vec<Vec<f64>>,
-    rdv: Vec<Vec<f64>>,
+    /// Per probe, over the low modes: the stress rows and `r_j du_j`, `r_j dv_j`
+    /// (`g' = du x + dv v`), packed, and `sum r_j du_j u_eq,j`.
+    low: LowForms,
     cdl: Vec<f64>,
+    /// Scratch of [`LowForms::eval`].
+    low_out: Vec<(f64, f64)>,
     /// Per probe: `sum_H r_j u_eq,j`.
     ch: Vec<f64>,
     /// Blocks of high modes (module doc): `blk[b]..blk[b + 1]`, empty without blocks;
@@ -479,6 +491,11 @@ struct Refiner {
     /// where this period's will be (it only decides where block sums are worth taking).
     hint_max: Vec<f64>,
     hint_min: Vec<f64>,
+    /// Per probe: `|r_j|`.
+    rabs: Vec<Vec<f64>>,
+    /// Per mode, scratch of [`Refiner::open_stretch`]: the terms of `E_L`, `A`, `D_H`, the
+    /// margin and `bd`.
+    terms: [Vec<f64>; 5],
     /// Per probe, for the current stretch: `E_L / m^4`, `sum_H |r| |C|`, `D_H`, margin.
     el: Vec<f64>,
     ah: Vec<f64>,
@@ -514,8 +531,11 @@ struct Refiner {
     lv: Vec<f64>,
     l_step: Option<u64>,
     mask: Vec<bool>,
-    /// Probes with a candidate step in the interval being refined.
-    cand: Vec<bool>,
+    /// The candidate steps of the interval being refined (offsets from its start, `max_jump`
+    /// long), and per candidate step the probes that are candidates there (`max_jump x
+    /// probes`).
+    csteps: Vec<u64>,
+    cmask: Vec<bool>,
     /// Values of a crossing interval, `max_jump x probes`.
     vals: Vec<f64>,
     verify: bool,
@@ -558,23 +578,20 @@ impl Refiner {
             })
             .unzip();
         let rows = m.stress_rows;
-        let rdu: Vec<Vec<f64>> = rows
+        let cdl = rows
             .iter()
-            .map(|r| (0..nl).map(|j| r[j] * du[j]).collect())
-            .collect();
-        let rdv: Vec<Vec<f64>> = rows
-            .iter()
-            .map(|r| (0..nl).map(|j| r[j] * dv[j]).collect())
-            .collect();
-        let cdl = rdu
-            .iter()
-            .map(|r| r.iter().zip(&ueq).map(|(a, b)| a * b).sum())
+            .map(|r| (0..nl).map(|j| r[j] * du[j] * ueq[j]).sum())
             .collect();
         let ch = rows
             .iter()
             .map(|r| r[nl..].iter().zip(&ueq[nl..]).map(|(a, b)| a * b).sum())
             .collect();
         let hb = HighBlocks::new(&maps, &kind, &ueq, &rows, nl, max_jump);
+        let low = LowForms::new(&rows, &du, &dv, nl);
+        let rabs = rows
+            .iter()
+            .map(|r| r.iter().map(|x| x.abs()).collect())
+            .collect();
         let mut levels = vec![Maps::new(&maps)];
         let mut pow = maps.clone();
         for _ in 1..LEVELS {
@@ -589,9 +606,9 @@ impl Refiner {
             ueq,
             max_jump,
             nl,
-            rdu,
-            rdv,
+            low,
             cdl,
+            low_out: vec![(0.0, 0.0); probes],
             ch,
             blk: hb.blk,
             bdelta: hb.bdelta,
@@ -600,6 +617,8 @@ impl Refiner {
             rb: hb.rb,
             bre: hb.bre,
             bim: hb.bim,
+            rabs,
+            terms: std::array::from_fn(|_| vec![0.0; nm]),
             bd: vec![0.0; probes],
             bl_step: vec![None; probes],
             bl_val: vec![0.0; probes],
@@ -631,7 +650,8 @@ impl Refiner {
             lv: vec![0.0; nl],
             l_step: None,
             mask: vec![false; probes],
-            cand: vec![false; probes],
+            csteps: vec![0; max_jump as usize],
+            cmask: vec![false; max_jump as usize * probes],
             vals: vec![0.0; max_jump as usize * probes],
             verify: VERIFY.load(Ordering::Relaxed),
             checks: 0,
@@ -648,11 +668,10 @@ impl Refiner {
         self.w_step = None;
         self.l_step = None;
         self.bl_step.fill(None);
-        self.el.fill(0.0);
-        self.ah.fill(0.0);
-        self.dh.fill(0.0);
-        self.margin.fill(0.0);
         let base = self.maps.as_slice();
+        // Per mode: the Hermite remainder (low), amplitude and chord terms (high), the scale of
+        // the rounding, and the block growth; then per probe, sums against |r|.
+        let [te, ta, td, ts, tw] = &mut self.terms;
         for j in 0..u.len() {
             let kind = self.kind[j];
             let amp = match kind {
@@ -660,7 +679,7 @@ impl Refiner {
                 Kind::Rigid if j >= self.nl => f64::INFINITY,
                 _ => amplitude(kind, &base[j], u[j] - self.ueq[j], v[j]),
             };
-            let (e, a, d) = match kind {
+            (te[j], ta[j], td[j]) = match kind {
                 _ if j < self.nl => match kind {
                     Kind::Osc { curv, .. } => (amp * curv * curv / 384.0, 0.0, 0.0),
                     _ => (0.0, 0.0, 0.0),
@@ -668,26 +687,36 @@ impl Refiner {
                 Kind::Osc { curv, .. } => (0.0, amp, amp * (2.0f64).min(mm * mm * curv / 8.0)),
                 _ => (0.0, amp, 2.0 * amp),
             };
-            let scale = amp + self.ueq[j].abs() + u[j].abs();
-            for p in 0..self.rows.len() {
-                let r = self.rows[p][j].abs();
-                if r != 0.0 {
-                    self.el[p] += r * e;
-                    self.ah[p] += r * a;
-                    self.dh[p] += r * d;
-                    self.margin[p] += r * scale;
-                }
-            }
+            ts[j] = amp + self.ueq[j].abs() + u[j].abs();
+            tw[j] = 0.0;
         }
-        self.bd.fill(0.0);
+        // (blocks exist only when every high mode oscillates: its amplitude is finite)
         for b in 0..self.blk.len().saturating_sub(1) {
             for j in self.blk[b]..self.blk[b + 1] {
-                let amp = amplitude(self.kind[j], &base[j], u[j] - self.ueq[j], v[j]);
-                let w = 0.5 * self.bgrow[b] * self.bdelta[b] * amp;
-                for p in 0..self.rows.len() {
-                    self.bd[p] += self.rows[p][j].abs() * w;
-                }
+                tw[j] = 0.5 * self.bgrow[b] * self.bdelta[b] * ta[j];
             }
+        }
+        let finite = ts.iter().all(|x| x.is_finite());
+        for p in 0..self.rows.len() {
+            let r = &self.rabs[p];
+            if finite {
+                self.el[p] = dot4(r, te);
+                self.ah[p] = dot4(r, ta);
+                self.dh[p] = dot4(r, td);
+                self.margin[p] = dot4(r, ts);
+                self.bd[p] = dot4(r, tw);
+                continue;
+            }
+            // a mode without a bound: only where the probe sees it (0 * inf is not 0)
+            let sum = |t: &[f64]| {
+                r.iter()
+                    .zip(t)
+                    .filter(|(r, _)| **r != 0.0)
+                    .map(|(r, t)| r * t)
+                    .sum::<f64>()
+            };
+            (self.el[p], self.ah[p], self.dh[p]) = (sum(te), sum(ta), sum(td));
+            (self.margin[p], self.bd[p]) = (sum(ts), sum(tw));
         }
         for p in 0..self.rows.len() {
             // Rounding of the sums and of the recurrence: a relative margin.
@@ -699,75 +728,39 @@ impl Refiner {
         self.open = true;
     }
 
-    /// Low part (value, derivative per step) of every probe at state `(u, v)` into `out`,
-    /// with `sum_B g_B |S_B|` of the probes that take block sums when `blocks` (else
-    /// infinite).
-    fn low_values(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64, f64)], blocks: bool) {
-        let nl = self.nl;
+    /// Low part (value, derivative per step) of every probe at state `(u, v)` into `la`
+    /// (`lb` when `at_end`), with `sum_B g_B |S_B|` of the probes that take block sums when
+    /// `blocks` (else infinite).
+    fn low_values(&mut self, u: &[f64], v: &[f64], at_end: bool, blocks: bool) {
+        let mut ld = std::mem::take(&mut self.low_out);
+        self.low.eval(u, v, &mut ld);
+        let mut out = std::mem::take(if at_end { &mut self.lb } else { &mut self.la });
         for (p, o) in out.iter_mut().enumerate() {
-            let y = dot4(&self.rows[p][..nl], &u[..nl]);
-            let d = dot4(&self.rdu[p], &u[..nl]) + dot4(&self.rdv[p], &v[..nl]) - self.cdl[p];
+            let (y, d) = ld[p];
             let e = if blocks && !self.blk.is_empty() {
                 self.block_sum(p, u, v)
             } else {
                 f64::INFINITY
             };
-            *o = (y, d, e);
+            *o = (y, d - self.cdl[p], e);
         }
+        *(if at_end { &mut self.lb } else { &mut self.la }) = out;
+        self.low_out = ld;
     }
 
     /// `sum_B g_B |S_B|`, `S_B = sum_{j in B} r_j C_j` at state `(u, v)`, of probe `p`
-    /// (one pass; built for AVX2 too, chosen at run time: the sum only bounds, and the
-    /// margin covers its rounding in either build).
+    /// ([`block_sum`]).
     fn block_sum(&self, p: usize, u: &[f64], v: &[f64]) -> f64 {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 is present (checked at run time); the function reads only slices.
-            return unsafe { self.block_sum_avx2(p, u, v) };
-        }
-        self.block_sum_body(p, u, v)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn block_sum_avx2(&self, p: usize, u: &[f64], v: &[f64]) -> f64 {
-        self.block_sum_body(p, u, v)
-    }
-
-    #[inline(always)]
-    fn block_sum_body(&self, p: usize, u: &[f64], v: &[f64]) -> f64 {
         let nl = self.nl;
-        let (r, ra, rb) = (&self.rows[p][nl..], &self.ra[p][..], &self.rb[p][..]);
-        let (u, v) = (&u[nl..], &v[nl..]);
-        let mut e = 0.0;
-        for b in 0..self.blk.len() - 1 {
-            let (lo, hi) = (self.blk[b] - nl, self.blk[b + 1] - nl);
-            let mut re = [0.0f64; 8];
-            let mut im = [0.0f64; 8];
-            let lanes = lo + (hi - lo) / 8 * 8;
-            for ((((r4, a4), b4), u4), v4) in r[lo..lanes]
-                .chunks_exact(8)
-                .zip(ra[lo..lanes].chunks_exact(8))
-                .zip(rb[lo..lanes].chunks_exact(8))
-                .zip(u[lo..lanes].chunks_exact(8))
-                .zip(v[lo..lanes].chunks_exact(8))
-            {
-                for l in 0..8 {
-                    re[l] += r4[l] * u4[l];
-                    im[l] += a4[l] * u4[l] + b4[l] * v4[l];
-                }
-            }
-            for j in lanes..hi {
-                re[0] += r[j] * u[j];
-                im[0] += ra[j] * u[j] + rb[j] * v[j];
-            }
-            let sum8 =
-                |w: &[f64; 8]| ((w[0] + w[4]) + (w[1] + w[5])) + ((w[2] + w[6]) + (w[3] + w[7]));
-            let x = sum8(&re) - self.bre[p][b];
-            let y = sum8(&im) - self.bim[p][b];
-            e += self.bgrow[b] * (x * x + y * y).sqrt();
-        }
-        e
+        let rows = BlockRows {
+            r: &self.rows[p][nl..],
+            ra: &self.ra[p],
+            rb: &self.rb[p],
+            bre: &self.bre[p],
+            bim: &self.bim[p],
+            grow: &self.bgrow,
+        };
+        block_sum(&rows, &u[nl..], &v[nl..])
     }
 
     /// Records block sums `e` (if finite) taken for probe `p` at `step`.
@@ -1130,9 +1123,7 @@ impl ExtremaTracker {
         if r.cache_step == Some(step) {
             std::mem::swap(&mut r.la, &mut r.lb);
         } else {
-            let mut la = std::mem::take(&mut r.la);
-            r.low_values(u, v, &mut la, true);
-            r.la = la;
+            r.low_values(u, v, false, true);
             for p in 0..r.la.len() {
                 r.note_blocks(p, step, r.la[p].2);
             }
@@ -1150,9 +1141,7 @@ impl ExtremaTracker {
         debug_assert!(start + m == step && r.open, "jump {start} + {m} != {step}");
         // The block sums at the end only where the bound without them could beat the
         // extremum (the next interval then bounds from its other end).
-        let mut lb = std::mem::take(&mut r.lb);
-        r.low_values(u, v, &mut lb, false);
-        r.lb = lb;
+        r.low_values(u, v, true, false);
         r.cache_step = Some(step);
         for p in 0..r.la.len() {
             if !r.la[p].2.is_finite() {
@@ -1280,43 +1269,39 @@ impl ExtremaTracker {
         let (step, m) = (r.c_step[i], r.c_m[i]);
         let (np, nl) = (r.mask.len(), r.nl);
         r.rebuild_low(step);
-        r.cand.fill(false);
-        let (mut first, mut last) = (0u64, 0u64);
+        // the candidate steps (any probe) in order, and per step the probes that are
+        let mut count = 0;
         for q in 1..m {
             r.levels[0].apply(&mut r.lu, &mut r.lv);
+            let mut any = false;
             for p in 0..np {
-                if !r.mask[p] {
-                    continue;
-                }
-                let yl = dot4(&r.rows[p][..nl], &r.lu);
-                let (hi, lo) = r.step_bound(i, p, q, m, yl);
-                if hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p] {
-                    r.cand[p] = true;
-                    if first == 0 {
-                        first = q;
-                    }
-                    last = q;
-                }
+                let c = r.mask[p] && {
+                    let yl = dot4(&r.rows[p][..nl], &r.lu);
+                    let (hi, lo) = r.step_bound(i, p, q, m, yl);
+                    hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p]
+                };
+                r.cmask[count * np + p] = c;
+                any |= c;
+            }
+            if any {
+                r.csteps[count] = q;
+                count += 1;
             }
         }
         r.l_step = Some(step + m.saturating_sub(1));
-        if first > 0 {
-            r.rebuild(step + first);
-            for q in first..=last {
-                if q > first {
-                    r.levels[0].apply(&mut r.wu, &mut r.wv);
-                }
-                let t = (step + q) as f64 * self.dt;
-                for p in 0..np {
-                    if r.cand[p] {
-                        let x = dot4(&r.rows[p], &r.wu);
-                        self.update(p, t, x);
-                    }
+        // the exact values at those steps alone: the full state advanced from one to the next
+        for k in 0..count {
+            let q = r.csteps[k];
+            r.rebuild(step + q);
+            let t = (step + q) as f64 * self.dt;
+            for p in 0..np {
+                if r.cmask[k * np + p] {
+                    let x = dot4(&r.rows[p], &r.wu);
+                    self.update(p, t, x);
                 }
             }
-            r.w_step = Some(step + last);
-            self.cur.refined_steps += last - first + 1;
         }
+        self.cur.refined_steps += count as u64;
         self.refiner = Some(r);
     }
 

@@ -38,6 +38,7 @@ mod driver;
 mod envelope;
 pub mod exact;
 mod extrema;
+mod extrema_kernels;
 pub(crate) mod field_dct;
 mod jump;
 mod kernels;

@@ -1,0 +1,445 @@
+//! Kernels of the extrema tracker (`super::extrema`, whose module doc states the bounds):
+//! the low parts of the probe stresses and their derivatives at a state ([`LowForms`]), and the
+//! block sums `sum_B g_B |S_B|` of the high part ([`block_sum`]).
+//!
+//! Both are written with lanes of four independent partial sums in a fixed order, and each is
+//! compiled twice, for the baseline target and with AVX2 (chosen at run time); both builds round
+//! every product and every addition in the same order (no fused multiply-add), so they give the
+//! same bits. The values only bound (the tracker's relative margin covers their rounding), but
+//! equal bits keep the tracker's decisions, and so its refinement path, the same on every
+//! machine.
+
+/// Probes per group of the packed low forms (one 256-bit register of lanes).
+const GROUP: usize = 4;
+/// Independent sets of partial sums of the packed forms (mode `j` goes to set `j mod SETS`):
+/// enough to keep the adders busy.
+const SETS: usize = 4;
+
+/// The low forms of every probe: the stress rows packed mode by mode, four probes to a group
+/// (`rows[g][j] = [r_p,j ...]`, probes beyond the last are zero rows), and the per-mode
+/// coefficients of the derivative `g_j'(0) = du_j x_j + dv_j v_j` (`super::extrema`'s module
+/// doc), shared by every probe: `d_p = sum_j r_p,j w_j`, `w_j = du_j u_j + dv_j v_j`.
+#[derive(Debug, Clone)]
+pub(super) struct LowForms {
+    probes: usize,
+    nl: usize,
+    rows: Vec<Vec<[f64; GROUP]>>,
+    du: Vec<f64>,
+    dv: Vec<f64>,
+}
+
+impl LowForms {
+    /// From the stress rows `rows[p][..nl]` and the derivative coefficients `du`, `dv` (each
+    /// `nl` long).
+    pub(super) fn new(rows: &[Vec<f64>], du: &[f64], dv: &[f64], nl: usize) -> Self {
+        let probes = rows.len();
+        let groups = probes.div_ceil(GROUP);
+        let packed = (0..groups)
+            .map(|g| {
+                (0..nl)
+                    .map(|j| {
+                        let mut e = [0.0; GROUP];
+                        for (l, x) in e.iter_mut().enumerate() {
+                            if let Some(r) = rows.get(g * GROUP + l) {
+                                *x = r[j];
+                            }
+                        }
+                        e
+                    })
+                    .collect()
+            })
+            .collect();
+        Self {
+            probes,
+            nl,
+            rows: packed,
+            du: du[..nl].to_vec(),
+            dv: dv[..nl].to_vec(),
+        }
+    }
+
+    /// `out[p] = (r_p . u, r_p . w)` over the low modes `..nl` of `u`, `v`.
+    pub(super) fn eval(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the pass only reads slices and
+            // writes `out`.
+            unsafe { self.eval_avx2(u, v, out) };
+            return;
+        }
+        self.eval_body(u, v, out);
+    }
+
+    /// The AVX2 build of [`LowForms::eval_body`]: the same products and additions in the
+    /// same order, in registers.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn eval_avx2(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
+        use std::arch::x86_64::{
+            __m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute4x64_pd,
+            _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+        };
+        let nl = self.nl.min(u.len()).min(v.len());
+        let quads = nl / SETS * SETS;
+        let (pu, pv, pdu, pdv) = (u.as_ptr(), v.as_ptr(), self.du.as_ptr(), self.dv.as_ptr());
+        for (g, rows) in self.rows.iter().enumerate() {
+            let z = _mm256_setzero_pd();
+            let mut acc = [[z; 2]; SETS];
+            let pr = rows.as_ptr();
+            let add = |a: &mut [__m256d; 2], r: __m256d, x: __m256d, w: __m256d| {
+                a[0] = _mm256_add_pd(a[0], _mm256_mul_pd(r, x));
+                a[1] = _mm256_add_pd(a[1], _mm256_mul_pd(r, w));
+            };
+            for j0 in (0..quads).step_by(SETS) {
+                // SAFETY: j0 + 3 < nl <= the lengths of u, v, du, dv and rows (entries of 4).
+                unsafe {
+                    let x = _mm256_loadu_pd(pu.add(j0));
+                    let w = _mm256_add_pd(
+                        _mm256_mul_pd(_mm256_loadu_pd(pdu.add(j0)), x),
+                        _mm256_mul_pd(_mm256_loadu_pd(pdv.add(j0)), _mm256_loadu_pd(pv.add(j0))),
+                    );
+                    let r = |s: usize| _mm256_loadu_pd((*pr.add(j0 + s)).as_ptr());
+                    add(
+                        &mut acc[0],
+                        r(0),
+                        _mm256_permute4x64_pd::<0x00>(x),
+                        _mm256_permute4x64_pd::<0x00>(w),
+                    );
+                    add(
+                        &mut acc[1],
+                        r(1),
+                        _mm256_permute4x64_pd::<0x55>(x),
+                        _mm256_permute4x64_pd::<0x55>(w),
+                    );
+                    add(
+                        &mut acc[2],
+                        r(2),
+                        _mm256_permute4x64_pd::<0xAA>(x),
+                        _mm256_permute4x64_pd::<0xAA>(w),
+                    );
+                    add(
+                        &mut acc[3],
+                        r(3),
+                        _mm256_permute4x64_pd::<0xFF>(x),
+                        _mm256_permute4x64_pd::<0xFF>(w),
+                    );
+                }
+            }
+            for j in quads..nl {
+                let w = self.du[j] * u[j] + self.dv[j] * v[j];
+                // SAFETY: j < nl <= the length of rows; an entry holds GROUP = 4 values.
+                let r = unsafe { _mm256_loadu_pd(rows.get_unchecked(j).as_ptr()) };
+                add(
+                    &mut acc[j % SETS],
+                    r,
+                    _mm256_set1_pd(u[j]),
+                    _mm256_set1_pd(w),
+                );
+            }
+            let mut s = [[[0.0f64; GROUP]; 2]; SETS];
+            for (si, ai) in s.iter_mut().zip(&acc) {
+                for (sk, ak) in si.iter_mut().zip(ai) {
+                    // SAFETY: sk holds 4 values.
+                    unsafe { _mm256_storeu_pd(sk.as_mut_ptr(), *ak) };
+                }
+            }
+            self.finish(g, &s, out);
+        }
+    }
+
+    /// [`SETS`] sets of partial sums (mode `j` goes to set `j mod SETS`) of the values and
+    /// the derivatives, one lane per probe of the group.
+    #[inline(always)]
+    fn eval_body(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
+        let nl = self.nl.min(u.len()).min(v.len());
+        for (g, rows) in self.rows.iter().enumerate() {
+            let mut s = [[[0.0f64; GROUP]; 2]; SETS];
+            for j in 0..nl {
+                let set = &mut s[j % SETS];
+                let (x, w) = (u[j], self.du[j] * u[j] + self.dv[j] * v[j]);
+                for l in 0..GROUP {
+                    set[0][l] += rows[j][l] * x;
+                    set[1][l] += rows[j][l] * w;
+                }
+            }
+            self.finish(g, &s, out);
+        }
+    }
+
+    /// The sets of group `g` added pairwise into `out`.
+    #[inline(always)]
+    fn finish(&self, g: usize, s: &[[[f64; GROUP]; 2]; SETS], out: &mut [(f64, f64)]) {
+        let add = |k: usize, l: usize| (s[0][k][l] + s[1][k][l]) + (s[2][k][l] + s[3][k][l]);
+        for l in 0..GROUP {
+            let p = g * GROUP + l;
+            if p >= self.probes {
+                break;
+            }
+            out[p] = (add(0, l), add(1, l));
+        }
+    }
+}
+
+/// Modes per block of the high part (`super::extrema`'s module doc).
+pub(super) const BLOCK: usize = 16;
+
+/// The block data of one probe's high part for [`block_sum`]: from mode `nl` on, the stress
+/// row `r`, the rows `ra`, `rb` of `r_j Im C_j = ra_j x_j + rb_j v_j`, and per block the
+/// `u_eq` parts `bre`, `bim` of `Re S_B`, `Im S_B` and the growth factor `g_B`.
+pub(super) struct BlockRows<'a> {
+    pub r: &'a [f64],
+    pub ra: &'a [f64],
+    pub rb: &'a [f64],
+    pub bre: &'a [f64],
+    pub bim: &'a [f64],
+    pub grow: &'a [f64],
+}
+
+/// `sum_B g_B |S_B|`, `S_B = sum_{j in B} r_j C_j`, over the blocks of [`BLOCK`] consecutive
+/// high modes (the last one may be shorter) at the high state `u`, `v` (from mode `nl` on).
+pub(super) fn block_sum(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is present (checked at run time); the pass only reads slices.
+        return unsafe { block_sum_avx2(b, u, v) };
+    }
+    block_sum_body(b, u, v)
+}
+
+/// The AVX2 build of [`block_sum_body`]: the same products, additions and square roots in
+/// the same order, four blocks to a register for the moduli.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> f64 {
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd,
+        _mm256_permute2f128_pd, _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd,
+    };
+    let (n, nb, groups) = block_counts(b, u, v);
+    // SAFETY (every load below): a group's blocks end at BLOCK * (4 g + 4) <= n, within r,
+    // ra, rb, u and v, and 4 g + 3 < nb, within bre, bim and grow.
+    let ld = |s: &[f64], i: usize| unsafe { _mm256_loadu_pd(s.as_ptr().add(i)) };
+    let hsum4 = |w: [__m256d; 4]| {
+        let t0 = _mm256_hadd_pd(w[0], w[1]);
+        let t1 = _mm256_hadd_pd(w[2], w[3]);
+        _mm256_add_pd(
+            _mm256_permute2f128_pd::<0x20>(t0, t1),
+            _mm256_permute2f128_pd::<0x31>(t0, t1),
+        )
+    };
+    let mut acc = _mm256_setzero_pd();
+    for g in 0..groups {
+        let mut re = [_mm256_setzero_pd(); 4];
+        let mut im = [_mm256_setzero_pd(); 4];
+        for l in 0..4 {
+            let o = BLOCK * (4 * g + l);
+            for k in 0..BLOCK / 4 {
+                let i = o + 4 * k;
+                let (x, y) = (ld(u, i), ld(v, i));
+                re[l] = _mm256_add_pd(re[l], _mm256_mul_pd(ld(b.r, i), x));
+                let t = _mm256_add_pd(_mm256_mul_pd(ld(b.ra, i), x), _mm256_mul_pd(ld(b.rb, i), y));
+                im[l] = _mm256_add_pd(im[l], t);
+            }
+        }
+        let x = _mm256_sub_pd(hsum4(re), ld(b.bre, 4 * g));
+        let y = _mm256_sub_pd(hsum4(im), ld(b.bim, 4 * g));
+        let m = _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)));
+        acc = _mm256_add_pd(acc, _mm256_mul_pd(ld(b.grow, 4 * g), m));
+    }
+    let mut lanes = [0.0f64; 4];
+    // SAFETY: lanes holds 4 values.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
+    hsum(&lanes) + block_tail(b, u, v, n, nb, groups)
+}
+
+/// `(modes, blocks, groups of four full blocks)` of a block sum.
+#[inline(always)]
+fn block_counts(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> (usize, usize, usize) {
+    let n =
+        b.r.len()
+            .min(b.ra.len())
+            .min(b.rb.len())
+            .min(u.len())
+            .min(v.len());
+    let nb = b
+        .grow
+        .len()
+        .min(b.bre.len())
+        .min(b.bim.len())
+        .min(n.div_ceil(BLOCK));
+    (n, nb, (n / BLOCK).min(nb) / 4)
+}
+
+/// Four lanes (`(p[0] + p[1]) + (p[2] + p[3])`).
+#[inline(always)]
+fn hsum(p: &[f64; 4]) -> f64 {
+    (p[0] + p[1]) + (p[2] + p[3])
+}
+
+/// One full block from mode `o`: `(Re, Im)` of `sum r_j C_j` before the `u_eq` parts, as four
+/// lanes each summed over the block's four chunks in order.
+#[inline(always)]
+fn block_lanes(b: &BlockRows<'_>, u: &[f64], v: &[f64], o: usize) -> ([f64; 4], [f64; 4]) {
+    let mut re = [0.0f64; 4];
+    let mut im = [0.0f64; 4];
+    for k in 0..BLOCK / 4 {
+        let i = o + 4 * k;
+        let (r, ra, rb) = (&b.r[i..i + 4], &b.ra[i..i + 4], &b.rb[i..i + 4]);
+        let (x, y) = (&u[i..i + 4], &v[i..i + 4]);
+        for l in 0..4 {
+            re[l] += r[l] * x[l];
+            im[l] += ra[l] * x[l] + rb[l] * y[l];
+        }
+    }
+    (re, im)
+}
+
+/// Groups of four full blocks, one lane per block for the moduli; then the remaining blocks.
+#[inline(always)]
+fn block_sum_body(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> f64 {
+    let (n, nb, groups) = block_counts(b, u, v);
+    let mut acc = [0.0f64; 4];
+    for g in 0..groups {
+        let mut x = [0.0f64; 4];
+        let mut y = [0.0f64; 4];
+        for l in 0..4 {
+            let blk = 4 * g + l;
+            let (re, im) = block_lanes(b, u, v, BLOCK * blk);
+            x[l] = hsum(&re) - b.bre[blk];
+            y[l] = hsum(&im) - b.bim[blk];
+        }
+        for l in 0..4 {
+            let blk = 4 * g + l;
+            acc[l] += b.grow[blk] * (x[l] * x[l] + y[l] * y[l]).sqrt();
+        }
+    }
+    hsum(&acc) + block_tail(b, u, v, n, nb, groups)
+}
+
+/// The blocks after the groups of four.
+#[inline(always)]
+fn block_tail(b: &BlockRows<'_>, u: &[f64], v: &[f64], n: usize, nb: usize, groups: usize) -> f64 {
+    let mut e = 0.0;
+    for blk in 4 * groups..nb {
+        let (lo, hi) = (BLOCK * blk, (BLOCK * (blk + 1)).min(n));
+        let (x, y) = if hi - lo == BLOCK {
+            let (re, im) = block_lanes(b, u, v, lo);
+            (hsum(&re), hsum(&im))
+        } else {
+            let (mut re, mut im) = (0.0, 0.0);
+            for i in lo..hi {
+                re += b.r[i] * u[i];
+                im += b.ra[i] * u[i] + b.rb[i] * v[i];
+            }
+            (re, im)
+        };
+        let (x, y) = (x - b.bre[blk], y - b.bim[blk]);
+        e += b.grow[blk] * (x * x + y * y).sqrt();
+    }
+    e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic sequence in `[-1, 1)`.
+    fn seq(n: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+            })
+            .collect()
+    }
+
+    /// The packed low forms against plain dot products, for probe counts that fill a group,
+    /// leave one partly empty, and span two groups: equal to the rounding of sums of `nl`
+    /// products (`nl eps sum |terms|`).
+    #[test]
+    fn low_forms_equal_the_dot_products() {
+        for (probes, nl) in [(4usize, 347usize), (3, 10), (6, 101), (1, 2)] {
+            let rows: Vec<Vec<f64>> = (0..probes).map(|p| seq(nl, 1 + p as u64)).collect();
+            let (du, dv) = (seq(nl, 11), seq(nl, 12));
+            let (u, v) = (seq(nl + 5, 31), seq(nl + 5, 32));
+            let lf = LowForms::new(&rows, &du, &dv, nl);
+            let mut out = vec![(0.0, 0.0); probes];
+            lf.eval(&u, &v, &mut out);
+            let mut scalar = vec![(0.0, 0.0); probes];
+            lf.eval_body(&u, &v, &mut scalar);
+            assert_eq!(out, scalar, "the AVX2 build differs from the baseline");
+            // each result is a sum of nl products: within nl eps of the sum of |terms| (the
+            // derivative's terms carry one more product and addition each: 3 eps more)
+            for p in 0..probes {
+                let (mut y, mut d, mut sy, mut sd) = (0.0, 0.0, 0.0, 0.0);
+                for j in 0..nl {
+                    let w = du[j] * u[j] + dv[j] * v[j];
+                    y += rows[p][j] * u[j];
+                    d += rows[p][j] * w;
+                    sy += (rows[p][j] * u[j]).abs();
+                    sd += rows[p][j].abs() * ((du[j] * u[j]).abs() + (dv[j] * v[j]).abs());
+                }
+                let tol = |s: f64| (2.0 * nl as f64 + 3.0) * f64::EPSILON * s;
+                assert!(
+                    (out[p].0 - y).abs() <= tol(sy),
+                    "probe {p}: {} vs {y}",
+                    out[p].0
+                );
+                assert!(
+                    (out[p].1 - d).abs() <= tol(sd),
+                    "probe {p}: {} vs {d}",
+                    out[p].1
+                );
+            }
+        }
+    }
+
+    /// The block sums against a plain per-block evaluation, for lengths with and without a
+    /// short last block and with a number of blocks that is not a multiple of four.
+    #[test]
+    fn block_sums_equal_the_plain_sums() {
+        for n in [16usize * 8, 2802, 16 * 5 + 3, 7] {
+            let nb = n.div_ceil(BLOCK);
+            let (r, ra, rb) = (seq(n, 41), seq(n, 42), seq(n, 43));
+            let (bre, bim, grow) = (seq(nb, 44), seq(nb, 45), seq(nb, 46));
+            let grow: Vec<f64> = grow.iter().map(|g| 1.0 + g.abs()).collect();
+            let (u, v) = (seq(n, 47), seq(n, 48));
+            let rows = BlockRows {
+                r: &r,
+                ra: &ra,
+                rb: &rb,
+                bre: &bre,
+                bim: &bim,
+                grow: &grow,
+            };
+            let fast = block_sum(&rows, &u, &v);
+            assert_eq!(
+                fast,
+                block_sum_body(&rows, &u, &v),
+                "n = {n}: builds differ"
+            );
+            let mut plain = 0.0;
+            let mut scale = 0.0;
+            for b in 0..nb {
+                let (lo, hi) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
+                let re: f64 = (lo..hi).map(|i| r[i] * u[i]).sum::<f64>() - bre[b];
+                let im: f64 = (lo..hi).map(|i| ra[i] * u[i] + rb[i] * v[i]).sum::<f64>() - bim[b];
+                plain += grow[b] * re.hypot(im);
+                scale += grow[b]
+                    * ((lo..hi)
+                        .map(|i| (r[i] * u[i]).abs() + (ra[i] * u[i]).abs() + (rb[i] * v[i]).abs())
+                        .sum::<f64>()
+                        + bre[b].abs()
+                        + bim[b].abs());
+            }
+            let tol = 4.0 * BLOCK as f64 * f64::EPSILON * scale;
+            assert!(
+                (fast - plain).abs() <= tol,
+                "n = {n}: {fast} vs {plain} (tol {tol})"
+            );
+        }
+    }
+}
