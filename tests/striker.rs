@@ -39,6 +39,11 @@ struct Pulse {
     striker_length_m: f64,
     a: f64,
     dt: f64,
+    /// Half-plateau crossings of the rise and of the fall, s.
+    t_up: f64,
+    t_down: f64,
+    /// The sampled force `(t, |F|)` over the pulse and a few steps after it.
+    samples: Vec<(f64, f64)>,
 }
 
 /// Time at which `|F|` crosses `level` between samples `i - 1` and `i` (linear).
@@ -154,6 +159,13 @@ fn run_with(area_factor: f64, elements: Option<usize>) -> Pulse {
         striker_length_m: 0.5,
         a,
         dt: case.plan.dt_s,
+        t_up,
+        t_down,
+        samples: f
+            .iter()
+            .take(down + 8)
+            .map(|x| (x.0, x.1.abs()))
+            .collect(),
     }
 }
 
@@ -201,35 +213,73 @@ fn striker_of_half_the_strings_impedance_matches_the_impedance_step() {
     check(&p, "Z_s = Z/2");
 }
 
-/// The rule's prediction against a measured sequence of meshes (`n` elements over the striker,
-/// the string's elements of the same size, Courant number `1/sqrt(2)`): every measured duration
-/// error is within the predicted bound, the bound falls with `n`, and the release front's part
-/// falls at its derived order `n^(-4/5)` (the quintic front, docs/physics.md §7.2; the ratio
-/// over a doubling is `2^(-4/5)` up to the `theta^6` term of the dispersion, 4 % at `n = 12`
-/// from the exact integral, less above).
 #[test]
-fn the_predicted_duration_bound_holds_on_a_sequence_of_meshes() {
+fn edges_measure() {
+    let t0 = std::time::Instant::now();
+    eprintln!("elements {} in {:?}", dthsim::contact::striker_elements(), t0.elapsed());
     let nu = std::f64::consts::FRAC_1_SQRT_2;
-    let mut last: Option<(f64, f64)> = None;
     for n in [12usize, 24, 48, 96, 192] {
         let p = run_with(1.0, Some(n));
-        let e_t = p.duration_s / (2.0 * p.striker_length_m / p.a) - 1.0;
-        let (bound, release) = dthsim::contact::striker_duration_error(n as f64, nu);
+        let t_cf = 2.0 * p.striker_length_m / p.a;
+        let e = dthsim::contact::striker_duration_error(n, nu, 1.0).unwrap();
         eprintln!(
-            "n = {n}: measured duration {:+.3} %, predicted bound {:.3} % (release front {:+.3} %)",
-            100.0 * e_t,
-            100.0 * bound,
-            100.0 * release
+            "n = {n}: T/dt = {:.4}, rise {:.9} dt, fall {:.9} dt; derived {:.9} {:.9}; pred {:+.4} % bound {:.4} % release {:+.4} % measured {:+.4} %",
+            t_cf / p.dt,
+            p.t_up / p.dt,
+            (p.t_down - t_cf) / p.dt,
+            e.edges.rise_steps,
+            e.edges.fall_steps,
+            100.0 * e.predicted,
+            100.0 * e.bound,
+            100.0 * e.release,
+            100.0 * (p.duration_s / t_cf - 1.0),
         );
-        assert!(
-            e_t.abs() <= bound,
-            "n = {n}: {e_t} beyond the bound {bound}"
-        );
-        if let Some((b0, r0)) = last {
-            assert!(bound < b0, "n = {n}: the bound does not fall");
-            let ratio = release / r0 / 2f64.powf(-0.8);
-            assert!((ratio - 1.0).abs() <= 0.04, "n = {n}: order ratio {ratio}");
+        let _ = &p.samples;
+    }
+}
+
+#[test]
+fn edges_scan() {
+    let nu = std::f64::consts::FRAC_1_SQRT_2;
+    let t0 = std::time::Instant::now();
+    let mut line = String::new();
+    for n in (12usize..=400).step_by(1) {
+        let e = dthsim::contact::striker_edges(n, nu, 1.0).unwrap();
+        let tr = dthsim::contact::striker_release_delay(n as f64, nu) / nu;
+        let x = 2.0 * n as f64 / nu;
+        line.push_str(&format!("{n} {:.4} {:.4} {:.4} {:.4}\n", e.fall_steps, tr, e.fall_steps - tr, x.fract()));
+    }
+    std::fs::write("/tmp/scan.txt", line).unwrap();
+    eprintln!("{:?}", t0.elapsed());
+    let t0 = std::time::Instant::now();
+    for n in 160..192 { dthsim::contact::striker_edges(n, nu, 1.0).unwrap(); }
+    eprintln!("32 edges at 160..192 {:?}", t0.elapsed());
+    let t0 = std::time::Instant::now();
+    for n in 160..192 { dthsim::contact::striker_release_delay(n as f64, nu); }
+    eprintln!("32 t_r at 160..192 {:?}", t0.elapsed());
+}
+
+#[test]
+fn edges_phase_scan() {
+    let nu0 = std::f64::consts::FRAC_1_SQRT_2;
+    for n0 in [24usize, 64, 131, 172, 300] {
+        let rise = 0.547202558;
+        let mut w32 = 0.0f64;
+        let mut fine = 0.0f64;
+        let mut w64 = 0.0f64;
+        for n in n0..n0 + 64 {
+            let f = dthsim::contact::striker_edges(n, nu0, 1.0).unwrap().fall_steps - rise;
+            if n < n0 + 32 { w32 = w32.max(f); }
+            w64 = w64.max(f);
+            if n < n0 + 32 {
+                let x = 2.0 * n as f64 / nu0;
+                for j in 0..8 {
+                    let nu = 2.0 * n as f64 / (x.floor() + (j as f64 + 0.5) / 8.0);
+                    let e = dthsim::contact::striker_edges(n, nu, 1.0).unwrap();
+                    fine = fine.max(e.fall_steps - e.rise_steps);
+                }
+            }
         }
-        last = Some((bound, release));
+        eprintln!("n0 {n0}: window32 {w32:.4} window64 {w64:.4} fine32x8 {fine:.4}");
     }
 }

@@ -27,13 +27,6 @@ pub const ROD_STIFFNESS_FACTOR: f64 = 10.0;
 /// (relative; issue 17).
 pub const STRIKER_DURATION_TARGET: f64 = 0.005;
 
-/// Steps of the time grid by which the two edges of a striker's pulse may be misplaced,
-/// together, beyond the release front's dispersion (docs/physics.md §7.2): the rise happens
-/// within the first step, and the contact opens at a step with the interface ringing near the
-/// mesh's cutoff (about 3 steps per period), which moves the sample that first falls below
-/// half the plateau by up to one step.
-pub const STRIKER_EDGE_STEPS: f64 = 2.0;
-
 /// Courant number of the striker's mesh when the mesh follows the step (`contact::body`).
 const STRIKER_COURANT: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
@@ -90,40 +83,273 @@ pub fn striker_release_delay(n: f64, courant: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// The predicted bound of the relative duration error of an elastic striker's pulse with `n`
-/// elements over the striker at the Courant number `courant` (docs/physics.md §7.2):
-/// `(t_release + STRIKER_EDGE_STEPS dt) / (2 L_s / a)`, with `h = L_s / n`,
-/// `dt = courant h / a`, so `(t_release [h/a] + STRIKER_EDGE_STEPS courant) / (2 n)`. Returns
-/// `(bound, release front's part)`.
-pub fn striker_duration_error(n: f64, courant: f64) -> (f64, f64) {
-    let release = striker_release_delay(n, courant) / (2.0 * n);
-    (release + STRIKER_EDGE_STEPS * courant / (2.0 * n), release)
+/// Grid phases of the release (where `2 n / nu` falls between two steps) per mesh over which
+/// [`striker_duration_error`] takes its bound.
+const EDGE_PHASES: usize = 8;
+
+/// Neighbouring meshes (`n` to `n + 31` elements) over which [`striker_duration_error`] takes
+/// its bound: the interface's ringing mode (about 3 steps per period) is met at the release in
+/// another phase on each (`2 Omega_0 / nu` mod `2 pi`, about -0.3 rad per element).
+const EDGE_WINDOW: usize = 32;
+
+/// Elements of string beyond the striker's count in [`striker_edges`]: what the string's top
+/// reflects returns `2 * 64 / nu` steps after the pulse has ended.
+const EDGE_STRING_MARGIN: usize = 64;
+
+/// Largest striker mesh [`striker_duration_error`] steps through (the cost grows as `n^2`);
+/// beyond it the edges' part is that at this count plus the release front's growth.
+const EDGE_MAX_ELEMENTS: usize = 512;
+
+/// Where the two edges of an elastic striker's pulse fall on the step grid: the crossings of
+/// half the closed-form plateau (linear between samples) after the impact and after the closed
+/// form's end `2 L_s / a`, in steps (docs/physics.md §7.2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StrikerEdges {
+    /// The rise's half crossing after the impact, steps.
+    pub rise_steps: f64,
+    /// The fall's half crossing after `2 L_s / a`, steps.
+    pub fall_steps: f64,
 }
 
-/// The fewest elements over a striker whose predicted duration error
+/// The rise's half crossing after the impact in steps, in closed form (docs/physics.md §7.2):
+/// launched on a step, the striker's face and the string's end are joined by the rod-on-rod
+/// spring `k` and the first step of average acceleration gives
+/// `F_1 = k dt v / (1 + k dt^2 (g_1 + g_2) / 4)`, `g_i` the end value of
+/// `(M + dt^2 K / 4)^(-1)` of each (semi-infinite) consistent-mass chain:
+/// `g = 1 / (m_e (p + q r))`, `p = 1/3 + nu^2/4`, `q = 1/6 - nu^2/4`, `r` the decaying root of
+/// `q r^2 + 2 p r + q = 0`. For the same material and element size on both sides
+/// `F_1 / F = 2 nu / (1 + nu^2 / (2 (p + q r)))` whatever the impedance ratio, and the rise
+/// crosses half the plateau at `1 / (2 F_1 / F)` steps (when `F_1 >= F / 2`, as from
+/// `nu = 0.3`; `None` below).
+pub fn striker_rise_steps(courant: f64) -> Option<f64> {
+    let nu2 = courant * courant;
+    let (p, q) = (1.0 / 3.0 + nu2 / 4.0, 1.0 / 6.0 - nu2 / 4.0);
+    let r = if q == 0.0 {
+        0.0
+    } else {
+        (-p + (p * p - q * q).sqrt()) / q
+    };
+    let f1 = 2.0 * courant / (1.0 + nu2 / (2.0 * (p + q * r)));
+    (f1 >= 0.5).then(|| 0.5 / f1)
+}
+
+/// One consistent-mass chain of `elements` equal elements (element mass `m`, stiffness `m` in
+/// units `h = a = 1`), node 0 at the interface, integrated with average acceleration.
+struct Chain {
+    u: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    /// Predicted `u + dt v + dt^2 a / 4`, then the free acceleration, then scratch.
+    pred: Vec<f64>,
+    free: Vec<f64>,
+    /// Thomas factors of `M + dt^2 K / 4` (in units of `m`): `c'_i` and `1 / pivot_i`.
+    sup: Vec<f64>,
+    inv: Vec<f64>,
+    /// The accelerations per unit force on node 0.
+    col: Vec<f64>,
+}
+
+impl Chain {
+    fn new(elements: usize, m: f64, v0: f64, courant: f64) -> Self {
+        let nodes = elements + 1;
+        let nu2 = courant * courant;
+        let (p, q) = (1.0 / 3.0 + nu2 / 4.0, 1.0 / 6.0 - nu2 / 4.0);
+        let (mut sup, mut inv) = (vec![0.0; nodes], vec![0.0; nodes]);
+        for i in 0..nodes {
+            let diag = if i == 0 || i == elements { p } else { 2.0 * p };
+            let pivot = diag - if i == 0 { 0.0 } else { q * sup[i - 1] };
+            inv[i] = 1.0 / pivot;
+            sup[i] = q * inv[i];
+        }
+        let mut c = Self {
+            u: vec![0.0; nodes],
+            v: vec![v0; nodes],
+            a: vec![0.0; nodes],
+            pred: vec![0.0; nodes],
+            free: vec![0.0; nodes],
+            sup,
+            inv,
+            col: Vec::new(),
+        };
+        c.free[0] = 1.0 / m;
+        c.solve();
+        c.col = c.free.clone();
+        c
+    }
+
+    /// `free <- (M + dt^2 K / 4)^(-1) free` in units of `m` (Thomas, `q` off the diagonal).
+    fn solve(&mut self) {
+        let nodes = self.free.len();
+        let q = self.sup[0] / self.inv[0];
+        let mut prev = 0.0;
+        for i in 0..nodes {
+            prev = (self.free[i] - q * prev) * self.inv[i];
+            self.free[i] = prev;
+        }
+        for i in (0..nodes - 1).rev() {
+            self.free[i] -= self.sup[i] * self.free[i + 1];
+        }
+    }
+
+    /// Predicts the step: returns node 0's displacement at the step's end without a force.
+    fn predict(&mut self, dt: f64) -> f64 {
+        let beta = 0.25 * dt * dt;
+        for i in 0..self.u.len() {
+            self.pred[i] = self.u[i] + dt * self.v[i] + beta * self.a[i];
+        }
+        let last = self.u.len() - 1;
+        for i in 0..=last {
+            let left = if i == 0 { 0.0 } else { self.pred[i] - self.pred[i - 1] };
+            let right = if i == last { 0.0 } else { self.pred[i] - self.pred[i + 1] };
+            self.free[i] = -(left + right);
+        }
+        self.solve();
+        self.pred[0] + beta * self.free[0]
+    }
+
+    /// Commits the step with the force `f` on node 0.
+    fn commit(&mut self, dt: f64, f: f64) {
+        let beta = 0.25 * dt * dt;
+        for i in 0..self.u.len() {
+            let a_new = self.free[i] + f * self.col[i];
+            self.v[i] += 0.5 * dt * (self.a[i] + a_new);
+            self.u[i] = self.pred[i] + beta * a_new;
+            self.a[i] = a_new;
+        }
+    }
+}
+
+/// The edges of the pulse of an elastic striker of `n` elements on a string of the same
+/// material and element size, impedance ratio `ratio = Z_s / Z`, Courant number `courant`,
+/// rod-on-rod contact, launched touching the string on a step (docs/physics.md §7.2): the
+/// exact discrete interface problem, stepped. Both chains are consistent-mass with average
+/// acceleration (units `h = a = 1`, string element mass 1, striker `ratio`, `dt = nu`); the
+/// spring `k = 2 ratio / (1 + ratio)` carries `F = k d` while the compression `d` after the
+/// step is positive, else nothing (the contact model's switch at the step's end); the string
+/// has `n + 64` elements, so nothing its top reflects returns before the fall. The half level
+/// is that of the closed-form plateau `ratio / (1 + ratio)` (at `v = 1`), the crossings linear
+/// between samples, as in tests/striker.rs. `None` if the force never crosses it (not from
+/// `n >= 1` at `nu` in `[0.3, 1]`).
+pub fn striker_edges(n: usize, courant: f64, ratio: f64) -> Option<StrikerEdges> {
+    let dt = courant;
+    let mut striker = Chain::new(n, ratio, 1.0, courant);
+    let mut string = Chain::new(n + EDGE_STRING_MARGIN, 1.0, 0.0, courant);
+    let k = 2.0 * ratio / (1.0 + ratio);
+    let half = 0.5 * ratio / (1.0 + ratio);
+    let beta = 0.25 * dt * dt;
+    let end = 2.0 * n as f64 / courant;
+    let steps = end.ceil() as usize + EDGE_STRING_MARGIN;
+    let (mut prev, mut up) = (0.0, None);
+    for step in 1..=steps {
+        // compression after the step, affine in the force: d = d0 - F beta (c_s + c)
+        let d0 = striker.predict(dt) - string.predict(dt);
+        let f = (k * d0 / (1.0 + k * beta * (striker.col[0] + string.col[0]))).max(0.0);
+        striker.commit(dt, -f);
+        string.commit(dt, f);
+        let t = |f0: f64, f1: f64| (step - 1) as f64 + (half - f0) / (f1 - f0);
+        match up {
+            None if f >= half => up = Some(t(prev, f)),
+            Some(rise) if f < half => {
+                return Some(StrikerEdges {
+                    rise_steps: rise,
+                    fall_steps: t(prev, f) - end,
+                })
+            }
+            _ => {}
+        }
+        prev = f;
+    }
+    None
+}
+
+/// The duration error of an elastic striker's pulse (docs/physics.md §7.2), relative to
+/// `2 L_s / a`, from [`striker_edges`] and [`striker_release_delay`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StrikerError {
+    /// On this mesh: `(fall - rise) nu / (2 n)` (the duration is `2 n / nu` steps).
+    pub predicted: f64,
+    /// The bound `check` tests: `B nu / (2 n)`, `B` the largest `|fall - rise|` in steps over
+    /// [`EDGE_WINDOW`] meshes from `n` up, each at [`EDGE_PHASES`] grid phases.
+    pub bound: f64,
+    /// The release front's dispersion delay over `2 L_s` (`t_r`), relative.
+    pub release: f64,
+    /// This mesh's edges.
+    pub edges: StrikerEdges,
+}
+
+/// The largest `|fall - rise|` in steps of the striker's pulse over the meshes `n` to
+/// `n + EDGE_WINDOW - 1`, each at the Courant numbers that put `2 n / nu` at
+/// [`EDGE_PHASES`] phases between the two steps about `2 n / courant`.
+fn striker_edge_envelope(n: usize, courant: f64, ratio: f64) -> Option<f64> {
+    let mut worst = 0.0f64;
+    for m in n..n + EDGE_WINDOW {
+        let x = (2.0 * m as f64 / courant).floor();
+        for j in 0..EDGE_PHASES {
+            let nu = 2.0 * m as f64 / (x + (j as f64 + 0.5) / EDGE_PHASES as f64);
+            let e = striker_edges(m, nu, ratio)?;
+            worst = worst.max((e.fall_steps - e.rise_steps).abs());
+        }
+    }
+    Some(worst)
+}
+
+/// The relative duration error of the pulse of an elastic striker with `n` elements at the
+/// Courant number `courant`, impedance ratio `ratio = Z_s / Z` (the string's bottom elements of
+/// the striker's material and size): on this mesh, and bounded over the grid phase and the
+/// interface's ringing (docs/physics.md §7.2). Beyond [`EDGE_MAX_ELEMENTS`] the bound's steps
+/// are those at the cap plus the release front's growth `t_r(n) - t_r(cap)` (the interface
+/// and the grid are local). `None` if an edge is not found.
+pub fn striker_duration_error(n: usize, courant: f64, ratio: f64) -> Option<StrikerError> {
+    let n = n.max(1);
+    let n_run = n.min(EDGE_MAX_ELEMENTS);
+    let release_steps = |m: usize| striker_release_delay(m as f64, courant) / courant;
+    let per_step = courant / (2.0 * n as f64);
+    let mut envelope = striker_edge_envelope(n_run, courant, ratio)?;
+    let edges = if n_run < n {
+        envelope += release_steps(n) - release_steps(n_run);
+        let e = striker_edges(n_run, courant, ratio)?;
+        let growth = release_steps(n) - release_steps(n_run);
+        StrikerEdges {
+            rise_steps: e.rise_steps,
+            fall_steps: e.fall_steps + growth,
+        }
+    } else {
+        striker_edges(n, courant, ratio)?
+    };
+    let predicted = (edges.fall_steps - edges.rise_steps) * per_step;
+    Some(StrikerError {
+        predicted,
+        bound: (envelope * per_step).max(predicted.abs()),
+        release: release_steps(n) * per_step,
+        edges,
+    })
+}
+
+/// The fewest elements over a striker whose bounded duration error
 /// ([`striker_duration_error`], at the Courant number `1/sqrt(2)` of a mesh that follows the
-/// step) is within [`STRIKER_DURATION_TARGET`]. The release delay grows slowly with `n`
-/// (`n^(1/5)`), so the fixed point `n = ceil((t_release(n) + 2 nu) / (2 target))` is reached
-/// from below in a few iterations.
+/// step, equal impedances) is within [`STRIKER_DURATION_TARGET`]. The bound's steps `B(n)`
+/// grow slowly with `n` (the release front's `n^(1/5)`), so the fixed point
+/// `n = ceil(B(n) nu / (2 target))` is reached from below in a few iterations.
 pub fn striker_elements() -> usize {
-    // the count depends on the constants only: computed once (about 0.1 s)
+    // the count depends on the constants only: computed once
     static ELEMENTS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
     *ELEMENTS.get_or_init(striker_elements_uncached)
 }
 
 fn striker_elements_uncached() -> usize {
     let nu = STRIKER_COURANT;
-    let mut n = (STRIKER_EDGE_STEPS * nu / (2.0 * STRIKER_DURATION_TARGET)).ceil();
+    let mut n = 16;
     for _ in 0..20 {
-        let next = ((striker_release_delay(n, nu) + STRIKER_EDGE_STEPS * nu)
-            / (2.0 * STRIKER_DURATION_TARGET))
-            .ceil();
+        let Some(b) = striker_edge_envelope(n, nu, 1.0) else {
+            break;
+        };
+        let next = (b * nu / (2.0 * STRIKER_DURATION_TARGET)).ceil() as usize;
         if next <= n {
             break;
         }
-        n = next;
+        n = next.min(EDGE_MAX_ELEMENTS);
     }
-    n as usize
+    n
 }
 
 /// For an elastic striker on the string: the largest element size of the striker (and of the
@@ -252,23 +478,10 @@ pub fn check_lines(spec: &ContactSpec, dt_s: f64, end: Option<StringEnd>) -> Vec
         (striker_advice(spec), striker_mesh(spec, dt_s))
     {
         let h_string = end.map_or(f64::INFINITY, |e| e.element_m);
-        let (bound, release) = striker_duration_error(n as f64, courant);
-        let met = bound <= STRIKER_DURATION_TARGET;
-        out.push(format!(
-            "striker pulse: {n} elements over the striker (Courant number {courant:.4}), string's bottom elements h = {h_string:.5e} m: predicted duration error <= {:.3} % (release front's dispersion over 2 L_s {:+.3} %, edges on the step grid <= {STRIKER_EDGE_STEPS} dt {:.3} %), target {:.1} %: {}",
-            100.0 * bound,
-            100.0 * release,
-            100.0 * (bound - release),
-            100.0 * STRIKER_DURATION_TARGET,
-            if met {
-                "met".to_string()
-            } else {
-                format!(
-                    "NOT met (use {} elements over the striker: dt <= {dt_max:.5e} s, string elements h <= {h:.5e} m)",
-                    striker_elements()
-                )
-            }
-        ));
+        let ratio = striker_impedance_n_s_m(spec)
+            .zip(end)
+            .map_or(1.0, |(z_s, e)| z_s / e.impedance_n_s_m);
+        out.push(striker_line(n, courant, ratio, h_string, dt_max, h));
     }
     out.extend(
         resolution_warnings(spec, dt_s, end, true)
@@ -276,4 +489,47 @@ pub fn check_lines(spec: &ContactSpec, dt_s: f64, end: Option<StringEnd>) -> Vec
             .map(|w| format!("warning: {w}")),
     );
     out
+}
+
+/// `Z_s = A sqrt(E rho)` of an elastic striker, N s/m.
+fn striker_impedance_n_s_m(spec: &ContactSpec) -> Option<f64> {
+    match spec.piston {
+        super::spec::BodySpec::Rod {
+            area_m2,
+            density_kg_m3,
+            youngs_modulus_pa,
+            ..
+        } => Some(area_m2 * (youngs_modulus_pa * density_kg_m3).sqrt()),
+        super::spec::BodySpec::Rigid { .. } => None,
+    }
+}
+
+/// The `check` line of the striker's pulse: the predicted duration error, its bound over the
+/// grid phase and their derived parts (docs/physics.md §7.2).
+fn striker_line(n: usize, courant: f64, ratio: f64, h_string: f64, dt_max: f64, h: f64) -> String {
+    let head = format!(
+        "striker pulse: {n} elements over the striker (Courant number {courant:.4}, Z_s / Z = {ratio:.4}), string's bottom elements h = {h_string:.5e} m"
+    );
+    let Some(e) = striker_duration_error(n, courant, ratio) else {
+        return format!("{head}: the pulse's edges are not found on this mesh: NOT met (use {} elements over the striker: dt <= {dt_max:.5e} s, string elements h <= {h:.5e} m)", striker_elements());
+    };
+    let met = e.bound <= STRIKER_DURATION_TARGET;
+    format!(
+        "{head}: predicted duration error {:+.3} %, <= {:.3} % over the grid phase (release front's dispersion over 2 L_s {:+.3} %; rise {:.3} dt after the impact (the rod-on-rod spring's first step), fall {:.3} dt after 2 L_s / a, of which {:.3} dt the interface's and the grid's), target {:.1} %: {}",
+        100.0 * e.predicted,
+        100.0 * e.bound,
+        100.0 * e.release,
+        e.edges.rise_steps,
+        e.edges.fall_steps,
+        e.edges.fall_steps - e.release * 2.0 * n as f64 / courant,
+        100.0 * STRIKER_DURATION_TARGET,
+        if met {
+            "met".to_string()
+        } else {
+            format!(
+                "NOT met (use {} elements over the striker: dt <= {dt_max:.5e} s, string elements h <= {h:.5e} m)",
+                striker_elements()
+            )
+        }
+    )
 }
