@@ -213,73 +213,120 @@ fn striker_of_half_the_strings_impedance_matches_the_impedance_step() {
     check(&p, "Z_s = Z/2");
 }
 
+/// The rule's prediction against a measured sequence of meshes (`n` elements over the striker,
+/// the string's elements of the same size, Courant number `1/sqrt(2)`):
+///
+/// - the sampled force is the derived one ([`dthsim::contact::striker_force`], the exact
+///   discrete interface problem) up to the contact solver's residual: the contact model accepts
+///   forces whose relative law residual is below `1e-9`, and the string's and the striker's
+///   solves add round-off (`1e-13`), so every sample up to the fall's crossing agrees within
+///   `1e-9` of the plateau;
+/// - hence the two edges agree within `2e-9 / s + 1e-12` steps, `s` the force's drop per step
+///   across the crossing (relative to the plateau; a sample error `e` moves a linear crossing by
+///   at most `e / s` per end) and `1e-12` the round-off of `k dt` and `2 L_s / (a dt)`;
+/// - every measured duration error is within the predicted bound, the bound falls with `n`, and
+///   the release front's part falls at its derived order `n^(-4/5)` (the quintic front,
+///   docs/physics.md §7.2; the ratio over a doubling is `2^(-4/5)` up to the `theta^6` term of
+///   the dispersion, 4 % at `n = 12` from the exact integral, less above).
 #[test]
-fn edges_measure() {
-    let t0 = std::time::Instant::now();
-    eprintln!("elements {} in {:?}", dthsim::contact::striker_elements(), t0.elapsed());
+fn the_derived_edges_and_bound_hold_on_a_sequence_of_meshes() {
     let nu = std::f64::consts::FRAC_1_SQRT_2;
-    for n in [12usize, 24, 48, 96, 192] {
-        let p = run_with(1.0, Some(n));
+    let mut last: Option<(f64, f64)> = None;
+    let meshes = [
+        (12usize, 1.0),
+        (24, 1.0),
+        (48, 1.0),
+        (96, 1.0),
+        (192, 1.0),
+        (24, 0.5),
+        (96, 0.5),
+    ];
+    for (n, ratio) in meshes {
+        let p = run_with(ratio, Some(n));
         let t_cf = 2.0 * p.striker_length_m / p.a;
-        let e = dthsim::contact::striker_duration_error(n, nu, 1.0).unwrap();
-        eprintln!(
-            "n = {n}: T/dt = {:.4}, rise {:.9} dt, fall {:.9} dt; derived {:.9} {:.9}; pred {:+.4} % bound {:.4} % release {:+.4} % measured {:+.4} %",
-            t_cf / p.dt,
-            p.t_up / p.dt,
-            (p.t_down - t_cf) / p.dt,
-            e.edges.rise_steps,
-            e.edges.fall_steps,
-            100.0 * e.predicted,
-            100.0 * e.bound,
-            100.0 * e.release,
-            100.0 * (p.duration_s / t_cf - 1.0),
+        let e_t = p.duration_s / t_cf - 1.0;
+        let plateau_cf = p.striker_z * p.string_z / (p.striker_z + p.string_z) * V;
+        let z_ratio = p.striker_z / p.string_z;
+        let derived = dthsim::contact::striker_force(n, nu, z_ratio);
+        let err = dthsim::contact::striker_duration_error(n, nu, z_ratio).expect("edges");
+        let (rise, fall) = (p.t_up / p.dt, (p.t_down - t_cf) / p.dt);
+        // every sample up to the fall's crossing (the contact closed) against the derived force
+        let down = p.samples.len() - 8;
+        let worst = (0..=down).fold(0.0f64, |m, k| {
+            m.max((p.samples[k].1 / plateau_cf - derived[k].max(0.0)).abs())
+        });
+        let drop = |k: usize| derived[k - 1] - derived[k];
+        let up = (1..derived.len()).find(|&k| derived[k] >= 0.5).expect("a rise");
+        let (tol_up, tol_down) = (
+            2e-9 / drop(up).abs() + 1e-12,
+            2e-9 / drop(down).abs() + 1e-12,
         );
-        let _ = &p.samples;
-    }
-}
-
-#[test]
-fn edges_scan() {
-    let nu = std::f64::consts::FRAC_1_SQRT_2;
-    let t0 = std::time::Instant::now();
-    let mut line = String::new();
-    for n in (12usize..=400).step_by(1) {
-        let e = dthsim::contact::striker_edges(n, nu, 1.0).unwrap();
-        let tr = dthsim::contact::striker_release_delay(n as f64, nu) / nu;
-        let x = 2.0 * n as f64 / nu;
-        line.push_str(&format!("{n} {:.4} {:.4} {:.4} {:.4}\n", e.fall_steps, tr, e.fall_steps - tr, x.fract()));
-    }
-    std::fs::write("/tmp/scan.txt", line).unwrap();
-    eprintln!("{:?}", t0.elapsed());
-    let t0 = std::time::Instant::now();
-    for n in 160..192 { dthsim::contact::striker_edges(n, nu, 1.0).unwrap(); }
-    eprintln!("32 edges at 160..192 {:?}", t0.elapsed());
-    let t0 = std::time::Instant::now();
-    for n in 160..192 { dthsim::contact::striker_release_delay(n as f64, nu); }
-    eprintln!("32 t_r at 160..192 {:?}", t0.elapsed());
-}
-
-#[test]
-fn edges_phase_scan() {
-    let nu0 = std::f64::consts::FRAC_1_SQRT_2;
-    for n0 in [24usize, 64, 131, 172, 300] {
-        let rise = 0.547202558;
-        let mut w32 = 0.0f64;
-        let mut fine = 0.0f64;
-        let mut w64 = 0.0f64;
-        for n in n0..n0 + 64 {
-            let f = dthsim::contact::striker_edges(n, nu0, 1.0).unwrap().fall_steps - rise;
-            if n < n0 + 32 { w32 = w32.max(f); }
-            w64 = w64.max(f);
-            if n < n0 + 32 {
-                let x = 2.0 * n as f64 / nu0;
-                for j in 0..8 {
-                    let nu = 2.0 * n as f64 / (x.floor() + (j as f64 + 0.5) / 8.0);
-                    let e = dthsim::contact::striker_edges(n, nu, 1.0).unwrap();
-                    fine = fine.max(e.fall_steps - e.rise_steps);
-                }
-            }
+        eprintln!(
+            "n = {n}, Z_s/Z = {z_ratio}: measured rise {rise:.9} dt, fall {fall:.9} dt; derived {:.9}, {:.9} (samples within {worst:.1e} of the plateau); duration {:+.4} %, derived {:+.4} %, bound {:.4} % (measured / bound {:.2}; release front {:+.4} %)",
+            err.edges.rise_steps,
+            err.edges.fall_steps,
+            100.0 * e_t,
+            100.0 * err.predicted,
+            100.0 * err.bound,
+            e_t.abs() / err.bound,
+            100.0 * err.release
+        );
+        assert!(worst <= 1e-9, "n = {n}: samples off by {worst}");
+        assert!((rise - err.edges.rise_steps).abs() <= tol_up, "n = {n}: rise");
+        assert!((fall - err.edges.fall_steps).abs() <= tol_down, "n = {n}: fall");
+        assert!(e_t.abs() <= err.bound, "n = {n}: {e_t} beyond {}", err.bound);
+        if ratio != 1.0 {
+            continue;
         }
-        eprintln!("n0 {n0}: window32 {w32:.4} window64 {w64:.4} fine32x8 {fine:.4}");
+        if let Some((b0, r0)) = last {
+            assert!(err.bound < b0, "n = {n}: the bound does not fall");
+            let order = err.release / r0 / 2f64.powf(-0.8);
+            assert!((order - 1.0).abs() <= 0.04, "n = {n}: order ratio {order}");
+        }
+        last = Some((err.bound, err.release));
     }
+}
+
+/// The bound is not vacuous: it is the largest `|fall - rise|` over the two phases at the
+/// release (of the step grid and of the interface's ring), and the neighbouring meshes
+/// `n .. n + 32` (exact, [`dthsim::contact::striker_edges`], checked against the runs above)
+/// meet the release at phases that cover both, so their largest error comes within
+/// `(A / s) r_ring + r_grid` steps of it: `r_ring`, `r_grid` the covering radii of their phases
+/// (half the largest gap, computed here), `A / s` the crossing's move per radian of ring phase
+/// (ring amplitude over the smallest smooth drop per step across the crossing), and at most a
+/// step per unit of grid phase.
+#[test]
+fn the_bound_is_reached_by_neighbouring_meshes() {
+    let nu = std::f64::consts::FRAC_1_SQRT_2;
+    let n0 = dthsim::contact::striker_elements();
+    let err = dthsim::contact::striker_duration_error(n0, nu, 1.0).expect("edges");
+    let envelope = err.bound * 2.0 * n0 as f64 / nu;
+    let (amp, w) = dthsim::contact::striker_ring(nu);
+    let (mut worst, mut s_min) = (0.0f64, f64::INFINITY);
+    let (mut ring, mut grid) = (Vec::new(), Vec::new());
+    for m in n0..n0 + 32 {
+        let e = dthsim::contact::striker_edges(m, nu, 1.0).expect("edges");
+        worst = worst.max((e.fall_steps - e.rise_steps).abs());
+        let x = 2.0 * m as f64 / nu;
+        ring.push((w * x).rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU);
+        grid.push(x.fract());
+        // the smooth part (ring removed) across its fall's crossing
+        let f = dthsim::contact::striker_force(m, nu, 1.0);
+        let s = |k: usize| f[k] - amp * (k as f64 * w).sin();
+        let k = (x as usize..f.len()).find(|&k| s(k) < 0.5).expect("a fall");
+        s_min = s_min.min(s(k - 1) - s(k));
+    }
+    let radius = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let wrap = 1.0 + v[0] - v[v.len() - 1];
+        0.5 * v.windows(2).map(|p| p[1] - p[0]).fold(wrap, f64::max)
+    };
+    let (r_ring, r_grid) = (radius(ring) * std::f64::consts::TAU, radius(grid));
+    let tol = amp / s_min * r_ring + r_grid;
+    eprintln!(
+        "n = {n0}: bound {envelope:.4} steps ({:.4} %), neighbours' largest {worst:.4} steps ({:.3} of it); ring radius {r_ring:.3} rad, grid radius {r_grid:.3}, smallest smooth drop {s_min:.3}: tolerance {tol:.3} steps",
+        100.0 * err.bound,
+        worst / envelope
+    );
+    assert!(worst >= envelope - tol, "{worst} < {envelope} - {tol}");
 }

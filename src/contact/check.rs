@@ -85,12 +85,12 @@ pub fn striker_release_delay(n: f64, courant: f64) -> f64 {
 
 /// Grid phases of the release (where `2 n / nu` falls between two steps) per mesh over which
 /// [`striker_duration_error`] takes its bound.
-const EDGE_PHASES: usize = 8;
+const EDGE_PHASES: usize = 16;
 
-/// Neighbouring meshes (`n` to `n + 31` elements) over which [`striker_duration_error`] takes
-/// its bound: the interface's ringing mode (about 3 steps per period) is met at the release in
-/// another phase on each (`2 Omega_0 / nu` mod `2 pi`, about -0.3 rad per element).
-const EDGE_WINDOW: usize = 32;
+/// Phases of the interface's ring at the release over which [`striker_duration_error`] takes
+/// its bound: each mesh meets the release at another (`2 Omega / nu` mod `2 pi` apart, -0.3 rad
+/// per element at `nu = 1/sqrt(2)`).
+const RING_PHASES: usize = 128;
 
 /// Elements of string beyond the striker's count in [`striker_edges`]: what the string's top
 /// reflects returns `2 * 64 / nu` steps after the pulse has ended.
@@ -98,7 +98,7 @@ const EDGE_STRING_MARGIN: usize = 64;
 
 /// Largest striker mesh [`striker_duration_error`] steps through (the cost grows as `n^2`);
 /// beyond it the edges' part is that at this count plus the release front's growth.
-const EDGE_MAX_ELEMENTS: usize = 512;
+const EDGE_MAX_ELEMENTS: usize = 1024;
 
 /// Where the two edges of an elastic striker's pulse fall on the step grid: the crossings of
 /// half the closed-form plateau (linear between samples) after the impact and after the closed
@@ -219,47 +219,103 @@ impl Chain {
     }
 }
 
-/// The edges of the pulse of an elastic striker of `n` elements on a string of the same
-/// material and element size, impedance ratio `ratio = Z_s / Z`, Courant number `courant`,
-/// rod-on-rod contact, launched touching the string on a step (docs/physics.md §7.2): the
-/// exact discrete interface problem, stepped. Both chains are consistent-mass with average
-/// acceleration (units `h = a = 1`, string element mass 1, striker `ratio`, `dt = nu`); the
-/// spring `k = 2 ratio / (1 + ratio)` carries `F = k d` while the compression `d` after the
-/// step is positive, else nothing (the contact model's switch at the step's end); the string
-/// has `n + 64` elements, so nothing its top reflects returns before the fall. The half level
-/// is that of the closed-form plateau `ratio / (1 + ratio)` (at `v = 1`), the crossings linear
-/// between samples, as in tests/striker.rs. `None` if the force never crosses it (not from
-/// `n >= 1` at `nu` in `[0.3, 1]`).
-pub fn striker_edges(n: usize, courant: f64, ratio: f64) -> Option<StrikerEdges> {
+/// The interface's ringing mode of the striker's contact (docs/physics.md §7.2): two
+/// consistent-mass chains of the same material and element size joined by the rod-on-rod
+/// spring have one mode above the chains' cutoff `omega h / a = sqrt(12)`, trapped at the
+/// interface (both sides evanescent, `u_j = U rho^j`, `-1 < rho < 0`). A chain's nodes obey
+/// `rho + 1/rho = (12 - 4 w) / (6 + w)`, `w = (omega h / a)^2`, and its end node's dynamic
+/// stiffness per element stiffness is `1 - rho - w (2 + rho) / 6`; the spring
+/// `k = 2 / (1/k_1 + 1/k_2)` makes the interface condition `w (2 + rho) / 6 = 3 - rho`
+/// whatever the impedance ratio. The launch (striker at `v`, string at rest) puts
+/// `q' = phi^T M v0 / phi^T M phi` into it (normalised so that `q` is its force), and average
+/// acceleration keeps it undamped at `Omega dt = 2 atan(omega dt / 2)` with amplitude `q' / omega`
+/// (as the continuum would): relative to the plateau `3 (1 + rho)^2 / ((1 + rho + rho^2) omega)`.
+/// Returns `(amplitude / plateau, Omega dt)`; at the Courant number `1/sqrt(2)`:
+/// `omega h / a = 3.894`, `rho = -0.5826`, `0.1774` and `1.885` (3.33 steps per period).
+pub fn striker_ring(courant: f64) -> (f64, f64) {
+    let rho = |w: f64| {
+        let s = (12.0 - 4.0 * w) / (6.0 + w);
+        0.5 * (s + (s * s - 4.0).max(0.0).sqrt())
+    };
+    let f = |w: f64| w * (2.0 + rho(w)) / 6.0 - (3.0 - rho(w));
+    // f(12) = -2, f grows without bound
+    let (mut lo, mut hi) = (12.0, 1e4);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let w = 0.5 * (lo + hi);
+    let (r, omega) = (rho(w), w.sqrt());
+    let amplitude = 3.0 * (1.0 + r) * (1.0 + r) / ((1.0 + r + r * r) * omega);
+    (amplitude, 2.0 * (0.5 * omega * courant).atan())
+}
+
+/// The contact force of an elastic striker of `n` elements on a string of the same material
+/// and element size, impedance ratio `ratio = Z_s / Z`, Courant number `courant`, rod-on-rod
+/// contact held closed, launched touching the string on a step (docs/physics.md §7.2), relative
+/// to the closed-form plateau, at the steps `0, 1, ...` to `2 n / nu + 16`: the exact discrete
+/// interface problem, stepped. Both chains are consistent-mass with average acceleration (units
+/// `h = a = 1`, string element mass 1, striker `ratio`, `dt = nu`), the spring
+/// `k = 2 ratio / (1 + ratio)` solved with the step as the contact model does; the string has
+/// `n + 64` elements, so nothing its top reflects returns before the fall.
+pub fn striker_force(n: usize, courant: f64, ratio: f64) -> Vec<f64> {
     let dt = courant;
     let mut striker = Chain::new(n, ratio, 1.0, courant);
     let mut string = Chain::new(n + EDGE_STRING_MARGIN, 1.0, 0.0, courant);
     let k = 2.0 * ratio / (1.0 + ratio);
-    let half = 0.5 * ratio / (1.0 + ratio);
+    let plateau = ratio / (1.0 + ratio);
     let beta = 0.25 * dt * dt;
-    let end = 2.0 * n as f64 / courant;
-    let steps = end.ceil() as usize + EDGE_STRING_MARGIN;
-    let (mut prev, mut up) = (0.0, None);
-    for step in 1..=steps {
+    let steps = (2.0 * n as f64 / courant).ceil() as usize + 16;
+    let mut out = Vec::with_capacity(steps + 1);
+    out.push(0.0);
+    for _ in 1..=steps {
         // compression after the step, affine in the force: d = d0 - F beta (c_s + c)
         let d0 = striker.predict(dt) - string.predict(dt);
-        let f = (k * d0 / (1.0 + k * beta * (striker.col[0] + string.col[0]))).max(0.0);
+        let f = k * d0 / (1.0 + k * beta * (striker.col[0] + string.col[0]));
         striker.commit(dt, -f);
         string.commit(dt, f);
-        let t = |f0: f64, f1: f64| (step - 1) as f64 + (half - f0) / (f1 - f0);
-        match up {
-            None if f >= half => up = Some(t(prev, f)),
-            Some(rise) if f < half => {
-                return Some(StrikerEdges {
-                    rise_steps: rise,
-                    fall_steps: t(prev, f) - end,
-                })
-            }
-            _ => {}
-        }
-        prev = f;
+        out.push(f / plateau);
     }
-    None
+    out
+}
+
+/// The edges of the sampled force `force` (relative to the plateau, [`striker_force`]) whose
+/// interface ring ([`striker_ring`], `(amplitude, Omega dt)`) is moved by the phase `shift`
+/// after the pulse's middle (the release meets it at another phase; the impact does not):
+/// the half crossings, linear between samples, of `max(F_k + A (sin(k W + shift) - sin(k W)),
+/// 0)` (an open contact carries nothing; before the fall's crossing every sample is above half,
+/// so the contact is closed and the linear history holds), after the impact and after
+/// `2 n / nu` steps (`end`). `None` without both crossings.
+fn edges_of(force: &[f64], ring: (f64, f64), shift: f64, end: f64) -> Option<StrikerEdges> {
+    let (amp, w) = ring;
+    let sample = |k: usize| {
+        let kw = k as f64 * w;
+        let moved = if 2.0 * k as f64 > end { shift } else { 0.0 };
+        (force[k] + amp * ((kw + moved).sin() - kw.sin())).max(0.0)
+    };
+    let t = |k: usize| {
+        let (f0, f1) = (sample(k - 1), sample(k));
+        (k - 1) as f64 + (0.5 - f0) / (f1 - f0)
+    };
+    let up = (1..force.len()).find(|&k| sample(k) >= 0.5)?;
+    let down = (up..force.len()).find(|&k| sample(k) < 0.5)?;
+    Some(StrikerEdges {
+        rise_steps: t(up),
+        fall_steps: t(down) - end,
+    })
+}
+
+/// The edges of the pulse of an elastic striker of `n` elements (see [`striker_force`]): the
+/// crossings of half the closed-form plateau, linear between samples as in tests/striker.rs,
+/// after the impact and after `2 L_s / a`, in steps. `None` if the force never crosses it (not
+/// from `n >= 1` at `nu` in `[0.3, 1]`).
+pub fn striker_edges(n: usize, courant: f64, ratio: f64) -> Option<StrikerEdges> {
+    let force = striker_force(n, courant, ratio);
+    edges_of(&force, (0.0, 0.0), 0.0, 2.0 * n as f64 / courant)
 }
 
 /// The duration error of an elastic striker's pulse (docs/physics.md §7.2), relative to
@@ -269,7 +325,7 @@ pub struct StrikerError {
     /// On this mesh: `(fall - rise) nu / (2 n)` (the duration is `2 n / nu` steps).
     pub predicted: f64,
     /// The bound `check` tests: `B nu / (2 n)`, `B` the largest `|fall - rise|` in steps over
-    /// [`EDGE_WINDOW`] meshes from `n` up, each at [`EDGE_PHASES`] grid phases.
+    /// the grid's and the ring's phase at the release.
     pub bound: f64,
     /// The release front's dispersion delay over `2 L_s` (`t_r`), relative.
     pub release: f64,
@@ -277,16 +333,22 @@ pub struct StrikerError {
     pub edges: StrikerEdges,
 }
 
-/// The largest `|fall - rise|` in steps of the striker's pulse over the meshes `n` to
-/// `n + EDGE_WINDOW - 1`, each at the Courant numbers that put `2 n / nu` at
-/// [`EDGE_PHASES`] phases between the two steps about `2 n / courant`.
+/// The largest `|fall - rise|` in steps of the striker's pulse with `n` elements over where
+/// the release returns between two steps ([`EDGE_PHASES`] Courant numbers putting `2 n / nu`
+/// at phases `(j + 1/2) / EDGE_PHASES` past the step before `2 n / courant`) and over the phase
+/// of the interface's ring at the release ([`RING_PHASES`] shifts): the neighbouring meshes
+/// meet the release at other phases of both.
 fn striker_edge_envelope(n: usize, courant: f64, ratio: f64) -> Option<f64> {
+    let x = (2.0 * n as f64 / courant).floor();
     let mut worst = 0.0f64;
-    for m in n..n + EDGE_WINDOW {
-        let x = (2.0 * m as f64 / courant).floor();
-        for j in 0..EDGE_PHASES {
-            let nu = 2.0 * m as f64 / (x + (j as f64 + 0.5) / EDGE_PHASES as f64);
-            let e = striker_edges(m, nu, ratio)?;
+    for j in 0..EDGE_PHASES {
+        let nu = 2.0 * n as f64 / (x + (j as f64 + 0.5) / EDGE_PHASES as f64);
+        let force = striker_force(n, nu, ratio);
+        let ring = striker_ring(nu);
+        let end = 2.0 * n as f64 / nu;
+        for i in 0..RING_PHASES {
+            let shift = std::f64::consts::TAU * i as f64 / RING_PHASES as f64;
+            let e = edges_of(&force, ring, shift, end)?;
             worst = worst.max((e.fall_steps - e.rise_steps).abs());
         }
     }
@@ -327,29 +389,38 @@ pub fn striker_duration_error(n: usize, courant: f64, ratio: f64) -> Option<Stri
 
 /// The fewest elements over a striker whose bounded duration error
 /// ([`striker_duration_error`], at the Courant number `1/sqrt(2)` of a mesh that follows the
-/// step, equal impedances) is within [`STRIKER_DURATION_TARGET`]. The bound's steps `B(n)`
-/// grow slowly with `n` (the release front's `n^(1/5)`), so the fixed point
-/// `n = ceil(B(n) nu / (2 target))` is reached from below in a few iterations.
+/// step, equal impedances) is within [`STRIKER_DURATION_TARGET`] there and on the next
+/// [`COUNT_MARGIN`] counts (the sampled bound is not monotone to a few tenths of a percent:
+/// where the fall's first crossing jumps between samples, the sampling meets it or not).
+/// The bound's steps `B(n)` grow slowly with `n` (the release front's `n^(1/5)`): the fixed
+/// point `n = ceil(B(n) nu / (2 target))`, reached from below in a few iterations, starts a scan
+/// from a little below it.
 pub fn striker_elements() -> usize {
     // the count depends on the constants only: computed once
     static ELEMENTS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
     *ELEMENTS.get_or_init(striker_elements_uncached)
 }
 
+/// Counts after the striker's count over which its bound must also meet the target.
+const COUNT_MARGIN: usize = 4;
+
 fn striker_elements_uncached() -> usize {
     let nu = STRIKER_COURANT;
+    let bound_steps = |n: usize| striker_edge_envelope(n, nu, 1.0).unwrap_or(f64::INFINITY);
+    let meets = |n: usize| bound_steps(n) * nu / (2.0 * n as f64) <= STRIKER_DURATION_TARGET;
     let mut n = 16;
     for _ in 0..20 {
-        let Some(b) = striker_edge_envelope(n, nu, 1.0) else {
-            break;
-        };
-        let next = (b * nu / (2.0 * STRIKER_DURATION_TARGET)).ceil() as usize;
-        if next <= n {
+        let next = (bound_steps(n) * nu / (2.0 * STRIKER_DURATION_TARGET)).ceil();
+        if !next.is_finite() || next as usize <= n {
             break;
         }
-        n = next.min(EDGE_MAX_ELEMENTS);
+        n = (next as usize).min(EDGE_MAX_ELEMENTS);
     }
-    n
+    let mut m = n.saturating_sub(n / 16).max(1);
+    while m < EDGE_MAX_ELEMENTS && !(m..=m + COUNT_MARGIN).all(meets) {
+        m += 1;
+    }
+    m
 }
 
 /// For an elastic striker on the string: the largest element size of the striker (and of the
@@ -532,4 +603,84 @@ fn striker_line(n: usize, courant: f64, ratio: f64, h_string: f64, dt_max: f64, 
             )
         }
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rise's closed form is the stepped interface's first step: the finite chains differ
+    /// from the semi-infinite ones by `r^(2 n)` (`|r| <= 0.14` from `nu = 0.5`, `n = 16`:
+    /// below 1e-13) and the two evaluations by round-off, so they agree within 1e-12 steps,
+    /// whatever the impedance ratio.
+    #[test]
+    fn the_rise_in_closed_form_is_the_stepped_one() {
+        for nu in [0.5, std::f64::consts::FRAC_1_SQRT_2, 0.9, 1.0] {
+            let closed = striker_rise_steps(nu).expect("F_1 above half the plateau");
+            for ratio in [0.5, 1.0, 2.0] {
+                let stepped = striker_edges(16, nu, ratio).expect("edges").rise_steps;
+                assert!(
+                    (closed - stepped).abs() <= 1e-12,
+                    "nu = {nu}, ratio {ratio}: {closed} vs {stepped}"
+                );
+            }
+        }
+        let at = striker_rise_steps(std::f64::consts::FRAC_1_SQRT_2).expect("a rise");
+        assert!((at - 0.547_202_558).abs() <= 1e-9, "{at}");
+    }
+
+    /// The interface's ring in closed form is the plateau's ripple: removing it from the
+    /// stepped force leaves the smooth part, whose deviation from the plateau on the middle
+    /// half of the pulse (the impact front's tail) is what remains. A wrong amplitude by `d`
+    /// would leave `d A`, a wrong `Omega dt` by `e` up to `A k e` at step `k`: the tolerance
+    /// `A / 20` tests the amplitude to 5 % and `Omega dt` to `0.05 / k_max` rad (2e-4 at
+    /// `n = 96`), against a ripple of `A = 0.177` before.
+    #[test]
+    fn the_ring_in_closed_form_is_the_plateaus_ripple() {
+        let nu = std::f64::consts::FRAC_1_SQRT_2;
+        let (amp, w) = striker_ring(nu);
+        assert!((amp - 0.1774).abs() < 1e-4 && (w - 1.8853).abs() < 1e-4, "{amp} {w}");
+        for ratio in [0.5, 1.0] {
+            let n = 96;
+            let f = striker_force(n, nu, ratio);
+            let end = 2.0 * n as f64 / nu;
+            let (lo, hi) = ((0.25 * end) as usize, (0.75 * end) as usize);
+            let (mut raw, mut left) = (0.0f64, 0.0f64);
+            for (k, x) in f.iter().enumerate().take(hi).skip(lo) {
+                raw = raw.max((x - 1.0).abs());
+                left = left.max((x - 1.0 - amp * (k as f64 * w).sin()).abs());
+            }
+            assert!(raw > 0.9 * amp, "ratio {ratio}: ripple {raw}");
+            assert!(left <= amp / 20.0, "ratio {ratio}: {left} left of {raw}");
+        }
+    }
+
+    /// The count is the fewest whose bound meets the target there and on the next counts (the
+    /// scan could start above it if the fixed point overshot).
+    #[test]
+    fn the_striker_count_is_the_fewest_that_meets_the_target() {
+        let n = striker_elements();
+        let bound = |m: usize| {
+            striker_duration_error(m, STRIKER_COURANT, 1.0)
+                .expect("edges")
+                .bound
+        };
+        for m in n..=n + COUNT_MARGIN {
+            assert!(bound(m) <= STRIKER_DURATION_TARGET, "{n}: {m}: {}", bound(m));
+        }
+        // one fewer: the target is missed there or on one of its next counts
+        let fewer = (n - 1..n + COUNT_MARGIN).map(bound).fold(0.0, f64::max);
+        assert!(fewer > STRIKER_DURATION_TARGET, "{n}: {fewer}");
+    }
+
+    /// Beyond the stepped cap the bound continues from the cap's with the release front's
+    /// growth: it keeps falling, and its steps exceed the cap's.
+    #[test]
+    fn the_bound_beyond_the_cap_continues_the_stepped_one() {
+        let nu = STRIKER_COURANT;
+        let at_cap = striker_duration_error(EDGE_MAX_ELEMENTS, nu, 1.0).expect("edges");
+        let beyond = striker_duration_error(2 * EDGE_MAX_ELEMENTS, nu, 1.0).expect("edges");
+        assert!(beyond.bound < at_cap.bound);
+        assert!(2.0 * beyond.bound > at_cap.bound);
+    }
 }

@@ -79,7 +79,7 @@ mod rock;
 pub mod spec;
 
 pub use check::{
-    check_lines, resolution_warnings, striker_advice, striker_duration_error, striker_edges, striker_elements, striker_release_delay,
+    check_lines, resolution_warnings, striker_advice, striker_duration_error, striker_edges, striker_elements, striker_force, striker_release_delay, striker_ring,
     striker_mesh,
 };
 pub use error::ContactError;
