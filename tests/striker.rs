@@ -99,12 +99,16 @@ fn run_with(area_factor: f64, elements: Option<usize>) -> Pulse {
         assert!(case.plan.automatic_mesh && case.plan.automatic_dt);
         let (_, dt_max) = dthsim::contact::striker_advice(&c).expect("an elastic striker");
         assert!(case.plan.dt_s <= dt_max, "{} > {dt_max}", case.plan.dt_s);
-        assert!(
-            lines
-                .iter()
-                .any(|l| l.starts_with("striker pulse:") && l.ends_with(": met")),
-            "{lines:?}"
-        );
+        let line = lines
+            .iter()
+            .find(|l| l.starts_with("striker pulse:"))
+            .expect("the striker's line");
+        eprintln!("{line}");
+        assert!(line.ends_with(": met"), "{line}");
+        // the line names the derived parts (docs/physics.md §7.2)
+        for part in ["rise", "fall", "release front", "ring"] {
+            assert!(line.contains(part), "{part}: {line}");
+        }
     }
     let mut m = case
         .contact_model()
@@ -161,11 +165,7 @@ fn run_with(area_factor: f64, elements: Option<usize>) -> Pulse {
         dt: case.plan.dt_s,
         t_up,
         t_down,
-        samples: f
-            .iter()
-            .take(down + 8)
-            .map(|x| (x.0, x.1.abs()))
-            .collect(),
+        samples: f.iter().take(down + 8).map(|x| (x.0, x.1.abs())).collect(),
     }
 }
 
@@ -256,7 +256,9 @@ fn the_derived_edges_and_bound_hold_on_a_sequence_of_meshes() {
             m.max((p.samples[k].1 / plateau_cf - derived[k].max(0.0)).abs())
         });
         let drop = |k: usize| derived[k - 1] - derived[k];
-        let up = (1..derived.len()).find(|&k| derived[k] >= 0.5).expect("a rise");
+        let up = (1..derived.len())
+            .find(|&k| derived[k] >= 0.5)
+            .expect("a rise");
         let (tol_up, tol_down) = (
             2e-9 / drop(up).abs() + 1e-12,
             2e-9 / drop(down).abs() + 1e-12,
@@ -272,9 +274,19 @@ fn the_derived_edges_and_bound_hold_on_a_sequence_of_meshes() {
             100.0 * err.release
         );
         assert!(worst <= 1e-9, "n = {n}: samples off by {worst}");
-        assert!((rise - err.edges.rise_steps).abs() <= tol_up, "n = {n}: rise");
-        assert!((fall - err.edges.fall_steps).abs() <= tol_down, "n = {n}: fall");
-        assert!(e_t.abs() <= err.bound, "n = {n}: {e_t} beyond {}", err.bound);
+        assert!(
+            (rise - err.edges.rise_steps).abs() <= tol_up,
+            "n = {n}: rise"
+        );
+        assert!(
+            (fall - err.edges.fall_steps).abs() <= tol_down,
+            "n = {n}: fall"
+        );
+        assert!(
+            e_t.abs() <= err.bound,
+            "n = {n}: {e_t} beyond {}",
+            err.bound
+        );
         if ratio != 1.0 {
             continue;
         }

@@ -199,8 +199,16 @@ impl Chain {
         }
         let last = self.u.len() - 1;
         for i in 0..=last {
-            let left = if i == 0 { 0.0 } else { self.pred[i] - self.pred[i - 1] };
-            let right = if i == last { 0.0 } else { self.pred[i] - self.pred[i + 1] };
+            let left = if i == 0 {
+                0.0
+            } else {
+                self.pred[i] - self.pred[i - 1]
+            };
+            let right = if i == last {
+                0.0
+            } else {
+                self.pred[i] - self.pred[i + 1]
+            };
             self.free[i] = -(left + right);
         }
         self.solve();
@@ -585,14 +593,17 @@ fn striker_line(n: usize, courant: f64, ratio: f64, h_string: f64, dt_max: f64, 
         return format!("{head}: the pulse's edges are not found on this mesh: NOT met (use {} elements over the striker: dt <= {dt_max:.5e} s, string elements h <= {h:.5e} m)", striker_elements());
     };
     let met = e.bound <= STRIKER_DURATION_TARGET;
+    let release_steps = e.release * 2.0 * n as f64 / courant;
+    let (amp, w) = striker_ring(courant);
     format!(
-        "{head}: predicted duration error {:+.3} %, <= {:.3} % over the grid phase (release front's dispersion over 2 L_s {:+.3} %; rise {:.3} dt after the impact (the rod-on-rod spring's first step), fall {:.3} dt after 2 L_s / a, of which {:.3} dt the interface's and the grid's), target {:.1} %: {}",
+        "{head}: predicted duration error {:+.3} % (rise {:.3} dt after the impact: the rod-on-rod spring's first step; fall {:.3} dt after 2 L_s / a: the release front's dispersion over 2 L_s {release_steps:.3} dt, the interface and its ring ({:.1} % of the plateau, {:.2} steps per period) {:+.3} dt), <= {:.3} % over the phases of the step grid and of the ring at the release, target {:.1} %: {}",
         100.0 * e.predicted,
-        100.0 * e.bound,
-        100.0 * e.release,
         e.edges.rise_steps,
         e.edges.fall_steps,
-        e.edges.fall_steps - e.release * 2.0 * n as f64 / courant,
+        100.0 * amp,
+        std::f64::consts::TAU / w,
+        e.edges.fall_steps - release_steps,
+        100.0 * e.bound,
         100.0 * STRIKER_DURATION_TARGET,
         if met {
             "met".to_string()
@@ -639,7 +650,10 @@ mod tests {
     fn the_ring_in_closed_form_is_the_plateaus_ripple() {
         let nu = std::f64::consts::FRAC_1_SQRT_2;
         let (amp, w) = striker_ring(nu);
-        assert!((amp - 0.1774).abs() < 1e-4 && (w - 1.8853).abs() < 1e-4, "{amp} {w}");
+        assert!(
+            (amp - 0.1774).abs() < 1e-4 && (w - 1.8853).abs() < 1e-4,
+            "{amp} {w}"
+        );
         for ratio in [0.5, 1.0] {
             let n = 96;
             let f = striker_force(n, nu, ratio);
@@ -666,7 +680,11 @@ mod tests {
                 .bound
         };
         for m in n..=n + COUNT_MARGIN {
-            assert!(bound(m) <= STRIKER_DURATION_TARGET, "{n}: {m}: {}", bound(m));
+            assert!(
+                bound(m) <= STRIKER_DURATION_TARGET,
+                "{n}: {m}: {}",
+                bound(m)
+            );
         }
         // one fewer: the target is missed there or on one of its next counts
         let fewer = (n - 1..n + COUNT_MARGIN).map(bound).fold(0.0, f64::max);

@@ -79,8 +79,8 @@ mod rock;
 pub mod spec;
 
 pub use check::{
-    check_lines, resolution_warnings, striker_advice, striker_duration_error, striker_edges, striker_elements, striker_force, striker_release_delay, striker_ring,
-    striker_mesh,
+    check_lines, resolution_warnings, striker_advice, striker_duration_error, striker_edges,
+    striker_elements, striker_force, striker_mesh, striker_release_delay, striker_ring,
 };
 pub use error::ContactError;
 pub use model::{
