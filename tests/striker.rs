@@ -223,7 +223,8 @@ fn striker_of_half_the_strings_impedance_matches_the_impedance_step() {
 ///   `1e-9` of the plateau;
 /// - hence the two edges agree within `2e-9 / s + 1e-12` steps, `s` the force's drop per step
 ///   across the crossing (relative to the plateau; a sample error `e` moves a linear crossing by
-///   at most `e / s` per end) and `1e-12` the round-off of `k dt` and `2 L_s / (a dt)`;
+///   at most `e / s` per end) and `1e-12` the round-off of `k dt` and `2 L_s / (a dt)`; the
+///   rise also with its closed form ([`dthsim::contact::striker_rise_steps`]);
 /// - every measured duration error is within the predicted bound, the bound falls with `n`, and
 ///   the release front's part falls at its derived order `n^(-4/5)` (the quintic front,
 ///   docs/physics.md §7.2; the ratio over a doubling is `2^(-4/5)` up to the `theta^6` term of
@@ -247,7 +248,7 @@ fn the_derived_edges_and_bound_hold_on_a_sequence_of_meshes() {
         let e_t = p.duration_s / t_cf - 1.0;
         let plateau_cf = p.striker_z * p.string_z / (p.striker_z + p.string_z) * V;
         let z_ratio = p.striker_z / p.string_z;
-        let derived = dthsim::contact::striker_force(n, nu, z_ratio);
+        let derived = dthsim::contact::striker_force(n, nu, z_ratio).expect("a force");
         let err = dthsim::contact::striker_duration_error(n, nu, z_ratio).expect("edges");
         let (rise, fall) = (p.t_up / p.dt, (p.t_down - t_cf) / p.dt);
         // every sample up to the fall's crossing (the contact closed) against the derived force
@@ -323,7 +324,7 @@ fn the_bound_is_reached_by_neighbouring_meshes() {
         ring.push((w * x).rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU);
         grid.push(x.fract());
         // the smooth part (ring removed) across its fall's crossing
-        let f = dthsim::contact::striker_force(m, nu, 1.0);
+        let f = dthsim::contact::striker_force(m, nu, 1.0).expect("a force");
         let s = |k: usize| f[k] - amp * (k as f64 * w).sin();
         let k = (x as usize..f.len()).find(|&k| s(k) < 0.5).expect("a fall");
         s_min = s_min.min(s(k - 1) - s(k));

@@ -96,6 +96,10 @@ const RING_PHASES: usize = 128;
 /// reflects returns `2 * 64 / nu` steps after the pulse has ended.
 const EDGE_STRING_MARGIN: usize = 64;
 
+/// Largest work (steps times nodes) of [`striker_force`]: about 0.5 s; the automatic mesh
+/// takes 1.3e5, the cap [`EDGE_MAX_ELEMENTS`] at `nu = 1/sqrt(2)` 6e6.
+const EDGE_MAX_WORK: f64 = 5e7;
+
 /// Largest striker mesh [`striker_duration_error`] steps through (the cost grows as `n^2`);
 /// beyond it the edges' part is that at this count plus the release front's growth.
 const EDGE_MAX_ELEMENTS: usize = 1024;
@@ -269,15 +273,23 @@ pub fn striker_ring(courant: f64) -> (f64, f64) {
 /// interface problem, stepped. Both chains are consistent-mass with average acceleration (units
 /// `h = a = 1`, string element mass 1, striker `ratio`, `dt = nu`), the spring
 /// `k = 2 ratio / (1 + ratio)` solved with the step as the contact model does; the string has
-/// `n + 64` elements, so nothing its top reflects returns before the fall.
-pub fn striker_force(n: usize, courant: f64, ratio: f64) -> Vec<f64> {
+/// `n + 64` elements, so nothing its top reflects returns before the fall. `None` for a Courant
+/// number or ratio not positive and finite, or where the steps times the nodes exceed
+/// [`EDGE_MAX_WORK`].
+pub fn striker_force(n: usize, courant: f64, ratio: f64) -> Option<Vec<f64>> {
+    let valid = |x: f64| x.is_finite() && x > 0.0;
+    let steps_f = (2.0 * n as f64 / courant).ceil() + 16.0;
+    let nodes = (2 * n + EDGE_STRING_MARGIN + 2) as f64;
+    if !valid(courant) || !valid(ratio) || steps_f * nodes > EDGE_MAX_WORK {
+        return None;
+    }
     let dt = courant;
     let mut striker = Chain::new(n, ratio, 1.0, courant);
     let mut string = Chain::new(n + EDGE_STRING_MARGIN, 1.0, 0.0, courant);
     let k = 2.0 * ratio / (1.0 + ratio);
     let plateau = ratio / (1.0 + ratio);
     let beta = 0.25 * dt * dt;
-    let steps = (2.0 * n as f64 / courant).ceil() as usize + 16;
+    let steps = steps_f as usize;
     let mut out = Vec::with_capacity(steps + 1);
     out.push(0.0);
     for _ in 1..=steps {
@@ -288,7 +300,7 @@ pub fn striker_force(n: usize, courant: f64, ratio: f64) -> Vec<f64> {
         string.commit(dt, f);
         out.push(f / plateau);
     }
-    out
+    Some(out)
 }
 
 /// The edges of the sampled force `force` (relative to the plateau, [`striker_force`]) whose
@@ -320,9 +332,9 @@ fn edges_of(force: &[f64], ring: (f64, f64), shift: f64, end: f64) -> Option<Str
 /// The edges of the pulse of an elastic striker of `n` elements (see [`striker_force`]): the
 /// crossings of half the closed-form plateau, linear between samples as in tests/striker.rs,
 /// after the impact and after `2 L_s / a`, in steps. `None` if the force never crosses it (not
-/// from `n >= 1` at `nu` in `[0.3, 1]`).
+/// from `n >= 1` at `nu` in `[0.3, 1]`) or is not stepped ([`striker_force`]).
 pub fn striker_edges(n: usize, courant: f64, ratio: f64) -> Option<StrikerEdges> {
-    let force = striker_force(n, courant, ratio);
+    let force = striker_force(n, courant, ratio)?;
     edges_of(&force, (0.0, 0.0), 0.0, 2.0 * n as f64 / courant)
 }
 
@@ -351,7 +363,7 @@ fn striker_edge_envelope(n: usize, courant: f64, ratio: f64) -> Option<f64> {
     let mut worst = 0.0f64;
     for j in 0..EDGE_PHASES {
         let nu = 2.0 * n as f64 / (x + (j as f64 + 0.5) / EDGE_PHASES as f64);
-        let force = striker_force(n, nu, ratio);
+        let force = striker_force(n, nu, ratio)?;
         let ring = striker_ring(nu);
         let end = 2.0 * n as f64 / nu;
         for i in 0..RING_PHASES {
@@ -590,7 +602,7 @@ fn striker_line(n: usize, courant: f64, ratio: f64, h_string: f64, dt_max: f64, 
         "striker pulse: {n} elements over the striker (Courant number {courant:.4}, Z_s / Z = {ratio:.4}), string's bottom elements h = {h_string:.5e} m"
     );
     let Some(e) = striker_duration_error(n, courant, ratio) else {
-        return format!("{head}: the pulse's edges are not found on this mesh: NOT met (use {} elements over the striker: dt <= {dt_max:.5e} s, string elements h <= {h:.5e} m)", striker_elements());
+        return format!("{head}: the pulse's edges are not derived on this mesh (the force does not cross half the plateau, or stepping the interface would take over {EDGE_MAX_WORK:e} node-steps at this Courant number): NOT met (use {} elements over the striker: dt <= {dt_max:.5e} s, string elements h <= {h:.5e} m)", striker_elements());
     };
     let met = e.bound <= STRIKER_DURATION_TARGET;
     let release_steps = e.release * 2.0 * n as f64 / courant;
@@ -656,7 +668,7 @@ mod tests {
         );
         for ratio in [0.5, 1.0] {
             let n = 96;
-            let f = striker_force(n, nu, ratio);
+            let f = striker_force(n, nu, ratio).expect("a force");
             let end = 2.0 * n as f64 / nu;
             let (lo, hi) = ((0.25 * end) as usize, (0.75 * end) as usize);
             let (mut raw, mut left) = (0.0f64, 0.0f64);
@@ -689,6 +701,18 @@ mod tests {
         // one fewer: the target is missed there or on one of its next counts
         let fewer = (n - 1..n + COUNT_MARGIN).map(bound).fold(0.0, f64::max);
         assert!(fewer > STRIKER_DURATION_TARGET, "{n}: {fewer}");
+    }
+
+    /// Courant numbers and ratios the interface cannot be stepped at give no force (no
+    /// allocation from an unbounded count).
+    #[test]
+    fn the_stepped_interface_refuses_what_it_cannot_step() {
+        assert!(striker_force(133, 1e-9, 1.0).is_none());
+        assert!(striker_force(133, f64::NAN, 1.0).is_none());
+        assert!(striker_force(133, 0.7, 0.0).is_none());
+        assert!(striker_edges(133, -1.0, 1.0).is_none());
+        assert!(striker_duration_error(100_000, 1e-9, 1.0).is_none());
+        assert!(striker_force(133, 0.7, 1.0).is_some());
     }
 
     /// Beyond the stepped cap the bound continues from the cap's with the release front's

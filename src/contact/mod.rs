@@ -81,6 +81,7 @@ pub mod spec;
 pub use check::{
     check_lines, resolution_warnings, striker_advice, striker_duration_error, striker_edges,
     striker_elements, striker_force, striker_mesh, striker_release_delay, striker_ring,
+    striker_rise_steps,
 };
 pub use error::ContactError;
 pub use model::{
