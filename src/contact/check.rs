@@ -12,6 +12,10 @@
 //!   much softer, the spring's time constant `tau = Z_1 Z_2 / ((Z_1 + Z_2) k)` lengthens the
 //!   pulse instead (not warned: it is resolved, only compliant).
 //!
+//! - An elastic striker on the string: the pulse's duration error on the mesh and its bound
+//!   from the exact discrete interface problem ([`striker_duration_error`], docs/physics.md
+//!   §7.2), and the striker's element count that meets the target ([`striker_elements`]).
+//!
 //! The run also counts the closings of each interface per blow and warns when one closes more
 //! than [`super::model::MAX_CLOSINGS_PER_BLOW`] times in a blow.
 
@@ -143,8 +147,9 @@ struct Chain {
     u: Vec<f64>,
     v: Vec<f64>,
     a: Vec<f64>,
-    /// Predicted `u + dt v + dt^2 a / 4`, then the free acceleration, then scratch.
+    /// Predicted `u + dt v + dt^2 a / 4`.
     pred: Vec<f64>,
+    /// The step's acceleration without the interface force (the solve's right-hand side before).
     free: Vec<f64>,
     /// Thomas factors of `M + dt^2 K / 4` (in units of `m`): `c'_i` and `1 / pivot_i`.
     sup: Vec<f64>,
