@@ -718,10 +718,11 @@ fn calibrate_refuses_a_contact_the_run_cannot_resolve() {
 }
 
 /// The chattering configuration: the striker of scenarios/contact-striker.toml with
-/// k = 1e13 N/m (44 times the rod-on-rod law at the advised mesh). `check` warns that the step
-/// does not resolve the rod contact; `run` warns the same on stderr and in /log before it
-/// starts, and after the blow that the contact chattered (more than MAX_CLOSINGS_PER_BLOW
-/// closings in a blow). The default law (stiffness left out) warns of neither.
+/// k = 1e13 N/m (32 times the rod-on-rod law at the advised mesh, as `check` prints). `check`
+/// warns that the step does not resolve the rod contact; `run` warns the same on stderr and in
+/// /log before it starts, and after the blow that the contact chattered (more than
+/// MAX_CLOSINGS_PER_BLOW closings in a blow). The default law (stiffness left out) warns of
+/// neither.
 #[test]
 fn a_chattering_rod_contact_warns_in_check_and_run() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));

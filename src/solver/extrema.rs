@@ -41,7 +41,10 @@
 //!     period's extrema pulled 10 % into their range); with one end alone the bound is
 //!     `sum_B g_B |S_B(a)| + m delta_B A_B`, and an end without block sums takes the last ones
 //!     of the stretch, at `s <= a`, grown to it: `sum_B g_B |S_B(s)| + (a - s) delta_B A_B`.
-//!     The hint decides only the work, not the result. (Blocks of 16 rather than 64 modes:
+//!     The hint decides only the work, not the result. The low parts of all probes come from
+//!     one pass over their packed rows (the derivative's per-mode form `du_j x_j + dv_j v_j`
+//!     is shared by the probes), and the block sums four blocks to a register
+//!     (`super::extrema_kernels`). (Blocks of 16 rather than 64 modes:
 //!     `delta_B` is four times smaller, so the bound from earlier block sums stays tight over
 //!     several intervals; the probes at the free ends, whose stress is near zero between
 //!     blows and whose every interval is a candidate, take block sums a third as often.)
@@ -56,9 +59,9 @@
 //!   at the start of its stretch by powers `G^(2^l)` of the one-step map and stepped over
 //!   the interval, which gives the low part exactly at every step; at each step the high
 //!   part is bounded as above but at that step (amplitude, chord `(1 - q/m) H(a) + (q/m)
-//!   H(b) +- D_H`, blocks `min(E_a + q g delta A, E_b + (m - q) g delta A)`). Only if some
-//!   step's bound still beats its probe's extremum is the whole state rebuilt at the first
-//!   such step and stepped to the last, evaluating those probes exactly.
+//!   H(b) +- D_H`, blocks `min(E_a + q g delta A, E_b + (m - q) g delta A)`). Only the steps
+//!   whose bound still beats a probe's extremum are evaluated exactly, for those probes: the
+//!   whole state is rebuilt at the first and advanced from one such step to the next.
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
 //!   relative margin). An interval that crosses a period boundary is refined at once.
