@@ -415,20 +415,30 @@ pub fn striker_duration_error(n: usize, courant: f64, ratio: f64) -> Option<Stri
 /// The fewest elements over a striker whose bounded duration error
 /// ([`striker_duration_error`], at the Courant number `1/sqrt(2)` of a mesh that follows the
 /// step, equal impedances) is within [`STRIKER_DURATION_TARGET`] there and on the next
-/// [`COUNT_MARGIN`] counts (the sampled bound is not monotone to a few tenths of a percent:
+/// `COUNT_MARGIN` = 4 counts (the sampled bound is not monotone to a few tenths of a percent:
 /// where the fall's first crossing jumps between samples, the sampling meets it or not).
 /// The bound's steps `B(n)` grow slowly with `n` (the release front's `n^(1/5)`): the fixed
 /// point `n = ceil(B(n) nu / (2 target))`, reached from below in a few iterations, starts a scan
 /// from a little below it.
+///
+/// The count depends on the constants of this module only, and computing it steps the
+/// interface over many meshes and phases (about 0.5 s of every striker run and check): it is
+/// [`STRIKER_ELEMENTS`], which the unit tests
+/// `the_striker_count_is_the_fewest_that_meets_the_target` and
+/// `the_striker_count_is_the_computed_one` recompute.
 pub fn striker_elements() -> usize {
-    // the count depends on the constants only: computed once
-    static ELEMENTS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    *ELEMENTS.get_or_init(striker_elements_uncached)
+    STRIKER_ELEMENTS
 }
 
+/// The striker's element count of [`striker_elements`], as `striker_elements_uncached`
+/// computes it.
+pub const STRIKER_ELEMENTS: usize = 133;
+
 /// Counts after the striker's count over which its bound must also meet the target.
+#[cfg(test)]
 const COUNT_MARGIN: usize = 4;
 
+#[cfg(test)]
 fn striker_elements_uncached() -> usize {
     let nu = STRIKER_COURANT;
     let bound_steps = |n: usize| striker_edge_envelope(n, nu, 1.0).unwrap_or(f64::INFINITY);
@@ -706,6 +716,12 @@ mod tests {
         // one fewer: the target is missed there or on one of its next counts
         let fewer = (n - 1..n + COUNT_MARGIN).map(bound).fold(0.0, f64::max);
         assert!(fewer > STRIKER_DURATION_TARGET, "{n}: {fewer}");
+    }
+
+    /// The constant is what the scan computes.
+    #[test]
+    fn the_striker_count_is_the_computed_one() {
+        assert_eq!(striker_elements_uncached(), STRIKER_ELEMENTS);
     }
 
     /// Courant numbers and ratios the interface cannot be stepped at give no force (no
