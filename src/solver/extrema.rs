@@ -464,8 +464,8 @@ struct Refiner {
     max_jump: u64,
     /// Modes `0..nl` form the low part.
     nl: usize,
-    /// Per probe, over the low modes: the stress rows and `r_j du_j`, `r_j dv_j`
-    /// (`g' = du x + dv v`), packed, and `sum r_j du_j u_eq,j`.
+    /// Over the low modes: the probes' stress rows, packed, with the per-mode derivative form
+    /// `g' = du x + dv v` ([`LowForms`]); per probe `sum r_j du_j u_eq,j`.
     low: LowForms,
     cdl: Vec<f64>,
     /// Scratch of [`LowForms::eval`].

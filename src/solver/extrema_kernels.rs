@@ -28,6 +28,22 @@ pub(super) struct LowForms {
     dv: Vec<f64>,
 }
 
+/// `a += (r x_L, r w_L)` with the element `L` of `x` and of `w` in every lane (`L` as the
+/// `permute4x64` selector: `0x00`, `0x55`, `0xAA`, `0xFF`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn lane<const L: i32>(
+    a: &mut [std::arch::x86_64::__m256d; 2],
+    r: std::arch::x86_64::__m256d,
+    x: std::arch::x86_64::__m256d,
+    w: std::arch::x86_64::__m256d,
+) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_mul_pd, _mm256_permute4x64_pd};
+    a[0] = _mm256_add_pd(a[0], _mm256_mul_pd(r, _mm256_permute4x64_pd::<L>(x)));
+    a[1] = _mm256_add_pd(a[1], _mm256_mul_pd(r, _mm256_permute4x64_pd::<L>(w)));
+}
+
 impl LowForms {
     /// From the stress rows `rows[p][..nl]` and the derivative coefficients `du`, `dv` (each
     /// `nl` long).
@@ -76,8 +92,8 @@ impl LowForms {
     #[target_feature(enable = "avx2")]
     unsafe fn eval_avx2(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
         use std::arch::x86_64::{
-            __m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute4x64_pd,
-            _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+            __m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd,
+            _mm256_setzero_pd, _mm256_storeu_pd,
         };
         let nl = self.nl.min(u.len()).min(v.len());
         let quads = nl / SETS * SETS;
@@ -99,30 +115,10 @@ impl LowForms {
                         _mm256_mul_pd(_mm256_loadu_pd(pdv.add(j0)), _mm256_loadu_pd(pv.add(j0))),
                     );
                     let r = |s: usize| _mm256_loadu_pd((*pr.add(j0 + s)).as_ptr());
-                    add(
-                        &mut acc[0],
-                        r(0),
-                        _mm256_permute4x64_pd::<0x00>(x),
-                        _mm256_permute4x64_pd::<0x00>(w),
-                    );
-                    add(
-                        &mut acc[1],
-                        r(1),
-                        _mm256_permute4x64_pd::<0x55>(x),
-                        _mm256_permute4x64_pd::<0x55>(w),
-                    );
-                    add(
-                        &mut acc[2],
-                        r(2),
-                        _mm256_permute4x64_pd::<0xAA>(x),
-                        _mm256_permute4x64_pd::<0xAA>(w),
-                    );
-                    add(
-                        &mut acc[3],
-                        r(3),
-                        _mm256_permute4x64_pd::<0xFF>(x),
-                        _mm256_permute4x64_pd::<0xFF>(w),
-                    );
+                    lane::<0x00>(&mut acc[0], r(0), x, w);
+                    lane::<0x55>(&mut acc[1], r(1), x, w);
+                    lane::<0xAA>(&mut acc[2], r(2), x, w);
+                    lane::<0xFF>(&mut acc[3], r(3), x, w);
                 }
             }
             for j in quads..nl {
