@@ -10,22 +10,8 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn messages(buf: &[u8], topic: &str) -> Vec<serde_json::Value> {
-    mcap::MessageStream::new(buf)
-        .unwrap()
-        .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == topic)
-        .map(|m| serde_json::from_slice(&m.data).unwrap())
-        .collect()
-}
-
-fn arr(v: &serde_json::Value, k: &str) -> Vec<f64> {
-    v[k].as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+mod common;
+use common::{json_array as arr, json_messages as messages};
 
 #[test]
 fn envelope_equals_the_snapshots_and_plots() {

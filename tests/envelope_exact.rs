@@ -214,22 +214,8 @@ fn every_step_envelope_equals_snapshots_at_every_step() {
     );
 }
 
-fn messages(buf: &[u8], topic: &str) -> Vec<serde_json::Value> {
-    mcap::MessageStream::new(buf)
-        .unwrap()
-        .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == topic)
-        .map(|m| serde_json::from_slice(&m.data).unwrap())
-        .collect()
-}
-
-fn arr(v: &serde_json::Value, k: &str) -> Vec<f64> {
-    v[k].as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+mod common;
+use common::{json_array as arr, json_messages as messages};
 
 fn run(scenario: &std::path::Path, out: &std::path::Path, flag: &str) -> String {
     let r = Command::new(env!("CARGO_BIN_EXE_dthsim"))

@@ -1467,6 +1467,23 @@ fn jumper_for(
     })
 }
 
+/// Jumps `st` force-free from its step to step `z > st.step` (state, work and dissipation,
+/// step and time) and returns the steps jumped. Of the accelerations only the rigid-body mode's
+/// is set by the equilibrium (the output needs it alone; a step that needs the others computes
+/// them: the caller marks them stale).
+fn jump_state(jumper: &Jumper, st: &mut State, z: u64, dt: f64, rigid: Option<usize>) -> u64 {
+    let jumped = z - st.step;
+    let (w, d) = jumper.jump(&mut st.u, &mut st.v, jumped);
+    st.work += w;
+    st.dissipated += d;
+    st.step = z;
+    st.t = z as f64 * dt;
+    if let Some(r) = rigid {
+        st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
+    }
+    jumped
+}
+
 /// The extrema tracker a run needs (when the observer asks for extrema).
 fn tracker_for(
     observer: &dyn Observer,
@@ -1879,18 +1896,8 @@ impl<'m, 'f> Simulation<'m, 'f> {
             if let Some(t) = self.out.tracker.as_mut() {
                 t.before_jump(st.step, &st.u, &st.v);
             }
-            let (w, d) = jumper.jump(&mut st.u, &mut st.v, z - st.step);
-            jumped = z - st.step;
-            st.work += w;
-            st.dissipated += d;
-            st.step = z;
-            st.t = z as f64 * dt;
+            jumped = jump_state(jumper, st, z, dt, self.rigid_mode);
             st.force = 0.0;
-            // Accelerations by the equilibrium only when a step needs them (the output needs
-            // the rigid-body mode's alone).
-            if let Some(r) = self.rigid_mode {
-                st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
-            }
             self.a_stale = true;
         }
         if let Some(fz) = f_next {
@@ -2092,16 +2099,8 @@ impl<'m, 'f> Simulation<'m, 'f> {
         if z <= st.step {
             return;
         }
-        let jumped = z - st.step;
-        let (w, d) = jumper.jump(&mut st.u, &mut st.v, jumped);
-        st.work += w;
-        st.dissipated += d;
-        st.step = z;
-        st.t = z as f64 * self.spec.dt_s;
+        let jumped = jump_state(jumper, st, z, self.spec.dt_s, self.rigid_mode);
         st.force = 0.0;
-        if let Some(r) = self.rigid_mode {
-            st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
-        }
         self.a_stale = true;
         self.stats.contact_jumped_steps += jumped;
         m.set_string_bottom(dot4(&self.stepper.system().b, &st.u));
@@ -2121,15 +2120,7 @@ impl<'m, 'f> Simulation<'m, 'f> {
         sh.u.copy_from_slice(&st.u);
         sh.v.copy_from_slice(&st.v);
         (sh.step, sh.work, sh.dissipated, sh.active) = (st.step, st.work, st.dissipated, true);
-        let jumped = e - st.step;
-        let (w, d) = jumper.jump(&mut st.u, &mut st.v, jumped);
-        st.work += w;
-        st.dissipated += d;
-        st.step = e;
-        st.t = e as f64 * self.spec.dt_s;
-        if let Some(r) = self.rigid_mode {
-            st.a[r] = jumper.accel(r, st.u[r], st.v[r]);
-        }
+        let jumped = jump_state(jumper, st, e, self.spec.dt_s, self.rigid_mode);
         self.a_stale = true;
         jumped
     }

@@ -80,3 +80,22 @@ pub fn read_mcap(path: &Path) -> (Counts, MetaRecords) {
         .collect();
     (counts, meta)
 }
+
+/// The JSON messages of `topic` in an MCAP file's bytes, in file order.
+pub fn json_messages(buf: &[u8], topic: &str) -> Vec<serde_json::Value> {
+    mcap::MessageStream::new(buf)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect()
+}
+
+/// The number array `k` of a JSON message.
+pub fn json_array(v: &serde_json::Value, k: &str) -> Vec<f64> {
+    v[k].as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
