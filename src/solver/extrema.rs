@@ -335,16 +335,25 @@ pub(crate) struct ModalParts {
 }
 
 /// One probe's data at the two ends of a listed interval: stresses `sa`, `sb`, their low
-/// parts `ya`, `yb`, and `sum_B g_B |S_B|` there (`ea`, `eb`, infinite when not taken).
+/// parts `ya`, `yb` and derivatives per step `da`, `db`, `sum_B g_B |S_B|` there (`ea`, `eb`,
+/// infinite when not taken), and the slots of the phasors `S_B` taken there (`pa`, `pb`;
+/// [`NO_SLOT`] when none).
 #[derive(Debug, Clone, Copy)]
 struct Ends {
     sa: f64,
     sb: f64,
     ya: f64,
     yb: f64,
+    da: f64,
+    db: f64,
     ea: f64,
     eb: f64,
+    pa: u32,
+    pb: u32,
 }
+
+/// No phasor slot.
+const NO_SLOT: u32 = u32::MAX;
 
 impl Default for Ends {
     fn default() -> Self {
@@ -353,8 +362,12 @@ impl Default for Ends {
             sb: 0.0,
             ya: 0.0,
             yb: 0.0,
+            da: 0.0,
+            db: 0.0,
             ea: f64::INFINITY,
             eb: f64::INFINITY,
+            pa: NO_SLOT,
+            pb: NO_SLOT,
         }
     }
 }
@@ -362,6 +375,8 @@ impl Default for Ends {
 /// The block data of the high part (module doc), built once.
 struct HighBlocks {
     blk: Vec<usize>,
+    /// The centre mode's eigenvalue `lambda_c` of each block (re, im).
+    lam: Vec<(f64, f64)>,
     bdelta: Vec<f64>,
     bgrow: Vec<f64>,
     ra: Vec<Vec<f64>>,
@@ -385,6 +400,7 @@ impl HighBlocks {
         let osc = kind[nl..].iter().all(|k| matches!(k, Kind::Osc { .. }));
         let mut hb = HighBlocks {
             blk: Vec::new(),
+            lam: Vec::new(),
             bdelta: Vec::new(),
             bgrow: Vec::new(),
             ra: Vec::new(),
@@ -398,18 +414,21 @@ impl HighBlocks {
         // ln lambda, Im C = a x + b v.
         let mut lnl = Vec::with_capacity(nm - nl);
         let mut ab = Vec::with_capacity(nm - nl);
+        let mut lam = Vec::with_capacity(nm - nl);
         for j in nl..nm {
             if let Kind::Osc { lr, li, .. } = kind[j] {
                 let mp = &maps[j];
                 let rho = (mp.uu * mp.vv - mp.uv * mp.vu).sqrt();
                 lnl.push((rho.ln(), li.atan2(lr), rho));
                 ab.push(((lr - mp.uu) / li, -mp.uv / li));
+                lam.push((lr, li));
             }
         }
         let mut b0 = nl;
         while b0 < nm {
             let b1 = (b0 + BLOCK).min(nm);
             let c = lnl[(b0 + b1) / 2 - nl];
+            hb.lam.push(lam[(b0 + b1) / 2 - nl]);
             let mut delta: f64 = 0.0;
             let mut rho_min: f64 = 1.0;
             for &(lr, th, rho) in &lnl[b0 - nl..b1 - nl] {
@@ -450,6 +469,10 @@ impl HighBlocks {
 const LEVELS: usize = 21;
 /// Intervals listed per period before an early flush.
 const CANDS: usize = 4096;
+/// Phasor slots kept between flushes (the main job takes about 200 a period), and their
+/// largest size in bytes.
+const PH_SLOTS: usize = 4096;
+const PH_BYTES: usize = 16 << 20;
 
 /// Refinement machinery of the modal engine.
 #[derive(Debug, Clone)]
@@ -483,6 +506,23 @@ struct Refiner {
     /// Per probe and block: the `u_eq` parts of `Re S_B`, `Im S_B`.
     bre: Vec<Vec<f64>>,
     bim: Vec<Vec<f64>>,
+    /// Blocks, and the powers `lambda_c^q` (`pf`) and `lambda_c^-q` (`pb`) of their centre
+    /// eigenvalues for `q = 0..=max_jump`: `Re` at `[q 2 nb + B]`, `Im` at `[q 2 nb + nb + B]`.
+    nb: usize,
+    pf: Vec<f64>,
+    pb: Vec<f64>,
+    /// Phasors `S_B` of block sums taken since the last flush, `2 nb` per slot (`Re`, then
+    /// `Im`), `ph_cap` slots; `ph_used` taken. Without a free slot a block sum keeps no phasor.
+    ph: Vec<f64>,
+    ph_cap: usize,
+    ph_used: usize,
+    /// Per probe: the phasor slot of the block sums in `la`, `lb`.
+    la_ph: Vec<u32>,
+    lb_ph: Vec<u32>,
+    /// Per probe and interior step `q` of the interval being refined: the high part's bounds
+    /// (`p max_jump + q`), from [`Refiner::high_bounds`].
+    hq_hi: Vec<f64>,
+    hq_lo: Vec<f64>,
     /// Per probe, for the current stretch: `sum_B g_B delta_B A_B / 2`.
     bd: Vec<f64>,
     /// Per probe: the last step of the stretch where the block sums were taken, and their
@@ -590,6 +630,29 @@ impl Refiner {
             .map(|r| r[nl..].iter().zip(&ueq[nl..]).map(|(a, b)| a * b).sum())
             .collect();
         let hb = HighBlocks::new(&maps, &kind, &ueq, &rows, nl, max_jump);
+        let nb = hb.lam.len();
+        let powers = |inv: bool| {
+            let mut t = vec![0.0; (max_jump as usize + 1) * 2 * nb];
+            for (b, &(lr, li)) in hb.lam.iter().enumerate() {
+                // lambda^-1 = conj(lambda) / |lambda|^2
+                let n2 = lr * lr + li * li;
+                let (sr, si) = if inv { (lr / n2, -li / n2) } else { (lr, li) };
+                let (mut zr, mut zi) = (1.0, 0.0);
+                for q in 0..=max_jump as usize {
+                    t[q * 2 * nb + b] = zr;
+                    t[q * 2 * nb + nb + b] = zi;
+                    (zr, zi) = (zr * sr - zi * si, zr * si + zi * sr);
+                }
+            }
+            t
+        };
+        let (pf, pb) = (powers(false), powers(true));
+        // Phasor slots: up to PH_SLOTS, and at most PH_BYTES of them.
+        let ph_cap = if nb == 0 {
+            0
+        } else {
+            PH_SLOTS.min(PH_BYTES / (16 * nb)).max(1)
+        };
         let low = LowForms::new(&rows, &du, &dv, nl);
         let rabs = rows
             .iter()
@@ -620,6 +683,16 @@ impl Refiner {
             rb: hb.rb,
             bre: hb.bre,
             bim: hb.bim,
+            nb,
+            pf,
+            pb,
+            ph: vec![0.0; ph_cap * 2 * nb],
+            ph_cap,
+            ph_used: 0,
+            la_ph: vec![NO_SLOT; probes],
+            lb_ph: vec![NO_SLOT; probes],
+            hq_hi: vec![0.0; max_jump as usize * probes],
+            hq_lo: vec![0.0; max_jump as usize * probes],
             rabs,
             terms: std::array::from_fn(|_| vec![0.0; nm]),
             bd: vec![0.0; probes],
@@ -738,22 +811,33 @@ impl Refiner {
         let mut ld = std::mem::take(&mut self.low_out);
         self.low.eval(u, v, &mut ld);
         let mut out = std::mem::take(if at_end { &mut self.lb } else { &mut self.la });
+        let mut slots = std::mem::take(if at_end {
+            &mut self.lb_ph
+        } else {
+            &mut self.la_ph
+        });
         for (p, o) in out.iter_mut().enumerate() {
             let (y, d) = ld[p];
-            let e = if blocks && !self.blk.is_empty() {
+            let (e, slot) = if blocks && !self.blk.is_empty() {
                 self.block_sum(p, u, v)
             } else {
-                f64::INFINITY
+                (f64::INFINITY, NO_SLOT)
             };
             *o = (y, d - self.cdl[p], e);
+            slots[p] = slot;
         }
         *(if at_end { &mut self.lb } else { &mut self.la }) = out;
+        *(if at_end {
+            &mut self.lb_ph
+        } else {
+            &mut self.la_ph
+        }) = slots;
         self.low_out = ld;
     }
 
     /// `sum_B g_B |S_B|`, `S_B = sum_{j in B} r_j C_j` at state `(u, v)`, of probe `p`
-    /// ([`block_sum`]).
-    fn block_sum(&self, p: usize, u: &[f64], v: &[f64]) -> f64 {
+    /// ([`block_sum`]), and the slot its phasors went to ([`NO_SLOT`] when none was free).
+    fn block_sum(&mut self, p: usize, u: &[f64], v: &[f64]) -> (f64, u32) {
         let nl = self.nl;
         let rows = BlockRows {
             r: &self.rows[p][nl..],
@@ -763,7 +847,67 @@ impl Refiner {
             bim: &self.bim[p],
             grow: &self.bgrow,
         };
-        block_sum(&rows, &u[nl..], &v[nl..])
+        let w = 2 * self.nb;
+        if self.ph_used < self.ph_cap {
+            let slot = self.ph_used;
+            self.ph_used += 1;
+            let ph = &mut self.ph[slot * w..(slot + 1) * w];
+            (block_sum(&rows, &u[nl..], &v[nl..], Some(ph)), slot as u32)
+        } else {
+            (block_sum(&rows, &u[nl..], &v[nl..], None), NO_SLOT)
+        }
+    }
+
+    /// Forgets the phasors (after a flush: no listed interval refers to them).
+    fn clear_phasors(&mut self) {
+        self.ph_used = 0;
+        self.la_ph.fill(NO_SLOT);
+        self.lb_ph.fill(NO_SLOT);
+    }
+
+    /// `sum_B Re(P_B S_B)` of the phasors in `slot` and the powers `P` at row `q` of `pw`.
+    fn rotated(&self, pw: &[f64], q: usize, slot: u32) -> f64 {
+        let (nb, w) = (self.nb, 2 * self.nb);
+        let (s, p) = (&self.ph[slot as usize * w..][..w], &pw[q * w..][..w]);
+        dot4(&p[..nb], &s[..nb]) - dot4(&p[nb..], &s[nb..])
+    }
+
+    /// The high part's bounds of probe `p` at every interior step `q` of listed interval `i`
+    /// (`m` steps) into `hq_hi`, `hq_lo` (without the margin): the amplitude, the chord and
+    /// the block moduli of [`Refiner::bound`] taken at the step (module doc), and where the
+    /// phasors of an end are kept, `Re sum_B lambda_c^q S_B(a) +- q 2 bd` (from the start
+    /// `a`) or `Re sum_B lambda_c^-(m - q) S_B(b) +- (m - q) 2 bd` (from the end `b`), from
+    /// the nearer end that has them.
+    fn high_bounds(&mut self, i: usize, p: usize, m: u64) {
+        let e = self.c_ends[i * self.mask.len() + p];
+        let mf = m as f64;
+        let (ha, hb) = (e.sa - e.ya, e.sb - e.yb);
+        // |S_B(a + q)| <= g_B |S_B(a)| + q delta_B A_B, and from the other end.
+        let grow = 2.0 * self.bd[p];
+        let o = p * self.max_jump as usize;
+        for q in 1..m {
+            let qf = q as f64;
+            let chord = ha + (hb - ha) * (qf / mf);
+            let blocks = (e.ea + qf * grow).min(e.eb + (mf - qf) * grow);
+            let amp = self.ah[p].min(blocks);
+            let mut hi = (self.ch[p] + amp).min(chord + self.dh[p]);
+            let mut lo = (self.ch[p] - amp).max(chord - self.dh[p]);
+            let from_a = e.pa != NO_SLOT && (2 * q <= m || e.pb == NO_SLOT);
+            let phasor = if from_a {
+                Some((self.rotated(&self.pf, q as usize, e.pa), qf * grow))
+            } else if e.pb != NO_SLOT {
+                let back = (m - q) as usize;
+                Some((self.rotated(&self.pb, back, e.pb), back as f64 * grow))
+            } else {
+                None
+            };
+            if let Some((t, err)) = phasor {
+                hi = hi.min(self.ch[p] + t + err);
+                lo = lo.max(self.ch[p] + t - err);
+            }
+            self.hq_hi[o + q as usize] = hi;
+            self.hq_lo[o + q as usize] = lo;
+        }
     }
 
     /// Records block sums `e` (if finite) taken for probe `p` at `step`.
@@ -800,25 +944,46 @@ impl Refiner {
         (h_hi + e + hi_h + w, h_lo - e + lo_h - w)
     }
 
+    /// Bound `(hi, lo)` of probe `p` at the interior step `q` of the interval being refined
+    /// whose low part there is `yl` (exact): the high part's bounds of
+    /// [`Refiner::high_bounds`] (taken before).
+    fn step_bound(&self, p: usize, q: u64, yl: f64) -> (f64, f64) {
+        if !self.el[p].is_finite() {
+            return (f64::INFINITY, f64::NEG_INFINITY);
+        }
+        let k = p * self.max_jump as usize + q as usize;
+        let w = self.margin[p];
+        (yl + self.hq_hi[k] + w, yl + self.hq_lo[k] - w)
+    }
+
     /// Bound `(hi, lo)` of probe `p` at the interior step `q` of listed interval `i` (`m`
-    /// steps) whose low part there is `yl` (exact): the high part's bounds of
-    /// [`Refiner::bound`] taken at the one step (module doc) instead of over the interval.
-    fn step_bound(&self, i: usize, p: usize, q: u64, m: u64, yl: f64) -> (f64, f64) {
+    /// steps) before its low part is stepped: the high part's bounds (taken before) and the
+    /// low part's cubic Hermite interpolant at the step, widened by its remainder there,
+    /// `16 E_L q² (m - q)² / m^4` (module doc).
+    fn pre_bound(&self, i: usize, p: usize, q: u64, m: u64) -> (f64, f64) {
         if !self.el[p].is_finite() {
             return (f64::INFINITY, f64::NEG_INFINITY);
         }
         let e = self.c_ends[i * self.mask.len() + p];
         let (qf, mf) = (q as f64, m as f64);
-        let (ha, hb) = (e.sa - e.ya, e.sb - e.yb);
-        let chord = ha + (hb - ha) * (qf / mf);
-        // |S_B(a + q)| <= g_B |S_B(a)| + q delta_B A_B, and from the other end.
-        let grow = 2.0 * self.bd[p];
-        let blocks = (e.ea + qf * grow).min(e.eb + (mf - qf) * grow);
-        let amp = self.ah[p].min(blocks);
-        let hi_h = (self.ch[p] + amp).min(chord + self.dh[p]);
-        let lo_h = (self.ch[p] - amp).max(chord - self.dh[p]);
+        let (y0, d0, y1, d1) = (e.ya, mf * e.da, e.yb, mf * e.db);
+        let a = 2.0 * y0 + d0 - 2.0 * y1 + d1;
+        let b = -3.0 * y0 - 2.0 * d0 + 3.0 * y1 - d1;
+        let t = qf / mf;
+        let h = ((a * t + b) * t + d0) * t + y0;
+        let r = 16.0 * self.el[p] * (qf * (mf - qf)).powi(2);
+        let k = p * self.max_jump as usize + q as usize;
         let w = self.margin[p];
-        (yl + hi_h + w, yl + lo_h - w)
+        (h + r + self.hq_hi[k] + w, h - r + self.hq_lo[k] - w)
+    }
+
+    /// Whether probe `p` can beat `(max, min)` at an interior step of listed interval `i`
+    /// (`m` steps) by [`Refiner::pre_bound`].
+    fn may_beat(&self, i: usize, p: usize, m: u64, max: f64, min: f64) -> bool {
+        (1..m).any(|q| {
+            let (hi, lo) = self.pre_bound(i, p, q, m);
+            hi > max || lo < min
+        })
     }
 
     /// The low modes' work state at `step` of the open stretch (as [`Refiner::rebuild`]).
@@ -1125,6 +1290,7 @@ impl ExtremaTracker {
         r.jump_step = step;
         if r.cache_step == Some(step) {
             std::mem::swap(&mut r.la, &mut r.lb);
+            std::mem::swap(&mut r.la_ph, &mut r.lb_ph);
         } else {
             r.low_values(u, v, false, true);
             for p in 0..r.la.len() {
@@ -1164,7 +1330,7 @@ impl ExtremaTracker {
             let beats = hi > self.cur.max_stress_pa[p].max(r.hint_max[p])
                 || lo < self.cur.min_stress_pa[p].min(r.hint_min[p]);
             if beats && !r.blk.is_empty() {
-                r.lb[p].2 = r.block_sum(p, u, v);
+                (r.lb[p].2, r.lb_ph[p]) = r.block_sum(p, u, v);
                 r.note_blocks(p, step, r.lb[p].2);
                 (hi, lo) = r.bound(p, m, sa[p], sb[p]);
             }
@@ -1175,8 +1341,12 @@ impl ExtremaTracker {
                 sb: sb[p],
                 ya: r.la[p].0,
                 yb: r.lb[p].0,
+                da: r.la[p].1,
+                db: r.lb[p].1,
                 ea: r.la[p].2,
                 eb: r.lb[p].2,
+                pa: r.la_ph[p],
+                pb: r.lb_ph[p],
             };
             keep |= hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p];
         }
@@ -1245,6 +1415,7 @@ impl ExtremaTracker {
         if let Some(r) = self.refiner.as_mut() {
             r.order = order;
             r.used = 0;
+            r.clear_phasors();
         }
     }
 
@@ -1271,6 +1442,21 @@ impl ExtremaTracker {
         };
         let (step, m) = (r.c_step[i], r.c_m[i]);
         let (np, nl) = (r.mask.len(), r.nl);
+        // the high part's bounds at each step; a probe that cannot beat its extrema with the
+        // low part's Hermite bound there needs no stepping
+        let mut left = 0;
+        for p in 0..np {
+            if r.mask[p] {
+                r.high_bounds(i, p, m);
+                let (max, min) = (self.cur.max_stress_pa[p], self.cur.min_stress_pa[p]);
+                r.mask[p] = r.may_beat(i, p, m, max, min);
+                left += usize::from(r.mask[p]);
+            }
+        }
+        if left == 0 {
+            self.refiner = Some(r);
+            return;
+        }
         r.rebuild_low(step);
         // the candidate steps (any probe) in order, and per step the probes that are
         let mut count = 0;
@@ -1280,7 +1466,7 @@ impl ExtremaTracker {
             for p in 0..np {
                 let c = r.mask[p] && {
                     let yl = dot4(&r.rows[p][..nl], &r.lu);
-                    let (hi, lo) = r.step_bound(i, p, q, m, yl);
+                    let (hi, lo) = r.step_bound(p, q, yl);
                     hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p]
                 };
                 r.cmask[count * np + p] = c;
@@ -1320,6 +1506,11 @@ impl ExtremaTracker {
         }
         let (step, m) = (r.c_step[i], r.c_m[i]);
         let np = r.mask.len();
+        if r.verify {
+            for p in 0..np {
+                r.high_bounds(i, p, m);
+            }
+        }
         r.rebuild(step);
         let mut vals = if roll {
             std::mem::take(&mut r.vals)
@@ -1338,10 +1529,12 @@ impl ExtremaTracker {
                 if r.verify {
                     let (hi, lo) = (r.c_hi[i * np + p], r.c_lo[i * np + p]);
                     let yl = dot4(&r.rows[p][..r.nl], &r.wu[..r.nl]);
-                    let (sh, sl) = r.step_bound(i, p, q, m, yl);
-                    r.checks += 2;
+                    let (sh, sl) = r.step_bound(p, q, yl);
+                    let (ph, pl) = r.pre_bound(i, p, q, m);
+                    r.checks += 3;
                     r.violations += u64::from(!(x <= hi && x >= lo));
                     r.violations += u64::from(!(x <= sh && x >= sl));
+                    r.violations += u64::from(!(x <= ph && x >= pl));
                 }
                 if roll {
                     vals[(q as usize - 1) * np + p] = x;

@@ -193,25 +193,35 @@ pub(super) struct BlockRows<'a> {
 
 /// `sum_B g_B |S_B|`, `S_B = sum_{j in B} r_j C_j`, over the blocks of [`BLOCK`] consecutive
 /// high modes (the last one may be shorter) at the high state `u`, `v` (from mode `nl` on).
-pub(super) fn block_sum(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> f64 {
+/// With `ph` (at least twice the blocks long) the phasors go there too: `Re S_B` at `ph[B]`,
+/// `Im S_B` at `ph[nb + B]` (`nb` blocks).
+pub(super) fn block_sum(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mut [f64]>) -> f64 {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: AVX2 is present (checked at run time); the pass only reads slices.
-        return unsafe { block_sum_avx2(b, u, v) };
+        // SAFETY: AVX2 is present (checked at run time); the pass reads slices and writes
+        // `ph` within its checked length.
+        return unsafe { block_sum_avx2(b, u, v, ph) };
     }
-    block_sum_body(b, u, v)
+    block_sum_body(b, u, v, ph)
+}
+
+/// `ph` when it holds the phasors of `nb` blocks (else none).
+#[inline(always)]
+fn phasor_out(ph: Option<&mut [f64]>, nb: usize) -> Option<&mut [f64]> {
+    ph.filter(|p| p.len() >= 2 * nb)
 }
 
 /// The AVX2 build of [`block_sum_body`]: the same products, additions and square roots in
 /// the same order, four blocks to a register for the moduli.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> f64 {
+unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mut [f64]>) -> f64 {
     use std::arch::x86_64::{
         __m256d, _mm256_add_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd,
         _mm256_permute2f128_pd, _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd,
     };
     let (n, nb, groups) = block_counts(b, u, v);
+    let mut ph = phasor_out(ph, nb);
     // SAFETY (every load below): a group's blocks end at BLOCK * (4 g + 4) <= n, within r,
     // ra, rb, u and v, and 4 g + 3 < nb, within bre, bim and grow.
     let ld = |s: &[f64], i: usize| unsafe { _mm256_loadu_pd(s.as_ptr().add(i)) };
@@ -239,13 +249,20 @@ unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> f64 {
         }
         let x = _mm256_sub_pd(hsum4(re), ld(b.bre, 4 * g));
         let y = _mm256_sub_pd(hsum4(im), ld(b.bim, 4 * g));
+        if let Some(p) = ph.as_deref_mut() {
+            // SAFETY: 4 g + 3 < nb and nb + 4 g + 3 < 2 nb <= p.len() (phasor_out)
+            unsafe {
+                _mm256_storeu_pd(p.as_mut_ptr().add(4 * g), x);
+                _mm256_storeu_pd(p.as_mut_ptr().add(nb + 4 * g), y);
+            }
+        }
         let m = _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)));
         acc = _mm256_add_pd(acc, _mm256_mul_pd(ld(b.grow, 4 * g), m));
     }
     let mut lanes = [0.0f64; 4];
     // SAFETY: lanes holds 4 values.
     unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
-    hsum(&lanes) + block_tail(b, u, v, n, nb, groups)
+    hsum(&lanes) + block_tail(b, u, v, n, nb, groups, ph)
 }
 
 /// `(modes, blocks, groups of four full blocks)` of a block sum.
@@ -292,8 +309,9 @@ fn block_lanes(b: &BlockRows<'_>, u: &[f64], v: &[f64], o: usize) -> ([f64; 4], 
 
 /// Groups of four full blocks, one lane per block for the moduli; then the remaining blocks.
 #[inline(always)]
-fn block_sum_body(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> f64 {
+fn block_sum_body(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mut [f64]>) -> f64 {
     let (n, nb, groups) = block_counts(b, u, v);
+    let mut ph = phasor_out(ph, nb);
     let mut acc = [0.0f64; 4];
     for g in 0..groups {
         let mut x = [0.0f64; 4];
@@ -303,18 +321,29 @@ fn block_sum_body(b: &BlockRows<'_>, u: &[f64], v: &[f64]) -> f64 {
             let (re, im) = block_lanes(b, u, v, BLOCK * blk);
             x[l] = hsum(&re) - b.bre[blk];
             y[l] = hsum(&im) - b.bim[blk];
+            if let Some(p) = ph.as_deref_mut() {
+                (p[blk], p[nb + blk]) = (x[l], y[l]);
+            }
         }
         for l in 0..4 {
             let blk = 4 * g + l;
             acc[l] += b.grow[blk] * (x[l] * x[l] + y[l] * y[l]).sqrt();
         }
     }
-    hsum(&acc) + block_tail(b, u, v, n, nb, groups)
+    hsum(&acc) + block_tail(b, u, v, n, nb, groups, ph)
 }
 
 /// The blocks after the groups of four.
 #[inline(always)]
-fn block_tail(b: &BlockRows<'_>, u: &[f64], v: &[f64], n: usize, nb: usize, groups: usize) -> f64 {
+fn block_tail(
+    b: &BlockRows<'_>,
+    u: &[f64],
+    v: &[f64],
+    n: usize,
+    nb: usize,
+    groups: usize,
+    mut ph: Option<&mut [f64]>,
+) -> f64 {
     let mut e = 0.0;
     for blk in 4 * groups..nb {
         let (lo, hi) = (BLOCK * blk, (BLOCK * (blk + 1)).min(n));
@@ -330,6 +359,9 @@ fn block_tail(b: &BlockRows<'_>, u: &[f64], v: &[f64], n: usize, nb: usize, grou
             (re, im)
         };
         let (x, y) = (x - b.bre[blk], y - b.bim[blk]);
+        if let Some(p) = ph.as_deref_mut() {
+            (p[blk], p[nb + blk]) = (x, y);
+        }
         e += b.grow[blk] * (x * x + y * y).sqrt();
     }
     e
@@ -411,11 +443,18 @@ mod tests {
                 bim: &bim,
                 grow: &grow,
             };
-            let fast = block_sum(&rows, &u, &v);
+            let (mut ph, mut ph_body) = (vec![0.0; 2 * nb], vec![0.0; 2 * nb]);
+            let fast = block_sum(&rows, &u, &v, Some(&mut ph));
             assert_eq!(
                 fast,
-                block_sum_body(&rows, &u, &v),
+                block_sum_body(&rows, &u, &v, Some(&mut ph_body)),
                 "n = {n}: builds differ"
+            );
+            assert_eq!(ph, ph_body, "n = {n}: the builds' phasors differ");
+            assert_eq!(
+                fast,
+                block_sum(&rows, &u, &v, None),
+                "n = {n}: phasors change the sum"
             );
             let mut plain = 0.0;
             let mut scale = 0.0;
@@ -424,6 +463,15 @@ mod tests {
                 let re: f64 = (lo..hi).map(|i| r[i] * u[i]).sum::<f64>() - bre[b];
                 let im: f64 = (lo..hi).map(|i| ra[i] * u[i] + rb[i] * v[i]).sum::<f64>() - bim[b];
                 plain += grow[b] * re.hypot(im);
+                // the phasors: sums of at most 2 BLOCK + 1 terms each
+                let sre: f64 = (lo..hi).map(|i| (r[i] * u[i]).abs()).sum::<f64>() + bre[b].abs();
+                let sim: f64 = (lo..hi)
+                    .map(|i| (ra[i] * u[i]).abs() + (rb[i] * v[i]).abs())
+                    .sum::<f64>()
+                    + bim[b].abs();
+                let ptol = 4.0 * BLOCK as f64 * f64::EPSILON;
+                assert!((ph[b] - re).abs() <= ptol * sre, "n = {n}: Re S_{b}");
+                assert!((ph[nb + b] - im).abs() <= ptol * sim, "n = {n}: Im S_{b}");
                 scale += grow[b]
                     * ((lo..hi)
                         .map(|i| (r[i] * u[i]).abs() + (ra[i] * u[i]).abs() + (rb[i] * v[i]).abs())
