@@ -280,7 +280,7 @@ pub fn striker_ring(courant: f64) -> (f64, f64) {
 /// `k = 2 ratio / (1 + ratio)` solved with the step as the contact model does; the string has
 /// `n + 64` elements, so nothing its top reflects returns before the fall. `None` for a Courant
 /// number or ratio not positive and finite, or where the steps times the nodes exceed
-/// [`EDGE_MAX_WORK`].
+/// `EDGE_MAX_WORK`.
 pub fn striker_force(n: usize, courant: f64, ratio: f64) -> Option<Vec<f64>> {
     let valid = |x: f64| x.is_finite() && x > 0.0;
     let steps_f = (2.0 * n as f64 / courant).ceil() + 16.0;
@@ -383,7 +383,7 @@ fn striker_edge_envelope(n: usize, courant: f64, ratio: f64) -> Option<f64> {
 /// The relative duration error of the pulse of an elastic striker with `n` elements at the
 /// Courant number `courant`, impedance ratio `ratio = Z_s / Z` (the string's bottom elements of
 /// the striker's material and size): on this mesh, and bounded over the grid phase and the
-/// interface's ringing (docs/physics.md §7.2). Beyond [`EDGE_MAX_ELEMENTS`] the bound's steps
+/// interface's ringing (docs/physics.md §7.2). Beyond `EDGE_MAX_ELEMENTS` the bound's steps
 /// are those at the cap plus the release front's growth `t_r(n) - t_r(cap)` (the interface
 /// and the grid are local). `None` if an edge is not found.
 pub fn striker_duration_error(n: usize, courant: f64, ratio: f64) -> Option<StrikerError> {

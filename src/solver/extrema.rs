@@ -55,19 +55,28 @@
 //!   An interval whose bound cannot beat the period's extremum is skipped. The others are
 //!   listed (start step, length, bound) and refined when the period ends, against the
 //!   extrema of every sample and stepped step of the whole period, largest possible excess
-//!   first: the low modes alone (`0..nl`) are rebuilt at the interval's start from the state
-//!   at the start of its stretch by powers `G^(2^l)` of the one-step map and stepped over
-//!   the interval, which gives the low part exactly at every step; at each step the high
-//!   part is bounded as above but at that step (amplitude, chord `(1 - q/m) H(a) + (q/m)
-//!   H(b) +- D_H`, blocks `min(E_a + q g delta A, E_b + (m - q) g delta A)`). Only the steps
-//!   whose bound still beats a probe's extremum are evaluated exactly, for those probes: the
-//!   whole state is rebuilt at the first and advanced from one such step to the next.
+//!   first. At each interior step `q` the high part is bounded as above but at that step
+//!   (amplitude, chord `(1 - q/m) H(a) + (q/m) H(b) +- D_H`, blocks `min(E_a + q g delta A,
+//!   E_b + (m - q) g delta A)`), and where the block sums of an end kept their phasors
+//!   `S_B` (the kernel writes them; up to [`PH_SLOTS`] ends between flushes), by the rotated
+//!   phasors of the nearer end: `|sigma_H(a + q) - sum_H r u_eq - Re sum_B lambda_c^q
+//!   S_B(a)| <= q sum_B g_B delta_B A_B` (and from `b` with `lambda_c^-(m - q)`), which
+//!   keeps the cancellation *between* blocks that the moduli lose (at the string's free-end
+//!   probes the moduli sum to 10 MPa where the high part is 0.1 MPa). First a probe is
+//!   dropped from the interval when no step can beat its extrema with the low part's cubic
+//!   Hermite interpolant there widened by its remainder at the step, `16 E_L q² (m - q)² /
+//!   m^4`; for the probes left the low modes alone (`0..nl`) are rebuilt at the interval's
+//!   start from the state at the start of its stretch by powers `G^(2^l)` of the one-step
+//!   map and stepped over the interval, which gives the low part exactly at every step.
+//!   Only the steps whose bound (exact low part plus the high part's bound there) still
+//!   beats a probe's extremum are evaluated exactly, for those probes: the whole state is
+//!   rebuilt at the first and advanced from one such step to the next.
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
 //!   relative margin). An interval that crosses a period boundary is refined at once.
 //!   [`verify_extrema_bounds`] makes every interval refined at every step and each step
-//!   checked against the interval's bound and its own per-step bound
-//!   (`RunStats::extrema_bound_checks`, `extrema_bound_violations`; `tests/extrema.rs`).
+//!   checked against the interval's bound, its per-step bound and its Hermite pre-check
+//!   bound (`RunStats::extrema_bound_checks`, `extrema_bound_violations`; `tests/extrema.rs`).
 //!
 //! The stress envelope along the string is in `super::envelope`.
 
@@ -469,10 +478,11 @@ impl HighBlocks {
 const LEVELS: usize = 21;
 /// Intervals listed per period before an early flush.
 const CANDS: usize = 4096;
-/// Phasor slots kept between flushes (the main job takes about 200 a period), and their
-/// largest size in bytes.
-const PH_SLOTS: usize = 4096;
-const PH_BYTES: usize = 16 << 20;
+/// Phasor slots kept between flushes, and their largest size in bytes (the main job takes
+/// about 200 a period on average, over 1024 in a few early periods: the ends beyond keep no
+/// phasors, and their intervals are bounded without).
+const PH_SLOTS: usize = 1024;
+const PH_BYTES: usize = 4 << 20;
 
 /// Refinement machinery of the modal engine.
 #[derive(Debug, Clone)]
