@@ -6,6 +6,8 @@
 //! * No module under `src/` other than `main.rs` names `crate::commands` (the studies and the
 //!   lower layers do not reach up into the command layer; commands use `super::`).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -16,7 +18,7 @@ fn root() -> PathBuf {
 }
 
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dthsim-case-{tag}-{}", std::process::id()));
+    let d = common::scratch_root().join(format!("dthsim-case-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -1,6 +1,7 @@
 //! Piston-bit-rock contact model (project issue 6): closed-form reference cases, energy
 //! conservation of the coupled scheme, and parameter errors.
 
+mod common;
 use dthsim::contact::{BodySpec, ContactLaw, ContactModel, ContactSpec, RockLaw, StringLoad};
 use dthsim::model::{DrillString, FeModel, MassMatrix, Mesh, MeshResolution, Section, TopBoundary};
 use dthsim::scenario::Damping;
@@ -611,7 +612,7 @@ fn calibrate_recovers_a_pulse_the_model_itself_made() {
         .iter()
         .position(|&f| f <= 0.0)
         .expect("it ends");
-    let dir = std::env::temp_dir().join(format!("dthsim-calibrate-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-calibrate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let mut csv = String::from("time_s,force_n\n");
     for (k, f) in pulse[first - 1..=first + len].iter().enumerate() {
@@ -727,7 +728,7 @@ fn calibrate_refuses_a_contact_the_run_cannot_resolve() {
 fn a_chattering_rod_contact_warns_in_check_and_run() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let preset = std::fs::read_to_string(root.join("scenarios/contact-striker.toml")).unwrap();
-    let dir = std::env::temp_dir().join(format!("dthsim-chatter-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-chatter-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let stiff = preset.replacen(
         "gap_m = 0.0                 # launched",

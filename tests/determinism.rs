@@ -2,12 +2,14 @@
 //! (`/log` and `/scene` included) on rerun and with 1 or 2 rayon threads; wall-clock figures
 //! appear only in the `run_statistics` metadata record, the one record allowed to differ.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dthsim-determinism-{}", std::process::id()));
+    let d = common::scratch_root().join(format!("dthsim-determinism-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
 }

@@ -38,7 +38,7 @@ fn root() -> PathBuf {
 }
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dthsim-envelope-exact-{}", std::process::id()));
+    let d = common::scratch_root().join(format!("dthsim-envelope-exact-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -3,6 +3,8 @@
 //! docs/physics.md §3, closed form against Gauss quadrature, the 1000-term synthesis, the other
 //! histories, the report and the error messages.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use dthsim::excitation::quadrature::{fourier_by_quadrature, GaussLegendre};
@@ -398,7 +400,7 @@ fn tabulated_csv_periodic() {
 fn report_files() {
     let exc = paper();
     let report = impulse_report(&exc, 1000).unwrap_or_else(|e| panic!("{e}"));
-    let dir = std::env::temp_dir().join(format!("dthsim-exc-test-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-exc-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
     let csv = dir.join("spectrum.csv");
     write_spectrum_csv(&report.series, &csv).unwrap_or_else(|e| panic!("{e}"));

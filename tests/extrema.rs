@@ -14,6 +14,8 @@
 //! first five blows of the build-up, where the pulse's reflections already overlap; the
 //! every-step reference run is the cost (the file runs in well under 60 s in release).
 
+mod common;
+
 use std::path::PathBuf;
 
 use dthsim::case::{Case, RunSettings};
@@ -92,7 +94,7 @@ fn worst(a: &[Vec<(f64, f64)>], r: &[Vec<(f64, f64)>]) -> f64 {
 
 /// Returns (tracker vs every step, sparse samples vs every step).
 fn check(name: &str, text: &str, periods: f64) -> (f64, f64) {
-    let dir = std::env::temp_dir().join(format!("dthsim-extrema-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-extrema-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, text).unwrap();
@@ -262,7 +264,7 @@ fn jittered_blows_delimit_the_extrema() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let text = scenario_text("paper-l4-60m.toml")
         + "\n[blow_timing]\nseed = 7\nblow_time_std_s = 2e-3\nperiod_walk_std_s = 1e-4\namplitude_cv = 0.1\n";
-    let dir = std::env::temp_dir().join(format!("dthsim-extrema-jit-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-extrema-jit-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("jit.toml");
     std::fs::write(&path, text).unwrap();

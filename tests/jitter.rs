@@ -3,6 +3,8 @@
 //!
 //! Run with `cargo test --release --test jitter -- --nocapture` to see the figures.
 
+mod common;
+
 use std::f64::consts::{PI, TAU};
 
 use dthsim::excitation::jitter::{BlowSchedule, JitterSpec, JitteredForce};
@@ -235,7 +237,7 @@ mod wiring {
     use dthsim::scenario::Scenario;
 
     fn dir() -> PathBuf {
-        let d = std::env::temp_dir().join(format!("dthsim-jitter-{}", std::process::id()));
+        let d = super::common::scratch_root().join(format!("dthsim-jitter-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
         d
     }
@@ -446,7 +448,8 @@ mod contact {
     const PISTON_KG: f64 = 12.0;
 
     fn dir() -> PathBuf {
-        let d = std::env::temp_dir().join(format!("dthsim-jitter-contact-{}", std::process::id()));
+        let d = super::common::scratch_root()
+            .join(format!("dthsim-jitter-contact-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
         d
     }

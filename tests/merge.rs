@@ -3,6 +3,8 @@
 //! refused with exit code 2 and a message naming the file and the row; the untouched parts
 //! merge to exactly the unsharded CSV. Run through the release binary, as a user would.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -20,7 +22,7 @@ fn dthsim(dir: &Path, args: &[&str]) -> Output {
 
 /// A length map 12..15 m at 0.5 m (case 3 is 13.5 m) in a fresh folder; returns the folder.
 fn setup(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dthsim-merge-{tag}-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-merge-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let scenario = root().join("scenarios/paper-l1-128m.toml");
@@ -198,7 +200,7 @@ fn merge_refuses_missing_foreign_and_special_parts() {
 /// A special file as the spec is refused before reading (issue 15 item 6), by sweep and merge.
 #[test]
 fn special_file_as_spec_is_refused() {
-    let dir = std::env::temp_dir();
+    let dir = common::scratch_root();
     for args in [
         &["sweep", "/dev/zero"][..],
         &["sweep", "/dev/zero", "--estimate"][..],
@@ -221,7 +223,7 @@ fn special_file_as_spec_is_refused() {
 fn plan_parts_merge_checked_against_the_plan() {
     use std::process::Command;
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("dthsim-plan-merge-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-plan-merge-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let src = root.join("scenarios/plans/paper-pipe-6m-rods.toml");

@@ -15,6 +15,8 @@
 //! `run` for the values that are refused when read (so they stay fast) plus, for the small
 //! scenarios, all values. `DTHSIM_MUTATION_FULL=1` runs all 3456.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -142,7 +144,7 @@ fn run_job(dir: &Path, k: usize, job: &Job) -> Outcome {
 #[test]
 fn mutation_sweep_has_no_panics_hangs_or_aborts() {
     let full = std::env::var("DTHSIM_MUTATION_FULL").is_ok_and(|v| v == "1");
-    let dir = std::env::temp_dir().join(format!("dthsim-mutation-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-mutation-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let scen_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&scen_dir)

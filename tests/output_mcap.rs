@@ -4,6 +4,8 @@
 //! parsing them gives back the exact `f64` (serde_json with `float_roundtrip`, its default
 //! parser may be off by one ulp); times are integers (nanoseconds).
 
+mod common;
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -16,7 +18,7 @@ use foxglove::schemas::{Log, SceneUpdate};
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
 fn temp_path(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dthsim-output-mcap-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-output-mcap-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     dir.join(name)
 }

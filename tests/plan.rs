@@ -2,6 +2,8 @@
 //!
 //! Run with `cargo test --release --test plan -- --nocapture` to see the measured figures.
 
+mod common;
+
 use std::path::Path;
 
 use dthsim::analytic::energy::{energy_report, steady_work_per_period_j, ENERGY_HARMONICS};
@@ -370,7 +372,7 @@ fn bad_plans_are_one_line_errors() {
 /// standard error with exit code 2 and writes nothing.
 #[test]
 fn plan_command_writes_outputs_and_refuses_bad_input() {
-    let dir = std::env::temp_dir().join(format!("dthsim-plan-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-plan-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(plans_dir().join("paper-pipe-6m-rods.toml"))
@@ -631,7 +633,7 @@ fn time_domain_rod_count_outside_the_plan_is_refused() {
 fn plan_merge_writes_the_single_runs_summary_and_plot() {
     use std::process::Command;
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("dthsim-plan-merge-out-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-plan-merge-out-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(plans_dir().join("paper-pipe-6m-rods.toml"))

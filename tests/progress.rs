@@ -3,6 +3,8 @@
 //! simulated time, with a rate in simulated milliseconds per wall second taken from the loop
 //! itself and an ETA.
 
+mod common;
+
 use std::process::Command;
 
 fn bin() -> Command {
@@ -21,7 +23,7 @@ fn number_after(line: &str, key: &str) -> Option<f64> {
 #[test]
 fn plain_lines_when_stderr_is_not_a_terminal() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let dir = std::env::temp_dir().join(format!("dthsim-progress-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-progress-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("p.mcap");
     // A contact run with a loop of about a second here (with the contact jumps 0.1 s runs in
@@ -119,7 +121,7 @@ fn plain_lines_when_stderr_is_not_a_terminal() {
 #[test]
 fn readme_setup_excerpt_is_what_run_prints() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let out = std::env::temp_dir().join(format!(
+    let out = common::scratch_root().join(format!(
         "dthsim-progress-readme-{}.mcap",
         std::process::id()
     ));

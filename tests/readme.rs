@@ -4,6 +4,8 @@
 //! A README edit without the computation behind it, or a change of behaviour that moves a
 //! figure, fails here.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -83,7 +85,7 @@ fn paper_lengths_ordering() {
 fn hammer_body_moves_the_first_resonance() {
     let (lh, ph) = max_ptp(&sweep("scenarios/sweeps/fe-hammer.toml"));
     // the uniform string on the same grid: the spec with the paper's scenario
-    let dir = std::env::temp_dir().join(format!("dthsim-readme-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-readme-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(root().join("scenarios/sweeps/fe-hammer.toml")).unwrap();
     let scen = root().join("scenarios/paper-l1-128m.toml");

@@ -31,7 +31,7 @@ mod common;
 use common::bin;
 
 fn case_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
+    let d = common::scratch_root()
         .join(format!("dthsim-robustness2-{}", std::process::id()))
         .join(name);
     let _ = std::fs::remove_dir_all(&d);

@@ -1,6 +1,7 @@
 //! Resonance map and sweeps (issue 8): the analytic length map against the analytic module,
 //! Eq. 27, the paper's ordering, and determinism across threads and shards.
 
+mod common;
 use std::path::{Path, PathBuf};
 
 use dthsim::analytic::{
@@ -24,7 +25,8 @@ fn paper_scenario() -> Scenario {
 
 /// A spec file in a fresh temporary directory, pointing at the repository's scenarios.
 fn spec_in_tmp(tag: &str, body: &str) -> (PathBuf, SweepSpec) {
-    let dir = std::env::temp_dir().join(format!("dthsim-sweep-test-{tag}-{}", std::process::id()));
+    let dir =
+        common::scratch_root().join(format!("dthsim-sweep-test-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("spec.toml");
     let text = body.replace("@SCEN@", &root().join("scenarios").display().to_string());
@@ -280,7 +282,7 @@ fn time_domain_sweep_is_deterministic_over_threads_and_shards() {
 fn spec_errors_name_the_key() {
     let bad = |tag: &str, body: &str| {
         let dir =
-            std::env::temp_dir().join(format!("dthsim-sweep-bad-{tag}-{}", std::process::id()));
+            common::scratch_root().join(format!("dthsim-sweep-bad-{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("spec.toml");
         std::fs::write(
@@ -432,7 +434,7 @@ fn fe_frequency_map_takes_several_sections() {
     );
     assert_ne!(split, scen);
     let dir =
-        std::env::temp_dir().join(format!("dthsim-sweep-test-sections-{}", std::process::id()));
+        common::scratch_root().join(format!("dthsim-sweep-test-sections-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
         dir.join("one.toml"),
@@ -487,7 +489,8 @@ fn fe_frequency_map_with_a_fixed_top_matches_the_closed_form() {
     let scen = std::fs::read_to_string(root().join("scenarios/paper-l1-128m.toml")).unwrap();
     let fixed = scen.replacen("[top]\nkind = \"free\"", "[top]\nkind = \"fixed\"", 1);
     assert_ne!(fixed, scen);
-    let dir = std::env::temp_dir().join(format!("dthsim-sweep-test-fixed-{}", std::process::id()));
+    let dir =
+        common::scratch_root().join(format!("dthsim-sweep-test-fixed-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("fixed.toml"), &fixed).unwrap();
     let harmonics = 400;
@@ -808,7 +811,7 @@ fn resonance_ranked_by_steady_stress() {
 /// 128.07 m, where the last period's work already exceeds it) and is empty without `[hammer]`.
 #[test]
 fn time_domain_sweep_reports_last_period_work_as_the_run() {
-    let dir = std::env::temp_dir().join(format!("dthsim-sweep-work-{}", std::process::id()));
+    let dir = common::scratch_root().join(format!("dthsim-sweep-work-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let base = std::fs::read_to_string(root().join("scenarios/paper-l4-60m.toml"))

@@ -46,11 +46,53 @@ pub fn run_then_signal(args: &[&str], signal: &str, after_ms: u64) -> std::proce
     child.wait_with_output().expect("the run ends")
 }
 
-/// `$TMP/dthsim-<tag>-<pid>`, created (one folder per test binary and process).
+/// `<scratch>/dthsim-<tag>-<pid>`, created (one folder per test binary and process;
+/// [`scratch_root`]).
 pub fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dthsim-{tag}-{}", std::process::id()));
+    let d = scratch_root().join(format!("dthsim-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Where the tests put their files: Cargo's `CARGO_TARGET_TMPDIR` (under `target/`, not the
+/// system's temporary folder), named `dthsim-<tag>-<pid>[.ext]`. The first call of a test
+/// process removes the entries of earlier test processes that have ended (Linux: no
+/// `/proc/<pid>`), so they do not pile up from run to run; a failed run's files stay until
+/// the next run.
+pub fn scratch_root() -> PathBuf {
+    static SWEPT: std::sync::Once = std::sync::Once::new();
+    let root = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    SWEPT.call_once(|| sweep_ended(&root));
+    root
+}
+
+/// Removes `root`'s `dthsim-...-<pid>[.ext]` entries whose process has ended.
+fn sweep_ended(root: &Path) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(root) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix("dthsim-") else {
+            continue;
+        };
+        let tail = rest.rsplit('-').next().unwrap_or("");
+        let Ok(pid) = tail.split('.').next().unwrap_or("").parse::<u32>() else {
+            continue;
+        };
+        if pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists() {
+            continue;
+        }
+        let path = e.path();
+        let _ = if path.is_dir() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+    }
 }
 
 /// Per-channel counts from the summary and every metadata record of a finished MCAP file.
