@@ -296,11 +296,19 @@ fn amplitude(kind: Kind, mp: &ModeMap, x0: f64, v: f64) -> f64 {
     }
 }
 
+/// The cubic Hermite interpolant `((a t + b) t + d0) t + y0` of values `y0`, `y1` and
+/// derivatives (per unit `t`) `d0`, `d1`: its `(a, b)`.
+fn hermite_ab(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
+    (
+        2.0 * y0 + d0 - 2.0 * y1 + d1,
+        -3.0 * y0 - 2.0 * d0 + 3.0 * y1 - d1,
+    )
+}
+
 /// Range `(max, min)` over `t in [0, 1]` of the cubic Hermite interpolant of values `y0`, `y1`
 /// and derivatives (per unit `t`) `d0`, `d1`.
 fn hermite_range(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
-    let a = 2.0 * y0 + d0 - 2.0 * y1 + d1;
-    let b = -3.0 * y0 - 2.0 * d0 + 3.0 * y1 - d1;
+    let (a, b) = hermite_ab(y0, d0, y1, d1);
     let c = d0;
     let eval = |t: f64| ((a * t + b) * t + c) * t + y0;
     let (mut hi, mut lo) = (y0.max(y1), y0.min(y1));
@@ -516,11 +524,12 @@ struct Refiner {
     /// Per probe and block: the `u_eq` parts of `Re S_B`, `Im S_B`.
     bre: Vec<Vec<f64>>,
     bim: Vec<Vec<f64>>,
-    /// Blocks, and the powers `lambda_c^q` (`pf`) and `lambda_c^-q` (`pb`) of their centre
-    /// eigenvalues for `q = 0..=max_jump`: `Re` at `[q 2 nb + B]`, `Im` at `[q 2 nb + nb + B]`.
+    /// Blocks, and the powers `lambda_c^q` (`pw_fwd`) and `lambda_c^-q` (`pw_back`) of their
+    /// centre eigenvalues for `q = 0..=max_jump`: `Re` at `[q 2 nb + B]`, `Im` at
+    /// `[q 2 nb + nb + B]`.
     nb: usize,
-    pf: Vec<f64>,
-    pb: Vec<f64>,
+    pw_fwd: Vec<f64>,
+    pw_back: Vec<f64>,
     /// Phasors `S_B` of block sums taken since the last flush, `2 nb` per slot (`Re`, then
     /// `Im`), `ph_cap` slots; `ph_used` taken. Without a free slot a block sum keeps no phasor.
     ph: Vec<f64>,
@@ -656,7 +665,7 @@ impl Refiner {
             }
             t
         };
-        let (pf, pb) = (powers(false), powers(true));
+        let (pw_fwd, pw_back) = (powers(false), powers(true));
         // Phasor slots: up to PH_SLOTS, and at most PH_BYTES of them.
         let ph_cap = if nb == 0 {
             0
@@ -694,8 +703,8 @@ impl Refiner {
             bre: hb.bre,
             bim: hb.bim,
             nb,
-            pf,
-            pb,
+            pw_fwd,
+            pw_back,
             ph: vec![0.0; ph_cap * 2 * nb],
             ph_cap,
             ph_used: 0,
@@ -904,10 +913,10 @@ impl Refiner {
             let mut lo = (self.ch[p] - amp).max(chord - self.dh[p]);
             let from_a = e.pa != NO_SLOT && (2 * q <= m || e.pb == NO_SLOT);
             let phasor = if from_a {
-                Some((self.rotated(&self.pf, q as usize, e.pa), qf * grow))
+                Some((self.rotated(&self.pw_fwd, q as usize, e.pa), qf * grow))
             } else if e.pb != NO_SLOT {
                 let back = (m - q) as usize;
-                Some((self.rotated(&self.pb, back, e.pb), back as f64 * grow))
+                Some((self.rotated(&self.pw_back, back, e.pb), back as f64 * grow))
             } else {
                 None
             };
@@ -976,9 +985,8 @@ impl Refiner {
         }
         let e = self.c_ends[i * self.mask.len() + p];
         let (qf, mf) = (q as f64, m as f64);
-        let (y0, d0, y1, d1) = (e.ya, mf * e.da, e.yb, mf * e.db);
-        let a = 2.0 * y0 + d0 - 2.0 * y1 + d1;
-        let b = -3.0 * y0 - 2.0 * d0 + 3.0 * y1 - d1;
+        let (y0, d0) = (e.ya, mf * e.da);
+        let (a, b) = hermite_ab(y0, d0, e.yb, mf * e.db);
         let t = qf / mf;
         let h = ((a * t + b) * t + d0) * t + y0;
         let r = 16.0 * self.el[p] * (qf * (mf - qf)).powi(2);
