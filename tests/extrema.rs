@@ -211,9 +211,11 @@ fn extrema_equal_every_step_sampling() {
 }
 
 /// The bounds are bounds: with `verify_extrema_bounds(true)` every jumped interval is refined
-/// and each of its steps compared with the interval's bound and with the per-step bound the
-/// refinement skips steps by (both computed from the sampled ends alone), on the paper cases and the two-section string: 20 blow periods of L1 (1 s of the
-/// 10 s main job, whose amplitudes keep growing after it), 5 of the others.
+/// and each of its steps compared with the interval's bound, with the per-step bound the
+/// refinement skips steps by (exact low part, the high part's bound from the ends' block
+/// sums and phasors) and with the Hermite pre-check bound that drops a probe before
+/// stepping, on the paper cases and the two-section string: 20 blow periods of L1 (1 s of
+/// the 10 s main job, whose amplitudes keep growing after it), 5 of the others.
 #[test]
 fn interval_bound_holds_at_every_step() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -243,7 +245,7 @@ fn interval_bound_holds_at_every_step() {
             .simulate(&case.run_spec(&settings), &mut a, None)
             .unwrap();
         println!(
-            "{f}: {} checks of a probe-step against its interval's and its own bound, {} outside",
+            "{f}: {} checks of a probe-step against its interval's, its own and its pre-check bound, {} outside",
             st.extrema_bound_checks, st.extrema_bound_violations
         );
         assert!(
