@@ -18,9 +18,7 @@ fn root() -> PathBuf {
 }
 
 fn tmp(tag: &str) -> PathBuf {
-    let d = common::scratch_root().join(format!("dthsim-case-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir(&format!("case-{tag}"))
 }
 
 /// String length of the small contact case, m: the calibrated 128.07 m preset shortened so the

@@ -612,8 +612,7 @@ fn calibrate_recovers_a_pulse_the_model_itself_made() {
         .iter()
         .position(|&f| f <= 0.0)
         .expect("it ends");
-    let dir = common::scratch_root().join(format!("dthsim-calibrate-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let dir = common::temp_dir("calibrate");
     let mut csv = String::from("time_s,force_n\n");
     for (k, f) in pulse[first - 1..=first + len].iter().enumerate() {
         csv.push_str(&format!("{:e},{:e}\n", k as f64 * dt_gen, f.max(0.0)));
@@ -728,8 +727,7 @@ fn calibrate_refuses_a_contact_the_run_cannot_resolve() {
 fn a_chattering_rod_contact_warns_in_check_and_run() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let preset = std::fs::read_to_string(root.join("scenarios/contact-striker.toml")).unwrap();
-    let dir = common::scratch_root().join(format!("dthsim-chatter-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("chatter");
     let stiff = preset.replacen(
         "gap_m = 0.0                 # launched",
         "stiffness_n_m = 1.0e13\ngap_m = 0.0                 # launched",

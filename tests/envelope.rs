@@ -15,8 +15,7 @@ use common::{json_array as arr, json_messages as messages};
 
 #[test]
 fn envelope_equals_the_snapshots_and_plots() {
-    let dir = common::scratch_root().join(format!("dthsim-envelope-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("envelope");
     let text = std::fs::read_to_string(root().join("scenarios/paper-l4-60m.toml")).unwrap();
     let scenario = dir.join("l4.toml");
     std::fs::write(
@@ -95,8 +94,7 @@ fn envelope_equals_the_snapshots_and_plots() {
 /// and a bad value is refused naming its key.
 #[test]
 fn yield_margins_come_from_the_envelope() {
-    let dir = common::scratch_root().join(format!("dthsim-yield-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("yield");
     let text = std::fs::read_to_string(root().join("scenarios/two-section-body.toml")).unwrap();
     // pipe (0-100 m): 900 MPa; hammer body (100-101 m): 1 MPa, certainly exceeded
     let mut k = 0;

@@ -38,9 +38,7 @@ fn root() -> PathBuf {
 }
 
 fn dir() -> PathBuf {
-    let d = common::scratch_root().join(format!("dthsim-envelope-exact-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("envelope-exact")
 }
 
 fn scenario_text(file: &str) -> String {

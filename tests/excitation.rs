@@ -400,8 +400,7 @@ fn tabulated_csv_periodic() {
 fn report_files() {
     let exc = paper();
     let report = impulse_report(&exc, 1000).unwrap_or_else(|e| panic!("{e}"));
-    let dir = common::scratch_root().join(format!("dthsim-exc-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let dir = common::temp_dir("exc-test");
     let csv = dir.join("spectrum.csv");
     write_spectrum_csv(&report.series, &csv).unwrap_or_else(|e| panic!("{e}"));
     let text = std::fs::read_to_string(&csv).unwrap_or_else(|e| panic!("{e}"));

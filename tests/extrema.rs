@@ -94,8 +94,7 @@ fn worst(a: &[Vec<(f64, f64)>], r: &[Vec<(f64, f64)>]) -> f64 {
 
 /// Returns (tracker vs every step, sparse samples vs every step).
 fn check(name: &str, text: &str, periods: f64) -> (f64, f64) {
-    let dir = common::scratch_root().join(format!("dthsim-extrema-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("extrema");
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, text).unwrap();
     let s = Scenario::load(&path).unwrap();
@@ -266,8 +265,7 @@ fn jittered_blows_delimit_the_extrema() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let text = scenario_text("paper-l4-60m.toml")
         + "\n[blow_timing]\nseed = 7\nblow_time_std_s = 2e-3\nperiod_walk_std_s = 1e-4\namplitude_cv = 0.1\n";
-    let dir = common::scratch_root().join(format!("dthsim-extrema-jit-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("extrema-jit");
     let path = dir.join("jit.toml");
     std::fs::write(&path, text).unwrap();
     let s = Scenario::load(&path).unwrap();

@@ -237,9 +237,7 @@ mod wiring {
     use dthsim::scenario::Scenario;
 
     fn dir() -> PathBuf {
-        let d = super::common::scratch_root().join(format!("dthsim-jitter-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        d
+        super::common::temp_dir("jitter")
     }
 
     /// A 30 m string with the paper's pulse and the given `[blow_timing]` table text.
@@ -448,10 +446,7 @@ mod contact {
     const PISTON_KG: f64 = 12.0;
 
     fn dir() -> PathBuf {
-        let d = super::common::scratch_root()
-            .join(format!("dthsim-jitter-contact-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        d
+        super::common::temp_dir("jitter-contact")
     }
 
     /// A 30 m string under the paper's one-way net force of the calibrated piston-bit-rock

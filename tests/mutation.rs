@@ -144,8 +144,7 @@ fn run_job(dir: &Path, k: usize, job: &Job) -> Outcome {
 #[test]
 fn mutation_sweep_has_no_panics_hangs_or_aborts() {
     let full = std::env::var("DTHSIM_MUTATION_FULL").is_ok_and(|v| v == "1");
-    let dir = common::scratch_root().join(format!("dthsim-mutation-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("mutation");
     let scen_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&scen_dir)
         .unwrap()

@@ -18,8 +18,7 @@ use foxglove::schemas::{Log, SceneUpdate};
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
 fn temp_path(name: &str) -> PathBuf {
-    let dir = common::scratch_root().join(format!("dthsim-output-mcap-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let dir = common::temp_dir("output-mcap");
     dir.join(name)
 }
 

@@ -23,8 +23,7 @@ fn number_after(line: &str, key: &str) -> Option<f64> {
 #[test]
 fn plain_lines_when_stderr_is_not_a_terminal() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let dir = common::scratch_root().join(format!("dthsim-progress-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("progress");
     let out = dir.join("p.mcap");
     // A contact run with a loop of about a second here (with the contact jumps 0.1 s runs in
     // under 0.1 s, too short to measure a rate: the ETA would still read "measuring").

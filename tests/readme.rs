@@ -85,8 +85,7 @@ fn paper_lengths_ordering() {
 fn hammer_body_moves_the_first_resonance() {
     let (lh, ph) = max_ptp(&sweep("scenarios/sweeps/fe-hammer.toml"));
     // the uniform string on the same grid: the spec with the paper's scenario
-    let dir = common::scratch_root().join(format!("dthsim-readme-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("readme");
     let text = std::fs::read_to_string(root().join("scenarios/sweeps/fe-hammer.toml")).unwrap();
     let scen = root().join("scenarios/paper-l1-128m.toml");
     let text = text.replace(
