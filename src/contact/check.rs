@@ -75,10 +75,15 @@ pub fn striker_release_delay(n: f64, courant: f64) -> f64 {
     while s(lo + step) < 0.5 && lo < 20.0 * width {
         lo += step;
     }
-    let mut hi = lo + step;
-    for _ in 0..40 {
+    bisect(lo, lo + step, 40, |t| s(t) < 0.5)
+}
+
+/// The midpoint of `[lo, hi]` after `iters` halvings towards the point where `below` turns
+/// false (`below(lo)` true, `below(hi)` false).
+fn bisect(mut lo: f64, mut hi: f64, iters: usize, below: impl Fn(f64) -> bool) -> f64 {
+    for _ in 0..iters {
         let mid = 0.5 * (lo + hi);
-        if s(mid) < 0.5 {
+        if below(mid) {
             lo = mid;
         } else {
             hi = mid;
@@ -256,16 +261,7 @@ pub fn striker_ring(courant: f64) -> (f64, f64) {
     };
     let f = |w: f64| w * (2.0 + rho(w)) / 6.0 - (3.0 - rho(w));
     // f(12) = -2, f grows without bound
-    let (mut lo, mut hi) = (12.0, 1e4);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) < 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let w = 0.5 * (lo + hi);
+    let w = bisect(12.0, 1e4, 200, |w| f(w) < 0.0);
     let (r, omega) = (rho(w), w.sqrt());
     let amplitude = 3.0 * (1.0 + r) * (1.0 + r) / ((1.0 + r + r * r) * omega);
     (amplitude, 2.0 * (0.5 * omega * courant).atan())
