@@ -31,21 +31,28 @@
 //!     the two is used. `A` is replaced by block envelopes where it is smaller: for blocks `B`
 //!     of 16 consecutive high modes with centre `c`, `S_B(q) = sum_B r_j C_j lambda_j^q`
 //!     (complex phasors, `Im C = (x0 Re lambda - x1) / Im lambda`, known at the ends) obeys
-//!     `|S_B(q)| <= g_B (|S_B(a)| + q delta_B A_B)` and the same from the other end, with
-//!     `delta_B = max_B |ln lambda_j - ln lambda_c|`, `A_B = sum_B |r_j| |C_j|` (stretch
-//!     start) and `g_B = rho_min^-M` (the backward growth), since
-//!     `|lambda_j^q - lambda_c^q| <= q |ln lambda_j - ln lambda_c|` inside the unit circle; so
-//!     `|sigma_H - sum_H r u_eq| <= sum_B g_B (|S_B(a)| + |S_B(b)| + m delta_B A_B) / 2`. The
+//!     `|S_B(q)| <= g_B (|S_B(a)| + q W_B)` and the same from the other end, with
+//!     `W_B = sum_B |r_j| |C_j| |mu_j|`, `mu_j = ln lambda_j - ln lambda_c`, `|C_j|` at the
+//!     stretch start and `g_B = rho_min^-M` (the backward growth), since
+//!     `|lambda_j^q - lambda_c^q| <= q |mu_j|` inside the unit circle (the per-mode `|mu_j|`,
+//!     not the block's largest: on evenly spaced frequencies it halves the growth, and the
+//!     main job's block sums fell from 39.3k to 24.5k); so
+//!     `|sigma_H - sum_H r u_eq| <= sum_B g_B (|S_B(a)| + |S_B(b)| + m W_B) / 2`. The
 //!     block sums (three dots over the high modes) are taken at an end only when the bound
 //!     without them could beat the period's extremum so far or a hint (the previous
 //!     period's extrema pulled 10 % into their range); with one end alone the bound is
-//!     `sum_B g_B |S_B(a)| + m delta_B A_B`, and an end without block sums takes the last ones
-//!     of the stretch, at `s <= a`, grown to it: `sum_B g_B |S_B(s)| + (a - s) delta_B A_B`.
+//!     `sum_B g_B |S_B(a)| + m W_B`, and an end without block sums takes the last ones
+//!     of the stretch, at `s <= a`, grown to it: `sum_B g_B |S_B(s)| + (a - s) W_B`.
 //!     The hint decides only the work, not the result. The low parts of all probes come from
 //!     one pass over their packed rows (the derivative's per-mode form `du_j x_j + dv_j v_j`
 //!     is shared by the probes), and the block sums four blocks to a register
-//!     (`super::extrema_kernels`). (Blocks of 16 rather than 64 modes:
-//!     `delta_B` is four times smaller, so the bound from earlier block sums stays tight over
+//!     (`super::extrema_kernels`) from single-precision copies of the three rows (products
+//!     and sums in double precision); what the rows' rounding changes is bounded per mode,
+//!     `|Re S| + |Im S|` by `kap_j |C_j|`, `kap_j = |dr_j| + |dra_j| + |drb_j| (1 + |a_j|) /
+//!     |b_j|` (the rows' rounding errors, `|x| <= |C|`, `|v| <= |C| (1 + |a|) / |b|` from
+//!     `Im C = a x + b v`), and `sum_B g_B sum_B kap_j |C_j|` is added to every block sum and
+//!     to the error of the rotated phasors below. (Blocks of 16 rather than 64 modes:
+//!     `W_B` is four times smaller, so the bound from earlier block sums stays tight over
 //!     several intervals; the probes at the free ends, whose stress is near zero between
 //!     blows and whose every interval is a candidate, take block sums a third as often.)
 //!
@@ -56,11 +63,11 @@
 //!   listed (start step, length, bound) and refined when the period ends, against the
 //!   extrema of every sample and stepped step of the whole period, largest possible excess
 //!   first. At each interior step `q` the high part is bounded as above but at that step
-//!   (amplitude, chord `(1 - q/m) H(a) + (q/m) H(b) +- D_H`, blocks `min(E_a + q g delta A,
-//!   E_b + (m - q) g delta A)`), and where the block sums of an end kept their phasors
+//!   (amplitude, chord `(1 - q/m) H(a) + (q/m) H(b) +- D_H`, blocks `min(E_a + q g W,
+//!   E_b + (m - q) g W)`), and where the block sums of an end kept their phasors
 //!   `S_B` (the kernel writes them; up to [`PH_SLOTS`] ends between flushes), by the rotated
 //!   phasors of the nearer end: `|sigma_H(a + q) - sum_H r u_eq - Re sum_B lambda_c^q
-//!   S_B(a)| <= q sum_B g_B delta_B A_B` (and from `b` with `lambda_c^-(m - q)`), which
+//!   S_B(a)| <= q sum_B g_B W_B` (and from `b` with `lambda_c^-(m - q)`), which
 //!   keeps the cancellation *between* blocks that the moduli lose (at the string's free-end
 //!   probes the moduli sum to 10 MPa where the high part is 0.1 MPa). First a probe is
 //!   dropped from the interval when no step can beat its extrema with the low part's cubic
@@ -70,7 +77,10 @@
 //!   map and stepped over the interval, which gives the low part exactly at every step.
 //!   Only the steps whose bound (exact low part plus the high part's bound there) still
 //!   beats a probe's extremum are evaluated exactly, for those probes: the whole state is
-//!   rebuilt at the first and advanced from one such step to the next.
+//!   rebuilt at the first; the one whose bound exceeds its probe's extremum most (relative to
+//!   the range) is evaluated first, from a copy advanced by the powers, and the others only if
+//!   their bound still beats the extrema it may have raised, the state advanced from one to
+//!   the next (on the main job 2,775 steps instead of 10,601 in step order).
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
 //!   relative margin). An interval that crosses a period boundary is refined at once.
@@ -203,6 +213,40 @@ impl Maps {
     #[target_feature(enable = "avx2")]
     unsafe fn apply_avx2(&self, u: &mut [f64], v: &mut [f64]) {
         self.apply_body(u, v);
+    }
+
+    /// [`Maps::apply`] from `(u, v)` into `(xu, xv)` (the same operations, so the same bits).
+    fn apply_into(&self, u: &[f64], v: &[f64], xu: &mut [f64], xv: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the function touches only slices.
+            unsafe { self.apply_into_avx2(u, v, xu, xv) };
+            return;
+        }
+        self.apply_into_body(u, v, xu, xv);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn apply_into_avx2(&self, u: &[f64], v: &[f64], xu: &mut [f64], xv: &mut [f64]) {
+        self.apply_into_body(u, v, xu, xv);
+    }
+
+    #[inline(always)]
+    fn apply_into_body(&self, u: &[f64], v: &[f64], xu: &mut [f64], xv: &mut [f64]) {
+        let [a, b, c, d, e, f] = &self.c;
+        let it = xu.iter_mut().zip(xv.iter_mut()).zip(u.iter().zip(v));
+        if self.unloaded {
+            for (j, ((xu, xv), (&x, &y))) in it.enumerate() {
+                *xu = a[j] * x + b[j] * y;
+                *xv = d[j] * x + e[j] * y;
+            }
+            return;
+        }
+        for (j, ((xu, xv), (&x, &y))) in it.enumerate() {
+            *xu = a[j] * x + b[j] * y + c[j];
+            *xv = d[j] * x + e[j] * y + f[j];
+        }
     }
 
     #[inline(always)]
@@ -394,10 +438,13 @@ struct HighBlocks {
     blk: Vec<usize>,
     /// The centre mode's eigenvalue `lambda_c` of each block (re, im).
     lam: Vec<(f64, f64)>,
-    bdelta: Vec<f64>,
+    /// Per high mode `j` (from `nl` on): `|mu_j| = |ln lambda_j - ln lambda_c|` of its block.
+    mu: Vec<f64>,
     bgrow: Vec<f64>,
-    ra: Vec<Vec<f64>>,
-    rb: Vec<Vec<f64>>,
+    r32: Vec<Vec<f32>>,
+    ra: Vec<Vec<f32>>,
+    rb: Vec<Vec<f32>>,
+    kap: Vec<Vec<f64>>,
     bre: Vec<Vec<f64>>,
     bim: Vec<Vec<f64>>,
 }
@@ -418,10 +465,12 @@ impl HighBlocks {
         let mut hb = HighBlocks {
             blk: Vec::new(),
             lam: Vec::new(),
-            bdelta: Vec::new(),
+            mu: Vec::new(),
             bgrow: Vec::new(),
+            r32: Vec::new(),
             ra: Vec::new(),
             rb: Vec::new(),
+            kap: Vec::new(),
             bre: Vec::new(),
             bim: Vec::new(),
         };
@@ -446,14 +495,12 @@ impl HighBlocks {
             let b1 = (b0 + BLOCK).min(nm);
             let c = lnl[(b0 + b1) / 2 - nl];
             hb.lam.push(lam[(b0 + b1) / 2 - nl]);
-            let mut delta: f64 = 0.0;
             let mut rho_min: f64 = 1.0;
             for &(lr, th, rho) in &lnl[b0 - nl..b1 - nl] {
-                delta = delta.max((lr - c.0).hypot(th - c.1));
+                hb.mu.push((lr - c.0).hypot(th - c.1) * (1.0 + 1e-12));
                 rho_min = rho_min.min(rho);
             }
             hb.blk.push(b0);
-            hb.bdelta.push(delta * (1.0 + 1e-12));
             hb.bgrow
                 .push(rho_min.powf(-(max_jump as f64)) * (1.0 + 1e-12));
             b0 = b1;
@@ -462,19 +509,49 @@ impl HighBlocks {
         for r in rows {
             let ra: Vec<f64> = (nl..nm).map(|j| r[j] * ab[j - nl].0).collect();
             let rb: Vec<f64> = (nl..nm).map(|j| r[j] * ab[j - nl].1).collect();
+            // The kernel reads the rows in single precision: per mode, what the rounding can
+            // change in |Re S| + |Im S| per unit |C| (|x| <= |C|, |v| <= |C| (1 + |a|) / |b|).
+            let r32: Vec<f32> = r[nl..].iter().map(|&x| x as f32).collect();
+            let ra32: Vec<f32> = ra.iter().map(|&x| x as f32).collect();
+            let rb32: Vec<f32> = rb.iter().map(|&x| x as f32).collect();
+            let mut kap: Vec<f64> = (0..nm - nl)
+                .map(|i| {
+                    let d = |x: f64, y: f32| (x - f64::from(y)).abs();
+                    let (a, b) = ab[i];
+                    let k = d(r[nl + i], r32[i])
+                        + d(ra[i], ra32[i])
+                        + d(rb[i], rb32[i]) * (1.0 + a.abs()) / b.abs();
+                    if k.is_finite() {
+                        k * (1.0 + 1e-12)
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect();
+            for b in 0..hb.blk.len() - 1 {
+                for j in hb.blk[b]..hb.blk[b + 1] {
+                    kap[j - nl] *= hb.bgrow[b];
+                }
+            }
             let nb = hb.blk.len() - 1;
             let bre = (0..nb)
-                .map(|b| (hb.blk[b]..hb.blk[b + 1]).map(|j| r[j] * ueq[j]).sum())
+                .map(|b| {
+                    (hb.blk[b]..hb.blk[b + 1])
+                        .map(|j| f64::from(r32[j - nl]) * ueq[j])
+                        .sum()
+                })
                 .collect();
             let bim = (0..nb)
                 .map(|b| {
                     (hb.blk[b]..hb.blk[b + 1])
-                        .map(|j| ra[j - nl] * ueq[j])
+                        .map(|j| f64::from(ra32[j - nl]) * ueq[j])
                         .sum()
                 })
                 .collect();
-            hb.ra.push(ra);
-            hb.rb.push(rb);
+            hb.r32.push(r32);
+            hb.ra.push(ra32);
+            hb.rb.push(rb32);
+            hb.kap.push(kap);
             hb.bre.push(bre);
             hb.bim.push(bim);
         }
@@ -514,13 +591,20 @@ struct Refiner {
     /// Per probe: `sum_H r_j u_eq,j`.
     ch: Vec<f64>,
     /// Blocks of high modes (module doc): `blk[b]..blk[b + 1]`, empty without blocks;
-    /// `bdelta[b] = max |ln lambda_j - ln lambda_c|`, `bgrow[b] = rho_min^-M`.
+    /// `mu[j - nl] = |ln lambda_j - ln lambda_c|` of mode `j`'s block, `bgrow[b] = rho_min^-M`.
     blk: Vec<usize>,
-    bdelta: Vec<f64>,
+    mu: Vec<f64>,
     bgrow: Vec<f64>,
-    /// Per probe over the high modes: `Im C_j = a_j x_j + b_j v_j` times `r_j`.
-    ra: Vec<Vec<f64>>,
-    rb: Vec<Vec<f64>>,
+    /// Per probe over the high modes, in single precision for [`block_sum`]: the stress row
+    /// and `Im C_j = a_j x_j + b_j v_j` times `r_j`; `kap`: what their rounding changes in
+    /// `|Re S| + |Im S|` per unit `|C_j|`, times `g_B` (infinite where the rows do not fit),
+    /// and `e32` (per probe, for the current stretch) its bound `sum_B g_B sum_{j in B} kap_j
+    /// |C_j|` on the block sums and their phasors.
+    r32: Vec<Vec<f32>>,
+    ra: Vec<Vec<f32>>,
+    rb: Vec<Vec<f32>>,
+    kap: Vec<Vec<f64>>,
+    e32: Vec<f64>,
     /// Per probe and block: the `u_eq` parts of `Re S_B`, `Im S_B`.
     bre: Vec<Vec<f64>>,
     bim: Vec<Vec<f64>>,
@@ -542,11 +626,11 @@ struct Refiner {
     /// (`p max_jump + q`), from [`Refiner::high_bounds`].
     hq_hi: Vec<f64>,
     hq_lo: Vec<f64>,
-    /// Per probe, for the current stretch: `sum_B g_B delta_B A_B / 2`.
+    /// Per probe, for the current stretch: `sum_B g_B W_B / 2`, `W_B = sum_B |r_j| |C_j|
+    /// |mu_j|`.
     bd: Vec<f64>,
     /// Per probe: the last step of the stretch where the block sums were taken, and their
-    /// `sum_B g_B |S_B|` there (it bounds them later: `|S_B(s + q)| <= |S_B(s)| + q delta_B
-    /// A_B`).
+    /// `sum_B g_B |S_B|` there (it bounds them later: `|S_B(s + q)| <= |S_B(s)| + q W_B`).
     bl_step: Vec<Option<u64>>,
     bl_val: Vec<f64>,
     /// Per probe: the previous period's extrema pulled 10 % into their range, a hint of
@@ -600,6 +684,11 @@ struct Refiner {
     cmask: Vec<bool>,
     /// Values of a crossing interval, `max_jump x probes`.
     vals: Vec<f64>,
+    /// The low part at each candidate step of the interval being refined, per probe
+    /// (`max_jump x probes`), and a state to evaluate its most promising step first.
+    cyl: Vec<f64>,
+    xu: Vec<f64>,
+    xv: Vec<f64>,
     verify: bool,
     checks: u64,
     violations: u64,
@@ -696,10 +785,13 @@ impl Refiner {
             low_out: vec![(0.0, 0.0); probes],
             ch,
             blk: hb.blk,
-            bdelta: hb.bdelta,
+            mu: hb.mu,
             bgrow: hb.bgrow,
+            r32: hb.r32,
             ra: hb.ra,
             rb: hb.rb,
+            kap: hb.kap,
+            e32: vec![0.0; probes],
             bre: hb.bre,
             bim: hb.bim,
             nb,
@@ -748,6 +840,9 @@ impl Refiner {
             csteps: vec![0; max_jump as usize],
             cmask: vec![false; max_jump as usize * probes],
             vals: vec![0.0; max_jump as usize * probes],
+            cyl: vec![0.0; max_jump as usize * probes],
+            xu: vec![0.0; nm],
+            xv: vec![0.0; nm],
             verify: VERIFY.load(Ordering::Relaxed),
             checks: 0,
             violations: 0,
@@ -788,7 +883,7 @@ impl Refiner {
         // (blocks exist only when every high mode oscillates: its amplitude is finite)
         for b in 0..self.blk.len().saturating_sub(1) {
             for j in self.blk[b]..self.blk[b + 1] {
-                tw[j] = 0.5 * self.bgrow[b] * self.bdelta[b] * ta[j];
+                tw[j] = 0.5 * self.bgrow[b] * self.mu[j - self.nl] * ta[j];
             }
         }
         let finite = ts.iter().all(|x| x.is_finite());
@@ -812,6 +907,14 @@ impl Refiner {
             };
             (self.el[p], self.ah[p], self.dh[p]) = (sum(te), sum(ta), sum(td));
             (self.margin[p], self.bd[p]) = (sum(ts), sum(tw));
+        }
+        // the rounding of the single-precision block rows (blocks: every amplitude finite)
+        if !self.blk.is_empty() {
+            for p in 0..self.rows.len() {
+                let e = dot4(&self.kap[p], &ta[self.nl..]);
+                // (an infinite kap against a zero amplitude: no bound from the blocks)
+                self.e32[p] = if e.is_nan() { f64::INFINITY } else { e };
+            }
         }
         for p in 0..self.rows.len() {
             // Rounding of the sums and of the recurrence: a relative margin.
@@ -859,7 +962,7 @@ impl Refiner {
     fn block_sum(&mut self, p: usize, u: &[f64], v: &[f64]) -> (f64, u32) {
         let nl = self.nl;
         let rows = BlockRows {
-            r: &self.rows[p][nl..],
+            r: &self.r32[p],
             ra: &self.ra[p],
             rb: &self.rb[p],
             bre: &self.bre[p],
@@ -871,9 +974,13 @@ impl Refiner {
             let slot = self.ph_used;
             self.ph_used += 1;
             let ph = &mut self.ph[slot * w..(slot + 1) * w];
-            (block_sum(&rows, &u[nl..], &v[nl..], Some(ph)), slot as u32)
+            let e = block_sum(&rows, &u[nl..], &v[nl..], Some(ph));
+            (e + self.e32[p], slot as u32)
         } else {
-            (block_sum(&rows, &u[nl..], &v[nl..], None), NO_SLOT)
+            (
+                block_sum(&rows, &u[nl..], &v[nl..], None) + self.e32[p],
+                NO_SLOT,
+            )
         }
     }
 
@@ -901,7 +1008,7 @@ impl Refiner {
         let e = self.c_ends[i * self.mask.len() + p];
         let mf = m as f64;
         let (ha, hb) = (e.sa - e.ya, e.sb - e.yb);
-        // |S_B(a + q)| <= g_B |S_B(a)| + q delta_B A_B, and from the other end.
+        // |S_B(a + q)| <= g_B |S_B(a)| + q W_B, and from the other end.
         let grow = 2.0 * self.bd[p];
         let o = p * self.max_jump as usize;
         for q in 1..m {
@@ -921,6 +1028,8 @@ impl Refiner {
                 None
             };
             if let Some((t, err)) = phasor {
+                // (the phasors of the single-precision rows: within e32 of the exact ones)
+                let err = err + self.e32[p];
                 hi = hi.min(self.ch[p] + t + err);
                 lo = lo.max(self.ch[p] + t - err);
             }
@@ -948,8 +1057,8 @@ impl Refiner {
         let (h_hi, h_lo) = hermite_range(ya, mf * da, yb, mf * db);
         let e = self.el[p] * mf.powi(4);
         let (ha, hb) = (sa - ya, sb - yb);
-        // |Re sum_H r_j C_j lambda_j^q| <= sum_B g_B min(|S_B(a)| + q delta_B A_B,
-        // |S_B(b)| + (m - q) delta_B A_B): the mean of the two with both ends, else one.
+        // |Re sum_H r_j C_j lambda_j^q| <= sum_B g_B min(|S_B(a)| + q W_B,
+        // |S_B(b)| + (m - q) W_B): the mean of the two with both ends, else one.
         let blocks = match (ea.is_finite(), eb.is_finite()) {
             (true, true) => 0.5 * (ea + eb) + mf * self.bd[p],
             (true, false) => ea + 2.0 * mf * self.bd[p],
@@ -1033,6 +1142,19 @@ impl Refiner {
         self.w_step = Some(step);
         advance(&self.levels, &mut self.wu, &mut self.wv, d);
     }
+}
+
+/// `(u, v)` advanced by `d >= 1` force-free steps into `(xu, xv)` ([`advance`]; the first
+/// level applied reads `(u, v)` and writes `(xu, xv)`, no copy).
+fn advance_into(levels: &[Maps], from: (&[f64], &[f64]), to: (&mut [f64], &mut [f64]), d: u64) {
+    let (xu, xv) = to;
+    let l0 = if d >= 1 << (LEVELS - 1) {
+        LEVELS - 1
+    } else {
+        d.trailing_zeros() as usize
+    };
+    levels[l0].apply_into(from.0, from.1, xu, xv);
+    advance(levels, xu, xv, d - (1 << l0));
 }
 
 /// Advances `(u, v)` (the leading modes, as long as `u`) by `d` force-free steps: one level
@@ -1484,6 +1606,7 @@ impl ExtremaTracker {
             for p in 0..np {
                 let c = r.mask[p] && {
                     let yl = dot4(&r.rows[p][..nl], &r.lu);
+                    r.cyl[count * np + p] = yl;
                     let (hi, lo) = r.step_bound(p, q, yl);
                     hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p]
                 };
@@ -1496,6 +1619,73 @@ impl ExtremaTracker {
             }
         }
         r.l_step = Some(step + m.saturating_sub(1));
+        if count == 0 {
+            self.refiner = Some(r);
+            return;
+        }
+        // The most promising candidate first (largest excess of its bound over the extrema,
+        // relative to the probe's range): from the state at the first candidate, a copy
+        // advanced by powers of the map. The others are then checked against the extrema it
+        // may have raised.
+        r.rebuild(step + r.csteps[0]);
+        let mut evaluated = 0;
+        if count > 1 {
+            let mut best = (f64::NEG_INFINITY, 0);
+            for k in 0..count {
+                for p in 0..np {
+                    if r.cmask[k * np + p] {
+                        let (hi, lo) = r.step_bound(p, r.csteps[k], r.cyl[k * np + p]);
+                        let (x, n) = (self.cur.max_stress_pa[p], self.cur.min_stress_pa[p]);
+                        let scale = (x - n).abs().max(1.0);
+                        let e = ((hi - x) / scale).max((n - lo) / scale);
+                        if e > best.0 {
+                            best = (e, k);
+                        }
+                    }
+                }
+            }
+            let kb = best.1;
+            let d = r.csteps[kb] - r.csteps[0];
+            if d > 0 {
+                let Refiner {
+                    levels,
+                    wu,
+                    wv,
+                    xu,
+                    xv,
+                    ..
+                } = &mut r;
+                advance_into(levels, (wu, wv), (xu, xv), d);
+            }
+            let t = (step + r.csteps[kb]) as f64 * self.dt;
+            for p in 0..np {
+                if r.cmask[kb * np + p] {
+                    let x = dot4(&r.rows[p], if d > 0 { &r.xu } else { &r.wu });
+                    self.update(p, t, x);
+                    r.cmask[kb * np + p] = false;
+                }
+            }
+            evaluated += 1;
+            // the candidates that can still beat the (raised) extrema
+            let mut kept = 0;
+            for k in 0..count {
+                let q = r.csteps[k];
+                let mut any = false;
+                for p in 0..np {
+                    let c = r.cmask[k * np + p] && {
+                        let (hi, lo) = r.step_bound(p, q, r.cyl[k * np + p]);
+                        hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p]
+                    };
+                    r.cmask[kept * np + p] = c;
+                    any |= c;
+                }
+                if any {
+                    r.csteps[kept] = q;
+                    kept += 1;
+                }
+            }
+            count = kept;
+        }
         // the exact values at those steps alone: the full state advanced from one to the next
         for k in 0..count {
             let q = r.csteps[k];
@@ -1508,7 +1698,7 @@ impl ExtremaTracker {
                 }
             }
         }
-        self.cur.refined_steps += count as u64;
+        self.cur.refined_steps += (count + evaluated) as u64;
         self.refiner = Some(r);
     }
 

@@ -180,12 +180,14 @@ impl LowForms {
 pub(super) const BLOCK: usize = 16;
 
 /// The block data of one probe's high part for [`block_sum`]: from mode `nl` on, the stress
-/// row `r`, the rows `ra`, `rb` of `r_j Im C_j = ra_j x_j + rb_j v_j`, and per block the
-/// `u_eq` parts `bre`, `bim` of `Re S_B`, `Im S_B` and the growth factor `g_B`.
+/// row `r`, the rows `ra`, `rb` of `r_j Im C_j = ra_j x_j + rb_j v_j` (in single precision:
+/// a third less to read; the caller bounds what the rounding of the rows changes, and each
+/// product and sum is taken in double precision), and per block the `u_eq` parts `bre`, `bim`
+/// of `Re S_B`, `Im S_B` (with the same rows) and the growth factor `g_B`.
 pub(super) struct BlockRows<'a> {
-    pub r: &'a [f64],
-    pub ra: &'a [f64],
-    pub rb: &'a [f64],
+    pub r: &'a [f32],
+    pub ra: &'a [f32],
+    pub rb: &'a [f32],
     pub bre: &'a [f64],
     pub bim: &'a [f64],
     pub grow: &'a [f64],
@@ -217,14 +219,17 @@ fn phasor_out(ph: Option<&mut [f64]>, nb: usize) -> Option<&mut [f64]> {
 #[target_feature(enable = "avx2")]
 unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mut [f64]>) -> f64 {
     use std::arch::x86_64::{
-        __m256d, _mm256_add_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd,
+        __m256d, _mm256_add_pd, _mm256_cvtps_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd,
         _mm256_permute2f128_pd, _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd,
+        _mm_loadu_ps,
     };
     let (n, nb, groups) = block_counts(b, u, v);
     let mut ph = phasor_out(ph, nb);
     // SAFETY (every load below): a group's blocks end at BLOCK * (4 g + 4) <= n, within r,
     // ra, rb, u and v, and 4 g + 3 < nb, within bre, bim and grow.
     let ld = |s: &[f64], i: usize| unsafe { _mm256_loadu_pd(s.as_ptr().add(i)) };
+    // four single-precision row entries, widened exactly
+    let ls = |s: &[f32], i: usize| unsafe { _mm256_cvtps_pd(_mm_loadu_ps(s.as_ptr().add(i))) };
     let hsum4 = |w: [__m256d; 4]| {
         let t0 = _mm256_hadd_pd(w[0], w[1]);
         let t1 = _mm256_hadd_pd(w[2], w[3]);
@@ -242,8 +247,8 @@ unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mu
             for k in 0..BLOCK / 4 {
                 let i = o + 4 * k;
                 let (x, y) = (ld(u, i), ld(v, i));
-                re[l] = _mm256_add_pd(re[l], _mm256_mul_pd(ld(b.r, i), x));
-                let t = _mm256_add_pd(_mm256_mul_pd(ld(b.ra, i), x), _mm256_mul_pd(ld(b.rb, i), y));
+                re[l] = _mm256_add_pd(re[l], _mm256_mul_pd(ls(b.r, i), x));
+                let t = _mm256_add_pd(_mm256_mul_pd(ls(b.ra, i), x), _mm256_mul_pd(ls(b.rb, i), y));
                 im[l] = _mm256_add_pd(im[l], t);
             }
         }
@@ -300,8 +305,8 @@ fn block_lanes(b: &BlockRows<'_>, u: &[f64], v: &[f64], o: usize) -> ([f64; 4], 
         let (r, ra, rb) = (&b.r[i..i + 4], &b.ra[i..i + 4], &b.rb[i..i + 4]);
         let (x, y) = (&u[i..i + 4], &v[i..i + 4]);
         for l in 0..4 {
-            re[l] += r[l] * x[l];
-            im[l] += ra[l] * x[l] + rb[l] * y[l];
+            re[l] += f64::from(r[l]) * x[l];
+            im[l] += f64::from(ra[l]) * x[l] + f64::from(rb[l]) * y[l];
         }
     }
     (re, im)
@@ -353,8 +358,8 @@ fn block_tail(
         } else {
             let (mut re, mut im) = (0.0, 0.0);
             for i in lo..hi {
-                re += b.r[i] * u[i];
-                im += b.ra[i] * u[i] + b.rb[i] * v[i];
+                re += f64::from(b.r[i]) * u[i];
+                im += f64::from(b.ra[i]) * u[i] + f64::from(b.rb[i]) * v[i];
             }
             (re, im)
         };
@@ -431,14 +436,17 @@ mod tests {
     fn block_sums_equal_the_plain_sums() {
         for n in [16usize * 8, 2802, 16 * 5 + 3, 7] {
             let nb = n.div_ceil(BLOCK);
-            let (r, ra, rb) = (seq(n, 41), seq(n, 42), seq(n, 43));
+            let f32s = |x: Vec<f64>| x.iter().map(|&y| y as f32).collect::<Vec<f32>>();
+            let (r32, ra32, rb32) = (f32s(seq(n, 41)), f32s(seq(n, 42)), f32s(seq(n, 43)));
+            let f64s = |x: &[f32]| x.iter().map(|&y| f64::from(y)).collect::<Vec<f64>>();
+            let (r, ra, rb) = (f64s(&r32), f64s(&ra32), f64s(&rb32));
             let (bre, bim, grow) = (seq(nb, 44), seq(nb, 45), seq(nb, 46));
             let grow: Vec<f64> = grow.iter().map(|g| 1.0 + g.abs()).collect();
             let (u, v) = (seq(n, 47), seq(n, 48));
             let rows = BlockRows {
-                r: &r,
-                ra: &ra,
-                rb: &rb,
+                r: &r32,
+                ra: &ra32,
+                rb: &rb32,
                 bre: &bre,
                 bim: &bim,
                 grow: &grow,
