@@ -1113,6 +1113,33 @@ impl Refiner {
         })
     }
 
+    /// Keeps the candidate steps `csteps[..n]` (per probe: `cmask`, the low part `cyl`) where
+    /// a probe's per-step bound ([`Refiner::step_bound`]) beats the extrema of `cur`, in
+    /// order at the front; returns how many.
+    fn filter_candidates(&mut self, n: usize, cur: &ExtremaRecord) -> usize {
+        let np = self.mask.len();
+        let mut kept = 0;
+        for k in 0..n {
+            let q = self.csteps[k];
+            let mut any = false;
+            for p in 0..np {
+                let i = k * np + p;
+                let c = self.cmask[i] && {
+                    let (hi, lo) = self.step_bound(p, q, self.cyl[i]);
+                    hi > cur.max_stress_pa[p] || lo < cur.min_stress_pa[p]
+                };
+                self.cmask[kept * np + p] = c;
+                self.cyl[kept * np + p] = self.cyl[i];
+                any |= c;
+            }
+            if any {
+                self.csteps[kept] = q;
+                kept += 1;
+            }
+        }
+        kept
+    }
+
     /// The low modes' work state at `step` of the open stretch (as [`Refiner::rebuild`]).
     fn rebuild_low(&mut self, step: u64) {
         let nl = self.nl;
@@ -1598,26 +1625,20 @@ impl ExtremaTracker {
             return;
         }
         r.rebuild_low(step);
-        // the candidate steps (any probe) in order, and per step the probes that are
-        let mut count = 0;
+        // every interior step with the low part of the mask's probes, then the candidate
+        // steps (any probe) in order, and per step the probes that are
         for q in 1..m {
             r.levels[0].apply(&mut r.lu, &mut r.lv);
-            let mut any = false;
+            let k = (q - 1) as usize;
+            r.csteps[k] = q;
             for p in 0..np {
-                let c = r.mask[p] && {
-                    let yl = dot4(&r.rows[p][..nl], &r.lu);
-                    r.cyl[count * np + p] = yl;
-                    let (hi, lo) = r.step_bound(p, q, yl);
-                    hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p]
-                };
-                r.cmask[count * np + p] = c;
-                any |= c;
-            }
-            if any {
-                r.csteps[count] = q;
-                count += 1;
+                r.cmask[k * np + p] = r.mask[p];
+                if r.mask[p] {
+                    r.cyl[k * np + p] = dot4(&r.rows[p][..nl], &r.lu);
+                }
             }
         }
+        let mut count = r.filter_candidates(m.saturating_sub(1) as usize, &self.cur);
         r.l_step = Some(step + m.saturating_sub(1));
         if count == 0 {
             self.refiner = Some(r);
@@ -1667,24 +1688,7 @@ impl ExtremaTracker {
             }
             evaluated += 1;
             // the candidates that can still beat the (raised) extrema
-            let mut kept = 0;
-            for k in 0..count {
-                let q = r.csteps[k];
-                let mut any = false;
-                for p in 0..np {
-                    let c = r.cmask[k * np + p] && {
-                        let (hi, lo) = r.step_bound(p, q, r.cyl[k * np + p]);
-                        hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p]
-                    };
-                    r.cmask[kept * np + p] = c;
-                    any |= c;
-                }
-                if any {
-                    r.csteps[kept] = q;
-                    kept += 1;
-                }
-            }
-            count = kept;
+            count = r.filter_candidates(count, &self.cur);
         }
         // the exact values at those steps alone: the full state advanced from one to the next
         for k in 0..count {
