@@ -116,6 +116,16 @@ pub struct ExtremaRecord {
     pub refined_steps: u64,
 }
 
+impl ExtremaRecord {
+    /// How far a bound `(hi, lo)` of probe `p` reaches beyond its extrema so far, relative to
+    /// their range (at least 1 Pa): the order in which the refinement tries candidates.
+    fn excess(&self, p: usize, hi: f64, lo: f64) -> f64 {
+        let (x, n) = (self.max_stress_pa[p], self.min_stress_pa[p]);
+        let scale = (x - n).abs().max(1.0);
+        ((hi - x) / scale).max((n - lo) / scale)
+    }
+}
+
 /// Checks every interval's bound when set (read when a tracker is built).
 static VERIFY: AtomicBool = AtomicBool::new(false);
 
@@ -1560,10 +1570,7 @@ impl ExtremaTracker {
         for i in 0..r.used {
             let mut e = f64::NEG_INFINITY;
             for p in 0..np {
-                let scale = (c.max_stress_pa[p] - c.min_stress_pa[p]).abs().max(1.0);
-                e = e
-                    .max((r.c_hi[i * np + p] - c.max_stress_pa[p]) / scale)
-                    .max((c.min_stress_pa[p] - r.c_lo[i * np + p]) / scale);
+                e = e.max(c.excess(p, r.c_hi[i * np + p], r.c_lo[i * np + p]));
             }
             r.order.push((e, i));
         }
@@ -1656,9 +1663,7 @@ impl ExtremaTracker {
                 for p in 0..np {
                     if r.cmask[k * np + p] {
                         let (hi, lo) = r.step_bound(p, r.csteps[k], r.cyl[k * np + p]);
-                        let (x, n) = (self.cur.max_stress_pa[p], self.cur.min_stress_pa[p]);
-                        let scale = (x - n).abs().max(1.0);
-                        let e = ((hi - x) / scale).max((n - lo) / scale);
+                        let e = self.cur.excess(p, hi, lo);
                         if e > best.0 {
                             best = (e, k);
                         }
