@@ -249,9 +249,168 @@ pub(crate) fn energies(k: &[f64], u: &[f64], v: &[f64]) -> (f64, f64) {
     energies_body(k, u, v)
 }
 
+/// Rows packed mode by mode, four to a group (`groups[g][j] = [r_4g,j, ..., r_4g+3,j]`, rows
+/// beyond the last are zero), for the dots of all of them with one vector in one pass over it:
+/// the probe stresses at every step while the force acts (the extrema tracker), four rows
+/// streamed as one instead of the vector read once per row. Mode `j` goes to the partial sums
+/// `j mod 4` of every lane, added pairwise at the end; the AVX2 build gives the baseline's bits.
+#[derive(Debug, Clone)]
+pub(crate) struct PackedRows {
+    rows: usize,
+    groups: Vec<Vec<[f64; 4]>>,
+}
+
+impl PackedRows {
+    /// The rows `rows` (each as long as the vectors they will be dotted with).
+    pub(crate) fn new(rows: &[&[f64]]) -> Self {
+        let n = rows.iter().map(|r| r.len()).max().unwrap_or(0);
+        let groups = rows
+            .chunks(4)
+            .map(|g| {
+                (0..n)
+                    .map(|j| {
+                        std::array::from_fn(|l| g.get(l).and_then(|r| r.get(j)).map_or(0.0, |x| *x))
+                    })
+                    .collect()
+            })
+            .collect();
+        Self {
+            rows: rows.len(),
+            groups,
+        }
+    }
+
+    /// `out[k] = row_k . u` (over the common length).
+    pub(crate) fn dots_into(&self, u: &[f64], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if wide() {
+            // SAFETY: AVX2 is present (checked at run time); the pass only reads slices and
+            // writes `out`.
+            unsafe { self.dots_avx2(u, out) };
+            return;
+        }
+        self.dots_body(u, out);
+    }
+
+    #[inline(always)]
+    fn dots_body(&self, u: &[f64], out: &mut [f64]) {
+        for (g, rows) in self.groups.iter().enumerate() {
+            let n = rows.len().min(u.len());
+            let mut s = [[0.0f64; 4]; 4];
+            for j in 0..n {
+                let set = &mut s[j % 4];
+                for l in 0..4 {
+                    set[l] += rows[j][l] * u[j];
+                }
+            }
+            self.finish(g, &s, out);
+        }
+    }
+
+    /// The AVX2 build of [`PackedRows::dots_body`]: a group's four lanes in one register,
+    /// the same products and additions in the same order.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn dots_avx2(&self, u: &[f64], out: &mut [f64]) {
+        use std::arch::x86_64::{
+            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute4x64_pd, _mm256_set1_pd,
+            _mm256_setzero_pd, _mm256_storeu_pd,
+        };
+        for (g, rows) in self.groups.iter().enumerate() {
+            let n = rows.len().min(u.len());
+            let quads = n / 4 * 4;
+            let z = _mm256_setzero_pd();
+            let mut acc = [z; 4];
+            let (pr, pu) = (rows.as_ptr(), u.as_ptr());
+            for j0 in (0..quads).step_by(4) {
+                // SAFETY: j0 + 3 < quads <= the lengths of u and rows (entries of 4).
+                unsafe {
+                    let x = _mm256_loadu_pd(pu.add(j0));
+                    let r = |k: usize| _mm256_loadu_pd((*pr.add(j0 + k)).as_ptr());
+                    acc[0] = _mm256_add_pd(
+                        acc[0],
+                        _mm256_mul_pd(r(0), _mm256_permute4x64_pd::<0x00>(x)),
+                    );
+                    acc[1] = _mm256_add_pd(
+                        acc[1],
+                        _mm256_mul_pd(r(1), _mm256_permute4x64_pd::<0x55>(x)),
+                    );
+                    acc[2] = _mm256_add_pd(
+                        acc[2],
+                        _mm256_mul_pd(r(2), _mm256_permute4x64_pd::<0xAA>(x)),
+                    );
+                    acc[3] = _mm256_add_pd(
+                        acc[3],
+                        _mm256_mul_pd(r(3), _mm256_permute4x64_pd::<0xFF>(x)),
+                    );
+                }
+            }
+            for j in quads..n {
+                // SAFETY: j < n <= the length of rows; an entry holds 4 values.
+                let r = unsafe { _mm256_loadu_pd(rows.get_unchecked(j).as_ptr()) };
+                acc[j % 4] = _mm256_add_pd(acc[j % 4], _mm256_mul_pd(r, _mm256_set1_pd(u[j])));
+            }
+            let mut s = [[0.0f64; 4]; 4];
+            for (si, ai) in s.iter_mut().zip(&acc) {
+                // SAFETY: si holds 4 values.
+                unsafe { _mm256_storeu_pd(si.as_mut_ptr(), *ai) };
+            }
+            self.finish(g, &s, out);
+        }
+    }
+
+    /// The partial sums of group `g` added pairwise into `out`.
+    #[inline(always)]
+    fn finish(&self, g: usize, s: &[[f64; 4]; 4], out: &mut [f64]) {
+        let end = self.rows.min(out.len());
+        for (l, o) in out.iter_mut().enumerate().take(end).skip(4 * g).take(4) {
+            let l = l - 4 * g;
+            *o = (s[0][l] + s[1][l]) + (s[2][l] + s[3][l]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Both builds of the packed rows give the same bits, and each value equals the row's
+    /// compensated dot to the rounding of n terms (six rows: a full group and a partial one).
+    #[test]
+    fn packed_rows_builds_agree_and_match_the_dots() {
+        for n in [0usize, 1, 3, 4, 5, 17, 3149] {
+            let rows: Vec<Vec<f64>> = (0..6)
+                .map(|k| {
+                    (0..n)
+                        .map(|i| (((i + 31 * k) * 7919) % 1000) as f64 / 997.0 - 0.4)
+                        .collect()
+                })
+                .collect();
+            let refs: Vec<&[f64]> = rows.iter().map(|r| r.as_slice()).collect();
+            let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let packed = PackedRows::new(&refs);
+            let (mut base, mut disp) = (vec![f64::NAN; 6], vec![f64::NAN; 6]);
+            packed.dots_body(&u, &mut base);
+            packed.dots_into(&u, &mut disp);
+            for k in 0..6 {
+                assert_eq!(base[k].to_bits(), disp[k].to_bits(), "n = {n}, row {k}");
+                let exact: f64 = rows[k].iter().zip(&u).map(|(p, q)| p * q).sum();
+                let bound = 2.0
+                    * n as f64
+                    * f64::EPSILON
+                    * rows[k]
+                        .iter()
+                        .zip(&u)
+                        .map(|(p, q)| (p * q).abs())
+                        .sum::<f64>();
+                assert!(
+                    (base[k] - exact).abs() <= bound.max(f64::MIN_POSITIVE),
+                    "n = {n}, row {k}: {} vs {exact}",
+                    base[k]
+                );
+            }
+        }
+    }
 
     /// Both builds give the same bits, and the sums equal a compensated reference to the
     /// rounding of n terms.

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use thiserror::Error;
 
+use super::dots::PackedRows;
 pub use super::envelope::EnvelopeRecord;
 use super::envelope::ExactEnvelope;
 pub use super::extrema::ExtremaRecord;
@@ -1066,8 +1067,10 @@ struct Output<'m> {
     envelope: Option<EnvelopeRecord>,
     /// The envelope over every step (`None`: over the field snapshots).
     exact_env: Option<ExactEnvelope>,
-    /// Probe stresses at a step that is not sampled (extrema tracking).
+    /// Probe stresses at a step that is not sampled (extrema tracking), and with modal rows
+    /// the probes' stress rows packed for them (one pass over the state).
     stress: Vec<f64>,
+    stress_rows: Option<PackedRows>,
 }
 
 impl Output<'_> {
@@ -1281,11 +1284,14 @@ impl Output<'_> {
             }
             Reconstruct::Rows {
                 rows, probe_base, ..
-            } => {
-                for k in 0..self.probes.len() {
-                    self.stress[k] = dot4(rows.row(probe_base + 2 * k + 1), &st.u);
+            } => match &self.stress_rows {
+                Some(packed) => packed.dots_into(&st.u, &mut self.stress),
+                None => {
+                    for k in 0..self.probes.len() {
+                        self.stress[k] = dot4(rows.row(probe_base + 2 * k + 1), &st.u);
+                    }
                 }
-            }
+            },
         }
         self.track(st, jumped, false, observer)
     }
@@ -1665,7 +1671,6 @@ impl<'m, 'f> Simulation<'m, 'f> {
         let np = probes.len();
         let nf = fnodes.len();
         let out = Output {
-            recon,
             probes,
             node_dof,
             elements: mesh.elements(),
@@ -1688,6 +1693,20 @@ impl<'m, 'f> Simulation<'m, 'f> {
             },
             energy_scale: 0.0,
             work_scale: 0.0,
+            stress_rows: match (&tracker, &recon) {
+                (
+                    Some(_),
+                    Reconstruct::Rows {
+                        rows, probe_base, ..
+                    },
+                ) => {
+                    let r: Vec<&[f64]> =
+                        (0..np).map(|k| rows.row(probe_base + 2 * k + 1)).collect();
+                    Some(PackedRows::new(&r))
+                }
+                _ => None,
+            },
+            recon,
             tracker,
             envelope,
             exact_env,

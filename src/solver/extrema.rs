@@ -390,6 +390,87 @@ fn hermite_range(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
     (hi, lo)
 }
 
+/// The per-mode terms of [`Refiner::open_stretch`] as vectorised passes, for a basis whose
+/// modes all oscillate except rigid-body modes of the low part (amplitude 0): `|C| =
+/// sqrt(x0² + (ia x0 + ib v)²)` with `Im C = ia x0 + ib v`, `ia = (Re lambda - uu) / Im lambda`,
+/// `ib = -uv / Im lambda` (as [`amplitude`]; where the squares could under- or overflow,
+/// `hypot`), the low part's `|C| |ln lambda|^4 / 384` and the high part's `|C| min(2, M²
+/// |ln lambda|² / 8)`.
+#[derive(Debug, Clone)]
+struct StretchForm {
+    nl: usize,
+    ia: Vec<f64>,
+    ib: Vec<f64>,
+    /// Low rigid-body modes.
+    rigid: Vec<usize>,
+    /// `|ln lambda|^4 / 384` (low modes) and `min(2, M² |ln lambda|² / 8)` (high modes).
+    ce: Vec<f64>,
+    cd: Vec<f64>,
+}
+
+impl StretchForm {
+    fn new(maps: &[ModeMap], kind: &[Kind], nl: usize, max_jump: u64) -> Option<Self> {
+        let mm = max_jump as f64;
+        let nm = maps.len();
+        let mut f = StretchForm {
+            nl,
+            ia: vec![0.0; nm],
+            ib: vec![0.0; nm],
+            rigid: Vec::new(),
+            ce: vec![0.0; nl],
+            cd: vec![0.0; nm - nl],
+        };
+        for j in 0..nm {
+            match kind[j] {
+                Kind::Osc { lr, li, curv } => {
+                    (f.ia[j], f.ib[j]) = ((lr - maps[j].uu) / li, -maps[j].uv / li);
+                    if j < nl {
+                        f.ce[j] = curv * curv / 384.0;
+                    } else {
+                        f.cd[j - nl] = (2.0f64).min(mm * mm * curv / 8.0);
+                    }
+                }
+                Kind::Rigid if j < nl => f.rigid.push(j),
+                _ => return None,
+            }
+        }
+        Some(f)
+    }
+
+    /// The terms `[te, ta, td, ts]` of [`Refiner::open_stretch`] at state `(u, v)`.
+    fn terms(&self, u: &[f64], v: &[f64], ueq: &[f64], t: [&mut Vec<f64>; 4]) {
+        let [te, ta, td, ts] = t;
+        let nl = self.nl;
+        for j in 0..u.len() {
+            let x0 = u[j] - ueq[j];
+            let y = self.ia[j] * x0 + self.ib[j] * v[j];
+            ta[j] = (x0 * x0 + y * y).sqrt();
+        }
+        for j in 0..u.len() {
+            // (squares under 1e-300 or over 1e300 lose the amplitude; a NaN stays NaN)
+            if !(ta[j] >= 1e-150 && ta[j] <= 1e150) {
+                let x0 = u[j] - ueq[j];
+                ta[j] = x0.hypot(self.ia[j] * x0 + self.ib[j] * v[j]);
+            }
+        }
+        for &j in &self.rigid {
+            ta[j] = 0.0;
+        }
+        for j in 0..u.len() {
+            ts[j] = ta[j] + ueq[j].abs() + u[j].abs();
+        }
+        for j in 0..nl {
+            te[j] = ta[j] * self.ce[j];
+            td[j] = 0.0;
+            ta[j] = 0.0;
+        }
+        for j in nl..u.len() {
+            te[j] = 0.0;
+            td[j] = ta[j] * self.cd[j - nl];
+        }
+    }
+}
+
 /// The modal data the refinement needs.
 #[derive(Debug, Clone)]
 pub(crate) struct ModalParts {
@@ -650,8 +731,10 @@ struct Refiner {
     /// Per probe: `|r_j|`.
     rabs: Vec<Vec<f64>>,
     /// Per mode, scratch of [`Refiner::open_stretch`]: the terms of `E_L`, `A`, `D_H`, the
-    /// margin and `bd`.
+    /// margin and `bd`; `form` computes the first four in vectorised passes where every mode
+    /// oscillates (or is a low rigid-body mode).
     terms: [Vec<f64>; 5],
+    form: Option<StretchForm>,
     /// Per probe, for the current stretch: `E_L / m^4`, `sum_H |r| |C|`, `D_H`, margin.
     el: Vec<f64>,
     ah: Vec<f64>,
@@ -776,6 +859,7 @@ impl Refiner {
             .iter()
             .map(|r| r.iter().map(|x| x.abs()).collect())
             .collect();
+        let form = StretchForm::new(&maps, &kind, nl, max_jump);
         let mut levels = vec![Maps::new(&maps)];
         let mut pow = maps.clone();
         for _ in 1..LEVELS {
@@ -816,6 +900,7 @@ impl Refiner {
             hq_lo: vec![0.0; max_jump as usize * probes],
             rabs,
             terms: std::array::from_fn(|_| vec![0.0; nm]),
+            form,
             bd: vec![0.0; probes],
             bl_step: vec![None; probes],
             bl_val: vec![0.0; probes],
@@ -872,23 +957,28 @@ impl Refiner {
         // Per mode: the Hermite remainder (low), amplitude and chord terms (high), the scale of
         // the rounding, and the block growth; then per probe, sums against |r|.
         let [te, ta, td, ts, tw] = &mut self.terms;
-        for j in 0..u.len() {
-            let kind = self.kind[j];
-            let amp = match kind {
-                // A rigid-body mode grows: only the low part (exact) handles it.
-                Kind::Rigid if j >= self.nl => f64::INFINITY,
-                _ => amplitude(kind, &base[j], u[j] - self.ueq[j], v[j]),
-            };
-            (te[j], ta[j], td[j]) = match kind {
-                _ if j < self.nl => match kind {
-                    Kind::Osc { curv, .. } => (amp * curv * curv / 384.0, 0.0, 0.0),
-                    _ => (0.0, 0.0, 0.0),
-                },
-                Kind::Osc { curv, .. } => (0.0, amp, amp * (2.0f64).min(mm * mm * curv / 8.0)),
-                _ => (0.0, amp, 2.0 * amp),
-            };
-            ts[j] = amp + self.ueq[j].abs() + u[j].abs();
-            tw[j] = 0.0;
+        if let Some(f) = &self.form {
+            f.terms(u, v, &self.ueq, [te, ta, td, ts]);
+            tw.fill(0.0);
+        } else {
+            for j in 0..u.len() {
+                let kind = self.kind[j];
+                let amp = match kind {
+                    // A rigid-body mode grows: only the low part (exact) handles it.
+                    Kind::Rigid if j >= self.nl => f64::INFINITY,
+                    _ => amplitude(kind, &base[j], u[j] - self.ueq[j], v[j]),
+                };
+                (te[j], ta[j], td[j]) = match kind {
+                    _ if j < self.nl => match kind {
+                        Kind::Osc { curv, .. } => (amp * curv * curv / 384.0, 0.0, 0.0),
+                        _ => (0.0, 0.0, 0.0),
+                    },
+                    Kind::Osc { curv, .. } => (0.0, amp, amp * (2.0f64).min(mm * mm * curv / 8.0)),
+                    _ => (0.0, amp, 2.0 * amp),
+                };
+                ts[j] = amp + self.ueq[j].abs() + u[j].abs();
+                tw[j] = 0.0;
+            }
         }
         // (blocks exist only when every high mode oscillates: its amplitude is finite)
         for b in 0..self.blk.len().saturating_sub(1) {
@@ -1057,14 +1147,33 @@ impl Refiner {
     }
 
     /// Bound `(hi, lo)` of probe `p` over an interval of `m` steps with probe stresses
-    /// `sa`, `sb` at its ends (the low parts in `la`, `lb`).
-    fn bound(&self, p: usize, m: u64, sa: f64, sb: f64) -> (f64, f64) {
+    /// `sa`, `sb` at its ends (the low parts in `la`, `lb`). With `within = (max, min)` the
+    /// low part's cubic is first bounded by its end values and slopes (`|h10|, |h11| <= 4/27`
+    /// on `[0, 1]`), and that bound is returned when it cannot beat `(max, min)` (the exact
+    /// range of the cubic could not either).
+    fn bound(&self, p: usize, m: u64, sa: f64, sb: f64, within: Option<(f64, f64)>) -> (f64, f64) {
         if !self.el[p].is_finite() {
             return (f64::INFINITY, f64::NEG_INFINITY);
         }
         let mf = m as f64;
         let ((ya, da, ea), (yb, db, eb)) = (self.la[p], self.lb[p]);
+        let rest = self.bound_high(p, m, sa, sb, ea, eb);
+        if let Some((max, min)) = within {
+            let s = (4.0 / 27.0) * mf * (da.abs() + db.abs());
+            let (hi, lo) = (ya.max(yb) + s + rest.0, ya.min(yb) - s + rest.1);
+            if hi <= max && lo >= min {
+                return (hi, lo);
+            }
+        }
         let (h_hi, h_lo) = hermite_range(ya, mf * da, yb, mf * db);
+        (h_hi + rest.0, h_lo + rest.1)
+    }
+
+    /// The terms of [`Refiner::bound`] beyond the low part's cubic: its remainder, the high
+    /// part's bound and the margin (`+` for the upper bound, `-` for the lower).
+    fn bound_high(&self, p: usize, m: u64, sa: f64, sb: f64, ea: f64, eb: f64) -> (f64, f64) {
+        let mf = m as f64;
+        let (ya, yb) = (self.la[p].0, self.lb[p].0);
         let e = self.el[p] * mf.powi(4);
         let (ha, hb) = (sa - ya, sb - yb);
         // |Re sum_H r_j C_j lambda_j^q| <= sum_B g_B min(|S_B(a)| + q W_B,
@@ -1079,7 +1188,7 @@ impl Refiner {
         let hi_h = (self.ch[p] + amp).min(ha.max(hb) + self.dh[p]);
         let lo_h = (self.ch[p] - amp).max(ha.min(hb) - self.dh[p]);
         let w = self.margin[p];
-        (h_hi + e + hi_h + w, h_lo - e + lo_h - w)
+        (e + hi_h + w, -e + lo_h - w)
     }
 
     /// Bound `(hi, lo)` of probe `p` at the interior step `q` of the interval being refined
@@ -1503,13 +1612,14 @@ impl ExtremaTracker {
         let np = sa.len();
         let mut keep = r.verify;
         for p in 0..np {
-            let (mut hi, mut lo) = r.bound(p, m, sa[p], sb[p]);
+            let within = (self.cur.max_stress_pa[p], self.cur.min_stress_pa[p]);
+            let (mut hi, mut lo) = r.bound(p, m, sa[p], sb[p], Some(within));
             let beats = hi > self.cur.max_stress_pa[p].max(r.hint_max[p])
                 || lo < self.cur.min_stress_pa[p].min(r.hint_min[p]);
             if beats && !r.blk.is_empty() {
                 (r.lb[p].2, r.lb_ph[p]) = r.block_sum(p, u, v);
                 r.note_blocks(p, step, r.lb[p].2);
-                (hi, lo) = r.bound(p, m, sa[p], sb[p]);
+                (hi, lo) = r.bound(p, m, sa[p], sb[p], None);
             }
             r.c_hi[i * np + p] = hi;
             r.c_lo[i * np + p] = lo;
@@ -1774,5 +1884,69 @@ impl ExtremaTracker {
                 r.vals = vals;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vectorised terms of a stretch equal the per-mode formulas of the general path (a
+    /// rigid-body mode, low and high oscillating modes; amplitudes from 1e-200 to 1e200, where
+    /// the squares leave the range and `hypot` takes over) to a few roundings.
+    #[test]
+    fn stretch_terms_match_the_per_mode_formulas() {
+        let dt = 1e-5;
+        let k: Vec<f64> = (0..40).map(|j| (2000.0 * j as f64).powi(2)).collect();
+        let c: Vec<f64> = k.iter().map(|k| 2e-3 * k.sqrt()).collect();
+        let maps: Vec<ModeMap> = (0..40)
+            .map(|j| ModeMap::newmark(k[j], c[j], 0.0, 0.25, 0.5, dt))
+            .collect();
+        let kind: Vec<Kind> = (0..40).map(|j| kind_of(&maps[j], k[j], c[j])).collect();
+        let (nl, max_jump) = (12, 18);
+        let form = StretchForm::new(&maps, &kind, nl, max_jump).expect("osc and a low rigid mode");
+        let mm = max_jump as f64;
+        for scale in [1e-200, 1e-3, 1.0, 1e200] {
+            let u: Vec<f64> = (0..40).map(|j| scale * (j as f64 * 0.7).sin()).collect();
+            let v: Vec<f64> = (0..40)
+                .map(|j| scale * 3e3 * (j as f64 * 1.3).cos())
+                .collect();
+            let ueq = vec![0.0; 40];
+            let mut t: [Vec<f64>; 4] = std::array::from_fn(|_| vec![f64::NAN; 40]);
+            let [te, ta, td, ts] = &mut t;
+            form.terms(&u, &v, &ueq, [te, ta, td, ts]);
+            for j in 0..40 {
+                let amp = amplitude(kind[j], &maps[j], u[j], v[j]);
+                let (e, a, d) = match kind[j] {
+                    Kind::Osc { curv, .. } if j < nl => (amp * curv * curv / 384.0, 0.0, 0.0),
+                    Kind::Osc { curv, .. } => (0.0, amp, amp * (2.0f64).min(mm * mm * curv / 8.0)),
+                    _ => (0.0, 0.0, 0.0),
+                };
+                let close = |x: f64, y: f64| (x - y).abs() <= 1e-14 * y.abs();
+                assert!(
+                    close(te[j], e),
+                    "scale {scale:e} mode {j}: te {} vs {e}",
+                    te[j]
+                );
+                assert!(
+                    close(ta[j], a),
+                    "scale {scale:e} mode {j}: ta {} vs {a}",
+                    ta[j]
+                );
+                assert!(
+                    close(td[j], d),
+                    "scale {scale:e} mode {j}: td {} vs {d}",
+                    td[j]
+                );
+                assert!(
+                    close(ts[j], amp + u[j].abs()),
+                    "scale {scale:e} mode {j}: ts"
+                );
+            }
+        }
+        // a mode without a bound leaves the general path in charge
+        let mut unbounded = kind.clone();
+        unbounded[20] = Kind::Unbounded;
+        assert!(StretchForm::new(&maps, &unbounded, nl, max_jump).is_none());
     }
 }
