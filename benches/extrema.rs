@@ -79,4 +79,8 @@ fn main_job(c: &mut Criterion) {
 }
 
 criterion_group!(benches, main_job);
+/// As the `dthsim` binary: wide blocks aligned to a cache line (`dthsim::alloc`).
+#[global_allocator]
+static ALLOC: dthsim::alloc::LineAligned = dthsim::alloc::LineAligned;
+
 criterion_main!(benches);

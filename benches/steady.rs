@@ -69,4 +69,8 @@ fn sweep(c: &mut Criterion) {
 }
 
 criterion_group!(benches, sweep);
+/// As the `dthsim` binary: wide blocks aligned to a cache line (`dthsim::alloc`).
+#[global_allocator]
+static ALLOC: dthsim::alloc::LineAligned = dthsim::alloc::LineAligned;
+
 criterion_main!(benches);

@@ -415,4 +415,8 @@ criterion_group!(
     driver,
     solve
 );
+/// As the `dthsim` binary: wide blocks aligned to a cache line (`dthsim::alloc`).
+#[global_allocator]
+static ALLOC: dthsim::alloc::LineAligned = dthsim::alloc::LineAligned;
+
 criterion_main!(benches);

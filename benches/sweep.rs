@@ -28,4 +28,8 @@ fn length_map(c: &mut Criterion) {
 }
 
 criterion_group!(benches, length_map);
+/// As the `dthsim` binary: wide blocks aligned to a cache line (`dthsim::alloc`).
+#[global_allocator]
+static ALLOC: dthsim::alloc::LineAligned = dthsim::alloc::LineAligned;
+
 criterion_main!(benches);

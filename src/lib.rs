@@ -32,6 +32,7 @@
 
 #![warn(clippy::too_many_lines)]
 
+pub mod alloc;
 pub mod analytic;
 pub mod case;
 pub mod commands;

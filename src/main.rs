@@ -9,6 +9,11 @@ use clap::{Parser, Subcommand};
 use dthsim::commands::{self, CommandError};
 use dthsim::scenario::Scenario;
 
+/// Wide blocks aligned to a cache line ([`dthsim::alloc`]): the engine's vectors load the same
+/// way whatever was allocated before them.
+#[global_allocator]
+static ALLOC: dthsim::alloc::LineAligned = dthsim::alloc::LineAligned;
+
 /// dthsim: axial vibration of a down-the-hole hammer drill string (Bu et al. 2016).
 /// Writes to standard output without panicking when the reader has gone away (`dthsim ... |
 /// head`): a closed pipe only ends the output, the work goes on (a run still finishes its
