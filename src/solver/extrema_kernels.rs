@@ -3,11 +3,13 @@
 //! block sums `sum_B g_B |S_B|` of the high part ([`block_sum`]).
 //!
 //! Both are written with lanes of four independent partial sums in a fixed order, and each is
-//! compiled twice, for the baseline target and with AVX2 (chosen at run time); both builds round
-//! every product and every addition in the same order (no fused multiply-add), so they give the
-//! same bits. The values only bound (the tracker's relative margin covers their rounding), but
-//! equal bits keep the tracker's decisions, and so its refinement path, the same on every
-//! machine.
+//! compiled twice, for the baseline target and with AVX2 and FMA (chosen at run time). Every
+//! product is added by a fused multiply-add, rounded once: the hardware's in the AVX2 build,
+//! `f64::mul_add` (the correctly rounded `fma` of the C library) in the baseline one, in the same
+//! order, so both builds give the same bits (the baseline build is slow, and is only taken where
+//! the processor has neither). The values only bound (the tracker's relative margin covers
+//! their rounding), but equal bits keep the tracker's decisions, and so its refinement path, the
+//! same on every machine.
 
 /// Probes per group of the packed low forms (one 256-bit register of lanes).
 const GROUP: usize = 4;
@@ -28,20 +30,28 @@ pub(super) struct LowForms {
     dv: Vec<f64>,
 }
 
-/// `a += (r x_L, r w_L)` with the element `L` of `x` and of `w` in every lane (`L` as the
-/// `permute4x64` selector: `0x00`, `0x55`, `0xAA`, `0xFF`).
+/// `a += (r x_L, r w)` with the element `L` of `x` in every lane (`L` as the `permute4x64`
+/// selector: `0x00`, `0x55`, `0xAA`, `0xFF`) and `w` broadcast from memory (a load, not a
+/// shuffle: the shuffle port is the loop's narrowest).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 #[inline]
 unsafe fn lane<const L: i32>(
     a: &mut [std::arch::x86_64::__m256d; 2],
     r: std::arch::x86_64::__m256d,
     x: std::arch::x86_64::__m256d,
-    w: std::arch::x86_64::__m256d,
+    w: &f64,
 ) {
-    use std::arch::x86_64::{_mm256_add_pd, _mm256_mul_pd, _mm256_permute4x64_pd};
-    a[0] = _mm256_add_pd(a[0], _mm256_mul_pd(r, _mm256_permute4x64_pd::<L>(x)));
-    a[1] = _mm256_add_pd(a[1], _mm256_mul_pd(r, _mm256_permute4x64_pd::<L>(w)));
+    use std::arch::x86_64::{_mm256_broadcast_sd, _mm256_fmadd_pd, _mm256_permute4x64_pd};
+    a[0] = _mm256_fmadd_pd(r, _mm256_permute4x64_pd::<L>(x), a[0]);
+    a[1] = _mm256_fmadd_pd(r, _mm256_broadcast_sd(w), a[1]);
+}
+
+/// AVX2 and FMA are both present (the fast builds of the kernels).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn wide() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
 impl LowForms {
@@ -77,9 +87,9 @@ impl LowForms {
     /// `out[p] = (r_p . u, r_p . w)` over the low modes `..nl` of `u`, `v`.
     pub(super) fn eval(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 is present (checked at run time); the pass only reads slices and
-            // writes `out`.
+        if wide() {
+            // SAFETY: AVX2 and FMA are present (checked at run time); the pass only reads
+            // slices and writes `out`.
             unsafe { self.eval_avx2(u, v, out) };
             return;
         }
@@ -89,10 +99,10 @@ impl LowForms {
     /// The AVX2 build of [`LowForms::eval_body`]: the same products and additions in the
     /// same order, in registers.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn eval_avx2(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
         use std::arch::x86_64::{
-            __m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd,
+            __m256d, _mm256_fmadd_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd,
             _mm256_setzero_pd, _mm256_storeu_pd,
         };
         let nl = self.nl.min(u.len()).min(v.len());
@@ -103,26 +113,30 @@ impl LowForms {
             let mut acc = [[z; 2]; SETS];
             let pr = rows.as_ptr();
             let add = |a: &mut [__m256d; 2], r: __m256d, x: __m256d, w: __m256d| {
-                a[0] = _mm256_add_pd(a[0], _mm256_mul_pd(r, x));
-                a[1] = _mm256_add_pd(a[1], _mm256_mul_pd(r, w));
+                a[0] = _mm256_fmadd_pd(r, x, a[0]);
+                a[1] = _mm256_fmadd_pd(r, w, a[1]);
             };
+            let mut wb = [0.0f64; 4];
             for j0 in (0..quads).step_by(SETS) {
-                // SAFETY: j0 + 3 < nl <= the lengths of u, v, du, dv and rows (entries of 4).
+                // SAFETY: j0 + 3 < nl <= the lengths of u, v, du, dv and rows (entries of 4);
+                // wb holds 4 values.
                 unsafe {
                     let x = _mm256_loadu_pd(pu.add(j0));
-                    let w = _mm256_add_pd(
-                        _mm256_mul_pd(_mm256_loadu_pd(pdu.add(j0)), x),
+                    let w = _mm256_fmadd_pd(
+                        _mm256_loadu_pd(pdu.add(j0)),
+                        x,
                         _mm256_mul_pd(_mm256_loadu_pd(pdv.add(j0)), _mm256_loadu_pd(pv.add(j0))),
                     );
+                    _mm256_storeu_pd(wb.as_mut_ptr(), w);
                     let r = |s: usize| _mm256_loadu_pd((*pr.add(j0 + s)).as_ptr());
-                    lane::<0x00>(&mut acc[0], r(0), x, w);
-                    lane::<0x55>(&mut acc[1], r(1), x, w);
-                    lane::<0xAA>(&mut acc[2], r(2), x, w);
-                    lane::<0xFF>(&mut acc[3], r(3), x, w);
+                    lane::<0x00>(&mut acc[0], r(0), x, &wb[0]);
+                    lane::<0x55>(&mut acc[1], r(1), x, &wb[1]);
+                    lane::<0xAA>(&mut acc[2], r(2), x, &wb[2]);
+                    lane::<0xFF>(&mut acc[3], r(3), x, &wb[3]);
                 }
             }
             for j in quads..nl {
-                let w = self.du[j] * u[j] + self.dv[j] * v[j];
+                let w = self.du[j].mul_add(u[j], self.dv[j] * v[j]);
                 // SAFETY: j < nl <= the length of rows; an entry holds GROUP = 4 values.
                 let r = unsafe { _mm256_loadu_pd(rows.get_unchecked(j).as_ptr()) };
                 add(
@@ -152,10 +166,10 @@ impl LowForms {
             let mut s = [[[0.0f64; GROUP]; 2]; SETS];
             for j in 0..nl {
                 let set = &mut s[j % SETS];
-                let (x, w) = (u[j], self.du[j] * u[j] + self.dv[j] * v[j]);
+                let (x, w) = (u[j], self.du[j].mul_add(u[j], self.dv[j] * v[j]));
                 for l in 0..GROUP {
-                    set[0][l] += rows[j][l] * x;
-                    set[1][l] += rows[j][l] * w;
+                    set[0][l] = rows[j][l].mul_add(x, set[0][l]);
+                    set[1][l] = rows[j][l].mul_add(w, set[1][l]);
                 }
             }
             self.finish(g, &s, out);
@@ -199,9 +213,9 @@ pub(super) struct BlockRows<'a> {
 /// `Im S_B` at `ph[nb + B]` (`nb` blocks).
 pub(super) fn block_sum(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mut [f64]>) -> f64 {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: AVX2 is present (checked at run time); the pass reads slices and writes
-        // `ph` within its checked length.
+    if wide() {
+        // SAFETY: AVX2 and FMA are present (checked at run time); the pass reads slices and
+        // writes `ph` within its checked length.
         return unsafe { block_sum_avx2(b, u, v, ph) };
     }
     block_sum_body(b, u, v, ph)
@@ -216,12 +230,12 @@ fn phasor_out(ph: Option<&mut [f64]>, nb: usize) -> Option<&mut [f64]> {
 /// The AVX2 build of [`block_sum_body`]: the same products, additions and square roots in
 /// the same order, four blocks to a register for the moduli.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mut [f64]>) -> f64 {
     use std::arch::x86_64::{
-        __m256d, _mm256_add_pd, _mm256_cvtps_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd,
-        _mm256_permute2f128_pd, _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd,
-        _mm_loadu_ps,
+        __m256d, _mm256_add_pd, _mm256_cvtps_pd, _mm256_fmadd_pd, _mm256_hadd_pd, _mm256_loadu_pd,
+        _mm256_mul_pd, _mm256_permute2f128_pd, _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd,
+        _mm256_sub_pd, _mm_loadu_ps,
     };
     let (n, nb, groups) = block_counts(b, u, v);
     let mut ph = phasor_out(ph, nb);
@@ -247,9 +261,8 @@ unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mu
             for k in 0..BLOCK / 4 {
                 let i = o + 4 * k;
                 let (x, y) = (ld(u, i), ld(v, i));
-                re[l] = _mm256_add_pd(re[l], _mm256_mul_pd(ls(b.r, i), x));
-                let t = _mm256_add_pd(_mm256_mul_pd(ls(b.ra, i), x), _mm256_mul_pd(ls(b.rb, i), y));
-                im[l] = _mm256_add_pd(im[l], t);
+                re[l] = _mm256_fmadd_pd(ls(b.r, i), x, re[l]);
+                im[l] = _mm256_fmadd_pd(ls(b.ra, i), x, _mm256_fmadd_pd(ls(b.rb, i), y, im[l]));
             }
         }
         let x = _mm256_sub_pd(hsum4(re), ld(b.bre, 4 * g));
@@ -261,8 +274,8 @@ unsafe fn block_sum_avx2(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mu
                 _mm256_storeu_pd(p.as_mut_ptr().add(nb + 4 * g), y);
             }
         }
-        let m = _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)));
-        acc = _mm256_add_pd(acc, _mm256_mul_pd(ld(b.grow, 4 * g), m));
+        let m = _mm256_sqrt_pd(_mm256_fmadd_pd(x, x, _mm256_mul_pd(y, y)));
+        acc = _mm256_fmadd_pd(ld(b.grow, 4 * g), m, acc);
     }
     let mut lanes = [0.0f64; 4];
     // SAFETY: lanes holds 4 values.
@@ -305,8 +318,8 @@ fn block_lanes(b: &BlockRows<'_>, u: &[f64], v: &[f64], o: usize) -> ([f64; 4], 
         let (r, ra, rb) = (&b.r[i..i + 4], &b.ra[i..i + 4], &b.rb[i..i + 4]);
         let (x, y) = (&u[i..i + 4], &v[i..i + 4]);
         for l in 0..4 {
-            re[l] += f64::from(r[l]) * x[l];
-            im[l] += f64::from(ra[l]) * x[l] + f64::from(rb[l]) * y[l];
+            re[l] = f64::from(r[l]).mul_add(x[l], re[l]);
+            im[l] = f64::from(ra[l]).mul_add(x[l], f64::from(rb[l]).mul_add(y[l], im[l]));
         }
     }
     (re, im)
@@ -332,7 +345,7 @@ fn block_sum_body(b: &BlockRows<'_>, u: &[f64], v: &[f64], ph: Option<&mut [f64]
         }
         for l in 0..4 {
             let blk = 4 * g + l;
-            acc[l] += b.grow[blk] * (x[l] * x[l] + y[l] * y[l]).sqrt();
+            acc[l] = b.grow[blk].mul_add(x[l].mul_add(x[l], y[l] * y[l]).sqrt(), acc[l]);
         }
     }
     hsum(&acc) + block_tail(b, u, v, n, nb, groups, ph)
@@ -358,8 +371,8 @@ fn block_tail(
         } else {
             let (mut re, mut im) = (0.0, 0.0);
             for i in lo..hi {
-                re += f64::from(b.r[i]) * u[i];
-                im += f64::from(b.ra[i]) * u[i] + f64::from(b.rb[i]) * v[i];
+                re = f64::from(b.r[i]).mul_add(u[i], re);
+                im = f64::from(b.ra[i]).mul_add(u[i], f64::from(b.rb[i]).mul_add(v[i], im));
             }
             (re, im)
         };
@@ -367,7 +380,7 @@ fn block_tail(
         if let Some(p) = ph.as_deref_mut() {
             (p[blk], p[nb + blk]) = (x, y);
         }
-        e += b.grow[blk] * (x * x + y * y).sqrt();
+        e = b.grow[blk].mul_add(x.mul_add(x, y * y).sqrt(), e);
     }
     e
 }
