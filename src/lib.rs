@@ -27,6 +27,9 @@
 //! * **commands**: [`commands`] holds one module per subcommand (what the CLI prints, as library
 //!   functions); `main.rs` is only the clap parser. Nothing below the command layer imports it.
 //!
+//! [`alloc`] holds the global allocator the binaries install (blocks of 1 KiB and more aligned
+//! to a cache line, so the engine's vector loads do not depend on what was allocated first).
+//!
 //! [`reference`](mod@reference) holds the reference problems (the paper's rod and pulse, d'Alembert's
 //! half-sine) shared by the unit tests, the integration tests and the benches.
 
