@@ -313,42 +313,26 @@ impl PackedRows {
     #[target_feature(enable = "avx2")]
     unsafe fn dots_avx2(&self, u: &[f64], out: &mut [f64]) {
         use std::arch::x86_64::{
-            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute4x64_pd, _mm256_set1_pd,
-            _mm256_setzero_pd, _mm256_storeu_pd,
+            _mm256_add_pd, _mm256_broadcast_sd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd,
+            _mm256_storeu_pd,
         };
         for (g, rows) in self.groups.iter().enumerate() {
             let n = rows.len().min(u.len());
-            let quads = n / 4 * 4;
-            let z = _mm256_setzero_pd();
-            let mut acc = [z; 4];
-            let (pr, pu) = (rows.as_ptr(), u.as_ptr());
-            for j0 in (0..quads).step_by(4) {
-                // SAFETY: j0 + 3 < quads <= the lengths of u and rows (entries of 4).
-                unsafe {
-                    let x = _mm256_loadu_pd(pu.add(j0));
-                    let r = |k: usize| _mm256_loadu_pd((*pr.add(j0 + k)).as_ptr());
-                    acc[0] = _mm256_add_pd(
-                        acc[0],
-                        _mm256_mul_pd(r(0), _mm256_permute4x64_pd::<0x00>(x)),
-                    );
-                    acc[1] = _mm256_add_pd(
-                        acc[1],
-                        _mm256_mul_pd(r(1), _mm256_permute4x64_pd::<0x55>(x)),
-                    );
-                    acc[2] = _mm256_add_pd(
-                        acc[2],
-                        _mm256_mul_pd(r(2), _mm256_permute4x64_pd::<0xAA>(x)),
-                    );
-                    acc[3] = _mm256_add_pd(
-                        acc[3],
-                        _mm256_mul_pd(r(3), _mm256_permute4x64_pd::<0xFF>(x)),
+            let q = n / 4 * 4;
+            let mut acc = [_mm256_setzero_pd(); 4];
+            // SAFETY (the loads): an entry of `rows` holds 4 values.
+            let ld = |r: &[f64; 4]| unsafe { _mm256_loadu_pd(r.as_ptr()) };
+            for (r4, x4) in rows[..q].chunks_exact(4).zip(u[..q].chunks_exact(4)) {
+                for k in 0..4 {
+                    acc[k] = _mm256_add_pd(
+                        acc[k],
+                        _mm256_mul_pd(ld(&r4[k]), _mm256_broadcast_sd(&x4[k])),
                     );
                 }
             }
-            for j in quads..n {
-                // SAFETY: j < n <= the length of rows; an entry holds 4 values.
-                let r = unsafe { _mm256_loadu_pd(rows.get_unchecked(j).as_ptr()) };
-                acc[j % 4] = _mm256_add_pd(acc[j % 4], _mm256_mul_pd(r, _mm256_set1_pd(u[j])));
+            // mode q + k goes to the sums k = (q + k) mod 4
+            for (k, (r, x)) in rows[q..n].iter().zip(&u[q..n]).enumerate() {
+                acc[k] = _mm256_add_pd(acc[k], _mm256_mul_pd(ld(r), _mm256_broadcast_sd(x)));
             }
             let mut s = [[0.0f64; 4]; 4];
             for (si, ai) in s.iter_mut().zip(&acc) {
