@@ -350,6 +350,12 @@ fn amplitude(kind: Kind, mp: &ModeMap, x0: f64, v: f64) -> f64 {
     }
 }
 
+/// `(a, b)` of `Im C = a x0 + b v` for an oscillating mode with eigenvalues `lr +- i li`
+/// (module doc: `Im C = (x0 Re lambda - x1) / Im lambda`, `x1 = uu x0 + uv v`).
+fn im_c_form(lr: f64, li: f64, mp: &ModeMap) -> (f64, f64) {
+    ((lr - mp.uu) / li, -mp.uv / li)
+}
+
 /// The cubic Hermite interpolant `((a t + b) t + d0) t + y0` of values `y0`, `y1` and
 /// derivatives (per unit `t`) `d0`, `d1`: its `(a, b)`.
 fn hermite_ab(y0: f64, d0: f64, y1: f64, d1: f64) -> (f64, f64) {
@@ -423,7 +429,7 @@ impl StretchForm {
         for j in 0..nm {
             match kind[j] {
                 Kind::Osc { lr, li, curv } => {
-                    (f.ia[j], f.ib[j]) = ((lr - maps[j].uu) / li, -maps[j].uv / li);
+                    (f.ia[j], f.ib[j]) = im_c_form(lr, li, &maps[j]);
                     if j < nl {
                         f.ce[j] = curv * curv / 384.0;
                     } else {
@@ -577,7 +583,7 @@ impl HighBlocks {
                 let mp = &maps[j];
                 let rho = (mp.uu * mp.vv - mp.uv * mp.vu).sqrt();
                 lnl.push((rho.ln(), li.atan2(lr), rho));
-                ab.push(((lr - mp.uu) / li, -mp.uv / li));
+                ab.push(im_c_form(lr, li, mp));
                 lam.push((lr, li));
             }
         }
@@ -1156,8 +1162,8 @@ impl Refiner {
             return (f64::INFINITY, f64::NEG_INFINITY);
         }
         let mf = m as f64;
-        let ((ya, da, ea), (yb, db, eb)) = (self.la[p], self.lb[p]);
-        let rest = self.bound_high(p, m, sa, sb, ea, eb);
+        let ((ya, da, _), (yb, db, _)) = (self.la[p], self.lb[p]);
+        let rest = self.bound_high(p, m, sa, sb);
         if let Some((max, min)) = within {
             let s = (4.0 / 27.0) * mf * (da.abs() + db.abs());
             let (hi, lo) = (ya.max(yb) + s + rest.0, ya.min(yb) - s + rest.1);
@@ -1171,9 +1177,9 @@ impl Refiner {
 
     /// The terms of [`Refiner::bound`] beyond the low part's cubic: its remainder, the high
     /// part's bound and the margin (`+` for the upper bound, `-` for the lower).
-    fn bound_high(&self, p: usize, m: u64, sa: f64, sb: f64, ea: f64, eb: f64) -> (f64, f64) {
+    fn bound_high(&self, p: usize, m: u64, sa: f64, sb: f64) -> (f64, f64) {
         let mf = m as f64;
-        let (ya, yb) = (self.la[p].0, self.lb[p].0);
+        let ((ya, _, ea), (yb, _, eb)) = (self.la[p], self.lb[p]);
         let e = self.el[p] * mf.powi(4);
         let (ha, hb) = (sa - ya, sb - yb);
         // |Re sum_H r_j C_j lambda_j^q| <= sum_B g_B min(|S_B(a)| + q W_B,
