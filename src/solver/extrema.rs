@@ -76,17 +76,21 @@
 //!   start from the state at the start of its stretch by powers `G^(2^l)` of the one-step
 //!   map and stepped over the interval, which gives the low part exactly at every step.
 //!   Only the steps whose bound (exact low part plus the high part's bound there) still
-//!   beats a probe's extremum are evaluated exactly, for those probes: the whole state is
-//!   rebuilt at the first; the one whose bound exceeds its probe's extremum most (relative to
-//!   the range) is evaluated first, from a copy advanced by the powers, and the others only if
-//!   their bound still beats the extrema it may have raised, the state advanced from one to
-//!   the next (on the main job 2,775 steps instead of 10,601 in step order).
+//!   beats a probe's extremum are evaluated exactly, for those probes: the one whose bound
+//!   exceeds its probe's extremum most (relative to the range) first, and the others only if
+//!   their bound still beats the extrema it may have raised (on the main job 2,775 steps
+//!   instead of 10,601 in step order). A value comes from the modes' complex phasors
+//!   (`super::phasor`): `C_j` at the stretch start, moved to an anchor at or before the
+//!   first candidate step by one product per digit of the offset (base 32), and then one
+//!   pass `sum_j r_j Re(C_j lambda_j^q)` per probe and step, `q < 32`; no state is advanced
+//!   (the modes that are no phasor, such as the rigid-body one, by their maps' powers).
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
 //!   relative margin). An interval that crosses a period boundary is refined at once.
-//!   [`verify_extrema_bounds`] makes every interval refined at every step and each step
-//!   checked against the interval's bound, its per-step bound and its Hermite pre-check
-//!   bound (`RunStats::extrema_bound_checks`, `extrema_bound_violations`; `tests/extrema.rs`).
+//!   [`verify_extrema_bounds`] makes every interval refined at every step (the state
+//!   stepped) and each step checked against the interval's bound, its per-step bound, its
+//!   Hermite pre-check bound and the phasors' value (to the rounding margin)
+//!   (`RunStats::extrema_bound_checks`, `extrema_bound_violations`; `tests/extrema.rs`).
 //!
 //! The stress envelope along the string is in `super::envelope`.
 
@@ -94,6 +98,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::driver::dot4;
 use super::extrema_kernels::{block_sum, BlockRows, LowForms, BLOCK};
+use super::phasor::{eigenvalue, Phasors};
 
 /// Per-probe extrema of one blow period (the `/extrema` message).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -223,40 +228,6 @@ impl Maps {
     #[target_feature(enable = "avx2")]
     unsafe fn apply_avx2(&self, u: &mut [f64], v: &mut [f64]) {
         self.apply_body(u, v);
-    }
-
-    /// [`Maps::apply`] from `(u, v)` into `(xu, xv)` (the same operations, so the same bits).
-    fn apply_into(&self, u: &[f64], v: &[f64], xu: &mut [f64], xv: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 is present (checked at run time); the function touches only slices.
-            unsafe { self.apply_into_avx2(u, v, xu, xv) };
-            return;
-        }
-        self.apply_into_body(u, v, xu, xv);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn apply_into_avx2(&self, u: &[f64], v: &[f64], xu: &mut [f64], xv: &mut [f64]) {
-        self.apply_into_body(u, v, xu, xv);
-    }
-
-    #[inline(always)]
-    fn apply_into_body(&self, u: &[f64], v: &[f64], xu: &mut [f64], xv: &mut [f64]) {
-        let [a, b, c, d, e, f] = &self.c;
-        let it = xu.iter_mut().zip(xv.iter_mut()).zip(u.iter().zip(v));
-        if self.unloaded {
-            for (j, ((xu, xv), (&x, &y))) in it.enumerate() {
-                *xu = a[j] * x + b[j] * y;
-                *xv = d[j] * x + e[j] * y;
-            }
-            return;
-        }
-        for (j, ((xu, xv), (&x, &y))) in it.enumerate() {
-            *xu = a[j] * x + b[j] * y + c[j];
-            *xv = d[j] * x + e[j] * y + f[j];
-        }
     }
 
     #[inline(always)]
@@ -666,6 +637,72 @@ const CANDS: usize = 4096;
 const PH_SLOTS: usize = 1024;
 const PH_BYTES: usize = 4 << 20;
 
+/// The exact evaluation of single steps of the open stretch ([`Phasors`]).
+#[derive(Debug, Clone)]
+struct StepPhasors {
+    /// The power tables of the modes that are phasors (oscillating; `(vv - uu) / (2 li)`
+    /// and `-uv / li` of their `Im C` in `ca`, `cb`), the modes that are not (`other`: by
+    /// their maps' powers), and per probe `sum r_j u_eq,j` over the phasors.
+    tab: Phasors,
+    ca: Vec<f64>,
+    cb: Vec<f64>,
+    other: Vec<usize>,
+    eq: Vec<f64>,
+    /// `C` at the open stretch's start (valid when `c_ok`), and `D = C lambda^(a - s)` at
+    /// the anchor `a`.
+    c_ok: bool,
+    cre: Vec<f64>,
+    cim: Vec<f64>,
+    anchor: Option<u64>,
+    dre: Vec<f64>,
+    dim: Vec<f64>,
+}
+
+impl StepPhasors {
+    /// The phasors are the oscillating modes whose eigenvalue is well defined without
+    /// cancellation ([`eigenvalue`]).
+    fn new(maps: &[ModeMap], kind: &[Kind], ueq: &[f64], rows: &[Vec<f64>]) -> Self {
+        let nm = maps.len();
+        let lam: Vec<Option<(f64, f64)>> = (0..nm)
+            .map(|j| match kind[j] {
+                Kind::Osc { .. } => {
+                    let mp = &maps[j];
+                    eigenvalue(mp.uu, mp.uv, mp.vu, mp.vv)
+                }
+                _ => None,
+            })
+            .collect();
+        let (ca, cb): (Vec<f64>, Vec<f64>) = (0..nm)
+            .map(|j| match lam[j] {
+                Some((_, li)) => (0.5 * (maps[j].vv - maps[j].uu) / li, -maps[j].uv / li),
+                None => (0.0, 0.0),
+            })
+            .unzip();
+        let eq = rows
+            .iter()
+            .map(|r| {
+                (0..nm)
+                    .filter(|&j| lam[j].is_some())
+                    .map(|j| r[j] * ueq[j])
+                    .sum()
+            })
+            .collect();
+        StepPhasors {
+            tab: Phasors::new(&lam, LEVELS),
+            ca,
+            cb,
+            other: (0..nm).filter(|&j| lam[j].is_none()).collect(),
+            eq,
+            c_ok: false,
+            cre: vec![0.0; nm],
+            cim: vec![0.0; nm],
+            anchor: None,
+            dre: vec![0.0; nm],
+            dim: vec![0.0; nm],
+        }
+    }
+}
+
 /// Refinement machinery of the modal engine.
 #[derive(Debug, Clone)]
 struct Refiner {
@@ -784,10 +821,10 @@ struct Refiner {
     /// Values of a crossing interval, `max_jump x probes`.
     vals: Vec<f64>,
     /// The low part at each candidate step of the interval being refined, per probe
-    /// (`max_jump x probes`), and a state to evaluate its most promising step first.
+    /// (`max_jump x probes`).
     cyl: Vec<f64>,
-    xu: Vec<f64>,
-    xv: Vec<f64>,
+    /// The exact evaluation of single steps.
+    sp: StepPhasors,
     verify: bool,
     checks: u64,
     violations: u64,
@@ -872,7 +909,9 @@ impl Refiner {
             pow = pow.iter().map(|a| a.then(a)).collect();
             levels.push(Maps::new(&pow));
         }
+        let sp = StepPhasors::new(&maps, &kind, &ueq, &rows);
         Refiner {
+            sp,
             rows,
             maps,
             levels,
@@ -942,8 +981,6 @@ impl Refiner {
             cmask: vec![false; max_jump as usize * probes],
             vals: vec![0.0; max_jump as usize * probes],
             cyl: vec![0.0; max_jump as usize * probes],
-            xu: vec![0.0; nm],
-            xv: vec![0.0; nm],
             verify: VERIFY.load(Ordering::Relaxed),
             checks: 0,
             violations: 0,
@@ -958,6 +995,8 @@ impl Refiner {
         self.st_v.copy_from_slice(v);
         self.w_step = None;
         self.l_step = None;
+        self.sp.c_ok = false;
+        self.sp.anchor = None;
         self.bl_step.fill(None);
         let base = self.maps.as_slice();
         // Per mode: the Hermite remainder (low), amplitude and chord terms (high), the scale of
@@ -1294,19 +1333,86 @@ impl Refiner {
         self.w_step = Some(step);
         advance(&self.levels, &mut self.wu, &mut self.wv, d);
     }
+
+    /// The phasors `D` at `step` of the open stretch: forward from the anchor when that is
+    /// not later and takes no more products, else from `C` at the stretch start.
+    fn anchor(&mut self, step: u64) {
+        let s = self.st_step;
+        debug_assert!(step >= s, "anchor {step} before the stretch start {s}");
+        let sp = &mut self.sp;
+        if !sp.c_ok {
+            for j in 0..sp.cre.len() {
+                let x0 = self.st_u[j] - self.ueq[j];
+                // zero for a mode that is no phasor (its coefficients are 0; a phasor's
+                // -uv / li is not)
+                sp.cre[j] = if sp.cb[j] != 0.0 { x0 } else { 0.0 };
+                sp.cim[j] = sp.ca[j] * x0 + sp.cb[j] * self.st_v[j];
+            }
+            sp.c_ok = true;
+            sp.anchor = None;
+        }
+        let from_start = sp.tab.products(step - s);
+        match sp.anchor {
+            Some(a) if a == step => return,
+            Some(a) if a < step && sp.tab.products(step - a) <= from_start => {
+                sp.tab.rotate(&mut sp.dre, &mut sp.dim, step - a);
+            }
+            _ => {
+                sp.dre.copy_from_slice(&sp.cre);
+                sp.dim.copy_from_slice(&sp.cim);
+                sp.tab.rotate(&mut sp.dre, &mut sp.dim, step - s);
+            }
+        }
+        sp.anchor = Some(step);
+    }
+
+    /// Whether the anchor covers the steps `first..=last` (they lie within its consecutive
+    /// powers).
+    fn anchored(&self, first: u64, last: u64) -> bool {
+        let sp = &self.sp;
+        matches!(sp.anchor, Some(a) if sp.c_ok && a <= first && last - a < sp.tab.near() as u64)
+    }
+
+    /// The exact stress of probe `p` at `step` of the open stretch (module doc of
+    /// [`Phasors`]): from the anchor when `step` is within its consecutive powers, else the
+    /// anchor moves to `step`; the modes that are no phasor by their maps' powers from the
+    /// stretch start.
+    fn stress_at(&mut self, p: usize, step: u64) -> f64 {
+        if !self.anchored(step, step) {
+            self.anchor(step);
+        }
+        let sp = &self.sp;
+        let q = step - sp.anchor.expect("anchored");
+        let r = &self.rows[p];
+        let mut x = sp.eq[p] + sp.tab.stress(r, &sp.dre, &sp.dim, q as usize);
+        let d = step - self.st_step;
+        for &j in &sp.other {
+            if r[j] != 0.0 {
+                x += r[j] * mode_u(&self.levels, j, self.st_u[j], self.st_v[j], d);
+            }
+        }
+        x
+    }
 }
 
-/// `(u, v)` advanced by `d >= 1` force-free steps into `(xu, xv)` ([`advance`]; the first
-/// level applied reads `(u, v)` and writes `(xu, xv)`, no copy).
-fn advance_into(levels: &[Maps], from: (&[f64], &[f64]), to: (&mut [f64], &mut [f64]), d: u64) {
-    let (xu, xv) = to;
-    let l0 = if d >= 1 << (LEVELS - 1) {
-        LEVELS - 1
-    } else {
-        d.trailing_zeros() as usize
+/// Mode `j`'s displacement `d` force-free steps after `(u, v)`, by its maps' powers in the
+/// order of [`advance`].
+fn mode_u(levels: &[Maps], j: usize, mut u: f64, mut v: f64, mut d: u64) -> f64 {
+    let top = LEVELS - 1;
+    let one = |l: &Maps, u: f64, v: f64| {
+        let [a, b, c, e, f, g] = &l.c;
+        (a[j] * u + b[j] * v + c[j], e[j] * u + f[j] * v + g[j])
     };
-    levels[l0].apply_into(from.0, from.1, xu, xv);
-    advance(levels, xu, xv, d - (1 << l0));
+    while d >= 1 << top {
+        (u, v) = one(&levels[top], u, v);
+        d -= 1 << top;
+    }
+    for (l, level) in levels.iter().enumerate().take(top) {
+        if (d >> l) & 1 == 1 {
+            (u, v) = one(level, u, v);
+        }
+    }
+    u
 }
 
 /// Advances `(u, v)` (the leading modes, as long as `u`) by `d` force-free steps: one level
@@ -1768,10 +1874,14 @@ impl ExtremaTracker {
             return;
         }
         // The most promising candidate first (largest excess of its bound over the extrema,
-        // relative to the probe's range): from the state at the first candidate, a copy
-        // advanced by powers of the map. The others are then checked against the extrema it
-        // may have raised.
-        r.rebuild(step + r.csteps[0]);
+        // relative to the probe's range), then the others that can still beat the extrema it
+        // may have raised. Each from the phasors anchored at or before the first candidate
+        // (moved there unless the anchor covers every candidate): one pass per probe and step,
+        // no state advanced.
+        let (first, last) = (step + r.csteps[0], step + r.csteps[count - 1]);
+        if !r.anchored(first, last) {
+            r.anchor(first);
+        }
         let mut evaluated = 0;
         if count > 1 {
             let mut best = (f64::NEG_INFINITY, 0);
@@ -1787,22 +1897,10 @@ impl ExtremaTracker {
                 }
             }
             let kb = best.1;
-            let d = r.csteps[kb] - r.csteps[0];
-            if d > 0 {
-                let Refiner {
-                    levels,
-                    wu,
-                    wv,
-                    xu,
-                    xv,
-                    ..
-                } = &mut r;
-                advance_into(levels, (wu, wv), (xu, xv), d);
-            }
             let t = (step + r.csteps[kb]) as f64 * self.dt;
             for p in 0..np {
                 if r.cmask[kb * np + p] {
-                    let x = dot4(&r.rows[p], if d > 0 { &r.xu } else { &r.wu });
+                    let x = r.stress_at(p, step + r.csteps[kb]);
                     self.update(p, t, x);
                     r.cmask[kb * np + p] = false;
                 }
@@ -1811,14 +1909,13 @@ impl ExtremaTracker {
             // the candidates that can still beat the (raised) extrema
             count = r.filter_candidates(count, &self.cur);
         }
-        // the exact values at those steps alone: the full state advanced from one to the next
+        // the exact values at those steps alone
         for k in 0..count {
             let q = r.csteps[k];
-            r.rebuild(step + q);
             let t = (step + q) as f64 * self.dt;
             for p in 0..np {
                 if r.cmask[k * np + p] {
-                    let x = dot4(&r.rows[p], &r.wu);
+                    let x = r.stress_at(p, step + q);
                     self.update(p, t, x);
                 }
             }
@@ -1860,6 +1957,11 @@ impl ExtremaTracker {
                 }
                 let x = dot4(&r.rows[p], &r.wu);
                 if r.verify {
+                    // the phasors' value at the step (the refinement's) against the stepped
+                    let xp = r.stress_at(p, step + q);
+                    r.checks += 1;
+                    let agree = (xp - x).abs() <= r.margin[p];
+                    r.violations += u64::from(!agree);
                     let (hi, lo) = (r.c_hi[i * np + p], r.c_lo[i * np + p]);
                     let yl = dot4(&r.rows[p][..r.nl], &r.wu[..r.nl]);
                     let (sh, sl) = r.step_bound(p, q, yl);

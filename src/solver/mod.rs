@@ -42,6 +42,7 @@ mod extrema_kernels;
 pub(crate) mod field_dct;
 mod jump;
 mod kernels;
+mod phasor;
 pub mod stepper;
 pub mod tridiag;
 
