@@ -9,10 +9,12 @@
 //! time); both round every product and every addition in the same order (no fused multiply-add),
 //! so they give identical bits and the wider registers only change the speed.
 
-const LANES: usize = 16;
+/// The partial sums of a dot (lane `i mod 16`; also `super::phasor`'s stress pass).
+pub(super) const LANES: usize = 16;
 
+/// The partial sums added pairwise (`l + 8`, then `l + 4`, ...).
 #[inline(always)]
-fn reduce(p: &[f64; LANES]) -> f64 {
+pub(super) fn reduce(p: &[f64; LANES]) -> f64 {
     let mut w = *p;
     let mut half = LANES / 2;
     while half > 0 {

@@ -80,10 +80,11 @@
 //!   exceeds its probe's extremum most (relative to the range) first, and the others only if
 //!   their bound still beats the extrema it may have raised (on the main job 2,775 steps
 //!   instead of 10,601 in step order). A value comes from the modes' complex phasors
-//!   (`super::phasor`): `C_j` at the stretch start, moved to an anchor at or before the
-//!   first candidate step by one product per digit of the offset (base 32), and then one
-//!   pass `sum_j r_j Re(C_j lambda_j^q)` per probe and step, `q < 32`; no state is advanced
-//!   (the modes that are no phasor, such as the rigid-body one, by their maps' powers).
+//!   (`super::phasor`): `C_j` at the stretch start, moved to `D_j = C_j lambda_j^a` at an
+//!   anchor `a` at or before the first candidate step by one product per digit of the offset
+//!   (base 32), and then one pass `sum_j r_j Re(D_j lambda_j^q)` per probe and step `a + q`,
+//!   `q < 32`; no state is advanced (the modes that are no phasor, such as the rigid-body one,
+//!   by their maps' powers).
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
 //!   relative margin). An interval that crosses a period boundary is refined at once.

@@ -10,21 +10,21 @@
 //! of the phase after thousands of steps. `C = x0 + i (x0 (vv - uu) / 2 - uv v) / li` from
 //! `x0 = u - u_eq` and the velocity `v` (then `Re C = x0`, `Re(C lambda) = uu x0 + uv v`).
 //!
-//! The tables hold per mode `lambda^(2^l)` (`l < levels`, by squaring) and `lambda^q`
-//! (`q < near`, by products). A phasor `D = C lambda^a` of step `a` (the anchor) moves to a
-//! later step `b` by one complex product per set bit of `b - a` (a pass over the modes per
-//! bit), and the stress of a probe with stress row `r` at `a + q`, `q < near`, is one pass
-//! `sum_j r_j Re(D_j lambda_j^q)` that reads two table rows, `D` and `r` and writes nothing:
-//! the refinement advances no state from step to step. The rounding of the powers grows like
-//! `n eps` after `n` steps (the powers of the one-step maps, which the advancing of a state
-//! uses, round the same way).
-//!
-//! Modes that are no phasor (rigid-body, overdamped) have zero entries; the caller adds them.
-//! The passes are compiled for the baseline and with AVX2 (chosen at run time) from one body
-//! without fused multiply-adds: both builds give the same bits.
+//! The tables hold per mode `lambda^(k 32^i)` for the three base-32 digits `i` of an offset
+//! (`k < 32`; digit 0's rows are the consecutive powers) and the squares `lambda^(2^l)` above
+//! them (`15 <= l < levels`). A phasor `D = C lambda^a` of step `a` (the anchor) moves to
+//! another step `b` by one complex product per nonzero digit of `b - a` (and per set bit above
+//! them; a pass over the modes each), and the stress of a probe with stress row `r` at
+//! `a + q`, `q < 32`, is one pass `sum_j r_j Re(D_j lambda_j^q)` that reads two table rows, `D`
+//! and `r` and writes nothing: the refinement advances no state from step to step. The
+//! rounding of the powers grows like `n eps` after `n` steps (the powers of the one-step maps,
+//! which the advancing of a state uses, round the same way).
 
-/// Partial sums of the stress pass (lane `j mod 16`, reduced pairwise, then the tail).
-const LANES: usize = 16;
+//! Modes that are no phasor (rigid-body, overdamped) have zero entries; the caller adds them.
+//! Each pass has a baseline body and an AVX2 build (chosen at run time) of the same operations
+//! in the same order, without fused multiply-adds: both builds give the same bits.
+
+use super::dots::{reduce, LANES};
 
 /// The eigenvalue `(lr, li)`, `li > 0`, of a one-step map `[[uu, uv], [vu, vv]]` with complex
 /// eigenvalues, computed without cancellation (module doc); `None` when `li² <= 0`.
@@ -225,11 +225,24 @@ unsafe fn stress_avx2(r: &[f64], re: &[f64], im: &[f64], pr: &[f64], pi: &[f64])
         // SAFETY: `w` has 16 elements; 4 k + 3 < 16.
         unsafe { _mm256_storeu_pd(w.as_mut_ptr().add(4 * k), *c) };
     }
+    reduce(&w) + stress_tail(r, re, im, pr, pi, lanes..n)
+}
+
+/// The terms of the stress pass beyond the last full set of lanes, added in order.
+#[inline(always)]
+fn stress_tail(
+    r: &[f64],
+    re: &[f64],
+    im: &[f64],
+    pr: &[f64],
+    pi: &[f64],
+    js: std::ops::Range<usize>,
+) -> f64 {
     let mut tail = 0.0;
-    for j in lanes..n {
+    for j in js {
         tail += r[j] * (re[j] * pr[j] - im[j] * pi[j]);
     }
-    reduce(&mut w) + tail
+    tail
 }
 
 #[inline(always)]
@@ -254,24 +267,7 @@ fn stress_body(r: &[f64], re: &[f64], im: &[f64], pr: &[f64], pi: &[f64]) -> f64
             acc[l] += w[l] * (a[l] * c[l] - b[l] * d[l]);
         }
     }
-    let mut tail = 0.0;
-    for j in lanes..n {
-        tail += r[j] * (re[j] * pr[j] - im[j] * pi[j]);
-    }
-    reduce(&mut acc) + tail
-}
-
-/// The sixteen partial sums added pairwise (`l + 8`, then `l + 4`, ...).
-#[inline(always)]
-fn reduce(w: &mut [f64; LANES]) -> f64 {
-    let mut half = LANES / 2;
-    while half > 0 {
-        for l in 0..half {
-            w[l] += w[l + half];
-        }
-        half /= 2;
-    }
-    w[0]
+    reduce(&acc) + stress_tail(r, re, im, pr, pi, lanes..n)
 }
 
 #[cfg(test)]
