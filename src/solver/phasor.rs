@@ -192,12 +192,7 @@ unsafe fn stress_avx2(r: &[f64], re: &[f64], im: &[f64], pr: &[f64], pi: &[f64])
         _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd,
         _mm256_sub_pd,
     };
-    let n = r
-        .len()
-        .min(re.len())
-        .min(im.len())
-        .min(pr.len())
-        .min(pi.len());
+    let n = common_len(&[r, re, im, pr, pi]);
     let lanes = n / LANES * LANES;
     let mut acc = [_mm256_setzero_pd(); 4];
     let p = [
@@ -228,6 +223,12 @@ unsafe fn stress_avx2(r: &[f64], re: &[f64], im: &[f64], pr: &[f64], pi: &[f64])
     reduce(&w) + stress_tail(r, re, im, pr, pi, lanes..n)
 }
 
+/// The length the stress pass covers: the shortest of its slices.
+#[inline(always)]
+fn common_len(s: &[&[f64]; 5]) -> usize {
+    s.iter().map(|x| x.len()).min().unwrap_or(0)
+}
+
 /// The terms of the stress pass beyond the last full set of lanes, added in order.
 #[inline(always)]
 fn stress_tail(
@@ -247,12 +248,7 @@ fn stress_tail(
 
 #[inline(always)]
 fn stress_body(r: &[f64], re: &[f64], im: &[f64], pr: &[f64], pi: &[f64]) -> f64 {
-    let n = r
-        .len()
-        .min(re.len())
-        .min(im.len())
-        .min(pr.len())
-        .min(pi.len());
+    let n = common_len(&[r, re, im, pr, pi]);
     let (r, re, im, pr, pi) = (&r[..n], &re[..n], &im[..n], &pr[..n], &pi[..n]);
     let lanes = n / LANES * LANES;
     let mut acc = [0.0f64; LANES];
