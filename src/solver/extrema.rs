@@ -16,7 +16,15 @@
 //!   `u_i = u_eq + Re(C_j lambda^i)`, `u_eq = f_j / k_j`, and `g_j(s) = u_eq + Re(C_j lambda^s)`
 //!   interpolates it for real `s`, with `|d^n g_j / ds^n| <= |C_j| |ln lambda|^n`,
 //!   `|ln lambda|² = ln² rho + theta²`. `|C_j|` only decays while the force is zero
-//!   (`rho <= 1`), so `|C_j|` at the start of a force-free stretch bounds it over the stretch.
+//!   (`rho <= 1`): `|C_j(s + n)| = |C_j(s)| rho_j^n` (with real eigenvalues `|A| l1^n + |B|
+//!   l2^n <= (|A| + |B|) max |l|^n`), so `|C_j|` at the start of a force-free stretch bounds
+//!   it over the stretch, and `|C_j| rho_j^n` from `n` steps in on. Every sum of `|r_j|
+//!   |C_j|` below (`E_L`, `A`, `D_H`, `W_B`) is taken at the stretch start per group of
+//!   consecutive modes (4 in the low part, 12 in the high) and decayed with the group's
+//!   largest `rho` ([`DECAY_EVERY`] sample strides apart, at a jump's start; each listed
+//!   interval keeps the sums of its start): with modal damping 0.001 a high mode's
+//!   amplitude falls by `e^-0.24` to `e^-1.4` every 1,000 steps, and the block sums of the
+//!   main job cost half as much (cachegrind).
 //!   The probe stress `sigma = sum_j r_j u_j` (`r`: the probe's stress row) is split at the
 //!   first mode with `M |ln lambda| >= 4.4` into a low part `L` and a high part `H`:
 //!   - `L`: the cubic Hermite interpolant of `sigma_L` from its values and its `s`-derivatives
@@ -78,8 +86,8 @@
 //!   Only the steps whose bound (exact low part plus the high part's bound there) still
 //!   beats a probe's extremum are evaluated exactly, for those probes: the one whose bound
 //!   exceeds its probe's extremum most (relative to the range) first, and the others only if
-//!   their bound still beats the extrema it may have raised (on the main job 2,775 steps
-//!   instead of 10,601 in step order). A value comes from the modes' complex phasors
+//!   their bound still beats the extrema it may have raised (on the main job 1,532 steps,
+//!   2,775 without the decay, 10,601 in step order without it). A value comes from the modes' complex phasors
 //!   (`super::phasor`): `C_j` at the stretch start, moved to `D_j = C_j lambda_j^a` at an
 //!   anchor `a` at or before the first candidate step by one product per digit of the offset
 //!   (base 32), and then one pass `sum_j r_j Re(D_j lambda_j^q)` per probe and step `a + q`,
@@ -480,6 +488,12 @@ struct Ends {
     eb: f64,
     pa: u32,
     pb: u32,
+    /// The probe's `E_L / m^4`, `sum_H |r| |C|`, `D_H` and `bd` decayed to the interval's
+    /// start ([`Refiner::decay_to`]).
+    el: f64,
+    ah: f64,
+    dh: f64,
+    bd: f64,
 }
 
 /// No phasor slot.
@@ -498,6 +512,10 @@ impl Default for Ends {
             eb: f64::INFINITY,
             pa: NO_SLOT,
             pb: NO_SLOT,
+            el: f64::INFINITY,
+            ah: f64::INFINITY,
+            dh: f64::INFINITY,
+            bd: f64::INFINITY,
         }
     }
 }
@@ -630,6 +648,50 @@ impl HighBlocks {
 
 /// Powers `G^(2^l)` kept, `l < LEVELS` (longer offsets apply the top one repeatedly).
 const LEVELS: usize = 21;
+/// The amplitudes' decay is taken anew at a jump's start this many sample strides after the
+/// last time (module doc).
+const DECAY_EVERY: u64 = 8;
+/// Groups of modes of the decay, in the low part and in the high part.
+const DECAY_GROUPS: (usize, usize) = (4, 12);
+
+/// Contiguous groups of modes for the decay of the amplitudes (at most
+/// [`DECAY_GROUPS`] in the low part `0..nl` and in the high part), as boundaries, with the
+/// largest `ln |lambda|` of each group (<= 0; 0 for a mode without decay).
+fn decay_groups(maps: &[ModeMap], kind: &[Kind], nl: usize) -> (Vec<usize>, Vec<f64>) {
+    let nm = maps.len();
+    let ln_rho = |j: usize| -> f64 {
+        let mp = &maps[j];
+        let rho = match kind[j] {
+            Kind::Osc { lr, li, .. } => (mp.uu * mp.vv - mp.uv * mp.vu).sqrt().max(lr.hypot(li)),
+            Kind::Real { l1, l2 } => l1.abs().max(l2.abs()),
+            Kind::Rigid | Kind::Unbounded => 1.0,
+        };
+        // (rounded towards no decay)
+        let l = rho.ln();
+        if l.is_nan() {
+            0.0
+        } else {
+            (l * (1.0 - 1e-9)).min(0.0)
+        }
+    };
+    let mut grp = vec![0];
+    let mut lnr = Vec::new();
+    for (j0, j1, n) in [(0, nl, DECAY_GROUPS.0), (nl, nm, DECAY_GROUPS.1)] {
+        if j1 <= j0 {
+            continue;
+        }
+        let size = (j1 - j0).div_ceil(n);
+        let mut a = j0;
+        while a < j1 {
+            let b = (a + size).min(j1);
+            lnr.push((a..b).map(ln_rho).fold(f64::NEG_INFINITY, f64::max));
+            grp.push(b);
+            a = b;
+        }
+    }
+    (grp, lnr)
+}
+
 /// Intervals listed per period before an early flush.
 const CANDS: usize = 4096;
 /// Phasor slots kept between flushes, and their largest size in bytes (the main job takes
@@ -704,6 +766,46 @@ impl StepPhasors {
     }
 }
 
+/// The amplitudes' decay over a stretch (module doc): contiguous groups of modes
+/// `grp[g]..grp[g + 1]` (the low and the high modes apart), `lnr[g]` the largest `ln
+/// |lambda|` of a group (its slowest decay, <= 0), and per probe, term and group the sums of
+/// `|r_j| t_j` at the stretch start (`gsum[(4 p + t) ng + g]`, terms `E_L`, `A`, `D_H`,
+/// `bd`). [`Refiner`]'s `el`, `ah`, `dh`, `bd` hold these decayed to `step`, the start of a
+/// jump (valid for every later step; each listed interval keeps those of its start in its
+/// [`Ends`], since it is refined after later decays); `el0`, `ah0`, `dh0`, `bd0` are their
+/// values at the stretch start (a decayed value never exceeds them; `el0` is infinite when
+/// the probe has no bound). `fac`: scratch of the group factors.
+#[derive(Debug, Clone)]
+struct Decay {
+    grp: Vec<usize>,
+    lnr: Vec<f64>,
+    gsum: Vec<f64>,
+    fac: Vec<f64>,
+    el0: Vec<f64>,
+    ah0: Vec<f64>,
+    dh0: Vec<f64>,
+    bd0: Vec<f64>,
+    step: u64,
+}
+
+impl Decay {
+    fn new(maps: &[ModeMap], kind: &[Kind], nl: usize, probes: usize) -> Self {
+        let (grp, lnr) = decay_groups(maps, kind, nl);
+        let ng = lnr.len();
+        Decay {
+            gsum: vec![0.0; 4 * probes * ng],
+            fac: vec![0.0; ng],
+            grp,
+            lnr,
+            el0: vec![0.0; probes],
+            ah0: vec![0.0; probes],
+            dh0: vec![0.0; probes],
+            bd0: vec![0.0; probes],
+            step: 0,
+        }
+    }
+}
+
 /// Refinement machinery of the modal engine.
 #[derive(Debug, Clone)]
 struct Refiner {
@@ -768,6 +870,8 @@ struct Refiner {
     /// `sum_B g_B |S_B|` there (it bounds them later: `|S_B(s + q)| <= |S_B(s)| + q W_B`).
     bl_step: Vec<Option<u64>>,
     bl_val: Vec<f64>,
+    /// `bd` when they were taken (valid from that step on).
+    bl_bd: Vec<f64>,
     /// Per probe: the previous period's extrema pulled 10 % into their range, a hint of
     /// where this period's will be (it only decides where block sums are worth taking).
     hint_max: Vec<f64>,
@@ -784,6 +888,9 @@ struct Refiner {
     ah: Vec<f64>,
     dh: Vec<f64>,
     margin: Vec<f64>,
+    /// The amplitudes' decay over the stretch: `el`, `ah`, `dh`, `bd` hold the sums decayed
+    /// to `dec.step`.
+    dec: Decay,
     /// Whether a stretch is open (its bounds and start state valid).
     open: bool,
     st_step: u64,
@@ -912,7 +1019,9 @@ impl Refiner {
         }
         let sp = StepPhasors::new(&maps, &kind, &ueq, &rows);
         Refiner {
+            dec: Decay::new(&maps, &kind, nl, probes),
             sp,
+            bl_bd: vec![0.0; probes],
             rows,
             maps,
             levels,
@@ -1069,7 +1178,49 @@ impl Refiner {
                 self.el[p] = f64::INFINITY;
             }
         }
+        // Per probe, term and group: the sums that decay (infinite: no decay).
+        let ng = self.dec.lnr.len();
+        for p in 0..self.rows.len() {
+            let r = &self.rabs[p];
+            for (t, term) in [&te[..], &ta[..], &td[..], &tw[..]].into_iter().enumerate() {
+                for g in 0..ng {
+                    let (j0, j1) = (self.dec.grp[g], self.dec.grp[g + 1]);
+                    self.dec.gsum[(4 * p + t) * ng + g] = if finite && self.el[p].is_finite() {
+                        dot4(&r[j0..j1], &term[j0..j1])
+                    } else {
+                        f64::INFINITY
+                    };
+                }
+            }
+        }
+        self.dec.el0.copy_from_slice(&self.el);
+        self.dec.ah0.copy_from_slice(&self.ah);
+        self.dec.dh0.copy_from_slice(&self.dh);
+        self.dec.bd0.copy_from_slice(&self.bd);
+        self.dec.step = step;
         self.open = true;
+    }
+
+    /// `el`, `ah`, `dh`, `bd` decayed from the stretch start to `step`: per group of modes
+    /// `|C_j(step)| <= |C_j(start)| e^{(step - start) lnr_g}` (`|C_j lambda^n| = |C_j|
+    /// rho^n`; for real eigenvalues `|A| l1^n + |B| l2^n <= (|A| + |B|) max |l|^n`), never
+    /// above the values at the start.
+    fn decay_to(&mut self, step: u64) {
+        let d = (step - self.st_step) as f64;
+        let ng = self.dec.lnr.len();
+        for (f, l) in self.dec.fac.iter_mut().zip(&self.dec.lnr) {
+            // (a factor rounded up; never 0, so an infinite sum stays infinite)
+            *f = ((d * l).exp() * (1.0 + 1e-12)).clamp(f64::MIN_POSITIVE, 1.0);
+        }
+        for p in 0..self.rows.len() {
+            let g = &self.dec.gsum[4 * p * ng..][..4 * ng];
+            let s = |t: usize| dot4(&g[t * ng..][..ng], &self.dec.fac);
+            self.el[p] = s(0).min(self.dec.el0[p]);
+            self.ah[p] = s(1).min(self.dec.ah0[p]);
+            self.dh[p] = s(2).min(self.dec.dh0[p]);
+            self.bd[p] = s(3).min(self.dec.bd0[p]);
+        }
+        self.dec.step = step;
     }
 
     /// Low part (value, derivative per step) of every probe at state `(u, v)` into `la`
@@ -1155,15 +1306,15 @@ impl Refiner {
         let mf = m as f64;
         let (ha, hb) = (e.sa - e.ya, e.sb - e.yb);
         // |S_B(a + q)| <= g_B |S_B(a)| + q W_B, and from the other end.
-        let grow = 2.0 * self.bd[p];
+        let grow = 2.0 * e.bd;
         let o = p * self.max_jump as usize;
         for q in 1..m {
             let qf = q as f64;
             let chord = ha + (hb - ha) * (qf / mf);
             let blocks = (e.ea + qf * grow).min(e.eb + (mf - qf) * grow);
-            let amp = self.ah[p].min(blocks);
-            let mut hi = (self.ch[p] + amp).min(chord + self.dh[p]);
-            let mut lo = (self.ch[p] - amp).max(chord - self.dh[p]);
+            let amp = e.ah.min(blocks);
+            let mut hi = (self.ch[p] + amp).min(chord + e.dh);
+            let mut lo = (self.ch[p] - amp).max(chord - e.dh);
             let from_a = e.pa != NO_SLOT && (2 * q <= m || e.pb == NO_SLOT);
             let phasor = if from_a {
                 Some((self.rotated(&self.pw_fwd, q as usize, e.pa), qf * grow))
@@ -1189,6 +1340,7 @@ impl Refiner {
         if e.is_finite() {
             self.bl_step[p] = Some(step);
             self.bl_val[p] = e;
+            self.bl_bd[p] = self.bd[p];
         }
     }
 
@@ -1241,7 +1393,7 @@ impl Refiner {
     /// whose low part there is `yl` (exact): the high part's bounds of
     /// [`Refiner::high_bounds`] (taken before).
     fn step_bound(&self, p: usize, q: u64, yl: f64) -> (f64, f64) {
-        if !self.el[p].is_finite() {
+        if !self.dec.el0[p].is_finite() {
             return (f64::INFINITY, f64::NEG_INFINITY);
         }
         let k = p * self.max_jump as usize + q as usize;
@@ -1254,7 +1406,7 @@ impl Refiner {
     /// low part's cubic Hermite interpolant at the step, widened by its remainder there,
     /// `16 E_L q² (m - q)² / m^4` (module doc).
     fn pre_bound(&self, i: usize, p: usize, q: u64, m: u64) -> (f64, f64) {
-        if !self.el[p].is_finite() {
+        if !self.dec.el0[p].is_finite() {
             return (f64::INFINITY, f64::NEG_INFINITY);
         }
         let e = self.c_ends[i * self.mask.len() + p];
@@ -1263,7 +1415,7 @@ impl Refiner {
         let (a, b) = hermite_ab(y0, d0, e.yb, mf * e.db);
         let t = qf / mf;
         let h = ((a * t + b) * t + d0) * t + y0;
-        let r = 16.0 * self.el[p] * (qf * (mf - qf)).powi(2);
+        let r = 16.0 * e.el * (qf * (mf - qf)).powi(2);
         let k = p * self.max_jump as usize + q as usize;
         let w = self.margin[p];
         (h + r + self.hq_hi[k] + w, h - r + self.hq_lo[k] - w)
@@ -1687,6 +1839,9 @@ impl ExtremaTracker {
         }
         let r = self.refiner.as_mut().expect("refiner");
         r.jump_step = step;
+        if step >= r.dec.step + DECAY_EVERY * r.max_jump {
+            r.decay_to(step);
+        }
         if r.cache_step == Some(step) {
             std::mem::swap(&mut r.la, &mut r.lb);
             std::mem::swap(&mut r.la_ph, &mut r.lb_ph);
@@ -1715,7 +1870,7 @@ impl ExtremaTracker {
             if !r.la[p].2.is_finite() {
                 if let Some(s0) = r.bl_step[p] {
                     // The last block sums of the stretch, grown to the interval's start.
-                    r.la[p].2 = r.bl_val[p] + (start - s0) as f64 * 2.0 * r.bd[p];
+                    r.la[p].2 = r.bl_val[p] + (start - s0) as f64 * 2.0 * r.bl_bd[p];
                 }
             }
         }
@@ -1747,6 +1902,10 @@ impl ExtremaTracker {
                 eb: r.lb[p].2,
                 pa: r.la_ph[p],
                 pb: r.lb_ph[p],
+                el: r.el[p],
+                ah: r.ah[p],
+                dh: r.dh[p],
+                bd: r.bd[p],
             };
             keep |= hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p];
         }
@@ -1999,6 +2158,78 @@ impl ExtremaTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The groups' decay bounds every member's amplitude after `n` force-free steps of its
+    /// map (modal damping 1e-3 and Rayleigh damping, which is not monotone in the mode
+    /// number, with an overdamped mode), and it is the slowest member's own decay to the
+    /// construction's slack (`1e-12` and `1e-9` of the exponent): a decay 0.1 % too fast
+    /// fails.
+    #[test]
+    fn group_decay_bounds_the_amplitudes() {
+        let dt = 5e-6;
+        let k: Vec<f64> = (0..60).map(|j| (4000.0 * j as f64).powi(2)).collect();
+        for damping in ["modal", "rayleigh"] {
+            let c: Vec<f64> = k
+                .iter()
+                .map(|&k| match damping {
+                    "modal" => 2e-3 * k.sqrt(),
+                    _ => 40.0 + 1.6e-9 * k,
+                })
+                .collect();
+            let mut c = c;
+            // mode 1 overdamped (distinct real eigenvalues)
+            c[1] = 3.0 * k[1].sqrt();
+            let maps: Vec<ModeMap> = (0..60)
+                .map(|j| ModeMap::newmark(k[j], c[j], 0.0, 0.25, 0.5, dt))
+                .collect();
+            let kind: Vec<Kind> = (0..60).map(|j| kind_of(&maps[j], k[j], c[j])).collect();
+            assert!(
+                matches!(kind[1], Kind::Real { .. }),
+                "{damping}: {:?}",
+                kind[1]
+            );
+            let nl = 17;
+            let (grp, lnr) = decay_groups(&maps, &kind, nl);
+            assert_eq!(grp.len(), lnr.len() + 1);
+            assert!(
+                grp.contains(&nl),
+                "{damping}: the low part's groups end at nl"
+            );
+            for n in [1_u64, 700, 9000] {
+                for g in 0..lnr.len() {
+                    let f = ((n as f64) * lnr[g]).exp() * (1.0 + 1e-12);
+                    let mut tightest = f64::INFINITY;
+                    for j in grp[g]..grp[g + 1] {
+                        let mp = &maps[j];
+                        let (mut u, mut v) = (1e-3 * (j as f64).cos(), 0.7 * (j as f64).sin());
+                        let a0 = amplitude(kind[j], mp, u, v);
+                        for _ in 0..n {
+                            (u, v) = (mp.uu * u + mp.uv * v, mp.vu * u + mp.vv * v);
+                        }
+                        let an = amplitude(kind[j], mp, u, v);
+                        assert!(
+                            an <= a0 * f,
+                            "{damping} mode {j} n {n}: {an:e} > {:e}",
+                            a0 * f
+                        );
+                        // the group's factor against this mode's own |lambda|^n
+                        let rho = match kind[j] {
+                            Kind::Osc { lr, li, .. } => lr.hypot(li),
+                            Kind::Real { l1, l2 } => l1.abs().max(l2.abs()),
+                            _ => 1.0,
+                        };
+                        tightest = tightest.min(f / rho.powf(n as f64) - 1.0);
+                    }
+                    // (the construction's slack: 1e-12, and 1e-9 of the exponent)
+                    let slack = 2e-12 + 1.01e-9 * n as f64 * lnr[g].abs();
+                    assert!(
+                        (0.0..=slack).contains(&tightest),
+                        "{damping} group {g} n {n}: slowest member {tightest:e} below"
+                    );
+                }
+            }
+        }
+    }
 
     /// The vectorised terms of a stretch equal the per-mode formulas of the general path (a
     /// rigid-body mode, low and high oscillating modes; amplitudes from 1e-200 to 1e200, where
