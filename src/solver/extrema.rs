@@ -1142,16 +1142,25 @@ impl Refiner {
             }
         }
         let finite = ts.iter().all(|x| x.is_finite());
+        let ng = self.dec.lnr.len();
         for p in 0..self.rows.len() {
             let r = &self.rabs[p];
             if finite {
-                self.el[p] = dot4(r, te);
-                self.ah[p] = dot4(r, ta);
-                self.dh[p] = dot4(r, td);
+                // per group (the decay's), and their totals
+                let mut tot = [0.0; 4];
+                for (t, term) in [&te[..], &ta[..], &td[..], &tw[..]].into_iter().enumerate() {
+                    for g in 0..ng {
+                        let (j0, j1) = (self.dec.grp[g], self.dec.grp[g + 1]);
+                        let x = dot4(&r[j0..j1], &term[j0..j1]);
+                        self.dec.gsum[(4 * p + t) * ng + g] = x;
+                        tot[t] += x;
+                    }
+                }
+                [self.el[p], self.ah[p], self.dh[p], self.bd[p]] = tot;
                 self.margin[p] = dot4(r, ts);
-                self.bd[p] = dot4(r, tw);
                 continue;
             }
+            self.dec.gsum[4 * p * ng..][..4 * ng].fill(f64::INFINITY);
             // a mode without a bound: only where the probe sees it (0 * inf is not 0)
             let sum = |t: &[f64]| {
                 r.iter()
@@ -1178,19 +1187,10 @@ impl Refiner {
                 self.el[p] = f64::INFINITY;
             }
         }
-        // Per probe, term and group: the sums that decay (infinite: no decay).
-        let ng = self.dec.lnr.len();
+        // (a probe without a bound: no decay)
         for p in 0..self.rows.len() {
-            let r = &self.rabs[p];
-            for (t, term) in [&te[..], &ta[..], &td[..], &tw[..]].into_iter().enumerate() {
-                for g in 0..ng {
-                    let (j0, j1) = (self.dec.grp[g], self.dec.grp[g + 1]);
-                    self.dec.gsum[(4 * p + t) * ng + g] = if finite && self.el[p].is_finite() {
-                        dot4(&r[j0..j1], &term[j0..j1])
-                    } else {
-                        f64::INFINITY
-                    };
-                }
+            if !self.el[p].is_finite() {
+                self.dec.gsum[4 * p * ng..][..4 * ng].fill(f64::INFINITY);
             }
         }
         self.dec.el0.copy_from_slice(&self.el);
