@@ -87,12 +87,12 @@
 //!   beats a probe's extremum are evaluated exactly, for those probes: the one whose bound
 //!   exceeds its probe's extremum most (relative to the range) first, and the others only if
 //!   their bound still beats the extrema it may have raised (on the main job 1,532 steps,
-//!   2,775 without the decay, 10,601 in step order without it). A value comes from the modes' complex phasors
-//!   (`super::phasor`): `C_j` at the stretch start, moved to `D_j = C_j lambda_j^a` at an
-//!   anchor `a` at or before the first candidate step by one product per digit of the offset
-//!   (base 32), and then one pass `sum_j r_j Re(D_j lambda_j^q)` per probe and step `a + q`,
-//!   `q < 32`; no state is advanced (the modes that are no phasor, such as the rigid-body one,
-//!   by their maps' powers).
+//!   2,775 without the decay, 10,601 in step order without it). A value comes from the
+//!   modes' complex phasors (`super::phasor`): `C_j` at the stretch start, moved to `D_j =
+//!   C_j lambda_j^a` at an anchor `a` at or before the first candidate step by one product
+//!   per digit of the offset (base 32), and then one pass `sum_j r_j Re(D_j lambda_j^q)` per
+//!   probe and step `a + q`, `q < 32`; no state is advanced (the modes that are no phasor,
+//!   such as the rigid-body one, by their maps' powers).
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
 //!   relative margin). An interval that crosses a period boundary is refined at once.
@@ -2169,14 +2169,13 @@ mod tests {
         let dt = 5e-6;
         let k: Vec<f64> = (0..60).map(|j| (4000.0 * j as f64).powi(2)).collect();
         for damping in ["modal", "rayleigh"] {
-            let c: Vec<f64> = k
+            let mut c: Vec<f64> = k
                 .iter()
                 .map(|&k| match damping {
                     "modal" => 2e-3 * k.sqrt(),
                     _ => 40.0 + 1.6e-9 * k,
                 })
                 .collect();
-            let mut c = c;
             // mode 1 overdamped (distinct real eigenvalues)
             c[1] = 3.0 * k[1].sqrt();
             let maps: Vec<ModeMap> = (0..60)
