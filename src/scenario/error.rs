@@ -77,9 +77,50 @@ impl ScenarioError {
     ) -> Self {
         Self::Invalid {
             file: file.to_path_buf(),
-            key: key.into(),
-            value: value.to_string(),
-            allowed: allowed.into(),
+            key: one_line(key.into()),
+            value: one_line(value.to_string()),
+            allowed: one_line(allowed.into()),
         }
+    }
+}
+
+/// `s` with its control characters escaped (`\n`, `\t`, `\u{1b}`): a value taken from the
+/// file cannot break the error's single line.
+pub(crate) fn one_line(s: String) -> String {
+    if !s.chars().any(char::is_control) {
+        return s;
+    }
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A value with a newline or an escape character (a fuzzed `kind = "n\ne"`) stays on the
+    /// error's one line, escaped; a plain value is unchanged.
+    #[test]
+    fn invalid_values_stay_on_one_line() {
+        let f = std::path::Path::new("s.toml");
+        let e = ScenarioError::invalid(f, "damping.kind", "\"n\ne\u{1b}\"", "must be \"modal\"");
+        let msg = e.to_string();
+        assert!(!msg.contains('\n') && !msg.contains('\u{1b}'), "{msg:?}");
+        assert_eq!(
+            msg,
+            "s.toml: damping.kind = \"n\\ne\\u{1b}\": must be \"modal\""
+        );
+        let plain = ScenarioError::invalid(f, "mesh.mass", "\"lumpy\"", "one of ...");
+        assert_eq!(
+            plain.to_string(),
+            "s.toml: mesh.mass = \"lumpy\": one of ..."
+        );
     }
 }

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 
 pub mod bounds;
 
+pub(crate) use error::one_line;
 pub use error::ScenarioError;
 use file::{ScenarioFile, SectionFile};
 
@@ -272,7 +273,8 @@ impl Check<'_> {
     }
     /// An unknown choice for a string-valued key (`kind`, `mass`, `method`, ...).
     fn unknown(&self, key: &str, value: &str, allowed: &str) -> ScenarioError {
-        self.err(key, format!("\"{value}\""), allowed)
+        // (`{:?}`: quoted, with newlines and quotes escaped, so the message stays one line)
+        self.err(key, format!("{value:?}"), allowed)
     }
     fn positive(&self, key: &str, v: f64, unit: &str) -> Result<f64, ScenarioError> {
         if !(v.is_finite() && v > 0.0) {
@@ -871,7 +873,7 @@ fn output(c: &Check, o: &file::OutputFile, length: f64) -> Result<OutputSettings
         if probes.iter().any(|q: &Probe| q.name == p.name) {
             return Err(c.err(
                 &format!("output.probes[{i}].name"),
-                format!("\"{}\"", p.name),
+                format!("{:?}", p.name),
                 "probe names must be unique",
             ));
         }

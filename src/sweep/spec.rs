@@ -334,7 +334,7 @@ impl SweepSpec {
             other => {
                 return Err(err(
                     "method",
-                    format!("\"{other}\""),
+                    format!("{other:?}"),
                     "must be \"analytic\", \"fe_frequency\" or \"time_domain\"",
                 ))
             }
@@ -484,7 +484,7 @@ fn steady_method(
     )?;
     let uniform = scenario.string.as_uniform();
     if uniform.is_none() && !fe {
-        return Err(err("scenario", format!("\"{}\"", raw.scenario), "the analytic sweep needs a uniform string (one section, or identical sections); method = \"fe_frequency\" takes any string"));
+        return Err(err("scenario", format!("{:?}", raw.scenario), "the analytic sweep needs a uniform string (one section, or identical sections); method = \"fe_frequency\" takes any string"));
     }
     match scenario.damping {
             Damping::Modal { ratio } if ratio > 0.0 => {}
@@ -492,14 +492,14 @@ fn steady_method(
             _ if fe => {
                 return Err(err(
                     "scenario",
-                    format!("\"{}\"", raw.scenario),
+                    format!("{:?}", raw.scenario),
                     "the fe_frequency sweep needs [damping] kind = \"modal\" with ratio > 0 (hysteretic stiffness) or kind = \"rayleigh\"",
                 ))
             }
             _ => {
                 return Err(err(
                     "scenario",
-                    format!("\"{}\"", raw.scenario),
+                    format!("{:?}", raw.scenario),
                     "the analytic sweep needs [damping] kind = \"modal\" with ratio > 0 (hysteretic closed form)",
                 ))
             }
@@ -507,7 +507,7 @@ fn steady_method(
     let period = scenario.excitation.period_s().ok_or_else(|| {
         err(
             "scenario",
-            format!("\"{}\"", raw.scenario),
+            format!("{:?}", raw.scenario),
             "the analytic sweep needs a periodic excitation",
         )
     })?;
