@@ -1511,9 +1511,8 @@ impl Refiner {
                 sp.tab.rotate(&mut sp.dre, &mut sp.dim, step - a);
             }
             _ => {
-                sp.dre.copy_from_slice(&sp.cre);
-                sp.dim.copy_from_slice(&sp.cim);
-                sp.tab.rotate(&mut sp.dre, &mut sp.dim, step - s);
+                sp.tab
+                    .rotate_from(&mut sp.dre, &mut sp.dim, &sp.cre, &sp.cim, step - s);
             }
         }
         sp.anchor = Some(step);
@@ -1707,7 +1706,9 @@ impl ExtremaTracker {
             Some(v) => v
                 .partition_point(|&b| b <= t + 1e-9 * self.dt)
                 .saturating_sub(1) as u64,
-            None => (t / self.period_s + 1e-9).floor().max(0.0) as u64,
+            // (`as` truncates, which is the floor of a number >= 0, and takes NaN and
+            // negatives to 0: the libm `floor` call of the baseline target saved)
+            None => (t / self.period_s + 1e-9) as u64,
         }
     }
 

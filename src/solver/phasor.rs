@@ -68,26 +68,35 @@ impl Phasors {
         let high = levels - low_bits;
         let mut sq_re = vec![0.0; high * n];
         let mut sq_im = vec![0.0; high * n];
-        for (j, l) in lam.iter().enumerate() {
-            let Some((lr, li)) = *l else { continue };
-            // the base of digit i is lambda^(RADIX^i), by squaring
-            let (mut br, mut bi) = (lr, li);
-            for i in 0..DIGITS {
-                let (mut zr, mut zi) = (1.0, 0.0);
-                for k in 0..RADIX {
-                    dg_re[(i * RADIX + k) * n + j] = zr;
-                    dg_im[(i * RADIX + k) * n + j] = zi;
-                    (zr, zi) = (zr * br - zi * bi, zr * bi + zi * br);
-                }
-                for _ in 0..DIGIT_BITS {
-                    (br, bi) = (br * br - bi * bi, 2.0 * br * bi);
-                }
+        // Row by row over the modes (each row from the one before, a pass that vectorises;
+        // per mode the same products in the same order as a mode's own powers): the base
+        // of digit i is lambda^(RADIX^i), by squaring; a mode that is no phasor keeps 0.
+        let mut br: Vec<f64> = lam.iter().map(|l| l.map_or(0.0, |x| x.0)).collect();
+        let mut bi: Vec<f64> = lam.iter().map(|l| l.map_or(0.0, |x| x.1)).collect();
+        let square = |br: &mut [f64], bi: &mut [f64]| {
+            for (a, b) in br.iter_mut().zip(bi.iter_mut()) {
+                (*a, *b) = (*a * *a - *b * *b, 2.0 * *a * *b);
             }
-            for l in 0..high {
-                sq_re[l * n + j] = br;
-                sq_im[l * n + j] = bi;
-                (br, bi) = (br * br - bi * bi, 2.0 * br * bi);
+        };
+        for i in 0..DIGITS {
+            let at = i * RADIX * n;
+            for (z, l) in dg_re[at..][..n].iter_mut().zip(lam) {
+                *z = if l.is_some() { 1.0 } else { 0.0 };
             }
+            for k in 1..RADIX {
+                let (done_re, next_re) = dg_re[at..].split_at_mut(k * n);
+                let (done_im, next_im) = dg_im[at..].split_at_mut(k * n);
+                let (pr, pi) = (&done_re[(k - 1) * n..], &done_im[(k - 1) * n..]);
+                mul_rows_from(&mut next_re[..n], &mut next_im[..n], pr, pi, &br, &bi);
+            }
+            for _ in 0..DIGIT_BITS {
+                square(&mut br, &mut bi);
+            }
+        }
+        for l in 0..high {
+            sq_re[l * n..][..n].copy_from_slice(&br);
+            sq_im[l * n..][..n].copy_from_slice(&bi);
+            square(&mut br, &mut bi);
         }
         Self {
             n,
@@ -143,6 +152,40 @@ impl Phasors {
         }
     }
 
+    /// `(re, im) = (sre, sim) lambda^d` per mode: [`Phasors::rotate`] of a copy of `(sre,
+    /// sim)`, its first product taken from the source (no copy; the same bits).
+    pub(super) fn rotate_from(
+        &self,
+        re: &mut [f64],
+        im: &mut [f64],
+        sre: &[f64],
+        sim: &[f64],
+        d: u64,
+    ) {
+        let n = self.n;
+        for i in 0..DIGITS {
+            let k = ((d >> (i as u32 * DIGIT_BITS)) as usize) & (RADIX - 1);
+            if k != 0 {
+                let at = (i * RADIX + k) * n;
+                mul_rows_from(
+                    re,
+                    im,
+                    sre,
+                    sim,
+                    &self.dg_re[at..][..n],
+                    &self.dg_im[at..][..n],
+                );
+                let rest = d & !((RADIX as u64 - 1) << (i as u32 * DIGIT_BITS));
+                let rest = rest & !((1u64 << (i as u32 * DIGIT_BITS)) - 1);
+                self.rotate(re, im, rest);
+                return;
+            }
+        }
+        re.copy_from_slice(sre);
+        im.copy_from_slice(sim);
+        self.rotate(re, im, d);
+    }
+
     /// `sum_j r_j Re(D_j lambda_j^q)`, `D = (re, im)`, `q < near`.
     pub(super) fn stress(&self, r: &[f64], re: &[f64], im: &[f64], q: usize) -> f64 {
         let n = self.n;
@@ -180,6 +223,49 @@ fn mul_rows_body(re: &mut [f64], im: &mut [f64], r: &[f64], i: &[f64]) {
         let (x, y) = (*a, *b);
         *a = x * c - y * d;
         *b = x * d + y * c;
+    }
+}
+
+/// `(re, im) = (x, y) (r, i)` elementwise (the products of [`mul_rows`]).
+fn mul_rows_from(re: &mut [f64], im: &mut [f64], x: &[f64], y: &[f64], r: &[f64], i: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is present (checked at run time); the pass touches only slices.
+        unsafe { mul_rows_from_avx2(re, im, x, y, r, i) };
+        return;
+    }
+    mul_rows_from_body(re, im, x, y, r, i);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn mul_rows_from_avx2(
+    re: &mut [f64],
+    im: &mut [f64],
+    x: &[f64],
+    y: &[f64],
+    r: &[f64],
+    i: &[f64],
+) {
+    mul_rows_from_body(re, im, x, y, r, i);
+}
+
+#[inline(always)]
+fn mul_rows_from_body(re: &mut [f64], im: &mut [f64], x: &[f64], y: &[f64], r: &[f64], i: &[f64]) {
+    let n = re.len().min(im.len()).min(x.len()).min(y.len());
+    let n = n.min(r.len()).min(i.len());
+    let (re, im, x, y, r, i) = (
+        &mut re[..n],
+        &mut im[..n],
+        &x[..n],
+        &y[..n],
+        &r[..n],
+        &i[..n],
+    );
+    for j in 0..n {
+        let (a, b) = (x[j], y[j]);
+        re[j] = a * r[j] - b * i[j];
+        im[j] = a * i[j] + b * r[j];
     }
 }
 
@@ -365,6 +451,92 @@ mod tests {
                 de.hypot(dd) <= 1e-10 * amp[j],
                 "mode {j} far: {de:e} {dd:e}"
             );
+        }
+    }
+
+    /// The tables built row by row hold the bits of each mode's own powers (the products in
+    /// the order of the recurrence `z <- z lambda`, the bases by squaring; a mode that is no
+    /// phasor all 0), and a rotation from a source gives the bits of a rotation of its copy.
+    #[test]
+    fn tables_and_rotations_keep_the_per_mode_bits() {
+        let dt = 5.6e-6;
+        let ws = [
+            2.0 * std::f64::consts::PI * 20.0,
+            3.1e3,
+            4.4e4,
+            3.3e5,
+            9.1e5,
+        ];
+        let mut lam: Vec<_> = ws
+            .iter()
+            .map(|&w| {
+                let m = map(w, 1e-3, dt);
+                eigenvalue(m[0], m[1], m[2], m[3])
+            })
+            .collect();
+        lam.insert(2, None);
+        let ph = Phasors::new(&lam, 21);
+        let n = lam.len();
+        for (j, l) in lam.iter().enumerate() {
+            let (mut br, mut bi) = l.unwrap_or((0.0, 0.0));
+            for i in 0..DIGITS {
+                let (mut zr, mut zi): (f64, f64) =
+                    if l.is_some() { (1.0, 0.0) } else { (0.0, 0.0) };
+                for k in 0..RADIX {
+                    let at = (i * RADIX + k) * n + j;
+                    assert_eq!(
+                        ph.dg_re[at].to_bits(),
+                        zr.to_bits(),
+                        "mode {j} digit {i} k {k}"
+                    );
+                    assert_eq!(
+                        ph.dg_im[at].to_bits(),
+                        zi.to_bits(),
+                        "mode {j} digit {i} k {k}"
+                    );
+                    (zr, zi) = (zr * br - zi * bi, zr * bi + zi * br);
+                }
+                for _ in 0..DIGIT_BITS {
+                    (br, bi) = (br * br - bi * bi, 2.0 * br * bi);
+                }
+            }
+            for l in 0..21 - DIGITS * DIGIT_BITS as usize {
+                assert_eq!(
+                    ph.sq_re[l * n + j].to_bits(),
+                    br.to_bits(),
+                    "mode {j} square {l}"
+                );
+                assert_eq!(
+                    ph.sq_im[l * n + j].to_bits(),
+                    bi.to_bits(),
+                    "mode {j} square {l}"
+                );
+                (br, bi) = (br * br - bi * bi, 2.0 * br * bi);
+            }
+        }
+        let cr: Vec<f64> = (0..n).map(|j| 1e-3 / (1.0 + j as f64)).collect();
+        let ci: Vec<f64> = (0..n).map(|j| -2e-4 * (1.0 + j as f64)).collect();
+        for d in [
+            0u64,
+            1,
+            31,
+            32,
+            33,
+            1024,
+            5 * 1024 + 7,
+            32767,
+            32768,
+            1 << 20,
+            (1 << 22) + 99,
+        ] {
+            let (mut ar, mut ai) = (cr.clone(), ci.clone());
+            ph.rotate(&mut ar, &mut ai, d);
+            let (mut br, mut bi) = (vec![9.0; n], vec![9.0; n]);
+            ph.rotate_from(&mut br, &mut bi, &cr, &ci, d);
+            for j in 0..n {
+                assert_eq!(ar[j].to_bits(), br[j].to_bits(), "offset {d} mode {j}");
+                assert_eq!(ai[j].to_bits(), bi[j].to_bits(), "offset {d} mode {j}");
+            }
         }
     }
 
