@@ -175,8 +175,8 @@ impl Phasors {
                     &self.dg_re[at..][..n],
                     &self.dg_im[at..][..n],
                 );
+                // the digits below i are 0: the rest is d without digit i
                 let rest = d & !((RADIX as u64 - 1) << (i as u32 * DIGIT_BITS));
-                let rest = rest & !((1u64 << (i as u32 * DIGIT_BITS)) - 1);
                 self.rotate(re, im, rest);
                 return;
             }
