@@ -35,8 +35,8 @@ impl ContactError {
     ) -> Self {
         Self::Invalid {
             key: key.into(),
-            value: crate::scenario::one_line(value.to_string()),
-            allowed: crate::scenario::one_line(allowed.into()),
+            value: crate::scenario::bounds::one_line(value.to_string()),
+            allowed: crate::scenario::bounds::one_line(allowed.into()),
         }
     }
 }

@@ -193,8 +193,8 @@ impl SpecContext<'_> {
         ExcitationError::InvalidValue {
             file: self.file.to_path_buf(),
             key,
-            value: crate::scenario::one_line(value.to_string()),
-            allowed: crate::scenario::one_line(allowed.into()),
+            value: crate::scenario::bounds::one_line(value.to_string()),
+            allowed: crate::scenario::bounds::one_line(allowed.into()),
         }
     }
 

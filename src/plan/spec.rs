@@ -262,8 +262,8 @@ impl Ctx<'_> {
         PlanError::Invalid {
             file: self.file.to_path_buf(),
             key: key.into(),
-            value: crate::scenario::one_line(value.to_string()),
-            allowed: crate::scenario::one_line(allowed.into()),
+            value: crate::scenario::bounds::one_line(value.to_string()),
+            allowed: crate::scenario::bounds::one_line(allowed.into()),
         }
     }
 

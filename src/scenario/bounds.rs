@@ -6,6 +6,8 @@
 //! magnitude in that window. The window holds every physical value of the problem by many
 //! orders of magnitude (a 1 um length, a 1e15 N/m contact stiffness, a 1e-12 s step) and keeps
 //! subnormal numbers (`1e-320`), which make divisions overflow and loops not end, out.
+//!
+//! [`one_line`] keeps a value taken from any input file on its error message's one line.
 
 /// Smallest magnitude of a non-zero scenario value (SI units).
 pub const MIN_MAGNITUDE: f64 = 1e-30;
@@ -23,6 +25,23 @@ pub fn magnitude_problem(v: f64) -> Option<String> {
             "of magnitude between {MIN_MAGNITUDE:e} and {MAX_MAGNITUDE:e} (SI units; subnormal or absurd values are refused)"
         ))
     }
+}
+
+/// `s` with its control characters escaped (`\n`, `\t`, `\u{1b}`): a value taken from an input
+/// file cannot break an error's single line (every parser's invalid-value constructor).
+pub fn one_line(s: String) -> String {
+    if !s.chars().any(char::is_control) {
+        return s;
+    }
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// The element count of the mesh the scenario's discretisation plan

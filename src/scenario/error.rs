@@ -75,6 +75,7 @@ impl ScenarioError {
         value: impl std::fmt::Display,
         allowed: impl Into<String>,
     ) -> Self {
+        use super::bounds::one_line;
         Self::Invalid {
             file: file.to_path_buf(),
             key: one_line(key.into()),
@@ -82,23 +83,6 @@ impl ScenarioError {
             allowed: one_line(allowed.into()),
         }
     }
-}
-
-/// `s` with its control characters escaped (`\n`, `\t`, `\u{1b}`): a value taken from the
-/// file cannot break the error's single line.
-pub(crate) fn one_line(s: String) -> String {
-    if !s.chars().any(char::is_control) {
-        return s;
-    }
-    s.chars()
-        .map(|c| {
-            if c.is_control() {
-                c.escape_default().to_string()
-            } else {
-                c.to_string()
-            }
-        })
-        .collect()
 }
 
 #[cfg(test)]

@@ -12,7 +12,6 @@ use std::path::{Path, PathBuf};
 
 pub mod bounds;
 
-pub(crate) use error::one_line;
 pub use error::ScenarioError;
 use file::{ScenarioFile, SectionFile};
 

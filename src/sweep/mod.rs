@@ -139,8 +139,8 @@ impl SweepError {
     ) -> Self {
         Self::Invalid {
             what: what.into(),
-            value: crate::scenario::one_line(value.to_string()),
-            allowed: crate::scenario::one_line(allowed.into()),
+            value: crate::scenario::bounds::one_line(value.to_string()),
+            allowed: crate::scenario::bounds::one_line(allowed.into()),
         }
     }
 
