@@ -67,55 +67,79 @@ impl Map {
     }
 }
 
-/// A jump of a fixed number of steps for every mode, stored by component (vectorised pass).
+/// A jump of a fixed number of steps for every mode, its coefficients interleaved by lanes of
+/// four modes (vectorised pass): block `c` holds modes `4c..4c + 4`, component `k` of mode
+/// `4c + l` at `coef[(c * width + k) * 4 + l]` (the last block padded with zeros). The pass then
+/// streams three arrays (`u`, `v`, the coefficients) instead of nine or fourteen, so where each
+/// table starts in its page no longer sets how the loads of one pass collide with its stores
+/// (BENCHMARKS.md, "Turn 2, thirteenth session").
 #[derive(Debug, Clone)]
 struct Level {
     steps: u64,
-    /// No constant load: every affine coefficient is zero ([`Level::unloaded`]).
+    /// No constant load: every affine coefficient is zero ([`Level::unloaded`]); the blocks
+    /// then hold [`UNLOADED`] components, else [`LOADED`].
     unloaded: bool,
-    huu: Vec<f64>,
-    huv: Vec<f64>,
-    hu1: Vec<f64>,
-    hvu: Vec<f64>,
-    hvv: Vec<f64>,
-    hv1: Vec<f64>,
-    quu: Vec<f64>,
-    quv: Vec<f64>,
-    qu1: Vec<f64>,
-    qvv: Vec<f64>,
-    qv1: Vec<f64>,
-    q11: Vec<f64>,
+    coef: Vec<f64>,
 }
+
+/// The components of an unloaded level's block: `huu, huv, hvu, hvv, quu, 2 quv, qvv`.
+const UNLOADED: usize = 7;
+/// The components of a loaded level's block: `huu, huv, hu1, hvu, hvv, hv1, quu, 2 quv,
+/// 2 qu1, qvv, 2 qv1, q11`.
+const LOADED: usize = 12;
 
 impl Level {
     fn from_maps(steps: u64, maps: &[Map]) -> Self {
-        let g = |f: &dyn Fn(&Map) -> f64| maps.iter().map(f).collect::<Vec<f64>>();
-        let mut level = Self {
-            steps,
-            unloaded: false,
-            huu: g(&|m| m.h[0][0]),
-            huv: g(&|m| m.h[0][1]),
-            hu1: g(&|m| m.h[0][2]),
-            hvu: g(&|m| m.h[1][0]),
-            hvv: g(&|m| m.h[1][1]),
-            hv1: g(&|m| m.h[1][2]),
-            quu: g(&|m| m.q[0][0]),
-            quv: g(&|m| 2.0 * m.q[0][1]),
-            qu1: g(&|m| 2.0 * m.q[0][2]),
-            qvv: g(&|m| m.q[1][1]),
-            qv1: g(&|m| 2.0 * m.q[1][2]),
-            q11: g(&|m| m.q[2][2]),
+        // No constant load: the terms an unloaded pass leaves out are exact zeros.
+        let unloaded = maps.iter().all(|m| {
+            m.h[0][2] == 0.0
+                && m.h[1][2] == 0.0
+                && m.q[0][2] == 0.0
+                && m.q[1][2] == 0.0
+                && m.q[2][2] == 0.0
+        });
+        let comps = |m: &Map| -> Vec<f64> {
+            if unloaded {
+                vec![
+                    m.h[0][0],
+                    m.h[0][1],
+                    m.h[1][0],
+                    m.h[1][1],
+                    m.q[0][0],
+                    2.0 * m.q[0][1],
+                    m.q[1][1],
+                ]
+            } else {
+                vec![
+                    m.h[0][0],
+                    m.h[0][1],
+                    m.h[0][2],
+                    m.h[1][0],
+                    m.h[1][1],
+                    m.h[1][2],
+                    m.q[0][0],
+                    2.0 * m.q[0][1],
+                    2.0 * m.q[0][2],
+                    m.q[1][1],
+                    2.0 * m.q[1][2],
+                    m.q[2][2],
+                ]
+            }
         };
-        level.unloaded = level.unloaded();
-        level
-    }
-
-    /// Whether the constant load is zero (no affine part): the pass then reads seven arrays
-    /// instead of twelve, with the same bits (the terms it leaves out are exact zeros).
-    fn unloaded(&self) -> bool {
-        [&self.hu1, &self.hv1, &self.qu1, &self.qv1, &self.q11]
-            .iter()
-            .all(|a| a.iter().all(|&x| x == 0.0))
+        let width = if unloaded { UNLOADED } else { LOADED };
+        let blocks = maps.len().div_ceil(4);
+        let mut coef = vec![0.0; blocks * width * 4];
+        for (j, m) in maps.iter().enumerate() {
+            let (c, l) = (j / 4, j % 4);
+            for (k, x) in comps(m).into_iter().enumerate() {
+                coef[(c * width + k) * 4 + l] = x;
+            }
+        }
+        Self {
+            steps,
+            unloaded,
+            coef,
+        }
     }
 
     /// Applies the jump to `(u, v)`; returns (work of the constant load, dissipation). The
@@ -148,6 +172,7 @@ impl Level {
     /// [`Level::apply`] without the constant load: the dissipation.
     #[inline(always)]
     fn apply_unloaded(&self, u: &mut [f64], v: &mut [f64]) -> f64 {
+        const W: usize = UNLOADED * 4;
         let n = u.len();
         let mut diss = [0.0f64; 4];
         let lanes = n / 4 * 4;
@@ -155,27 +180,28 @@ impl Level {
             let it = u[..lanes]
                 .chunks_exact_mut(4)
                 .zip(v[..lanes].chunks_exact_mut(4))
-                .zip(self.huu[..lanes].chunks_exact(4))
-                .zip(self.huv[..lanes].chunks_exact(4))
-                .zip(self.hvu[..lanes].chunks_exact(4))
-                .zip(self.hvv[..lanes].chunks_exact(4))
-                .zip(self.quu[..lanes].chunks_exact(4))
-                .zip(self.quv[..lanes].chunks_exact(4))
-                .zip(self.qvv[..lanes].chunks_exact(4));
-            for ((((((((u4, v4), a), b), e), g), p), q), s) in it {
+                .zip(self.coef.chunks_exact(W));
+            for ((u4, v4), k) in it {
+                let k: &[f64; W] = k.try_into().expect("a block of the level");
                 for l in 0..4 {
                     let (x, y) = (u4[l], v4[l]);
-                    diss[l] += x * (p[l] * x + q[l] * y) + y * (s[l] * y);
-                    u4[l] = a[l] * x + b[l] * y;
-                    v4[l] = e[l] * x + g[l] * y;
+                    let (a, b, e, g) = (k[l], k[4 + l], k[8 + l], k[12 + l]);
+                    let (p, q, s) = (k[16 + l], k[20 + l], k[24 + l]);
+                    diss[l] += x * (p * x + q * y) + y * (s * y);
+                    u4[l] = a * x + b * y;
+                    v4[l] = e * x + g * y;
                 }
             }
         }
-        for i in lanes..n {
-            let (x, y) = (u[i], v[i]);
-            diss[0] += x * (self.quu[i] * x + self.quv[i] * y) + y * (self.qvv[i] * y);
-            u[i] = self.huu[i] * x + self.huv[i] * y;
-            v[i] = self.hvu[i] * x + self.hvv[i] * y;
+        if lanes < n {
+            let k = &self.coef[lanes / 4 * W..][..W];
+            for i in lanes..n {
+                let l = i - lanes;
+                let (x, y) = (u[i], v[i]);
+                diss[0] += x * (k[16 + l] * x + k[20 + l] * y) + y * (k[24 + l] * y);
+                u[i] = k[l] * x + k[4 + l] * y;
+                v[i] = k[8 + l] * x + k[12 + l] * y;
+            }
         }
         (diss[0] + diss[1]) + (diss[2] + diss[3])
     }
@@ -183,49 +209,50 @@ impl Level {
     /// Lanes of four with independent partial sums, so the pass vectorises.
     #[inline(always)]
     fn apply_loaded(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
+        const W: usize = LOADED * 4;
         let n = u.len();
         let mut work = [0.0f64; 4];
         let mut diss = [0.0f64; 4];
         let lanes = n / 4 * 4;
+        // One mode's update from its block `k` at lane `l` (the same expression in the
+        // vectorised lanes and the tail).
+        #[inline(always)]
+        fn one(k: &[f64], l: usize, x: f64, y: f64, fl: f64) -> (f64, f64, f64, f64) {
+            let (a, b, d) = (k[l], k[4 + l], k[8 + l]);
+            let (e, g, h) = (k[12 + l], k[16 + l], k[20 + l]);
+            let (p, q, r) = (k[24 + l], k[28 + l], k[32 + l]);
+            let (s, t, w) = (k[36 + l], k[40 + l], k[44 + l]);
+            let diss = x * (p * x + q * y + r) + y * (s * y + t) + w;
+            let xn = a * x + b * y + d;
+            let yn = e * x + g * y + h;
+            (xn, yn, fl * (xn - x), diss)
+        }
         {
             let it = u[..lanes]
                 .chunks_exact_mut(4)
                 .zip(v[..lanes].chunks_exact_mut(4))
                 .zip(f[..lanes].chunks_exact(4))
-                .zip(self.huu[..lanes].chunks_exact(4))
-                .zip(self.huv[..lanes].chunks_exact(4))
-                .zip(self.hu1[..lanes].chunks_exact(4))
-                .zip(self.hvu[..lanes].chunks_exact(4))
-                .zip(self.hvv[..lanes].chunks_exact(4))
-                .zip(self.hv1[..lanes].chunks_exact(4))
-                .zip(self.quu[..lanes].chunks_exact(4))
-                .zip(self.quv[..lanes].chunks_exact(4))
-                .zip(self.qu1[..lanes].chunks_exact(4))
-                .zip(self.qvv[..lanes].chunks_exact(4))
-                .zip(self.qv1[..lanes].chunks_exact(4))
-                .zip(self.q11[..lanes].chunks_exact(4));
-            for ((((((((((((((u4, v4), f4), a), b), d), e), g), h), p), q), r), s), t), w) in it {
+                .zip(self.coef.chunks_exact(W));
+            for (((u4, v4), f4), k) in it {
+                let k: &[f64; W] = k.try_into().expect("a block of the level");
                 for l in 0..4 {
-                    let (x, y) = (u4[l], v4[l]);
-                    diss[l] += x * (p[l] * x + q[l] * y + r[l]) + y * (s[l] * y + t[l]) + w[l];
-                    let xn = a[l] * x + b[l] * y + d[l];
-                    let yn = e[l] * x + g[l] * y + h[l];
-                    work[l] += f4[l] * (xn - x);
+                    let (xn, yn, wk, ds) = one(k, l, u4[l], v4[l], f4[l]);
+                    diss[l] += ds;
+                    work[l] += wk;
                     u4[l] = xn;
                     v4[l] = yn;
                 }
             }
         }
-        for i in lanes..n {
-            let (x, y) = (u[i], v[i]);
-            diss[0] += x * (self.quu[i] * x + self.quv[i] * y + self.qu1[i])
-                + y * (self.qvv[i] * y + self.qv1[i])
-                + self.q11[i];
-            let xn = self.huu[i] * x + self.huv[i] * y + self.hu1[i];
-            let yn = self.hvu[i] * x + self.hvv[i] * y + self.hv1[i];
-            work[0] += f[i] * (xn - x);
-            u[i] = xn;
-            v[i] = yn;
+        if lanes < n {
+            let k = &self.coef[lanes / 4 * W..][..W];
+            for i in lanes..n {
+                let (xn, yn, wk, ds) = one(k, i - lanes, u[i], v[i], f[i]);
+                diss[0] += ds;
+                work[0] += wk;
+                u[i] = xn;
+                v[i] = yn;
+            }
         }
         (
             (work[0] + work[1]) + (work[2] + work[3]),
@@ -363,5 +390,66 @@ impl Jumper {
             }
         }
         (work, diss)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Mode `j`'s map, arbitrary but distinct numbers (`loaded`: nonzero affine terms).
+    fn map(j: usize, loaded: bool) -> Map {
+        let x = |i: usize| 0.1 + 0.013 * (j * 12 + i) as f64 - 0.002 * ((j * 7 + i * 3) % 5) as f64;
+        let z = |i: usize| if loaded { x(i) } else { 0.0 };
+        let q01 = x(7);
+        let (q02, q12) = (z(8), z(10));
+        Map {
+            h: [[x(0), x(1), z(2)], [x(3), x(4), z(5)]],
+            q: [[x(6), q01, q02], [q01, x(9), q12], [q02, q12, z(11)]],
+        }
+    }
+
+    /// The interleaved pass equals each mode's own affine map bit for bit (`u`, `v`), with a
+    /// tail of modes beyond the last lane of four, loaded and unloaded; the work and the
+    /// dissipation equal the per-mode sums to the rounding of their order.
+    #[test]
+    fn interleaved_level_is_each_modes_map() {
+        for loaded in [false, true] {
+            for n in [1usize, 4, 7, 13] {
+                let maps: Vec<Map> = (0..n).map(|j| map(j, loaded)).collect();
+                let level = Level::from_maps(3, &maps);
+                assert_eq!(level.unloaded, !loaded);
+                let u0: Vec<f64> = (0..n).map(|j| 0.3 - 0.05 * j as f64).collect();
+                let v0: Vec<f64> = (0..n).map(|j| -0.7 + 0.11 * j as f64).collect();
+                let f: Vec<f64> = (0..n).map(|j| 0.5 + 0.01 * j as f64).collect();
+                let (mut u, mut v) = (u0.clone(), v0.clone());
+                let (work, diss) = level.apply(&mut u, &mut v, &f);
+                let (mut w_ref, mut d_ref, mut scale) = (0.0, 0.0, 0.0);
+                for j in 0..n {
+                    let (m, x, y) = (&maps[j], u0[j], v0[j]);
+                    let xn = m.h[0][0] * x + m.h[0][1] * y + m.h[0][2];
+                    let yn = m.h[1][0] * x + m.h[1][1] * y + m.h[1][2];
+                    assert_eq!(u[j].to_bits(), xn.to_bits(), "u of mode {j}, n {n}");
+                    assert_eq!(v[j].to_bits(), yn.to_bits(), "v of mode {j}, n {n}");
+                    let z = [x, y, 1.0];
+                    let d: f64 = (0..3)
+                        .flat_map(|r| (0..3).map(move |c| (r, c)))
+                        .map(|(r, c)| z[r] * m.q[r][c] * z[c])
+                        .sum();
+                    d_ref += d;
+                    w_ref += f[j] * (xn - x);
+                    scale += d.abs() + (f[j] * (xn - x)).abs();
+                }
+                let w_ref = if loaded { w_ref } else { 0.0 };
+                assert!(
+                    (work - w_ref).abs() <= 1e-14 * scale,
+                    "work {work} vs {w_ref}"
+                );
+                assert!(
+                    (diss - d_ref).abs() <= 1e-14 * scale,
+                    "diss {diss} vs {d_ref}"
+                );
+            }
+        }
     }
 }
