@@ -1,46 +1,15 @@
 //! The exact per-blow extrema's share of the run (issue 17: "cost <= 10 % of the run"),
 //! measured in alternating pairs in one process: the same run as `benches/extrema.rs` (the
-//! main job's case, `scenarios/paper-l1-128m.toml`, 2 s simulated through the case layer, no
-//! MCAP writing), once with the tracker and once without, the order swapped from one pair to
-//! the next. Criterion measures each variant's samples in one block, so a change in the
+//! main job's case for 2 s, no MCAP writing; `common/extrema_case.rs`), once with the tracker
+//! and once without, the order swapped from one pair to the next. Criterion measures each variant's samples in one block, so a change in the
 //! machine's load between the blocks goes into its ratio; here both runs of a pair see about
 //! the same load. Prints each pair's ratio (with / without, the process's CPU time, user and
 //! system), their median and quartiles, the ratio of the medians and of the fastest runs.
 //!
 //! Run: `cargo bench --bench extrema_pairs -- --pairs 21` (default 15 pairs, 1-1000).
 
-use std::hint::black_box;
-use std::path::PathBuf;
-
-use dthsim::case::{Case, RunSettings};
-use dthsim::scenario::Scenario;
-use dthsim::solver::{ExtremaRecord, FieldFrame, Observer, ObserverResult, Sample};
-
-/// Simulated duration, s: 40 blows of the 20 Hz train (as `benches/extrema.rs`).
-const DURATION_S: f64 = 2.0;
-
-/// Reads what the run hands out and drops it; asks for the per-blow extrema when `period`.
-struct Sink {
-    period: Option<f64>,
-}
-
-impl Observer for Sink {
-    fn sample(&mut self, s: &Sample) -> ObserverResult {
-        black_box(s.probe_stress_pa.first());
-        Ok(())
-    }
-    fn field(&mut self, f: &FieldFrame) -> ObserverResult {
-        black_box(f);
-        Ok(())
-    }
-    fn extrema_period_s(&self) -> Option<f64> {
-        self.period
-    }
-    fn extrema(&mut self, e: &ExtremaRecord) -> ObserverResult {
-        black_box(e.max_stress_pa.first());
-        Ok(())
-    }
-}
+#[path = "common/extrema_case.rs"]
+mod extrema_case;
 
 /// CPU time of the process so far (user + system), s.
 fn cpu_s() -> f64 {
@@ -69,25 +38,11 @@ fn main() {
         },
         None => 15,
     };
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper-l1-128m.toml");
-    let scenario = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
-    let case = Case::from_scenario(&scenario).unwrap_or_else(|e| panic!("{e}"));
-    let period = case.period_s();
-    assert!(period.is_some(), "the main job is periodic");
-    let spec = case.run_spec(&RunSettings {
-        duration_s: DURATION_S,
-        sample_every: case.sample_every(None),
-        field_every: case.field_every(),
-        dense_from_s: f64::INFINITY,
-        field_stride: 1,
-    });
+    let (case, spec, period) = extrema_case::main_job();
+    let period = Some(period);
     let run = |period: Option<f64>| -> f64 {
         let t0 = cpu_s();
-        let mut sink = Sink { period };
-        match case.simulate(&spec, &mut sink, None) {
-            Ok(st) => black_box(st.extrema_refined_steps),
-            Err(e) => panic!("{e}"),
-        };
+        extrema_case::run(&case, &spec, period);
         cpu_s() - t0
     };
     // Warm-up: one run of each.
@@ -115,7 +70,8 @@ fn main() {
         v.sort_by(f64::total_cmp);
     }
     println!(
-        "{pairs} pairs, 2 s simulated, CPU time: without median {:.3} s (fastest {:.3}), with median {:.3} s (fastest {:.3})",
+        "{pairs} pairs, {} s simulated, CPU time: without median {:.3} s (fastest {:.3}), with median {:.3} s (fastest {:.3})",
+        extrema_case::DURATION_S,
         quantile(&without, 0.5),
         without[0],
         quantile(&with, 0.5),
