@@ -98,41 +98,32 @@ impl Level {
                 && m.q[1][2] == 0.0
                 && m.q[2][2] == 0.0
         });
-        let comps = |m: &Map| -> Vec<f64> {
-            if unloaded {
-                vec![
-                    m.h[0][0],
-                    m.h[0][1],
-                    m.h[1][0],
-                    m.h[1][1],
-                    m.q[0][0],
-                    2.0 * m.q[0][1],
-                    m.q[1][1],
-                ]
-            } else {
-                vec![
-                    m.h[0][0],
-                    m.h[0][1],
-                    m.h[0][2],
-                    m.h[1][0],
-                    m.h[1][1],
-                    m.h[1][2],
-                    m.q[0][0],
-                    2.0 * m.q[0][1],
-                    2.0 * m.q[0][2],
-                    m.q[1][1],
-                    2.0 * m.q[1][2],
-                    m.q[2][2],
-                ]
-            }
+        // A mode's loaded components; an unloaded block keeps those of `KEPT`.
+        let comps = |m: &Map| -> [f64; LOADED] {
+            [
+                m.h[0][0],
+                m.h[0][1],
+                m.h[0][2],
+                m.h[1][0],
+                m.h[1][1],
+                m.h[1][2],
+                m.q[0][0],
+                2.0 * m.q[0][1],
+                2.0 * m.q[0][2],
+                m.q[1][1],
+                2.0 * m.q[1][2],
+                m.q[2][2],
+            ]
         };
+        const KEPT: [usize; UNLOADED] = [0, 1, 3, 4, 6, 7, 9];
         let width = if unloaded { UNLOADED } else { LOADED };
         let blocks = maps.len().div_ceil(4);
         let mut coef = vec![0.0; blocks * width * 4];
         for (j, m) in maps.iter().enumerate() {
             let (c, l) = (j / 4, j % 4);
-            for (k, x) in comps(m).into_iter().enumerate() {
-                coef[(c * width + k) * 4 + l] = x;
+            let all = comps(m);
+            for k in 0..width {
+                coef[(c * width + k) * 4 + l] = if unloaded { all[KEPT[k]] } else { all[k] };
             }
         }
         Self {
