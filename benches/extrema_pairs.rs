@@ -1,10 +1,11 @@
 //! The exact per-blow extrema's share of the run (issue 17: "cost <= 10 % of the run"),
 //! measured in alternating pairs in one process: the same run as `benches/extrema.rs` (the
 //! main job's case for 2 s, no MCAP writing; `common/extrema_case.rs`), once with the tracker
-//! and once without, the order swapped from one pair to the next. Criterion measures each variant's samples in one block, so a change in the
-//! machine's load between the blocks goes into its ratio; here both runs of a pair see about
-//! the same load. Prints each pair's ratio (with / without, the process's CPU time, user and
-//! system), their median and quartiles, the ratio of the medians and of the fastest runs.
+//! and once without, the order swapped from one pair to the next. Criterion measures each
+//! variant's samples in one block, so a change in the machine's load between the blocks goes
+//! into its ratio; here both runs of a pair see about the same load. Prints each pair's ratio
+//! (with / without, the process's CPU time, user and system), their median and quartiles, the
+//! ratio of the medians and of the fastest runs.
 //!
 //! Run: `cargo bench --bench extrema_pairs -- --pairs 21` (default 15 pairs, 1-1000).
 

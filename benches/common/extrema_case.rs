@@ -16,8 +16,8 @@ pub const DURATION_S: f64 = 2.0;
 
 /// Reads what the run hands out and drops it; asks for the per-blow extrema when `period`
 /// (as `dthsim run` does by default; `None` as `--no-exact-extrema`).
-pub struct Sink {
-    pub period: Option<f64>,
+struct Sink {
+    period: Option<f64>,
 }
 
 impl Observer for Sink {
