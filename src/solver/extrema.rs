@@ -48,7 +48,11 @@
 //!     `|sigma_H - sum_H r u_eq| <= sum_B g_B (|S_B(a)| + |S_B(b)| + m W_B) / 2`. The
 //!     block sums (three dots over the high modes) are taken at an end only when the bound
 //!     without them could beat the period's extremum so far or a hint (the previous
-//!     period's extrema pulled 10 % into their range); with one end alone the bound is
+//!     period's extrema pulled 10 % into their range), and only where the interval's start
+//!     has none of its own (so every interval has them at one end at least, and the next
+//!     starts from them: at the free ends the bound beats the extremum so far at nearly
+//!     every interval for half a period, and the block sums there were the tracker's
+//!     largest cost on the 60 m string); with one end alone the bound is
 //!     `sum_B g_B |S_B(a)| + m W_B`, and an end without block sums takes the last ones
 //!     of the stretch, at `s <= a`, grown to it: `sum_B g_B |S_B(s)| + (a - s) W_B`.
 //!     The hint decides only the work, not the result. The low parts of all probes come from
@@ -86,20 +90,26 @@
 //!   Only the steps whose bound (exact low part plus the high part's bound there) still
 //!   beats a probe's extremum are evaluated exactly, for those probes: the one whose bound
 //!   exceeds its probe's extremum most (relative to the range) first, and the others only if
-//!   their bound still beats the extrema it may have raised (on the main job 1,532 steps,
-//!   2,775 without the decay, 10,601 in step order without it). A value comes from the
+//!   their bound still beats the extrema it may have raised (on the main job 1,532 steps
+//!   with block sums at both ends where they pay, 1,945 with them at one end, 2,775 without
+//!   the decay, 10,601 in step order without it). A value comes from the
 //!   modes' complex phasors (`super::phasor`): `C_j` at the stretch start, moved to `D_j =
 //!   C_j lambda_j^a` at an anchor `a` at or before the first candidate step by one product
 //!   per digit of the offset (base 32), and then one pass `sum_j r_j Re(D_j lambda_j^q)` per
 //!   probe and step `a + q`, `q < 32`; no state is advanced (the modes that are no phasor,
-//!   such as the rigid-body one, by their maps' powers).
+//!   such as the rigid-body one, by their maps' powers; those maps' powers are kept for the
+//!   low modes and the modes that are no phasor alone). The power tables of the digits
+//!   above the first are built as offsets first need them.
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
-//!   relative margin). An interval that crosses a period boundary is refined at once.
+//!   relative margin; a value's last bits depend on the anchor it was taken from, so a
+//!   change in the refinement's order can move an extremum by an ulp). An interval that
+//!   crosses a period boundary is refined at once, every step from the phasors.
 //!   [`verify_extrema_bounds`] makes every interval refined at every step (the state
-//!   stepped) and each step checked against the interval's bound, its per-step bound, its
-//!   Hermite pre-check bound and the phasors' value (to the rounding margin)
-//!   (`RunStats::extrema_bound_checks`, `extrema_bound_violations`; `tests/extrema.rs`).
+//!   stepped by the maps' powers over every mode, built for it) and each step checked
+//!   against the interval's bound, its per-step bound, its Hermite pre-check bound and the
+//!   phasors' value (to the rounding margin) (`RunStats::extrema_bound_checks`,
+//!   `extrema_bound_violations`; `tests/extrema.rs`).
 //!
 //! The stress envelope along the string is in `super::envelope`.
 
@@ -694,11 +704,14 @@ fn decay_groups(maps: &[ModeMap], kind: &[Kind], nl: usize) -> (Vec<usize>, Vec<
 
 /// Intervals listed per period before an early flush.
 const CANDS: usize = 4096;
-/// Phasor slots kept between flushes, and their largest size in bytes (the main job takes
-/// about 200 a period on average, over 1024 in a few early periods: the ends beyond keep no
-/// phasors, and their intervals are bounded without).
+/// Phasor slots kept between flushes, and their largest size in bytes (measured: the main
+/// job takes 42 a period at the median and all 1024 in its first period, the 60 m string 285
+/// and 684; the ends beyond keep no phasors, and their intervals are bounded without them:
+/// 1 MiB, 372 slots on the main job, costs it 46 more refined steps in the first period,
+/// against 4 MiB touched page by page in every run, BENCHMARKS.md "Turn 2, fifteenth
+/// session").
 const PH_SLOTS: usize = 1024;
-const PH_BYTES: usize = 4 << 20;
+const PH_BYTES: usize = 1 << 20;
 
 /// The exact evaluation of single steps of the open stretch ([`Phasors`]).
 #[derive(Debug, Clone)]
@@ -812,8 +825,13 @@ struct Refiner {
     rows: Vec<Vec<f64>>,
     /// One-step maps.
     maps: Vec<ModeMap>,
-    /// `levels[l]`: the maps over `2^l` steps.
+    /// `levels[l]`: the maps over `2^l` steps of the modes `0..nlv`, `nlv` past the low part
+    /// and every mode that is no phasor (the modes the refinement steps or takes by their
+    /// maps' powers); `full`: the same over every mode, built when first needed (the
+    /// verification's stepped refinement, [`verify_extrema_bounds`]). Tables over every mode
+    /// would be most of the tracker's memory.
     levels: Vec<Maps>,
+    full: Option<Vec<Maps>>,
     kind: Vec<Kind>,
     ueq: Vec<f64>,
     max_jump: u64,
@@ -1011,13 +1029,9 @@ impl Refiner {
             .map(|r| r.iter().map(|x| x.abs()).collect())
             .collect();
         let form = StretchForm::new(&maps, &kind, nl, max_jump);
-        let mut levels = vec![Maps::new(&maps)];
-        let mut pow = maps.clone();
-        for _ in 1..LEVELS {
-            pow = pow.iter().map(|a| a.then(a)).collect();
-            levels.push(Maps::new(&pow));
-        }
         let sp = StepPhasors::new(&maps, &kind, &ueq, &rows);
+        let nlv = sp.other.iter().map(|&j| j + 1).fold(nl, usize::max);
+        let levels = level_maps(&maps[..nlv]);
         Refiner {
             dec: Decay::new(&maps, &kind, nl, probes),
             sp,
@@ -1025,6 +1039,7 @@ impl Refiner {
             rows,
             maps,
             levels,
+            full: None,
             kind,
             ueq,
             max_jump,
@@ -1078,7 +1093,8 @@ impl Refiner {
             c_m: vec![0; CANDS + 1],
             c_hi: vec![0.0; (CANDS + 1) * probes],
             c_lo: vec![0.0; (CANDS + 1) * probes],
-            c_ends: vec![Ends::default(); (CANDS + 1) * probes],
+            // (filled as intervals are listed: a period lists a few hundred)
+            c_ends: Vec::with_capacity((CANDS + 1) * probes),
             order: Vec::with_capacity(CANDS + 1),
             used: 0,
             wu: vec![0.0; nm],
@@ -1484,7 +1500,8 @@ impl Refiner {
             }
         };
         self.w_step = Some(step);
-        advance(&self.levels, &mut self.wu, &mut self.wv, d);
+        let full = self.full.get_or_insert_with(|| level_maps(&self.maps));
+        advance(full, &mut self.wu, &mut self.wv, d);
     }
 
     /// The phasors `D` at `step` of the open stretch: forward from the anchor when that is
@@ -1545,6 +1562,17 @@ impl Refiner {
         }
         x
     }
+}
+
+/// The maps over `2^l` steps, `l < LEVELS`, of the one-step maps `maps`.
+fn level_maps(maps: &[ModeMap]) -> Vec<Maps> {
+    let mut levels = vec![Maps::new(maps)];
+    let mut pow = maps.to_vec();
+    for _ in 1..LEVELS {
+        pow = pow.iter().map(|a| a.then(a)).collect();
+        levels.push(Maps::new(&pow));
+    }
+    levels
 }
 
 /// Mode `j`'s displacement `d` force-free steps after `(u, v)`, by its maps' powers in the
@@ -1885,13 +1913,26 @@ impl ExtremaTracker {
             let (mut hi, mut lo) = r.bound(p, m, sa[p], sb[p], Some(within));
             let beats = hi > self.cur.max_stress_pa[p].max(r.hint_max[p])
                 || lo < self.cur.min_stress_pa[p].min(r.hint_min[p]);
-            if beats && !r.blk.is_empty() {
+            // (block sums at the end only where the start has none of its own: the interval
+            // bounds from either end, the next one from this end)
+            if beats && !r.blk.is_empty() && r.la_ph[p] == NO_SLOT {
                 (r.lb[p].2, r.lb_ph[p]) = r.block_sum(p, u, v);
                 r.note_blocks(p, step, r.lb[p].2);
                 (hi, lo) = r.bound(p, m, sa[p], sb[p], None);
             }
             r.c_hi[i * np + p] = hi;
             r.c_lo[i * np + p] = lo;
+            let beat = hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p];
+            keep |= beat;
+            // The ends of a probe that cannot beat its extrema now never can in this period
+            // (they only widen): the refinement reads them only for the probes that can
+            // (or for every probe, when verifying).
+            if !(beat || r.verify) {
+                continue;
+            }
+            if r.c_ends.len() <= i * np + p {
+                r.c_ends.resize((i + 1) * np, Ends::default());
+            }
             r.c_ends[i * np + p] = Ends {
                 sa: sa[p],
                 sb: sb[p],
@@ -1908,7 +1949,6 @@ impl ExtremaTracker {
                 dh: r.dh[p],
                 bd: r.bd[p],
             };
-            keep |= hi > self.cur.max_stress_pa[p] || lo < self.cur.min_stress_pa[p];
         }
         if self.period_of(start + m - 1) != self.period_of(start) {
             self.refine(i, true);
@@ -1957,10 +1997,16 @@ impl ExtremaTracker {
             }
             r.order.push((e, i));
         }
-        r.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
-        // The most promising few first (they likely hold the extrema), the rest in step
-        // order (the work state then advances by short offsets).
+        // The most promising few first (they likely hold the extrema; largest excess first,
+        // ties in step order), the rest in step order (the work state then advances by
+        // short offsets): the few picked out without sorting the rest by excess.
+        let by_excess =
+            |a: &(f64, usize), b: &(f64, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
         let k = (2 * np).min(r.order.len());
+        if k < r.order.len() {
+            r.order.select_nth_unstable_by(k, by_excess);
+        }
+        r.order[..k].sort_unstable_by(by_excess);
         r.order[k..].sort_unstable_by_key(|&(_, i)| i);
         let order = std::mem::take(&mut r.order);
         self.refiner = Some(r);
@@ -2087,7 +2133,9 @@ impl ExtremaTracker {
 
     /// Evaluates the interior steps of interval `i`: every probe when `roll` (the interval
     /// crosses a period boundary: values first, then the periods roll as they go, which may
-    /// flush the finished period), else the probes of the mask.
+    /// flush the finished period), else the probes of the mask. The values come from the
+    /// phasors ([`Refiner::stress_at`]); when verifying, from the work state stepped over
+    /// the interval, checked against the phasors and the bounds.
     fn refine_every(&mut self, i: usize, roll: bool) {
         let Some(mut r) = self.refiner.take() else {
             return;
@@ -2097,27 +2145,36 @@ impl ExtremaTracker {
         }
         let (step, m) = (r.c_step[i], r.c_m[i]);
         let np = r.mask.len();
-        if r.verify {
+        let stepped = r.verify;
+        if stepped {
             for p in 0..np {
                 r.high_bounds(i, p, m);
             }
+            r.rebuild(step);
+            r.w_step = Some(step + m.saturating_sub(1));
         }
-        r.rebuild(step);
         let mut vals = if roll {
             std::mem::take(&mut r.vals)
         } else {
             Vec::new()
         };
-        r.w_step = Some(step + m.saturating_sub(1));
         for q in 1..m {
-            r.levels[0].apply(&mut r.wu, &mut r.wv);
+            if stepped {
+                if let Some(full) = &r.full {
+                    full[0].apply(&mut r.wu, &mut r.wv);
+                }
+            }
             let t = (step + q) as f64 * self.dt;
             for p in 0..np {
                 if !r.mask[p] {
                     continue;
                 }
-                let x = dot4(&r.rows[p], &r.wu);
-                if r.verify {
+                let x = if stepped {
+                    dot4(&r.rows[p], &r.wu)
+                } else {
+                    r.stress_at(p, step + q)
+                };
+                if stepped {
                     // the phasors' value at the step (the refinement's) against the stepped
                     let xp = r.stress_at(p, step + q);
                     r.checks += 1;

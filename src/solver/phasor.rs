@@ -46,9 +46,17 @@ const DIGIT_BITS: u32 = 5;
 pub(super) struct Phasors {
     n: usize,
     /// `lambda_j^(k RADIX^i)` at `[(i RADIX + k) n + j]`, `i < DIGITS`, `k < RADIX` (row
-    /// `k = 0` is 1): the consecutive powers are digit 0's rows.
+    /// `k = 0` is 1): the consecutive powers are digit 0's rows. Digit 0's rows are built
+    /// with the tables; a higher digit's rows `k < ready[i]` are built, the others when an
+    /// offset first needs them ([`Phasors::ensure`]: the top digit's last rows stand for
+    /// offsets longer than most stretches, and are never touched there).
     dg_re: Vec<f64>,
     dg_im: Vec<f64>,
+    ready: [usize; DIGITS],
+    /// Per digit `i`, its base `lambda_j^(RADIX^i)` at `[i n + j]` (a row is the one
+    /// before times it).
+    base_re: Vec<f64>,
+    base_im: Vec<f64>,
     /// `lambda_j^(2^l)` at `[(l - 15) n + j]` for the bits above the digits, `15 <= l <
     /// levels` (the top one repeated above it).
     sq_re: Vec<f64>,
@@ -63,14 +71,16 @@ impl Phasors {
         let low_bits = DIGITS * DIGIT_BITS as usize;
         let (n, levels) = (lam.len(), levels.max(low_bits + 1));
         let rows = DIGITS * RADIX;
+        // (zeroed blocks: the rows not built are never touched, `crate::alloc`)
         let mut dg_re = vec![0.0; rows * n];
-        let mut dg_im = vec![0.0; rows * n];
+        let dg_im = vec![0.0; rows * n];
+        let mut base_re = vec![0.0; DIGITS * n];
+        let mut base_im = vec![0.0; DIGITS * n];
         let high = levels - low_bits;
         let mut sq_re = vec![0.0; high * n];
         let mut sq_im = vec![0.0; high * n];
-        // Row by row over the modes (each row from the one before, a pass that vectorises;
-        // per mode the same products in the same order as a mode's own powers): the base
-        // of digit i is lambda^(RADIX^i), by squaring; a mode that is no phasor keeps 0.
+        // The base of digit i is lambda^(RADIX^i), by squaring; a mode that is no phasor
+        // keeps 0.
         let mut br: Vec<f64> = lam.iter().map(|l| l.map_or(0.0, |x| x.0)).collect();
         let mut bi: Vec<f64> = lam.iter().map(|l| l.map_or(0.0, |x| x.1)).collect();
         let square = |br: &mut [f64], bi: &mut [f64]| {
@@ -83,12 +93,8 @@ impl Phasors {
             for (z, l) in dg_re[at..][..n].iter_mut().zip(lam) {
                 *z = if l.is_some() { 1.0 } else { 0.0 };
             }
-            for k in 1..RADIX {
-                let (done_re, next_re) = dg_re[at..].split_at_mut(k * n);
-                let (done_im, next_im) = dg_im[at..].split_at_mut(k * n);
-                let (pr, pi) = (&done_re[(k - 1) * n..], &done_im[(k - 1) * n..]);
-                mul_rows_from(&mut next_re[..n], &mut next_im[..n], pr, pi, &br, &bi);
-            }
+            base_re[i * n..][..n].copy_from_slice(&br);
+            base_im[i * n..][..n].copy_from_slice(&bi);
             for _ in 0..DIGIT_BITS {
                 square(&mut br, &mut bi);
             }
@@ -98,13 +104,44 @@ impl Phasors {
             sq_im[l * n..][..n].copy_from_slice(&bi);
             square(&mut br, &mut bi);
         }
-        Self {
+        let mut t = Self {
             n,
             dg_re,
             dg_im,
+            ready: [1; DIGITS],
+            base_re,
+            base_im,
             sq_re,
             sq_im,
             levels,
+        };
+        t.build(0, RADIX - 1);
+        t
+    }
+
+    /// Builds digit `i`'s rows up to `k` (row by row over the modes, each row from the one
+    /// before, a pass that vectorises; per mode the same products in the same order as a
+    /// mode's own powers).
+    fn build(&mut self, i: usize, k: usize) {
+        let n = self.n;
+        let at = i * RADIX * n;
+        let (br, bi) = (&self.base_re[i * n..][..n], &self.base_im[i * n..][..n]);
+        for k in self.ready[i]..=k {
+            let (done_re, next_re) = self.dg_re[at..].split_at_mut(k * n);
+            let (done_im, next_im) = self.dg_im[at..].split_at_mut(k * n);
+            let (pr, pi) = (&done_re[(k - 1) * n..], &done_im[(k - 1) * n..]);
+            mul_rows_from(&mut next_re[..n], &mut next_im[..n], pr, pi, br, bi);
+        }
+        self.ready[i] = self.ready[i].max(k + 1);
+    }
+
+    /// Builds the digits' rows an offset `d` takes.
+    fn ensure(&mut self, d: u64) {
+        for i in 1..DIGITS {
+            let k = ((d >> (i as u32 * DIGIT_BITS)) as usize) & (RADIX - 1);
+            if k >= self.ready[i] {
+                self.build(i, k);
+            }
         }
     }
 
@@ -126,7 +163,8 @@ impl Phasors {
 
     /// `(re, im) *= lambda^d` per mode: one pass per nonzero digit of `d` and per set bit
     /// above them (the top square repeatedly above that).
-    pub(super) fn rotate(&self, re: &mut [f64], im: &mut [f64], d: u64) {
+    pub(super) fn rotate(&mut self, re: &mut [f64], im: &mut [f64], d: u64) {
+        self.ensure(d);
         let n = self.n;
         for i in 0..DIGITS {
             let k = ((d >> (i as u32 * DIGIT_BITS)) as usize) & (RADIX - 1);
@@ -155,13 +193,14 @@ impl Phasors {
     /// `(re, im) = (sre, sim) lambda^d` per mode: [`Phasors::rotate`] of a copy of `(sre,
     /// sim)`, its first product taken from the source (no copy; the same bits).
     pub(super) fn rotate_from(
-        &self,
+        &mut self,
         re: &mut [f64],
         im: &mut [f64],
         sre: &[f64],
         sim: &[f64],
         d: u64,
     ) {
+        self.ensure(d);
         let n = self.n;
         for i in 0..DIGITS {
             let k = ((d >> (i as u32 * DIGIT_BITS)) as usize) & (RADIX - 1);
@@ -386,7 +425,7 @@ mod tests {
             .map(|m| eigenvalue(m[0], m[1], m[2], m[3]))
             .collect();
         assert!(lam.iter().all(|l| l.is_some()));
-        let ph = Phasors::new(&lam, 21);
+        let mut ph = Phasors::new(&lam, 21);
         let (u0, v0) = ([1e-3, -2e-4, 3e-6, 1e-7], [0.5, -0.2, 0.1, 0.05]);
         let (mut cr, mut ci) = (vec![0.0; 4], vec![0.0; 4]);
         for j in 0..4 {
@@ -475,7 +514,13 @@ mod tests {
             })
             .collect();
         lam.insert(2, None);
-        let ph = Phasors::new(&lam, 21);
+        let mut ph = Phasors::new(&lam, 21);
+        // the higher digits' rows are built when an offset first needs them
+        assert_eq!(ph.ready, [RADIX, 1, 1]);
+        let mut lazy = ph.clone();
+        for i in 1..DIGITS {
+            ph.build(i, RADIX - 1);
+        }
         let n = lam.len();
         for (j, l) in lam.iter().enumerate() {
             let (mut br, mut bi) = l.unwrap_or((0.0, 0.0));
@@ -533,9 +578,22 @@ mod tests {
             ph.rotate(&mut ar, &mut ai, d);
             let (mut br, mut bi) = (vec![9.0; n], vec![9.0; n]);
             ph.rotate_from(&mut br, &mut bi, &cr, &ci, d);
+            // the tables built on demand give the same bits as the tables built in full
+            let (mut lr, mut li) = (vec![9.0; n], vec![9.0; n]);
+            lazy.rotate_from(&mut lr, &mut li, &cr, &ci, d);
             for j in 0..n {
                 assert_eq!(ar[j].to_bits(), br[j].to_bits(), "offset {d} mode {j}");
                 assert_eq!(ai[j].to_bits(), bi[j].to_bits(), "offset {d} mode {j}");
+                assert_eq!(
+                    lr[j].to_bits(),
+                    br[j].to_bits(),
+                    "offset {d} mode {j}, lazy"
+                );
+                assert_eq!(
+                    li[j].to_bits(),
+                    bi[j].to_bits(),
+                    "offset {d} mode {j}, lazy"
+                );
             }
         }
     }
