@@ -119,20 +119,20 @@ impl Phasors {
         t
     }
 
-    /// Builds digit `i`'s rows up to `k` (row by row over the modes, each row from the one
-    /// before, a pass that vectorises; per mode the same products in the same order as a
+    /// Builds digit `i`'s rows up to row `last` (row by row over the modes, each row from the
+    /// one before, a pass that vectorises; per mode the same products in the same order as a
     /// mode's own powers).
-    fn build(&mut self, i: usize, k: usize) {
+    fn build(&mut self, i: usize, last: usize) {
         let n = self.n;
         let at = i * RADIX * n;
         let (br, bi) = (&self.base_re[i * n..][..n], &self.base_im[i * n..][..n]);
-        for k in self.ready[i]..=k {
+        for k in self.ready[i]..=last {
             let (done_re, next_re) = self.dg_re[at..].split_at_mut(k * n);
             let (done_im, next_im) = self.dg_im[at..].split_at_mut(k * n);
             let (pr, pi) = (&done_re[(k - 1) * n..], &done_im[(k - 1) * n..]);
             mul_rows_from(&mut next_re[..n], &mut next_im[..n], pr, pi, br, bi);
         }
-        self.ready[i] = self.ready[i].max(k + 1);
+        self.ready[i] = self.ready[i].max(last + 1);
     }
 
     /// Builds the digits' rows an offset `d` takes.
