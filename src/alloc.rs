@@ -32,9 +32,10 @@ const HEADER: usize = std::mem::size_of::<usize>();
 /// The system allocator with blocks of at least [`WIDE`] bytes aligned to [`LINE`]
 /// (`#[global_allocator] static A: dthsim::alloc::LineAligned = dthsim::alloc::LineAligned;`).
 ///
-/// A wide block is carved out of a system block [`EXTRA`] bytes larger, allocated with the
-/// alignment of a plain `malloc` (8): its start is the first line boundary at least
-/// [`HEADER`] bytes in, and the system block's address is stored just before it. So a zeroed
+/// A wide block is carved out of a system block 72 bytes larger (a line and the 8-byte
+/// header), allocated with the alignment of a plain `malloc` (8): its start is the first
+/// line boundary at least 8 bytes in, and the system block's address is stored just before
+/// it. So a zeroed
 /// wide block comes from `calloc`, which hands out fresh pages from the kernel as they are
 /// (zero, and not touched until used), where asking the system allocator for a 64-byte
 /// alignment would zero the whole block by hand (the standard library's `System` does, above

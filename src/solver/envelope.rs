@@ -119,10 +119,11 @@ pub(super) enum Source {
     Rows,
 }
 
-/// The envelope over every integration step: the driver calls [`ExactEnvelope::physical`] or
-/// [`ExactEnvelope::dct`] with each state (after every step, and the initial state), or hands
-/// it the field nodes' stresses ([`ExactEnvelope::stresses`]), and [`ExactEnvelope::flush`] at
-/// the end. Buffers are allocated once.
+/// The envelope over every integration step: the driver builds it for its source
+/// ([`ExactEnvelope::new_physical`], [`ExactEnvelope::new_dct`], [`ExactEnvelope::new_rows`])
+/// and calls [`ExactEnvelope::observe`] with each state (after every step, and the initial
+/// state), or hands it the field nodes' stresses ([`ExactEnvelope::stresses`]), and
+/// [`ExactEnvelope::flush`] at the end. Buffers are allocated once.
 #[derive(Debug, Clone)]
 pub(super) struct ExactEnvelope {
     pub(super) source: Source,
