@@ -35,13 +35,12 @@ const HEADER: usize = std::mem::size_of::<usize>();
 /// A wide block is carved out of a system block 72 bytes larger (a line and the 8-byte
 /// header), allocated with the alignment of a plain `malloc` (8): its start is the first
 /// line boundary at least 8 bytes in, and the system block's address is stored just before
-/// it. So a zeroed
-/// wide block comes from `calloc`, which hands out fresh pages from the kernel as they are
-/// (zero, and not touched until used), where asking the system allocator for a 64-byte
-/// alignment would zero the whole block by hand (the standard library's `System` does, above
-/// 16 bytes): the exact per-blow extrema's tables (`solver::extrema`) are large and mostly
-/// unused in a period, and were touched in full, page by page, when a run began
-/// (BENCHMARKS.md, "Turn 2, fifteenth session").
+/// it. So a zeroed wide block comes from `calloc`, which hands out fresh pages from the
+/// kernel as they are (zero, and not touched until used), where asking the system allocator
+/// for a 64-byte alignment would zero the whole block by hand (the standard library's
+/// `System` does, above 16 bytes): the exact per-blow extrema's tables (`solver::extrema`)
+/// are large and mostly unused in a period, and were touched in full, page by page, when a
+/// run began (BENCHMARKS.md, "Turn 2, fifteenth session").
 #[derive(Debug, Clone, Copy, Default)]
 pub struct LineAligned;
 
@@ -56,16 +55,22 @@ fn system_layout(size: usize) -> Option<Layout> {
     Layout::from_size_align(size.checked_add(EXTRA)?, HEADER).ok()
 }
 
-/// The wide block in the system block at `raw` (null stays null): the first line boundary at
-/// least [`HEADER`] bytes in, with `raw` stored just before it.
+/// Where the wide block starts in the system block at `raw`: the first line boundary at
+/// least [`HEADER`] bytes in (`HEADER <= off < EXTRA`).
+fn line_offset(raw: *mut u8) -> usize {
+    (raw as usize + HEADER).next_multiple_of(LINE) - raw as usize
+}
+
+/// The wide block in the system block at `raw` (null stays null): it starts at
+/// [`line_offset`], with `raw` stored just before it.
 ///
 /// # Safety
-/// `raw` is null or a system block of at least `size + EXTRA` bytes.
+/// `raw` is null or a system block of at least `EXTRA` bytes more than the wide block's size.
 unsafe fn carve(raw: *mut u8) -> *mut u8 {
     if raw.is_null() {
         return raw;
     }
-    let off = (raw as usize + HEADER).next_multiple_of(LINE) - raw as usize;
+    let off = line_offset(raw);
     // SAFETY: HEADER <= off < HEADER + LINE = EXTRA, inside the block; the header's
     // HEADER bytes lie before the returned start and after `raw`.
     unsafe {
@@ -180,7 +185,7 @@ unsafe impl GlobalAlloc for LineAligned {
 /// # Safety
 /// `raw` is a system block of at least `len + EXTRA` bytes and `old_off < EXTRA`.
 unsafe fn carve_after_move(raw: *mut u8, old_off: usize, len: usize) -> *mut u8 {
-    let off = (raw as usize + HEADER).next_multiple_of(LINE) - raw as usize;
+    let off = line_offset(raw);
     // SAFETY: both ranges `[old_off, old_off + len)` and `[off, off + len)` lie inside the
     // block (offsets below EXTRA); `copy` allows them to overlap. The header is written
     // after the move, so it does not overwrite data not yet moved.
