@@ -56,8 +56,8 @@
 //!     `sum_B g_B |S_B(a)| + m W_B`, and an end without block sums takes the last ones
 //!     of the stretch, at `s <= a`, grown to it: `sum_B g_B |S_B(s)| + (a - s) W_B`.
 //!     The hint decides only the work, not the result. The low parts of all probes come from
-//!     one pass over their packed rows (the derivative's per-mode form `du_j x_j + dv_j v_j`
-//!     is shared by the probes), and the block sums four blocks to a register
+//!     one pass over the state per four probes' rows (the state and the derivative's per-mode
+//!     form `du_j x_j + dv_j v_j` are loaded once for the four), and the block sums four blocks to a register
 //!     (`super::extrema_kernels`) from single-precision copies of the three rows (products
 //!     and sums in double precision); what the rows' rounding changes is bounded per mode,
 //!     `|Re S| + |Im S|` by `kap_j |C_j|`, `kap_j = |dr_j| + |dra_j| + |drb_j| (1 + |a_j|) /
@@ -837,7 +837,7 @@ struct Refiner {
     max_jump: u64,
     /// Modes `0..nl` form the low part.
     nl: usize,
-    /// Over the low modes: the probes' stress rows, packed, with the per-mode derivative form
+    /// Over the low modes: the probes' stress rows, with the per-mode derivative form
     /// `g' = du x + dv v` ([`LowForms`]); per probe `sum r_j du_j u_eq,j`.
     low: LowForms,
     cdl: Vec<f64>,

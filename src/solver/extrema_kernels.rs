@@ -11,40 +11,24 @@
 //! their rounding), but equal bits keep the tracker's decisions, and so its refinement path, the
 //! same on every machine.
 
-/// Probes per group of the packed low forms (one 256-bit register of lanes).
+/// Probes per group of the low forms (the rows one pass over the state reads together).
 const GROUP: usize = 4;
-/// Independent sets of partial sums of the packed forms (mode `j` goes to set `j mod SETS`):
+/// Independent sets of partial sums of the low forms (mode `j` goes to set `j mod SETS`):
 /// enough to keep the adders busy.
 const SETS: usize = 4;
 
-/// The low forms of every probe: the stress rows packed mode by mode, four probes to a group
-/// (`rows[g][j] = [r_p,j ...]`, probes beyond the last are zero rows), and the per-mode
-/// coefficients of the derivative `g_j'(0) = du_j x_j + dv_j v_j` (`super::extrema`'s module
-/// doc), shared by every probe: `d_p = sum_j r_p,j w_j`, `w_j = du_j u_j + dv_j v_j`.
+/// The low forms of every probe: the stress rows over the low modes, in groups of four
+/// probes (`rows[4 g + l][j] = r_p,j`, `p = 4 g + l`; probes beyond the last are zero rows),
+/// and the per-mode coefficients of the derivative `g_j'(0) = du_j x_j + dv_j v_j`
+/// (`super::extrema`'s module doc), shared by every probe: `d_p = sum_j r_p,j w_j`, `w_j =
+/// du_j u_j + dv_j v_j`. Mode `j` goes to the partial sums of set `j mod SETS`.
 #[derive(Debug, Clone)]
 pub(super) struct LowForms {
     probes: usize,
     nl: usize,
-    rows: Vec<Vec<[f64; GROUP]>>,
+    rows: Vec<Vec<f64>>,
     du: Vec<f64>,
     dv: Vec<f64>,
-}
-
-/// `a += (r x_L, r w)` with the element `L` of `x` in every lane (`L` as the `permute4x64`
-/// selector: `0x00`, `0x55`, `0xAA`, `0xFF`) and `w` broadcast from memory (a load, not a
-/// shuffle: the shuffle port is the loop's narrowest).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[inline]
-unsafe fn lane<const L: i32>(
-    a: &mut [std::arch::x86_64::__m256d; 2],
-    r: std::arch::x86_64::__m256d,
-    x: std::arch::x86_64::__m256d,
-    w: &f64,
-) {
-    use std::arch::x86_64::{_mm256_broadcast_sd, _mm256_fmadd_pd, _mm256_permute4x64_pd};
-    a[0] = _mm256_fmadd_pd(r, _mm256_permute4x64_pd::<L>(x), a[0]);
-    a[1] = _mm256_fmadd_pd(r, _mm256_broadcast_sd(w), a[1]);
 }
 
 /// AVX2 and FMA are both present (the fast builds of the kernels).
@@ -59,26 +43,17 @@ impl LowForms {
     /// `nl` long).
     pub(super) fn new(rows: &[Vec<f64>], du: &[f64], dv: &[f64], nl: usize) -> Self {
         let probes = rows.len();
-        let groups = probes.div_ceil(GROUP);
-        let packed = (0..groups)
-            .map(|g| {
-                (0..nl)
-                    .map(|j| {
-                        let mut e = [0.0; GROUP];
-                        for (l, x) in e.iter_mut().enumerate() {
-                            if let Some(r) = rows.get(g * GROUP + l) {
-                                *x = r[j];
-                            }
-                        }
-                        e
-                    })
-                    .collect()
+        let padded = probes.div_ceil(GROUP) * GROUP;
+        let rows = (0..padded)
+            .map(|p| {
+                rows.get(p)
+                    .map_or_else(|| vec![0.0; nl], |r| r[..nl].to_vec())
             })
             .collect();
         Self {
             probes,
             nl,
-            rows: packed,
+            rows,
             du: du[..nl].to_vec(),
             dv: dv[..nl].to_vec(),
         }
@@ -97,29 +72,24 @@ impl LowForms {
     }
 
     /// The AVX2 build of [`LowForms::eval_body`]: the same products and additions in the
-    /// same order, in registers.
+    /// same order, the sets of four consecutive modes in the lanes of one register per probe
+    /// (`u`, `v` and the derivative's `w` loaded once for the group's four rows, no shuffles).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn eval_avx2(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
         use std::arch::x86_64::{
-            __m256d, _mm256_fmadd_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd,
-            _mm256_setzero_pd, _mm256_storeu_pd,
+            _mm256_fmadd_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd,
         };
         let nl = self.nl.min(u.len()).min(v.len());
         let quads = nl / SETS * SETS;
         let (pu, pv, pdu, pdv) = (u.as_ptr(), v.as_ptr(), self.du.as_ptr(), self.dv.as_ptr());
-        for (g, rows) in self.rows.iter().enumerate() {
+        for (g, rows) in self.rows.chunks_exact(GROUP).enumerate() {
+            let pr: [*const f64; GROUP] = std::array::from_fn(|l| rows[l].as_ptr());
             let z = _mm256_setzero_pd();
-            let mut acc = [[z; 2]; SETS];
-            let pr = rows.as_ptr();
-            let add = |a: &mut [__m256d; 2], r: __m256d, x: __m256d, w: __m256d| {
-                a[0] = _mm256_fmadd_pd(r, x, a[0]);
-                a[1] = _mm256_fmadd_pd(r, w, a[1]);
-            };
-            let mut wb = [0.0f64; 4];
+            // acc[l][k]: probe l's value (k = 0) and derivative (k = 1), lane = set
+            let mut acc = [[z; 2]; GROUP];
             for j0 in (0..quads).step_by(SETS) {
-                // SAFETY: j0 + 3 < nl <= the lengths of u, v, du, dv and rows (entries of 4);
-                // wb holds 4 values.
+                // SAFETY: j0 + 3 < nl <= the lengths of u, v, du, dv and of every row.
                 unsafe {
                     let x = _mm256_loadu_pd(pu.add(j0));
                     let w = _mm256_fmadd_pd(
@@ -127,30 +97,31 @@ impl LowForms {
                         x,
                         _mm256_mul_pd(_mm256_loadu_pd(pdv.add(j0)), _mm256_loadu_pd(pv.add(j0))),
                     );
-                    _mm256_storeu_pd(wb.as_mut_ptr(), w);
-                    let r = |s: usize| _mm256_loadu_pd((*pr.add(j0 + s)).as_ptr());
-                    lane::<0x00>(&mut acc[0], r(0), x, &wb[0]);
-                    lane::<0x55>(&mut acc[1], r(1), x, &wb[1]);
-                    lane::<0xAA>(&mut acc[2], r(2), x, &wb[2]);
-                    lane::<0xFF>(&mut acc[3], r(3), x, &wb[3]);
+                    for (a, &p) in acc.iter_mut().zip(&pr) {
+                        let r = _mm256_loadu_pd(p.add(j0));
+                        a[0] = _mm256_fmadd_pd(r, x, a[0]);
+                        a[1] = _mm256_fmadd_pd(r, w, a[1]);
+                    }
+                }
+            }
+            // s[set][k][l], as the baseline build's
+            let mut s = [[[0.0f64; GROUP]; 2]; SETS];
+            let mut lanes = [0.0f64; SETS];
+            for (l, al) in acc.iter().enumerate() {
+                for (k, ak) in al.iter().enumerate() {
+                    // SAFETY: lanes holds 4 values.
+                    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), *ak) };
+                    for (set, x) in lanes.iter().enumerate() {
+                        s[set][k][l] = *x;
+                    }
                 }
             }
             for j in quads..nl {
-                let w = self.du[j].mul_add(u[j], self.dv[j] * v[j]);
-                // SAFETY: j < nl <= the length of rows; an entry holds GROUP = 4 values.
-                let r = unsafe { _mm256_loadu_pd(rows.get_unchecked(j).as_ptr()) };
-                add(
-                    &mut acc[j % SETS],
-                    r,
-                    _mm256_set1_pd(u[j]),
-                    _mm256_set1_pd(w),
-                );
-            }
-            let mut s = [[[0.0f64; GROUP]; 2]; SETS];
-            for (si, ai) in s.iter_mut().zip(&acc) {
-                for (sk, ak) in si.iter_mut().zip(ai) {
-                    // SAFETY: sk holds 4 values.
-                    unsafe { _mm256_storeu_pd(sk.as_mut_ptr(), *ak) };
+                let (x, w) = (u[j], self.du[j].mul_add(u[j], self.dv[j] * v[j]));
+                let set = &mut s[j % SETS];
+                for (l, row) in rows.iter().enumerate() {
+                    set[0][l] = row[j].mul_add(x, set[0][l]);
+                    set[1][l] = row[j].mul_add(w, set[1][l]);
                 }
             }
             self.finish(g, &s, out);
@@ -162,14 +133,14 @@ impl LowForms {
     #[inline(always)]
     fn eval_body(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
         let nl = self.nl.min(u.len()).min(v.len());
-        for (g, rows) in self.rows.iter().enumerate() {
+        for (g, rows) in self.rows.chunks_exact(GROUP).enumerate() {
             let mut s = [[[0.0f64; GROUP]; 2]; SETS];
             for j in 0..nl {
                 let set = &mut s[j % SETS];
                 let (x, w) = (u[j], self.du[j].mul_add(u[j], self.dv[j] * v[j]));
-                for l in 0..GROUP {
-                    set[0][l] = rows[j][l].mul_add(x, set[0][l]);
-                    set[1][l] = rows[j][l].mul_add(w, set[1][l]);
+                for (l, row) in rows.iter().enumerate() {
+                    set[0][l] = row[j].mul_add(x, set[0][l]);
+                    set[1][l] = row[j].mul_add(w, set[1][l]);
                 }
             }
             self.finish(g, &s, out);
@@ -402,7 +373,7 @@ mod tests {
             .collect()
     }
 
-    /// The packed low forms against plain dot products, for probe counts that fill a group,
+    /// The low forms against plain dot products, for probe counts that fill a group,
     /// leave one partly empty, and span two groups: equal to the rounding of sums of `nl`
     /// products (`nl eps sum |terms|`).
     #[test]
