@@ -251,119 +251,85 @@ pub(crate) fn energies(k: &[f64], u: &[f64], v: &[f64]) -> (f64, f64) {
     energies_body(k, u, v)
 }
 
-/// Rows packed mode by mode, four to a group (`groups[g][j] = [r_4g,j, ..., r_4g+3,j]`, rows
-/// beyond the last are zero), for the dots of all of them with one vector in one pass over it:
-/// the probe stresses at every step while the force acts (the extrema tracker), four rows
-/// streamed as one instead of the vector read once per row. Mode `j` goes to the partial sums
-/// `j mod 4` of every lane, added pairwise at the end; the AVX2 build gives the baseline's bits.
-#[derive(Debug, Clone)]
-pub(crate) struct PackedRows {
-    rows: usize,
-    groups: Vec<Vec<[f64; 4]>>,
+/// `out[l] = rows[l] . u` for `l < k` (`k <= 4`; the rows from `k` on are read and their
+/// dots dropped), in one pass over `u` for the four rows: the probe stresses at every step
+/// while the force acts (the extrema tracker), from the model's own stress rows. Mode `j` goes
+/// to the partial sum `j mod 4` of each row (a product, then an addition: no fused
+/// multiply-add), the four added pairwise at the end; the AVX2 build gives the baseline's bits.
+pub(crate) fn dots4_into(rows: [&[f64]; 4], k: usize, u: &[f64], out: &mut [f64]) {
+    let n = rows.iter().map(|r| r.len()).fold(u.len(), usize::min);
+    let s = dots4_sums(rows, &u[..n], n);
+    for (o, sl) in out.iter_mut().zip(&s).take(k.min(4)) {
+        *o = (sl[0] + sl[1]) + (sl[2] + sl[3]);
+    }
 }
 
-impl PackedRows {
-    /// The rows `rows` (each as long as the vectors they will be dotted with).
-    pub(crate) fn new(rows: &[&[f64]]) -> Self {
-        let n = rows.iter().map(|r| r.len()).max().unwrap_or(0);
-        let groups = rows
-            .chunks(4)
-            .map(|g| {
-                (0..n)
-                    .map(|j| {
-                        std::array::from_fn(|l| g.get(l).and_then(|r| r.get(j)).map_or(0.0, |x| *x))
-                    })
-                    .collect()
-            })
-            .collect();
-        Self {
-            rows: rows.len(),
-            groups,
-        }
-    }
-
-    /// `out[k] = row_k . u` (over the common length).
-    pub(crate) fn dots_into(&self, u: &[f64], out: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        if wide() {
-            // SAFETY: AVX2 is present (checked at run time); the pass only reads slices and
-            // writes `out`.
-            unsafe { self.dots_avx2(u, out) };
-            return;
-        }
-        self.dots_body(u, out);
-    }
-
-    #[inline(always)]
-    fn dots_body(&self, u: &[f64], out: &mut [f64]) {
-        for (g, rows) in self.groups.iter().enumerate() {
-            let n = rows.len().min(u.len());
-            let mut s = [[0.0f64; 4]; 4];
-            for j in 0..n {
-                let set = &mut s[j % 4];
-                for l in 0..4 {
-                    set[l] += rows[j][l] * u[j];
-                }
-            }
-            self.finish(g, &s, out);
-        }
-    }
-
-    /// The AVX2 build of [`PackedRows::dots_body`]: a group's four lanes in one register,
-    /// the same products and additions in the same order.
+/// The partial sums of [`dots4_into`], from the AVX2 build where the processor has it.
+#[inline]
+fn dots4_sums(rows: [&[f64]; 4], u: &[f64], n: usize) -> [[f64; 4]; 4] {
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn dots_avx2(&self, u: &[f64], out: &mut [f64]) {
-        use std::arch::x86_64::{
-            _mm256_add_pd, _mm256_broadcast_sd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd,
-            _mm256_storeu_pd,
-        };
-        for (g, rows) in self.groups.iter().enumerate() {
-            let n = rows.len().min(u.len());
-            let q = n / 4 * 4;
-            let mut acc = [_mm256_setzero_pd(); 4];
-            // SAFETY (the loads): an entry of `rows` holds 4 values.
-            let ld = |r: &[f64; 4]| unsafe { _mm256_loadu_pd(r.as_ptr()) };
-            for (r4, x4) in rows[..q].chunks_exact(4).zip(u[..q].chunks_exact(4)) {
-                for k in 0..4 {
-                    acc[k] = _mm256_add_pd(
-                        acc[k],
-                        _mm256_mul_pd(ld(&r4[k]), _mm256_broadcast_sd(&x4[k])),
-                    );
-                }
-            }
-            // mode q + k goes to the sums k = (q + k) mod 4
-            for (k, (r, x)) in rows[q..n].iter().zip(&u[q..n]).enumerate() {
-                acc[k] = _mm256_add_pd(acc[k], _mm256_mul_pd(ld(r), _mm256_broadcast_sd(x)));
-            }
-            let mut s = [[0.0f64; 4]; 4];
-            for (si, ai) in s.iter_mut().zip(&acc) {
-                // SAFETY: si holds 4 values.
-                unsafe { _mm256_storeu_pd(si.as_mut_ptr(), *ai) };
-            }
-            self.finish(g, &s, out);
-        }
+    if wide() {
+        // SAFETY: AVX2 is present (checked at run time); the pass only reads the first `n`
+        // entries of the rows and of `u` (n <= every length).
+        return unsafe { dots4_avx2(rows, u, n) };
     }
+    dots4_body(rows, u, n)
+}
 
-    /// The partial sums of group `g` added pairwise into `out`.
-    #[inline(always)]
-    fn finish(&self, g: usize, s: &[[f64; 4]; 4], out: &mut [f64]) {
-        let end = self.rows.min(out.len());
-        for (l, o) in out.iter_mut().enumerate().take(end).skip(4 * g).take(4) {
-            let l = l - 4 * g;
-            *o = (s[0][l] + s[1][l]) + (s[2][l] + s[3][l]);
+/// The partial sums `s[l][j mod 4] += rows[l][j] u[j]` over `j < n`.
+#[inline(always)]
+fn dots4_body(rows: [&[f64]; 4], u: &[f64], n: usize) -> [[f64; 4]; 4] {
+    let mut s = [[0.0f64; 4]; 4];
+    for (j, x) in u[..n].iter().enumerate() {
+        for (sl, r) in s.iter_mut().zip(&rows) {
+            sl[j % 4] += r[j] * x;
         }
     }
+    s
+}
+
+/// The AVX2 build of [`dots4_body`]: the four partial sums of a row in one register, `u`
+/// loaded once for the four rows.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dots4_avx2(rows: [&[f64]; 4], u: &[f64], n: usize) -> [[f64; 4]; 4] {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    let q = n / 4 * 4;
+    let mut acc = [_mm256_setzero_pd(); 4];
+    let pr: [*const f64; 4] = std::array::from_fn(|l| rows[l].as_ptr());
+    let pu = u.as_ptr();
+    for j in (0..q).step_by(4) {
+        // SAFETY: j + 3 < q <= n, within u and every row.
+        unsafe {
+            let x = _mm256_loadu_pd(pu.add(j));
+            for (a, &p) in acc.iter_mut().zip(&pr) {
+                *a = _mm256_add_pd(*a, _mm256_mul_pd(_mm256_loadu_pd(p.add(j)), x));
+            }
+        }
+    }
+    let mut s = [[0.0f64; 4]; 4];
+    for (sl, a) in s.iter_mut().zip(&acc) {
+        // SAFETY: sl holds 4 values.
+        unsafe { _mm256_storeu_pd(sl.as_mut_ptr(), *a) };
+    }
+    for j in q..n {
+        for (sl, r) in s.iter_mut().zip(&rows) {
+            sl[j % 4] += r[j] * u[j];
+        }
+    }
+    s
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Both builds of the packed rows give the same bits, and each value equals the row's
-    /// compensated dot to the rounding of n terms (six rows: a full group and a partial one).
+    /// Both builds of the four-row dots give the same bits, and each value equals the row's
+    /// dot to the rounding of n terms (six rows: a full group of four and a partial one).
     #[test]
-    fn packed_rows_builds_agree_and_match_the_dots() {
+    fn four_row_dots_builds_agree_and_match_the_dots() {
         for n in [0usize, 1, 3, 4, 5, 17, 3149] {
             let rows: Vec<Vec<f64>> = (0..6)
                 .map(|k| {
@@ -372,12 +338,17 @@ mod tests {
                         .collect()
                 })
                 .collect();
-            let refs: Vec<&[f64]> = rows.iter().map(|r| r.as_slice()).collect();
             let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
-            let packed = PackedRows::new(&refs);
             let (mut base, mut disp) = (vec![f64::NAN; 6], vec![f64::NAN; 6]);
-            packed.dots_body(&u, &mut base);
-            packed.dots_into(&u, &mut disp);
+            for g in [0, 4] {
+                let k = (6 - g).min(4);
+                let r: [&[f64]; 4] = std::array::from_fn(|l| rows[(g + l).min(5)].as_slice());
+                let s = dots4_body(r, &u, n);
+                for l in 0..k {
+                    base[g + l] = (s[l][0] + s[l][1]) + (s[l][2] + s[l][3]);
+                }
+                dots4_into(r, k, &u, &mut disp[g..]);
+            }
             for k in 0..6 {
                 assert_eq!(base[k].to_bits(), disp[k].to_bits(), "n = {n}, row {k}");
                 let exact: f64 = rows[k].iter().zip(&u).map(|(p, q)| p * q).sum();

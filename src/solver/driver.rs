@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use thiserror::Error;
 
-use super::dots::PackedRows;
+use super::dots::dots4_into;
 pub use super::envelope::EnvelopeRecord;
 use super::envelope::ExactEnvelope;
 pub use super::extrema::ExtremaRecord;
@@ -1067,10 +1067,9 @@ struct Output<'m> {
     envelope: Option<EnvelopeRecord>,
     /// The envelope over every step (`None`: over the field snapshots).
     exact_env: Option<ExactEnvelope>,
-    /// Probe stresses at a step that is not sampled (extrema tracking), and with modal rows
-    /// the probes' stress rows packed for them (one pass over the state).
+    /// Probe stresses at a step that is not sampled (extrema tracking; with modal rows from
+    /// the probes' stress rows, four to a pass over the state).
     stress: Vec<f64>,
-    stress_rows: Option<PackedRows>,
 }
 
 impl Output<'_> {
@@ -1284,14 +1283,15 @@ impl Output<'_> {
             }
             Reconstruct::Rows {
                 rows, probe_base, ..
-            } => match &self.stress_rows {
-                Some(packed) => packed.dots_into(&st.u, &mut self.stress),
-                None => {
-                    for k in 0..self.probes.len() {
-                        self.stress[k] = dot4(rows.row(probe_base + 2 * k + 1), &st.u);
-                    }
+            } => {
+                let np = self.probes.len();
+                for g in (0..np).step_by(4) {
+                    // (a group of fewer than four reads its last row again and drops it)
+                    let r: [&[f64]; 4] =
+                        std::array::from_fn(|l| rows.row(probe_base + 2 * (g + l).min(np - 1) + 1));
+                    dots4_into(r, (np - g).min(4), &st.u, &mut self.stress[g..]);
                 }
-            },
+            }
         }
         self.track(st, jumped, false, observer)
     }
@@ -1693,19 +1693,6 @@ impl<'m, 'f> Simulation<'m, 'f> {
             },
             energy_scale: 0.0,
             work_scale: 0.0,
-            stress_rows: match (&tracker, &recon) {
-                (
-                    Some(_),
-                    Reconstruct::Rows {
-                        rows, probe_base, ..
-                    },
-                ) => {
-                    let r: Vec<&[f64]> =
-                        (0..np).map(|k| rows.row(probe_base + 2 * k + 1)).collect();
-                    Some(PackedRows::new(&r))
-                }
-                _ => None,
-            },
             recon,
             tracker,
             envelope,
