@@ -95,9 +95,27 @@ fn peak_kib(stdout: &str) -> u64 {
         .expect("peak memory line")
 }
 
+/// The count of `topic`'s messages in a run's summary line `messages: /a N, /b M, ...`.
+fn message_count(stdout: &str, topic: &str) -> u64 {
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("messages: "))
+        .and_then(|l| {
+            l.split(", ")
+                .find_map(|kv| kv.strip_prefix(topic)?.strip_prefix(' ')?.parse().ok())
+        })
+        .unwrap_or_else(|| panic!("no {topic} count in: {stdout}"))
+}
+
 #[test]
 fn peak_memory_does_not_grow_with_duration() {
-    // The history is streamed, not kept: a 60 s run's peak RSS is within 10 % of a 6 s run's.
+    // The history is streamed, not kept. Kept, the 60 s run's extra probe samples alone would
+    // hold at least 3 values (u, v, stress) of 8 bytes per probe (4 default probes) per
+    // sample: 54,000 x 96 B = 5.2 MB more than the 6 s run's. The peak RSS varies by about
+    // 0.5 MB from one run to the next (measured: 8.5-8.9 MB for the 6 s run, 9.0-9.4 MB for
+    // the 60 s run, so a bound of 10 % failed once under the parallel tests' load), and the
+    // MCAP summary grows with the chunks; so the 60 s run may add at most half of what keeping
+    // the probe samples alone would.
     let sc = small("");
     let (c1, s1, e1) = run(&[
         "run",
@@ -118,10 +136,16 @@ fn peak_memory_does_not_grow_with_duration() {
     ]);
     assert_eq!(c2, 0, "{e2}");
     let (m6, m60) = (peak_kib(&s1), peak_kib(&s2));
-    println!("peak RSS: 6 s run {m6} KiB, 60 s run {m60} KiB");
+    let (n6, n60) = (message_count(&s1, "/probes"), message_count(&s2, "/probes"));
+    assert!(n60 >= 9 * n6, "/probes: {n6} and {n60} messages");
+    let kept_kib = (n60 - n6) * 4 * 3 * 8 / 1024;
+    println!(
+        "peak RSS: 6 s run {m6} KiB, 60 s run {m60} KiB; the extra probe samples kept: {kept_kib} KiB"
+    );
     assert!(
-        (m60 as f64) <= 1.10 * m6 as f64,
-        "6 s: {m6} KiB, 60 s: {m60} KiB"
+        m60 <= m6 + kept_kib / 2,
+        "6 s: {m6} KiB, 60 s: {m60} KiB: grew by more than half of the {kept_kib} KiB the \
+         extra probe samples would take if kept"
     );
 }
 
