@@ -56,10 +56,11 @@
 //!     `sum_B g_B |S_B(a)| + m W_B`, and an end without block sums takes the last ones
 //!     of the stretch, at `s <= a`, grown to it: `sum_B g_B |S_B(s)| + (a - s) W_B`.
 //!     The hint decides only the work, not the result. The low parts of all probes come from
-//!     one pass over the state per four probes' rows (the state and the derivative's per-mode
-//!     form `du_j x_j + dv_j v_j` are loaded once for the four), and the block sums four blocks to a register
-//!     (`super::extrema_kernels`) from single-precision copies of the three rows (products
-//!     and sums in double precision); what the rows' rounding changes is bounded per mode,
+//!     one pass over the state per four probes' rows (the state read, and the derivative's
+//!     per-mode form `du_j x_j + dv_j v_j` formed, once for the four), and the block sums
+//!     four blocks to a register (`super::extrema_kernels`) from single-precision copies of
+//!     the three rows (products and sums in double precision); what the rows' rounding
+//!     changes is bounded per mode,
 //!     `|Re S| + |Im S|` by `kap_j |C_j|`, `kap_j = |dr_j| + |dra_j| + |drb_j| (1 + |a_j|) /
 //!     |b_j|` (the rows' rounding errors, `|x| <= |C|`, `|v| <= |C| (1 + |a|) / |b|` from
 //!     `Im C = a x + b v`), and `sum_B g_B sum_B kap_j |C_j|` is added to every block sum and

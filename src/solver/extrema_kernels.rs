@@ -73,7 +73,8 @@ impl LowForms {
 
     /// The AVX2 build of [`LowForms::eval_body`]: the same products and additions in the
     /// same order, the sets of four consecutive modes in the lanes of one register per probe
-    /// (`u`, `v` and the derivative's `w` loaded once for the group's four rows, no shuffles).
+    /// (`u`, `v`, `du`, `dv` read and the derivative's `w` formed once for the group's four
+    /// rows; no shuffles).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn eval_avx2(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
