@@ -258,29 +258,30 @@ pub(crate) fn energies(k: &[f64], u: &[f64], v: &[f64]) -> (f64, f64) {
 /// multiply-add), the four added pairwise at the end; the AVX2 build gives the baseline's bits.
 pub(crate) fn dots4_into(rows: [&[f64]; 4], k: usize, u: &[f64], out: &mut [f64]) {
     let n = rows.iter().map(|r| r.len()).fold(u.len(), usize::min);
-    let s = dots4_sums(rows, &u[..n], n);
+    let s = dots4_sums(rows, &u[..n]);
     for (o, sl) in out.iter_mut().zip(&s).take(k.min(4)) {
         *o = (sl[0] + sl[1]) + (sl[2] + sl[3]);
     }
 }
 
-/// The partial sums of [`dots4_into`], from the AVX2 build where the processor has it.
+/// The partial sums of [`dots4_into`] over the modes of `u` (no row shorter), from the AVX2
+/// build where the processor has it.
 #[inline]
-fn dots4_sums(rows: [&[f64]; 4], u: &[f64], n: usize) -> [[f64; 4]; 4] {
+fn dots4_sums(rows: [&[f64]; 4], u: &[f64]) -> [[f64; 4]; 4] {
     #[cfg(target_arch = "x86_64")]
     if wide() {
-        // SAFETY: AVX2 is present (checked at run time); the pass only reads the first `n`
-        // entries of the rows and of `u` (n <= every length).
-        return unsafe { dots4_avx2(rows, u, n) };
+        // SAFETY: AVX2 is present (checked at run time); the pass only reads the first
+        // `u.len()` entries of the rows (none is shorter) and of `u`.
+        return unsafe { dots4_avx2(rows, u) };
     }
-    dots4_body(rows, u, n)
+    dots4_body(rows, u)
 }
 
-/// The partial sums `s[l][j mod 4] += rows[l][j] u[j]` over `j < n`.
+/// The partial sums `s[l][j mod 4] += rows[l][j] u[j]` over the modes `j` of `u`.
 #[inline(always)]
-fn dots4_body(rows: [&[f64]; 4], u: &[f64], n: usize) -> [[f64; 4]; 4] {
+fn dots4_body(rows: [&[f64]; 4], u: &[f64]) -> [[f64; 4]; 4] {
     let mut s = [[0.0f64; 4]; 4];
-    for (j, x) in u[..n].iter().enumerate() {
+    for (j, x) in u.iter().enumerate() {
         for (sl, r) in s.iter_mut().zip(&rows) {
             sl[j % 4] += r[j] * x;
         }
@@ -292,16 +293,17 @@ fn dots4_body(rows: [&[f64]; 4], u: &[f64], n: usize) -> [[f64; 4]; 4] {
 /// loaded once for the four rows.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn dots4_avx2(rows: [&[f64]; 4], u: &[f64], n: usize) -> [[f64; 4]; 4] {
+unsafe fn dots4_avx2(rows: [&[f64]; 4], u: &[f64]) -> [[f64; 4]; 4] {
     use std::arch::x86_64::{
         _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd,
     };
+    let n = u.len();
     let q = n / 4 * 4;
     let mut acc = [_mm256_setzero_pd(); 4];
     let pr: [*const f64; 4] = std::array::from_fn(|l| rows[l].as_ptr());
     let pu = u.as_ptr();
     for j in (0..q).step_by(4) {
-        // SAFETY: j + 3 < q <= n, within u and every row.
+        // SAFETY: j + 3 < q <= n = u.len(), within u and every row (none shorter).
         unsafe {
             let x = _mm256_loadu_pd(pu.add(j));
             for (a, &p) in acc.iter_mut().zip(&pr) {
@@ -343,7 +345,7 @@ mod tests {
             for g in [0, 4] {
                 let k = (6 - g).min(4);
                 let r: [&[f64]; 4] = std::array::from_fn(|l| rows[(g + l).min(5)].as_slice());
-                let s = dots4_body(r, &u, n);
+                let s = dots4_body(r, &u);
                 for l in 0..k {
                     base[g + l] = (s[l][0] + s[l][1]) + (s[l][2] + s[l][3]);
                 }

@@ -838,8 +838,8 @@ struct Refiner {
     max_jump: u64,
     /// Modes `0..nl` form the low part.
     nl: usize,
-    /// Over the low modes: the probes' stress rows, with the per-mode derivative form
-    /// `g' = du x + dv v` ([`LowForms`]); per probe `sum r_j du_j u_eq,j`.
+    /// Over the low modes: the per-mode derivative form `g' = du x + dv v` ([`LowForms`],
+    /// taken with the stress rows `rows`); per probe `sum r_j du_j u_eq,j`.
     low: LowForms,
     cdl: Vec<f64>,
     /// Scratch of [`LowForms::eval`].
@@ -1024,7 +1024,7 @@ impl Refiner {
         } else {
             PH_SLOTS.min(PH_BYTES / (16 * nb)).max(1)
         };
-        let low = LowForms::new(&rows, &du, &dv, nl);
+        let low = LowForms::new(&du, &dv, nl);
         let rabs = rows
             .iter()
             .map(|r| r.iter().map(|x| x.abs()).collect())
@@ -1245,7 +1245,7 @@ impl Refiner {
     /// `blocks` (else infinite).
     fn low_values(&mut self, u: &[f64], v: &[f64], at_end: bool, blocks: bool) {
         let mut ld = std::mem::take(&mut self.low_out);
-        self.low.eval(u, v, &mut ld);
+        self.low.eval(&self.rows, u, v, &mut ld);
         let mut out = std::mem::take(if at_end { &mut self.lb } else { &mut self.la });
         let mut slots = std::mem::take(if at_end {
             &mut self.lb_ph

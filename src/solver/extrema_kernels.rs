@@ -17,16 +17,15 @@ const GROUP: usize = 4;
 /// enough to keep the adders busy.
 const SETS: usize = 4;
 
-/// The low forms of every probe: the stress rows over the low modes, in groups of four
-/// probes (`rows[4 g + l][j] = r_p,j`, `p = 4 g + l`; probes beyond the last are zero rows),
-/// and the per-mode coefficients of the derivative `g_j'(0) = du_j x_j + dv_j v_j`
-/// (`super::extrema`'s module doc), shared by every probe: `d_p = sum_j r_p,j w_j`, `w_j =
-/// du_j u_j + dv_j v_j`. Mode `j` goes to the partial sums of set `j mod SETS`.
+/// The low forms of every probe: over the low modes `..nl` of the probes' stress rows (given
+/// to [`LowForms::eval`]: the tracker's own, which its refinement reads too), read in groups
+/// of four probes (a last group of fewer reads its last row again and drops it), and the
+/// per-mode coefficients of the derivative `g_j'(0) = du_j x_j + dv_j v_j` (`super::extrema`'s
+/// module doc), shared by every probe: `d_p = sum_j r_p,j w_j`, `w_j = du_j u_j + dv_j v_j`.
+/// Mode `j` goes to the partial sums of set `j mod SETS`.
 #[derive(Debug, Clone)]
 pub(super) struct LowForms {
-    probes: usize,
     nl: usize,
-    rows: Vec<Vec<f64>>,
     du: Vec<f64>,
     dv: Vec<f64>,
 }
@@ -38,37 +37,43 @@ fn wide() -> bool {
     std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
+/// Group `g`'s four rows (the last row again where the probes end) and how many are real.
+#[inline(always)]
+fn group_rows(rows: &[Vec<f64>], g: usize) -> ([&[f64]; GROUP], usize) {
+    let last = rows.len() - 1;
+    let r = std::array::from_fn(|l| rows[(g * GROUP + l).min(last)].as_slice());
+    (r, (rows.len() - g * GROUP).min(GROUP))
+}
+
 impl LowForms {
-    /// From the stress rows `rows[p][..nl]` and the derivative coefficients `du`, `dv` (each
+    /// From the derivative coefficients `du`, `dv` of the low modes `..nl` (each at least
     /// `nl` long).
-    pub(super) fn new(rows: &[Vec<f64>], du: &[f64], dv: &[f64], nl: usize) -> Self {
-        let probes = rows.len();
-        let padded = probes.div_ceil(GROUP) * GROUP;
-        let rows = (0..padded)
-            .map(|p| {
-                rows.get(p)
-                    .map_or_else(|| vec![0.0; nl], |r| r[..nl].to_vec())
-            })
-            .collect();
+    pub(super) fn new(du: &[f64], dv: &[f64], nl: usize) -> Self {
         Self {
-            probes,
             nl,
-            rows,
             du: du[..nl].to_vec(),
             dv: dv[..nl].to_vec(),
         }
     }
 
-    /// `out[p] = (r_p . u, r_p . w)` over the low modes `..nl` of `u`, `v`.
-    pub(super) fn eval(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
-        #[cfg(target_arch = "x86_64")]
-        if wide() {
-            // SAFETY: AVX2 and FMA are present (checked at run time); the pass only reads
-            // slices and writes `out`.
-            unsafe { self.eval_avx2(u, v, out) };
+    /// `out[p] = (r_p . u, r_p . w)` over the low modes `..nl` of the rows `rows` and of `u`,
+    /// `v`.
+    pub(super) fn eval(&self, rows: &[Vec<f64>], u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
+        if rows.is_empty() {
             return;
         }
-        self.eval_body(u, v, out);
+        let nl = rows
+            .iter()
+            .map(|r| r.len())
+            .fold(self.nl.min(u.len()).min(v.len()), usize::min);
+        #[cfg(target_arch = "x86_64")]
+        if wide() {
+            // SAFETY: AVX2 and FMA are present (checked at run time); the pass only reads the
+            // first `nl` entries of the slices (nl <= every length) and writes `out`.
+            unsafe { self.eval_avx2(rows, u, v, nl, out) };
+            return;
+        }
+        self.eval_body(rows, u, v, nl, out);
     }
 
     /// The AVX2 build of [`LowForms::eval_body`]: the same products and additions in the
@@ -77,14 +82,21 @@ impl LowForms {
     /// rows; no shuffles).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn eval_avx2(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
+    unsafe fn eval_avx2(
+        &self,
+        rows: &[Vec<f64>],
+        u: &[f64],
+        v: &[f64],
+        nl: usize,
+        out: &mut [(f64, f64)],
+    ) {
         use std::arch::x86_64::{
             _mm256_fmadd_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd,
         };
-        let nl = self.nl.min(u.len()).min(v.len());
         let quads = nl / SETS * SETS;
         let (pu, pv, pdu, pdv) = (u.as_ptr(), v.as_ptr(), self.du.as_ptr(), self.dv.as_ptr());
-        for (g, rows) in self.rows.chunks_exact(GROUP).enumerate() {
+        for g in 0..rows.len().div_ceil(GROUP) {
+            let (rows, k) = group_rows(rows, g);
             let pr: [*const f64; GROUP] = std::array::from_fn(|l| rows[l].as_ptr());
             let z = _mm256_setzero_pd();
             // acc[l][k]: probe l's value (k = 0) and derivative (k = 1), lane = set
@@ -117,48 +129,57 @@ impl LowForms {
                     }
                 }
             }
-            for j in quads..nl {
-                let (x, w) = (u[j], self.du[j].mul_add(u[j], self.dv[j] * v[j]));
-                let set = &mut s[j % SETS];
-                for (l, row) in rows.iter().enumerate() {
-                    set[0][l] = row[j].mul_add(x, set[0][l]);
-                    set[1][l] = row[j].mul_add(w, set[1][l]);
-                }
-            }
-            self.finish(g, &s, out);
+            self.add_modes(&rows, u, v, quads..nl, &mut s);
+            finish(g, k, &s, out);
         }
     }
 
     /// [`SETS`] sets of partial sums (mode `j` goes to set `j mod SETS`) of the values and
     /// the derivatives, one lane per probe of the group.
     #[inline(always)]
-    fn eval_body(&self, u: &[f64], v: &[f64], out: &mut [(f64, f64)]) {
-        let nl = self.nl.min(u.len()).min(v.len());
-        for (g, rows) in self.rows.chunks_exact(GROUP).enumerate() {
+    fn eval_body(
+        &self,
+        rows: &[Vec<f64>],
+        u: &[f64],
+        v: &[f64],
+        nl: usize,
+        out: &mut [(f64, f64)],
+    ) {
+        for g in 0..rows.len().div_ceil(GROUP) {
+            let (rows, k) = group_rows(rows, g);
             let mut s = [[[0.0f64; GROUP]; 2]; SETS];
-            for j in 0..nl {
-                let set = &mut s[j % SETS];
-                let (x, w) = (u[j], self.du[j].mul_add(u[j], self.dv[j] * v[j]));
-                for (l, row) in rows.iter().enumerate() {
-                    set[0][l] = row[j].mul_add(x, set[0][l]);
-                    set[1][l] = row[j].mul_add(w, set[1][l]);
-                }
-            }
-            self.finish(g, &s, out);
+            self.add_modes(&rows, u, v, 0..nl, &mut s);
+            finish(g, k, &s, out);
         }
     }
 
-    /// The sets of group `g` added pairwise into `out`.
+    /// The modes `js` added, in order, into the sets `s[j mod SETS]` of a group's rows.
     #[inline(always)]
-    fn finish(&self, g: usize, s: &[[[f64; GROUP]; 2]; SETS], out: &mut [(f64, f64)]) {
-        let add = |k: usize, l: usize| (s[0][k][l] + s[1][k][l]) + (s[2][k][l] + s[3][k][l]);
-        for l in 0..GROUP {
-            let p = g * GROUP + l;
-            if p >= self.probes {
-                break;
+    fn add_modes(
+        &self,
+        rows: &[&[f64]; GROUP],
+        u: &[f64],
+        v: &[f64],
+        js: std::ops::Range<usize>,
+        s: &mut [[[f64; GROUP]; 2]; SETS],
+    ) {
+        for j in js {
+            let set = &mut s[j % SETS];
+            let (x, w) = (u[j], self.du[j].mul_add(u[j], self.dv[j] * v[j]));
+            for (l, row) in rows.iter().enumerate() {
+                set[0][l] = row[j].mul_add(x, set[0][l]);
+                set[1][l] = row[j].mul_add(w, set[1][l]);
             }
-            out[p] = (add(0, l), add(1, l));
         }
+    }
+}
+
+/// The sets of group `g` (its first `k` probes) added pairwise into `out`.
+#[inline(always)]
+fn finish(g: usize, k: usize, s: &[[[f64; GROUP]; 2]; SETS], out: &mut [(f64, f64)]) {
+    let add = |k: usize, l: usize| (s[0][k][l] + s[1][k][l]) + (s[2][k][l] + s[3][k][l]);
+    for (l, o) in out.iter_mut().skip(g * GROUP).take(k).enumerate() {
+        *o = (add(0, l), add(1, l));
     }
 }
 
@@ -380,14 +401,15 @@ mod tests {
     #[test]
     fn low_forms_equal_the_dot_products() {
         for (probes, nl) in [(4usize, 347usize), (3, 10), (6, 101), (1, 2)] {
-            let rows: Vec<Vec<f64>> = (0..probes).map(|p| seq(nl, 1 + p as u64)).collect();
+            // (longer than the low part, as the tracker's full rows are)
+            let rows: Vec<Vec<f64>> = (0..probes).map(|p| seq(nl + 3, 1 + p as u64)).collect();
             let (du, dv) = (seq(nl, 11), seq(nl, 12));
             let (u, v) = (seq(nl + 5, 31), seq(nl + 5, 32));
-            let lf = LowForms::new(&rows, &du, &dv, nl);
+            let lf = LowForms::new(&du, &dv, nl);
             let mut out = vec![(0.0, 0.0); probes];
-            lf.eval(&u, &v, &mut out);
+            lf.eval(&rows, &u, &v, &mut out);
             let mut scalar = vec![(0.0, 0.0); probes];
-            lf.eval_body(&u, &v, &mut scalar);
+            lf.eval_body(&rows, &u, &v, nl, &mut scalar);
             assert_eq!(out, scalar, "the AVX2 build differs from the baseline");
             // each result is a sum of nl products: within nl eps of the sum of |terms| (the
             // derivative's terms carry one more product and addition each: 3 eps more)
