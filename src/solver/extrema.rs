@@ -55,14 +55,15 @@
 //!     largest cost on the 60 m string); with one end alone the bound is
 //!     `sum_B g_B |S_B(a)| + m W_B`, and an end without block sums takes the last ones
 //!     of the stretch, at `s <= a`, grown to it: `sum_B g_B |S_B(s)| + (a - s) W_B`.
-//!     The hint decides only the work, not the result. The low parts of all probes come from
-//!     one pass over the state per four probes' rows (the state read, and the derivative's
-//!     per-mode form `du_j x_j + dv_j v_j` formed, once for the four), and the block sums
-//!     four blocks to a register (`super::extrema_kernels`) from single-precision copies of
-//!     the three rows (products and sums in double precision); what the rows' rounding
-//!     changes is bounded per mode,
-//!     `|Re S| + |Im S|` by `kap_j |C_j|`, `kap_j = |dr_j| + |dra_j| + |drb_j| (1 + |a_j|) /
-//!     |b_j|` (the rows' rounding errors, `|x| <= |C|`, `|v| <= |C| (1 + |a|) / |b|` from
+//!     Once the phasor slots are taken ([`PH_SLOTS`]) no end takes block sums until the
+//!     next flush. The hint decides only the work, not the result. The low parts of all
+//!     probes come from one pass over the state per four probes' rows (the state read, and
+//!     the derivative's per-mode form `du_j x_j + dv_j v_j` formed, once for the four), and
+//!     the block sums four blocks to a register (`super::extrema_kernels`) from
+//!     single-precision copies of the three rows (products and sums in double precision);
+//!     what the rows' rounding changes is bounded per mode, `|Re S| + |Im S|` by
+//!     `kap_j |C_j|`, `kap_j = |dr_j| + |dra_j| + |drb_j| (1 + |a_j|) / |b_j|` (the rows'
+//!     rounding errors, `|x| <= |C|`, `|v| <= |C| (1 + |a|) / |b|` from
 //!     `Im C = a x + b v`), and `sum_B g_B sum_B kap_j |C_j|` is added to every block sum and
 //!     to the error of the rotated phasors below. (Blocks of 16 rather than 64 modes:
 //!     `W_B` is four times smaller, so the bound from earlier block sums stays tight over
@@ -707,10 +708,12 @@ fn decay_groups(maps: &[ModeMap], kind: &[Kind], nl: usize) -> (Vec<usize>, Vec<
 const CANDS: usize = 4096;
 /// Phasor slots kept between flushes, and their largest size in bytes (measured: the main
 /// job takes 42 a period at the median and all 1024 in its first period, the 60 m string 285
-/// and 684; the ends beyond keep no phasors, and their intervals are bounded without them:
-/// 1 MiB, 372 slots on the main job, costs it 46 more refined steps in the first period,
-/// against 4 MiB touched page by page in every run, BENCHMARKS.md "Turn 2, fifteenth
-/// session").
+/// and 684; 1 MiB, 372 slots on the main job, costs it 46 more refined steps in the first
+/// period, against 4 MiB touched page by page in every run, BENCHMARKS.md "Turn 2, fifteenth
+/// session"). Once they are taken, an interval's end takes no block sums until the next
+/// flush: the stretch's last block sums, grown, bound it (on the main job 13 more refined
+/// steps in its first period, whose block sums then cost 59 % less; BENCHMARKS.md "Turn 2,
+/// eighteenth session").
 const PH_SLOTS: usize = 1024;
 const PH_BYTES: usize = 1 << 20;
 
@@ -1915,8 +1918,10 @@ impl ExtremaTracker {
             let beats = hi > self.cur.max_stress_pa[p].max(r.hint_max[p])
                 || lo < self.cur.min_stress_pa[p].min(r.hint_min[p]);
             // (block sums at the end only where the start has none of its own: the interval
-            // bounds from either end, the next one from this end)
-            if beats && !r.blk.is_empty() && r.la_ph[p] == NO_SLOT {
+            // bounds from either end, the next one from this end; and only while a phasor
+            // slot is free: without one the stretch's last block sums, grown, bound the
+            // interval, see `PH_SLOTS`)
+            if beats && !r.blk.is_empty() && r.la_ph[p] == NO_SLOT && r.ph_used < r.ph_cap {
                 (r.lb[p].2, r.lb_ph[p]) = r.block_sum(p, u, v);
                 r.note_blocks(p, step, r.lb[p].2);
                 (hi, lo) = r.bound(p, m, sa[p], sb[p], None);
