@@ -1539,6 +1539,34 @@ impl Refiner {
         sp.anchor = Some(step);
     }
 
+    /// The anchor for the steps `first..=last` (`last - first` below the consecutive powers'
+    /// count) that the fewest products reach: among the steps `a <= first` whose consecutive
+    /// powers cover `last` (and not before the stretch start), the one whose offset from the
+    /// anchor now (when before it) or from the stretch start has the fewest nonzero digits,
+    /// the latest of those.
+    fn anchor_for(&self, first: u64, last: u64) -> u64 {
+        let sp = &self.sp;
+        let s = self.st_step;
+        let lo = (last + 1).saturating_sub(sp.tab.near() as u64).max(s);
+        let prev = sp.anchor.filter(|_| sp.c_ok);
+        let cost = |a: u64| -> u32 {
+            let from_start = sp.tab.products(a - s);
+            match prev {
+                Some(b) if b == a => 0,
+                Some(b) if b < a => sp.tab.products(a - b).min(from_start),
+                _ => from_start,
+            }
+        };
+        let mut best = (cost(first), first);
+        for a in (lo..first).rev() {
+            let c = cost(a);
+            if c < best.0 {
+                best = (c, a);
+            }
+        }
+        best.1
+    }
+
     /// Whether the anchor covers the steps `first..=last` (they lie within its consecutive
     /// powers).
     fn anchored(&self, first: u64, last: u64) -> bool {
@@ -1552,7 +1580,7 @@ impl Refiner {
     /// stretch start.
     fn stress_at(&mut self, p: usize, step: u64) -> f64 {
         if !self.anchored(step, step) {
-            self.anchor(step);
+            self.anchor(self.anchor_for(step, step));
         }
         let sp = &self.sp;
         let q = step - sp.anchor.expect("anchored");
@@ -2093,7 +2121,7 @@ impl ExtremaTracker {
         // no state advanced.
         let (first, last) = (step + r.csteps[0], step + r.csteps[count - 1]);
         if !r.anchored(first, last) {
-            r.anchor(first);
+            r.anchor(r.anchor_for(first, last));
         }
         let mut evaluated = 0;
         if count > 1 {
