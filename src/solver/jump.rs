@@ -134,8 +134,9 @@ impl Level {
     }
 
     /// Applies the jump to `(u, v)`; returns (work of the constant load, dissipation). The
-    /// same code compiled for the baseline target and with AVX2 (chosen at run time; no fused
-    /// multiply-add, so both give the same bits).
+    /// same code compiled for the baseline target and with AVX2 (chosen at run time; the
+    /// unloaded pass there written in AVX2 registers, [`Level::apply_unloaded_avx2`]); no fused
+    /// multiply-add, so both give the same bits.
     fn apply(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -149,6 +150,10 @@ impl Level {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn apply_avx2(&self, u: &mut [f64], v: &mut [f64], f: &[f64]) -> (f64, f64) {
+        if self.unloaded {
+            // SAFETY: AVX2 is present (this build's caller checked it).
+            return (0.0, unsafe { self.apply_unloaded_avx2(u, v) });
+        }
         self.apply_body(u, v, f)
     }
 
@@ -163,15 +168,27 @@ impl Level {
     /// [`Level::apply`] without the constant load: the dissipation.
     #[inline(always)]
     fn apply_unloaded(&self, u: &mut [f64], v: &mut [f64]) -> f64 {
+        self.apply_unloaded_from(u, v, 0, [0.0; 4])
+    }
+
+    /// [`Level::apply_unloaded`] of the modes from `from` (a multiple of four) on, its
+    /// dissipation's lanes starting from `diss` (those of the modes before).
+    #[inline(always)]
+    fn apply_unloaded_from(
+        &self,
+        u: &mut [f64],
+        v: &mut [f64],
+        from: usize,
+        mut diss: [f64; 4],
+    ) -> f64 {
         const W: usize = UNLOADED * 4;
         let n = u.len();
-        let mut diss = [0.0f64; 4];
         let lanes = n / 4 * 4;
         {
-            let it = u[..lanes]
+            let it = u[from..lanes]
                 .chunks_exact_mut(4)
-                .zip(v[..lanes].chunks_exact_mut(4))
-                .zip(self.coef.chunks_exact(W));
+                .zip(v[from..lanes].chunks_exact_mut(4))
+                .zip(self.coef[from / 4 * W..].chunks_exact(W));
             for ((u4, v4), k) in it {
                 let k: &[f64; W] = k.try_into().expect("a block of the level");
                 for l in 0..4 {
@@ -195,6 +212,57 @@ impl Level {
             }
         }
         (diss[0] + diss[1]) + (diss[2] + diss[3])
+    }
+
+    /// [`Level::apply_unloaded`] written with AVX2 registers, one block of four modes to a
+    /// register: its products and sums in its order (no fused multiply-add), so the same bits.
+    /// The compiler's own vectorisation of the portable pass formed the dissipation two lanes
+    /// at a time with shuffles and broadcasts: the cachegrind model counted 624 M instructions
+    /// of the main job's 2 s in it against 372 M in this one (BENCHMARKS.md "Turn 2,
+    /// eighteenth session").
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn apply_unloaded_avx2(&self, u: &mut [f64], v: &mut [f64]) -> f64 {
+        use std::arch::x86_64::{
+            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+        };
+        const W: usize = UNLOADED * 4;
+        let n = u.len().min(v.len());
+        let lanes = n / 4 * 4;
+        assert!(
+            self.coef.len() >= lanes / 4 * W,
+            "the level's blocks cover the modes"
+        );
+        let (pu, pv, pk) = (u.as_mut_ptr(), v.as_mut_ptr(), self.coef.as_ptr());
+        let mut diss = _mm256_setzero_pd();
+        for j0 in (0..lanes).step_by(4) {
+            // SAFETY: j0 + 3 < lanes <= the lengths of u and v, and block j0 / 4 lies in the
+            // coefficients (asserted).
+            unsafe {
+                let k = pk.add(j0 / 4 * W);
+                let (x, y) = (_mm256_loadu_pd(pu.add(j0)), _mm256_loadu_pd(pv.add(j0)));
+                let ld = |c: usize| _mm256_loadu_pd(k.add(4 * c));
+                let (a, b, e, g) = (ld(0), ld(1), ld(2), ld(3));
+                let (p, q, s) = (ld(4), ld(5), ld(6));
+                // diss += x (p x + q y) + y (s y)
+                let dx = _mm256_mul_pd(x, _mm256_add_pd(_mm256_mul_pd(p, x), _mm256_mul_pd(q, y)));
+                let dy = _mm256_mul_pd(y, _mm256_mul_pd(s, y));
+                diss = _mm256_add_pd(diss, _mm256_add_pd(dx, dy));
+                _mm256_storeu_pd(
+                    pu.add(j0),
+                    _mm256_add_pd(_mm256_mul_pd(a, x), _mm256_mul_pd(b, y)),
+                );
+                _mm256_storeu_pd(
+                    pv.add(j0),
+                    _mm256_add_pd(_mm256_mul_pd(e, x), _mm256_mul_pd(g, y)),
+                );
+            }
+        }
+        let mut d = [0.0f64; 4];
+        // SAFETY: d holds 4 values.
+        unsafe { _mm256_storeu_pd(d.as_mut_ptr(), diss) };
+        // the modes past the last block of four, as the portable pass takes them
+        self.apply_unloaded_from(u, v, lanes, d)
     }
 
     /// Lanes of four with independent partial sums, so the pass vectorises.
@@ -403,6 +471,33 @@ mod tests {
     /// The interleaved pass equals each mode's own affine map bit for bit (`u`, `v`), with a
     /// tail of modes beyond the last lane of four, loaded and unloaded; the work and the
     /// dissipation equal the per-mode sums to the rounding of their order.
+    /// The unloaded pass in AVX2 registers gives the portable pass's bits: the new state and
+    /// the dissipation (its lanes added in the same order), whole blocks of four and a tail.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn unloaded_pass_builds_agree() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        for n in [1usize, 3, 4, 7, 13, 64, 67] {
+            let maps: Vec<Map> = (0..n).map(|j| map(j, false)).collect();
+            let level = Level::from_maps(3, &maps);
+            assert!(level.unloaded);
+            let u0: Vec<f64> = (0..n).map(|j| 0.3 - 0.05 * j as f64).collect();
+            let v0: Vec<f64> = (0..n).map(|j| -0.7 + 0.011 * (j * j) as f64).collect();
+            let (mut ua, mut va) = (u0.clone(), v0.clone());
+            let (mut ub, mut vb) = (u0.clone(), v0.clone());
+            let da = level.apply_unloaded(&mut ua, &mut va);
+            // SAFETY: AVX2 is present (checked above).
+            let db = unsafe { level.apply_unloaded_avx2(&mut ub, &mut vb) };
+            assert_eq!(da.to_bits(), db.to_bits(), "dissipation, n {n}");
+            for j in 0..n {
+                assert_eq!(ua[j].to_bits(), ub[j].to_bits(), "u of mode {j}, n {n}");
+                assert_eq!(va[j].to_bits(), vb[j].to_bits(), "v of mode {j}, n {n}");
+            }
+        }
+    }
+
     #[test]
     fn interleaved_level_is_each_modes_map() {
         for loaded in [false, true] {
