@@ -267,6 +267,157 @@ struct DiagonalKernel {
     cgg: f64,
 }
 
+/// The blocks of four modes of [`Stepper::step_diagonal`] in AVX2 registers: the portable
+/// loop's products and sums in its order (no fused multiply-add), so the same bits, and the
+/// lanes of its work and dissipation. The compiler kept the portable loop on the baseline
+/// target: 379 M instructions of 2 s of the main job, 48 per mode and step (the cachegrind
+/// model, BENCHMARKS.md "Turn 2, eighteenth session").
+struct DiagonalPass<'s> {
+    /// `dt, c_u, c_v, beta dt², gamma dt, F_{n+1}, (F_n + F_{n+1}) / 2`.
+    consts: [f64; 7],
+    b: &'s [f64],
+    fc: &'s [f64],
+    k: &'s [f64],
+    c: &'s [f64],
+    inv_s: &'s [f64],
+}
+
+impl DiagonalPass<'_> {
+    /// The modes `..n / 4 * 4` (`n` the common length); returns the lanes of the work and
+    /// the dissipation. With AVX2 (chosen at run time) [`DiagonalPass::run_avx2`], else
+    /// [`DiagonalPass::run_body`]: the same bits.
+    fn run(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> ([f64; 4], [f64; 4]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked at run time); the pass reads and writes the
+            // slices within their common length.
+            return unsafe { self.run_avx2(u, v, a) };
+        }
+        self.run_body(u, v, a)
+    }
+
+    /// The portable pass: lanes of four with independent partial sums.
+    fn run_body(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> ([f64; 4], [f64; 4]) {
+        let n = self.len(u, v, a);
+        let lanes = n / 4 * 4;
+        let [dt, c_u, c_v, bd, gd, force_next, f_mid] = self.consts;
+        let (mut work, mut diss) = ([0.0f64; 4], [0.0f64; 4]);
+        let it = u[..lanes]
+            .chunks_exact_mut(4)
+            .zip(v[..lanes].chunks_exact_mut(4))
+            .zip(a[..lanes].chunks_exact_mut(4))
+            .zip(self.b[..lanes].chunks_exact(4))
+            .zip(self.fc[..lanes].chunks_exact(4))
+            .zip(self.k[..lanes].chunks_exact(4))
+            .zip(self.c[..lanes].chunks_exact(4))
+            .zip(self.inv_s[..lanes].chunks_exact(4));
+        for (((((((u4, v4), a4), b4), f4), k4), c4), s4) in it {
+            for l in 0..4 {
+                let us = u4[l] + dt * v4[l] + c_u * a4[l];
+                let vs = v4[l] + c_v * a4[l];
+                let a_new = (b4[l] * force_next + f4[l] - k4[l] * us - c4[l] * vs) * s4[l];
+                let u_new = us + bd * a_new;
+                let v_new = vs + gd * a_new;
+                let du = u_new - u4[l];
+                work[l] += du * (b4[l] * f_mid + f4[l]);
+                diss[l] += du * c4[l] * 0.5 * (v4[l] + v_new);
+                u4[l] = u_new;
+                v4[l] = v_new;
+                a4[l] = a_new;
+            }
+        }
+        (work, diss)
+    }
+
+    /// The common length of the pass's slices.
+    fn len(&self, u: &[f64], v: &[f64], a: &[f64]) -> usize {
+        [u.len(), v.len(), a.len(), self.b.len(), self.fc.len()]
+            .into_iter()
+            .chain([self.k.len(), self.c.len(), self.inv_s.len()])
+            .fold(usize::MAX, usize::min)
+    }
+
+    /// [`DiagonalPass::run_body`] in AVX2 registers, one block of four modes to a register.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> ([f64; 4], [f64; 4]) {
+        use std::arch::x86_64::{
+            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
+            _mm256_storeu_pd, _mm256_sub_pd,
+        };
+        let n = self.len(u, v, a);
+        let lanes = n / 4 * 4;
+        let [dt, c_u, c_v, bd, gd, force, f_mid] = self.consts.map(|x| _mm256_set1_pd(x));
+        let half = _mm256_set1_pd(0.5);
+        let (pu, pv, pa) = (u.as_mut_ptr(), v.as_mut_ptr(), a.as_mut_ptr());
+        let (pb, pf, pk, pc, ps) = (
+            self.b.as_ptr(),
+            self.fc.as_ptr(),
+            self.k.as_ptr(),
+            self.c.as_ptr(),
+            self.inv_s.as_ptr(),
+        );
+        let (mut work, mut diss) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        for j in (0..lanes).step_by(4) {
+            // SAFETY: j + 3 < lanes <= every slice's length.
+            unsafe {
+                let (x, y, z) = (
+                    _mm256_loadu_pd(pu.add(j)),
+                    _mm256_loadu_pd(pv.add(j)),
+                    _mm256_loadu_pd(pa.add(j)),
+                );
+                let (b, f, k, c, s) = (
+                    _mm256_loadu_pd(pb.add(j)),
+                    _mm256_loadu_pd(pf.add(j)),
+                    _mm256_loadu_pd(pk.add(j)),
+                    _mm256_loadu_pd(pc.add(j)),
+                    _mm256_loadu_pd(ps.add(j)),
+                );
+                // us = u + dt v + c_u a, vs = v + c_v a
+                let us = _mm256_add_pd(
+                    _mm256_add_pd(x, _mm256_mul_pd(dt, y)),
+                    _mm256_mul_pd(c_u, z),
+                );
+                let vs = _mm256_add_pd(y, _mm256_mul_pd(c_v, z));
+                // a' = (b F + f - k us - c vs) s
+                let r = _mm256_sub_pd(
+                    _mm256_sub_pd(
+                        _mm256_add_pd(_mm256_mul_pd(b, force), f),
+                        _mm256_mul_pd(k, us),
+                    ),
+                    _mm256_mul_pd(c, vs),
+                );
+                let an = _mm256_mul_pd(r, s);
+                let un = _mm256_add_pd(us, _mm256_mul_pd(bd, an));
+                let vn = _mm256_add_pd(vs, _mm256_mul_pd(gd, an));
+                let du = _mm256_sub_pd(un, x);
+                // work += du (b f_mid + f), diss += du c 0.5 (v + v')
+                work = _mm256_add_pd(
+                    work,
+                    _mm256_mul_pd(du, _mm256_add_pd(_mm256_mul_pd(b, f_mid), f)),
+                );
+                diss = _mm256_add_pd(
+                    diss,
+                    _mm256_mul_pd(
+                        _mm256_mul_pd(_mm256_mul_pd(du, c), half),
+                        _mm256_add_pd(y, vn),
+                    ),
+                );
+                _mm256_storeu_pd(pu.add(j), un);
+                _mm256_storeu_pd(pv.add(j), vn);
+                _mm256_storeu_pd(pa.add(j), an);
+            }
+        }
+        let (mut w, mut d) = ([0.0f64; 4], [0.0f64; 4]);
+        // SAFETY: w and d hold 4 values each.
+        unsafe {
+            _mm256_storeu_pd(w.as_mut_ptr(), work);
+            _mm256_storeu_pd(d.as_mut_ptr(), diss);
+        }
+        (w, d)
+    }
+}
+
 /// Pass 1 of [`Stepper::step_diagonal_coupled`] over the modes: the `F_{n+1} = 0` step and
 /// its sums, in lanes of four (the same code for the baseline target and with AVX2, chosen at
 /// run time; no fused multiply-add, so both give the same bits).
@@ -862,36 +1013,18 @@ impl Stepper {
         let (c, k) = (&self.sys.c.diag[..n], &self.sys.k.diag[..n]);
         let (b, fc, inv_s) = (&self.sys.b[..n], &self.sys.f_const[..n], &kernel.inv_s[..n]);
         let (u, v, a) = (&mut st.u[..n], &mut st.v[..n], &mut st.a[..n]);
-        // Lanes of four with independent partial sums for the energy increments, so the loop
-        // vectorises (a single running sum would fix the order of the additions).
-        let (mut work, mut diss) = ([0.0f64; 4], [0.0f64; 4]);
+        // Lanes of four with independent partial sums for the energy increments (a single
+        // running sum would fix the order of the additions).
+        let pass = DiagonalPass {
+            consts: [dt, c_u, c_v, bd, gd, force_next, f_mid],
+            b,
+            fc,
+            k,
+            c,
+            inv_s,
+        };
+        let (mut work, mut diss) = pass.run(u, v, a);
         let lanes = n / 4 * 4;
-        {
-            let it = u[..lanes]
-                .chunks_exact_mut(4)
-                .zip(v[..lanes].chunks_exact_mut(4))
-                .zip(a[..lanes].chunks_exact_mut(4))
-                .zip(b[..lanes].chunks_exact(4))
-                .zip(fc[..lanes].chunks_exact(4))
-                .zip(k[..lanes].chunks_exact(4))
-                .zip(c[..lanes].chunks_exact(4))
-                .zip(inv_s[..lanes].chunks_exact(4));
-            for (((((((u4, v4), a4), b4), f4), k4), c4), s4) in it {
-                for l in 0..4 {
-                    let us = u4[l] + dt * v4[l] + c_u * a4[l];
-                    let vs = v4[l] + c_v * a4[l];
-                    let a_new = (b4[l] * force_next + f4[l] - k4[l] * us - c4[l] * vs) * s4[l];
-                    let u_new = us + bd * a_new;
-                    let v_new = vs + gd * a_new;
-                    let du = u_new - u4[l];
-                    work[l] += du * (b4[l] * f_mid + f4[l]);
-                    diss[l] += du * c4[l] * 0.5 * (v4[l] + v_new);
-                    u4[l] = u_new;
-                    v4[l] = v_new;
-                    a4[l] = a_new;
-                }
-            }
-        }
         for i in lanes..n {
             let us = u[i] + dt * v[i] + c_u * a[i];
             let vs = v[i] + c_v * a[i];
@@ -919,6 +1052,52 @@ impl Stepper {
 mod tests {
     use super::*;
     use crate::contact::{BodySpec, ContactLaw, ContactModel, ContactSpec, RockLaw, StringLoad};
+
+    /// The diagonal step's pass in AVX2 registers gives the portable pass's bits: the new
+    /// state and the lanes of the work and the dissipation.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn diagonal_pass_builds_agree() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        for n in [3usize, 4, 9, 64, 67] {
+            let x = |j: usize, i: usize| {
+                0.1 + 0.37 * ((j * 7 + i * 13) % 11) as f64 - 0.9 * (i as f64).sin()
+            };
+            let col =
+                |i: usize, f: fn(f64) -> f64| -> Vec<f64> { (0..n).map(|j| f(x(j, i))).collect() };
+            let b = col(1, |y| y);
+            let fc = col(2, |y| y);
+            let k = col(3, |y| 1e6 * y.abs());
+            let c = col(4, |y| 10.0 * y.abs());
+            let inv_s = col(5, |y| 1.0 / (1.0 + y.abs()));
+            let pass = DiagonalPass {
+                consts: [2e-6, 1e-12, 1e-6, 1e-12, 1e-6, 123.4, 61.7],
+                b: &b,
+                fc: &fc,
+                k: &k,
+                c: &c,
+                inv_s: &inv_s,
+            };
+            let state = |i: usize| -> Vec<f64> { (0..n).map(|j| x(j, 6 + i)).collect() };
+            let (mut ua, mut va, mut aa) = (state(0), state(1), state(2));
+            let (mut ub, mut vb, mut ab) = (state(0), state(1), state(2));
+            let (wa, da) = pass.run_body(&mut ua, &mut va, &mut aa);
+            // SAFETY: AVX2 is present (checked above).
+            let (wb, db) = unsafe { pass.run_avx2(&mut ub, &mut vb, &mut ab) };
+            let bits = |x: &[f64]| x.iter().map(|y| y.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&wa), bits(&wb), "work, n {n}");
+            assert_eq!(bits(&da), bits(&db), "dissipation, n {n}");
+            assert_eq!(bits(&ua), bits(&ub), "u, n {n}");
+            assert_eq!(bits(&va), bits(&vb), "v, n {n}");
+            assert_eq!(bits(&aa), bits(&ab), "a, n {n}");
+            assert!(
+                n < 4 || wa.iter().chain(&da).all(|w| *w != 0.0),
+                "a pass that sums nothing"
+            );
+        }
+    }
 
     /// The modal system of the paper's free-free string (128.07 m, Table 1, `zeta = 0.001`,
     /// the feed force 2608.3 N on the top) with `modes` modes: `M = I`, `K = omega²`,
