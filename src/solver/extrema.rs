@@ -97,11 +97,13 @@
 //!   the decay, 10,601 in step order without it). A value comes from the
 //!   modes' complex phasors (`super::phasor`): `C_j` at the stretch start, moved to `D_j =
 //!   C_j lambda_j^a` at an anchor `a` at or before the first candidate step by one product
-//!   per digit of the offset (base 32), and then one pass `sum_j r_j Re(D_j lambda_j^q)` per
-//!   probe and step `a + q`, `q < 32`; no state is advanced (the modes that are no phasor,
-//!   such as the rigid-body one, by their maps' powers; those maps' powers are kept for the
-//!   low modes and the modes that are no phasor alone). The power tables of the digits
-//!   above the first are built as offsets first need them.
+//!   per nonzero digit of the offset (base 32; from the anchor before when that takes fewer,
+//!   and among the steps whose 32 powers cover the candidates the one that takes the fewest),
+//!   and then one pass `sum_j r_j Re(D_j lambda_j^q)` per probe and step `a + q`, `q < 32`;
+//!   no state is advanced (the modes that are no phasor, such as the rigid-body one, by
+//!   their maps' powers; those maps' powers are kept for the low modes and the modes that
+//!   are no phasor alone). The power tables of the digits above the first are built as
+//!   offsets first need them.
 //!   Skipped intervals cannot hold the extremum, so the result is the extremum over every
 //!   step (to the rounding of the recurrence, ~1e-13 relative; the bound carries a 1e-9
 //!   relative margin; a value's last bits depend on the anchor it was taken from, so a
