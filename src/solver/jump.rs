@@ -217,8 +217,8 @@ impl Level {
     /// [`Level::apply_unloaded`] written with AVX2 registers, one block of four modes to a
     /// register: its products and sums in its order (no fused multiply-add), so the same bits.
     /// The compiler's own vectorisation of the portable pass formed the dissipation two lanes
-    /// at a time with shuffles and broadcasts: the cachegrind model counted 624 M instructions
-    /// of the main job's 2 s in it against 372 M in this one (BENCHMARKS.md "Turn 2,
+    /// at a time with shuffles and broadcasts: the cachegrind model counted 634 M instructions
+    /// of the main job's 2 s in it against 350 M in this one (BENCHMARKS.md "Turn 2,
     /// eighteenth session").
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
@@ -468,9 +468,6 @@ mod tests {
         }
     }
 
-    /// The interleaved pass equals each mode's own affine map bit for bit (`u`, `v`), with a
-    /// tail of modes beyond the last lane of four, loaded and unloaded; the work and the
-    /// dissipation equal the per-mode sums to the rounding of their order.
     /// The unloaded pass in AVX2 registers gives the portable pass's bits: the new state and
     /// the dissipation (its lanes added in the same order), whole blocks of four and a tail.
     #[cfg(target_arch = "x86_64")]
@@ -498,6 +495,9 @@ mod tests {
         }
     }
 
+    /// The interleaved pass equals each mode's own affine map bit for bit (`u`, `v`), with a
+    /// tail of modes beyond the last lane of four, loaded and unloaded; the work and the
+    /// dissipation equal the per-mode sums to the rounding of their order.
     #[test]
     fn interleaved_level_is_each_modes_map() {
         for loaded in [false, true] {
