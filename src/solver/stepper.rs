@@ -283,20 +283,41 @@ struct DiagonalPass<'s> {
 }
 
 impl DiagonalPass<'_> {
-    /// The modes `..n / 4 * 4` (`n` the common length); returns the lanes of the work and
-    /// the dissipation. With AVX2 (chosen at run time) [`DiagonalPass::run_avx2`], else
-    /// [`DiagonalPass::run_body`]: the same bits.
+    /// Every mode (`n` the common length); returns the lanes of the work and the
+    /// dissipation. The blocks of four with AVX2 (chosen at run time)
+    /// [`DiagonalPass::run_avx2`], else [`DiagonalPass::run_body`] (the same bits); the modes
+    /// past the last block on lane 0.
     fn run(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> ([f64; 4], [f64; 4]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        let (mut work, mut diss) = if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 is present (checked at run time); the pass reads and writes the
             // slices within their common length.
-            return unsafe { self.run_avx2(u, v, a) };
+            unsafe { self.run_avx2(u, v, a) }
+        } else {
+            self.run_body(u, v, a)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (mut work, mut diss) = self.run_body(u, v, a);
+        let n = self.len(u, v, a);
+        let [dt, c_u, c_v, bd, gd, force_next, f_mid] = self.consts;
+        let (b, fc, k, c, inv_s) = (self.b, self.fc, self.k, self.c, self.inv_s);
+        for i in n / 4 * 4..n {
+            let us = u[i] + dt * v[i] + c_u * a[i];
+            let vs = v[i] + c_v * a[i];
+            let a_new = (b[i] * force_next + fc[i] - k[i] * us - c[i] * vs) * inv_s[i];
+            let u_new = us + bd * a_new;
+            let v_new = vs + gd * a_new;
+            let du = u_new - u[i];
+            work[0] += du * (b[i] * f_mid + fc[i]);
+            diss[0] += du * c[i] * 0.5 * (v[i] + v_new);
+            u[i] = u_new;
+            v[i] = v_new;
+            a[i] = a_new;
         }
-        self.run_body(u, v, a)
+        (work, diss)
     }
 
-    /// The portable pass: lanes of four with independent partial sums.
+    /// The portable pass over the blocks of four: lanes with independent partial sums.
     fn run_body(&self, u: &mut [f64], v: &mut [f64], a: &mut [f64]) -> ([f64; 4], [f64; 4]) {
         let n = self.len(u, v, a);
         let lanes = n / 4 * 4;
@@ -1023,21 +1044,7 @@ impl Stepper {
             c,
             inv_s,
         };
-        let (mut work, mut diss) = pass.run(u, v, a);
-        let lanes = n / 4 * 4;
-        for i in lanes..n {
-            let us = u[i] + dt * v[i] + c_u * a[i];
-            let vs = v[i] + c_v * a[i];
-            let a_new = (b[i] * force_next + fc[i] - k[i] * us - c[i] * vs) * inv_s[i];
-            let u_new = us + bd * a_new;
-            let v_new = vs + gd * a_new;
-            let du = u_new - u[i];
-            work[0] += du * (b[i] * f_mid + fc[i]);
-            diss[0] += du * c[i] * 0.5 * (v[i] + v_new);
-            u[i] = u_new;
-            v[i] = v_new;
-            a[i] = a_new;
-        }
+        let (work, diss) = pass.run(u, v, a);
         let work = (work[0] + work[1]) + (work[2] + work[3]);
         let diss = (diss[0] + diss[1]) + (diss[2] + diss[3]);
         st.work += work;
